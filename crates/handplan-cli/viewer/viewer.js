@@ -1,0 +1,1438 @@
+// handplan viewer: draws a handplan.plan/1 grasp plan in a self-contained page.
+//
+// The Rust side inlines this file into template.html, next to viewer.css and
+// the plan JSON, so the page works from disk with no network. Everything is
+// plain ES2020 without libraries.
+//
+// The file has two halves:
+//   1. Pure functions (vector math, camera/projection, chart scales, forward
+//      kinematics, decimation, plan validation and precomputation). They touch
+//      no DOM so node can load this file and unit-test them
+//      (tools/viewer-test/unit.test.js).
+//   2. The DOM viewer, started only when a document exists.
+//
+// Note: this file must never contain the literal template placeholders or a
+// closing script tag, because it is pasted verbatim inside a script element of
+// the template (tools/viewer-test/make_page.py checks this).
+
+"use strict";
+
+// ---------------------------------------------------------------------------
+// Small vector helpers. Points are plain [x, y, z] arrays: the scene has only
+// a few dozen primitives per frame, so clarity beats typed-array tricks here.
+// ---------------------------------------------------------------------------
+
+function vAdd(a, b) { return [a[0] + b[0], a[1] + b[1], a[2] + b[2]]; }
+function vSub(a, b) { return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]; }
+function vScale(a, s) { return [a[0] * s, a[1] * s, a[2] * s]; }
+function vDot(a, b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+function vCross(a, b) {
+  return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+}
+function vLen(a) { return Math.sqrt(vDot(a, a)); }
+function vDist(a, b) { return vLen(vSub(a, b)); }
+function vLerp(a, b, f) {
+  return [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f];
+}
+function clamp(x, lo, hi) { return x < lo ? lo : x > hi ? hi : x; }
+
+/** Apply a row-major 4x4 rigid transform (array of 4 rows) to a point. */
+function mat4ApplyPoint(m, p) {
+  return [
+    m[0][0] * p[0] + m[0][1] * p[1] + m[0][2] * p[2] + m[0][3],
+    m[1][0] * p[0] + m[1][1] * p[1] + m[1][2] * p[2] + m[1][3],
+    m[2][0] * p[0] + m[2][1] * p[1] + m[2][2] * p[2] + m[2][3],
+  ];
+}
+
+// ---------------------------------------------------------------------------
+// Forward kinematics (see the plan format: joints [t1, t2, t3, t4]; t1 is the
+// abduction about the base z axis, t2..t4 flex in the plane it selects).
+// ---------------------------------------------------------------------------
+
+/** Link direction in the finger base frame for flexion angle phi. */
+function linkDir(t1, phi) {
+  const c = Math.cos(phi);
+  return [c * Math.cos(t1), c * Math.sin(t1), Math.sin(phi)];
+}
+
+/**
+ * Joint points O1..O4 of a finger in the palm frame. O4 is the centre of the
+ * semi-ball fingertip. `finger` is a plan finger (link_lengths_m,
+ * palm_from_base); `joints` is [t1, t2, t3, t4] (any indexable of 4 numbers).
+ */
+function fingerPoints(finger, joints) {
+  const [a2, a3, a4] = finger.link_lengths_m;
+  const t1 = joints[0];
+  const p2 = joints[1];
+  const p3 = p2 + joints[2];
+  const p4 = p3 + joints[3];
+  const o1 = [0, 0, 0];
+  const o2 = vAdd(o1, vScale(linkDir(t1, p2), a2));
+  const o3 = vAdd(o2, vScale(linkDir(t1, p3), a3));
+  const o4 = vAdd(o3, vScale(linkDir(t1, p4), a4));
+  const m = finger.palm_from_base;
+  return [o1, o2, o3, o4].map((p) => mat4ApplyPoint(m, p));
+}
+
+// ---------------------------------------------------------------------------
+// Camera: orthographic orbit camera around a target point.
+//
+// The palm frame is drawn with +z up on screen (fingers point along +z at the
+// initial pose), so the camera is described by an azimuth `az` about z and an
+// elevation `el` above the xy plane. `eye` is the unit vector from the target
+// towards the viewer; `depth` grows towards the viewer (painter's order draws
+// ascending depth, far first).
+//   front: looking along +y (eye at -y), screen right = +x, up = +z
+//   side:  looking along -x (eye at +x), screen right = +y, up = +z
+//   top:   looking along -z (eye at +z), screen right = +x, up = +y
+// ---------------------------------------------------------------------------
+
+const DEG = Math.PI / 180;
+
+const STANDARD_VIEWS = {
+  front: { az: -90 * DEG, el: 0 },
+  side: { az: 0, el: 0 },
+  top: { az: -90 * DEG, el: 90 * DEG },
+  // A 3/4 view from the front-right and above: shows all four fingers and the
+  // ball without fingers hiding behind each other.
+  default: { az: -62 * DEG, el: 24 * DEG },
+};
+
+/** Orthonormal camera basis {right, up, eye} for a camera. */
+function cameraBasis(cam) {
+  const ca = Math.cos(cam.az);
+  const sa = Math.sin(cam.az);
+  const ce = Math.cos(cam.el);
+  const se = Math.sin(cam.el);
+  return {
+    right: [-sa, ca, 0],
+    up: [-se * ca, -se * sa, ce],
+    eye: [ce * ca, ce * sa, se],
+  };
+}
+
+/**
+ * Build a projector for a camera: p -> [screenX, screenY, depth], screen in
+ * CSS pixels with y down, depth in metres towards the viewer. The basis is
+ * computed once so projecting thousands of trace points per frame is cheap.
+ */
+function makeProjector(cam) {
+  const { right, up, eye } = cameraBasis(cam);
+  const cx = cam.width / 2;
+  const cy = cam.height / 2;
+  const s = cam.scale;
+  const [tx, ty, tz] = cam.target;
+  return function project(p) {
+    const dx = p[0] - tx;
+    const dy = p[1] - ty;
+    const dz = p[2] - tz;
+    return [
+      cx + s * (dx * right[0] + dy * right[1] + dz * right[2]),
+      cy - s * (dx * up[0] + dy * up[1] + dz * up[2]),
+      dx * eye[0] + dy * eye[1] + dz * eye[2],
+    ];
+  };
+}
+
+function project(cam, p) { return makeProjector(cam)(p); }
+
+/** A camera for one of STANDARD_VIEWS keeping target/scale/size of `cam`. */
+function withView(cam, name) {
+  const v = STANDARD_VIEWS[name] || STANDARD_VIEWS.default;
+  return { ...cam, az: v.az, el: v.el };
+}
+
+/**
+ * Orbit by a mouse drag of (dx, dy) CSS pixels. Elevation is clamped to the
+ * poles so the view never flips upside down (which disorients more than it
+ * helps with a hand that has a clear "up").
+ */
+function orbit(cam, dx, dy, radPerPx = 0.008) {
+  return {
+    ...cam,
+    az: cam.az - dx * radPerPx,
+    el: clamp(cam.el + dy * radPerPx, -90 * DEG, 90 * DEG),
+  };
+}
+
+/**
+ * Zoom by `factor` keeping the scene point under the screen anchor (ax, ay)
+ * fixed, so wheel zoom goes where the mouse points. Without an anchor it
+ * zooms about the canvas centre.
+ */
+function zoom(cam, factor, ax, ay) {
+  const scale = clamp(cam.scale * factor, 1e-3, 1e9);
+  const f = scale / cam.scale;
+  if (ax === undefined || ay === undefined) return { ...cam, scale };
+  const { right, up } = cameraBasis(cam);
+  const ox = (ax - cam.width / 2) / cam.scale;
+  const oy = -(ay - cam.height / 2) / cam.scale;
+  const k = 1 - 1 / f;
+  const target = vAdd(cam.target, vAdd(vScale(right, ox * k), vScale(up, oy * k)));
+  return { ...cam, scale, target };
+}
+
+/** Pan by a drag of (dx, dy) CSS pixels: the scene follows the mouse. */
+function pan(cam, dx, dy) {
+  const { right, up } = cameraBasis(cam);
+  const target = vSub(cam.target, vSub(vScale(right, dx / cam.scale), vScale(up, dy / cam.scale)));
+  return { ...cam, target };
+}
+
+/**
+ * Camera that fits a bounding sphere (centre, radius) into width x height
+ * with a margin, for a named view.
+ */
+function fitCamera(center, radius, width, height, view = "default") {
+  const r = radius > 0 ? radius : 0.1;
+  // The AABB half-diagonal overestimates the projected size in most views,
+  // so the margin can be small.
+  const scale = (1.1 * Math.min(width, height)) / (2 * r);
+  return withView({ az: 0, el: 0, scale, target: center.slice(), width, height }, view);
+}
+
+/** Bounding sphere (centre of the AABB, half its diagonal) of points. */
+function boundingSphere(points) {
+  if (points.length === 0) return { center: [0, 0, 0], radius: 0.1 };
+  const lo = [Infinity, Infinity, Infinity];
+  const hi = [-Infinity, -Infinity, -Infinity];
+  for (const p of points) {
+    for (let k = 0; k < 3; k++) {
+      if (p[k] < lo[k]) lo[k] = p[k];
+      if (p[k] > hi[k]) hi[k] = p[k];
+    }
+  }
+  const center = vScale(vAdd(lo, hi), 0.5);
+  return { center, radius: Math.max(vDist(lo, hi) / 2, 1e-3) };
+}
+
+// ---------------------------------------------------------------------------
+// Chart scales.
+// ---------------------------------------------------------------------------
+
+/** Linear map domain [d0, d1] -> range [r0, r1], with .invert. */
+function linearScale(d0, d1, r0, r1) {
+  // A degenerate domain (a joint that never moves) maps to the range middle
+  // instead of dividing by zero.
+  const span = d1 - d0;
+  const f = (x) => (span === 0 ? (r0 + r1) / 2 : r0 + ((x - d0) / span) * (r1 - r0));
+  f.invert = (y) => (r1 === r0 ? d0 : d0 + ((y - r0) / (r1 - r0)) * span);
+  f.domain = [d0, d1];
+  f.range = [r0, r1];
+  return f;
+}
+
+/** A "nice" step (1, 2 or 5 times a power of ten) close to span / count. */
+function niceStep(span, count) {
+  if (!(span > 0) || !(count > 0)) return 1;
+  const raw = span / count;
+  const pow = Math.pow(10, Math.floor(Math.log10(raw)));
+  const m = raw / pow;
+  // Geometric-midpoint thresholds pick the nearest of 1, 2, 5, 10, so the
+  // tick count stays close to `count` instead of always rounding the step up.
+  const nice = m >= Math.sqrt(50) ? 10 : m >= Math.sqrt(10) ? 5 : m >= Math.SQRT2 ? 2 : 1;
+  return nice * pow;
+}
+
+/**
+ * Nice ticks covering [lo, hi]: returns {lo, hi, step, ticks} where lo/hi are
+ * widened to multiples of step, so axes end on a labelled value.
+ */
+function niceTicks(lo, hi, count = 5) {
+  if (!(hi > lo)) {
+    // Flat data: open a small window around the value so the line is visible.
+    const c = Number.isFinite(lo) ? lo : 0;
+    const pad = Math.abs(c) > 1e-9 ? Math.abs(c) * 0.1 : 0.1;
+    lo = c - pad;
+    hi = c + pad;
+  }
+  const step = niceStep(hi - lo, count);
+  // Round to the step's precision so 0.30000000000000004 prints as 0.3 and
+  // the axis ends are exactly the first and last tick.
+  const digits = Math.min(20, Math.max(0, -Math.floor(Math.log10(step)) + 1));
+  const round = (v) => Number(v.toFixed(digits));
+  const kLo = Math.floor(lo / step + 1e-9);
+  const kHi = Math.ceil(hi / step - 1e-9);
+  const ticks = [];
+  for (let k = kLo; k <= kHi; k++) ticks.push(round(k * step));
+  return { lo: ticks[0], hi: ticks[ticks.length - 1], step: round(step), ticks };
+}
+
+// ---------------------------------------------------------------------------
+// Decimation. A 20 s plan at 1 kHz has 20,001 samples per series; drawing all
+// of them every frame would blow the 16 ms budget, and a screen cannot show
+// more than a couple of points per pixel column anyway.
+// ---------------------------------------------------------------------------
+
+/**
+ * Min/max decimation for charts: split indices 0..n-1 into `buckets` equal
+ * runs and keep, per run, the index of its minimum and of its maximum (in
+ * index order), plus the first and last index. Peaks survive, unlike plain
+ * striding. Returns an ascending array of at most 2*buckets + 2 indices.
+ */
+function decimateMinMax(n, buckets, valueAt) {
+  if (n <= 0) return [];
+  buckets = Math.max(1, Math.floor(buckets));
+  if (n <= 2 * buckets + 2) return Array.from({ length: n }, (_, i) => i);
+  const out = [0];
+  for (let b = 0; b < buckets; b++) {
+    const start = Math.floor((b * n) / buckets);
+    const end = Math.floor(((b + 1) * n) / buckets);
+    let iMin = start;
+    let iMax = start;
+    let vMin = valueAt(start);
+    let vMax = vMin;
+    for (let i = start + 1; i < end; i++) {
+      const v = valueAt(i);
+      if (v < vMin) { vMin = v; iMin = i; }
+      if (v > vMax) { vMax = v; iMax = i; }
+    }
+    const a = Math.min(iMin, iMax);
+    const c = Math.max(iMin, iMax);
+    if (a > out[out.length - 1]) out.push(a);
+    if (c > out[out.length - 1]) out.push(c);
+  }
+  if (out[out.length - 1] !== n - 1) out.push(n - 1);
+  return out;
+}
+
+/**
+ * Stride decimation for 3D traces (min/max per column has no meaning for a
+ * curve in space): about maxPoints evenly spaced indices, first and last kept.
+ */
+function strideIndices(n, maxPoints) {
+  if (n <= 0) return [];
+  maxPoints = Math.max(2, Math.floor(maxPoints));
+  if (n <= maxPoints) return Array.from({ length: n }, (_, i) => i);
+  const step = (n - 1) / (maxPoints - 1);
+  const out = [];
+  for (let k = 0; k < maxPoints; k++) out.push(Math.round(k * step));
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Time look-ups.
+// ---------------------------------------------------------------------------
+
+/** Largest index i with times[i] <= t (clamped to the array). */
+function indexAtOrBefore(times, t) {
+  const n = times.length;
+  if (n === 0 || t <= times[0]) return 0;
+  if (t >= times[n - 1]) return n - 1;
+  let lo = 0;
+  let hi = n - 1;
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (times[mid] <= t) lo = mid;
+    else hi = mid;
+  }
+  return lo;
+}
+
+/** Bracketing samples and blend factor for time t: {i0, i1, f}. */
+function sampleBlend(times, t) {
+  const i0 = indexAtOrBefore(times, t);
+  const i1 = Math.min(i0 + 1, times.length - 1);
+  const dt = times[i1] - times[i0];
+  const f = dt > 0 ? clamp((t - times[i0]) / dt, 0, 1) : 0;
+  return { i0, i1, f };
+}
+
+/**
+ * Name of the phase containing t. Phases are half-open [start, end) so a
+ * boundary belongs to the phase that starts there; the last phase also owns
+ * its end, and times outside the plan clamp to the first/last phase.
+ */
+function phaseAt(phases, t) {
+  if (!Array.isArray(phases) || phases.length === 0) return "";
+  for (let i = 0; i < phases.length; i++) {
+    const p = phases[i];
+    if (t >= p.start_s && t < p.end_s) return p.name;
+  }
+  if (t < phases[0].start_s) return phases[0].name;
+  return phases[phases.length - 1].name;
+}
+
+// ---------------------------------------------------------------------------
+// Geometry used for the checks overlay.
+// ---------------------------------------------------------------------------
+
+/**
+ * Closest points between segments [p1, q1] and [p2, q2] (either may be a
+ * point). Returns {a, b, dist}. Standard clamped solution (Ericson, RTCD 5.1.9).
+ */
+function closestSegmentPoints(p1, q1, p2, q2) {
+  const d1 = vSub(q1, p1);
+  const d2 = vSub(q2, p2);
+  const r = vSub(p1, p2);
+  const a = vDot(d1, d1);
+  const e = vDot(d2, d2);
+  const f = vDot(d2, r);
+  const EPS = 1e-15;
+  let s;
+  let t;
+  if (a <= EPS && e <= EPS) {
+    s = 0; t = 0;
+  } else if (a <= EPS) {
+    s = 0; t = clamp(f / e, 0, 1);
+  } else {
+    const c = vDot(d1, r);
+    if (e <= EPS) {
+      t = 0; s = clamp(-c / a, 0, 1);
+    } else {
+      const b = vDot(d1, d2);
+      const denom = a * e - b * b;
+      s = denom > EPS ? clamp((b * f - c * e) / denom, 0, 1) : 0;
+      t = (b * s + f) / e;
+      if (t < 0) { t = 0; s = clamp(-c / a, 0, 1); }
+      else if (t > 1) { t = 1; s = clamp((b - c) / a, 0, 1); }
+    }
+  }
+  const ca = vAdd(p1, vScale(d1, s));
+  const cb = vAdd(p2, vScale(d2, t));
+  return { a: ca, b: cb, dist: vDist(ca, cb) };
+}
+
+/**
+ * Parse a checks part name such as "index.link3", "thumb.tip", "palm",
+ * "object". Returns {kind: "link"|"tip"|"palm"|"object"|"unknown", finger, link}.
+ * Unknown names are kept (listed, not drawn) so new Rust-side names never
+ * break the page.
+ */
+function parsePartName(name, fingerNames) {
+  const s = String(name || "").trim();
+  const lower = s.toLowerCase();
+  if (lower === "palm") return { kind: "palm" };
+  if (lower === "object" || lower === "ball" || lower === "obj") return { kind: "object" };
+  const dot = s.indexOf(".");
+  if (dot > 0) {
+    const finger = fingerNames.indexOf(s.slice(0, dot));
+    const rest = s.slice(dot + 1).toLowerCase();
+    if (finger >= 0) {
+      const m = /^link\s*([234])$/.exec(rest);
+      if (m) return { kind: "link", finger, link: Number(m[1]) };
+      if (rest === "tip" || rest === "fingertip") return { kind: "tip", finger };
+    }
+  }
+  return { kind: "unknown" };
+}
+
+/** Palm box corners and faces (axis-aligned in the palm frame). */
+function boxGeometry(palm) {
+  const c = palm.center_m || [0, 0, 0];
+  const h = palm.half_extents_m;
+  const corners = [];
+  for (let i = 0; i < 8; i++) {
+    corners.push([
+      c[0] + (i & 1 ? h[0] : -h[0]),
+      c[1] + (i & 2 ? h[1] : -h[1]),
+      c[2] + (i & 4 ? h[2] : -h[2]),
+    ]);
+  }
+  // Faces as corner indices in cyclic order, with outward normals.
+  const faces = [
+    { idx: [0, 2, 6, 4], n: [-1, 0, 0] },
+    { idx: [1, 5, 7, 3], n: [1, 0, 0] },
+    { idx: [0, 4, 5, 1], n: [0, -1, 0] },
+    { idx: [2, 3, 7, 6], n: [0, 1, 0] },
+    { idx: [0, 1, 3, 2], n: [0, 0, -1] },
+    { idx: [4, 6, 7, 5], n: [0, 0, 1] },
+  ];
+  const edges = [
+    [0, 1], [2, 3], [4, 5], [6, 7],
+    [0, 2], [1, 3], [4, 6], [5, 7],
+    [0, 4], [1, 5], [2, 6], [3, 7],
+  ];
+  return { corners, faces, edges };
+}
+
+// ---------------------------------------------------------------------------
+// Plan validation and precomputation.
+// ---------------------------------------------------------------------------
+
+function isNum(x) { return typeof x === "number" && Number.isFinite(x); }
+function isVec(x, n) { return Array.isArray(x) && x.length === n && x.every(isNum); }
+function isMat4(m) { return Array.isArray(m) && m.length >= 3 && m.slice(0, 3).every((r) => isVec(r, 4)); }
+
+/**
+ * Check the parts of a plan the viewer needs. Returns {errors, warnings}.
+ * Optional parts (palm, object, contacts, phases, checks) only warn, so a
+ * partial plan still shows what it has.
+ */
+function validatePlan(plan) {
+  const errors = [];
+  const warnings = [];
+  if (plan === null || typeof plan !== "object" || Array.isArray(plan)) {
+    return { errors: ["the plan is not a JSON object"], warnings };
+  }
+  if (typeof plan.format !== "string" || !plan.format.startsWith("handplan.plan/")) {
+    errors.push(`unknown format ${JSON.stringify(plan.format)} (expected "handplan.plan/1")`);
+  } else if (plan.format !== "handplan.plan/1") {
+    warnings.push(`format ${plan.format} is newer than this viewer (handplan.plan/1)`);
+  }
+  const fingers = plan.hand && plan.hand.fingers;
+  if (!Array.isArray(fingers) || fingers.length === 0) {
+    errors.push("hand.fingers is missing or empty");
+  } else {
+    fingers.forEach((f, i) => {
+      const who = `hand.fingers[${i}]`;
+      if (!f || typeof f !== "object") { errors.push(`${who} is not an object`); return; }
+      if (!isVec(f.link_lengths_m, 3)) errors.push(`${who}.link_lengths_m must be 3 numbers`);
+      if (!isMat4(f.palm_from_base)) errors.push(`${who}.palm_from_base must be a 4x4 matrix`);
+    });
+  }
+  const nf = Array.isArray(fingers) ? fingers.length : 0;
+  if (!Array.isArray(plan.samples) || plan.samples.length === 0) {
+    errors.push("samples is missing or empty");
+  } else if (nf > 0) {
+    for (let i = 0; i < plan.samples.length; i++) {
+      const s = plan.samples[i];
+      const bad = (msg) => errors.push(`samples[${i}]: ${msg}`);
+      if (!s || !isNum(s.t)) { bad("t must be a number"); break; }
+      if (i > 0 && s.t < plan.samples[i - 1].t) { bad("times must not decrease"); break; }
+      if (!Array.isArray(s.fingers) || s.fingers.length !== nf) { bad(`needs ${nf} fingers`); break; }
+      if (!s.fingers.every((f) => f && isVec(f.joints_rad, 4))) { bad("joints_rad must be 4 numbers"); break; }
+    }
+  }
+  const palm = plan.hand && plan.hand.palm;
+  if (palm && !isVec(palm.half_extents_m, 3)) warnings.push("palm has no half_extents_m; not drawn");
+  if (!Array.isArray(plan.phases) || plan.phases.length === 0) warnings.push("plan has no phases");
+  return { errors, warnings };
+}
+
+/**
+ * Turn a validated plan into flat typed arrays the viewer reads every frame,
+ * so a frame never walks the JSON object graph. Also collects the decimated
+ * traces and the scene bounds once.
+ */
+function buildModel(plan, opts = {}) {
+  const maxTrace = opts.maxTracePoints || 2000;
+  const fingers = plan.hand.fingers.map((f, i) => ({
+    name: typeof f.name === "string" ? f.name : `finger${i}`,
+    link_lengths_m: f.link_lengths_m,
+    palm_from_base: f.palm_from_base,
+    tip_radius_m: isNum(f.tip_radius_m) ? f.tip_radius_m : 0.01,
+    link_radii_m: isVec(f.link_radii_m, 3) ? f.link_radii_m : [0.008, 0.008, 0.008],
+    joint_ranges_rad: Array.isArray(f.joint_ranges_rad) ? f.joint_ranges_rad : null,
+  }));
+  const nf = fingers.length;
+  const n = plan.samples.length;
+  const times = new Float64Array(n);
+  const joints = fingers.map(() => new Float64Array(n * 4));
+  const tips = fingers.map(() => new Float64Array(n * 3));
+  const objPos = new Float64Array(n * 3);
+  const objRot = new Float64Array(n * 9);
+  const obj = plan.object && typeof plan.object === "object" ? plan.object : null;
+  const objCenter0 = obj && isVec(obj.center_m, 3) ? obj.center_m : [0, 0, 0];
+  for (let i = 0; i < n; i++) {
+    const s = plan.samples[i];
+    times[i] = s.t;
+    for (let k = 0; k < nf; k++) {
+      const sf = s.fingers[k];
+      const q = sf.joints_rad;
+      joints[k].set(q, i * 4);
+      // tip_m is optional per sample: fall back to our own FK so traces exist.
+      const tip = isVec(sf.tip_m, 3) ? sf.tip_m : fingerPoints(fingers[k], q)[3];
+      tips[k].set(tip, i * 3);
+    }
+    const m = s.object_pose;
+    if (isMat4(m)) {
+      objPos[i * 3] = m[0][3]; objPos[i * 3 + 1] = m[1][3]; objPos[i * 3 + 2] = m[2][3];
+      for (let r = 0; r < 3; r++) for (let c = 0; c < 3; c++) objRot[i * 9 + r * 3 + c] = m[r][c];
+    } else {
+      objPos.set(objCenter0, i * 3);
+      objRot[i * 9] = objRot[i * 9 + 4] = objRot[i * 9 + 8] = 1;
+    }
+  }
+  const traceIdx = strideIndices(n, maxTrace);
+  const traces = tips.map((tp) => traceIdx.map((i) => [tp[i * 3], tp[i * 3 + 1], tp[i * 3 + 2]]));
+  const traceTimes = traceIdx.map((i) => times[i]);
+
+  const phases = Array.isArray(plan.phases)
+    ? plan.phases.filter((p) => p && isNum(p.start_s) && isNum(p.end_s))
+        .map((p) => ({ name: String(p.name), start_s: p.start_s, end_s: p.end_s }))
+    : [];
+  const pointList = (arr) => (Array.isArray(arr) ? arr.filter((p) => isVec(p, 3)) : []);
+  const palm = plan.hand.palm && isVec(plan.hand.palm.half_extents_m, 3) ? plan.hand.palm : null;
+  const objectRadius = obj && isNum(obj.radius_m) ? obj.radius_m : 0;
+
+  // Scene bounds for the default camera: palm, bases, traces, object path.
+  const pts = [];
+  if (palm) pts.push(...boxGeometry(palm).corners);
+  fingers.forEach((f, k) => {
+    pts.push(mat4ApplyPoint(f.palm_from_base, [0, 0, 0]));
+    for (const p of traces[k]) pts.push(p);
+    pts.push(...fingerPoints(f, [0, Math.PI / 2, 0, 0]));
+  });
+  for (const i of strideIndices(n, 200)) {
+    const c = [objPos[i * 3], objPos[i * 3 + 1], objPos[i * 3 + 2]];
+    for (let k = 0; k < 3; k++) {
+      const d = [0, 0, 0];
+      d[k] = objectRadius;
+      pts.push(vAdd(c, d), vSub(c, d));
+    }
+  }
+  const bounds = boundingSphere(pts);
+
+  const checks = plan.checks && typeof plan.checks === "object" ? plan.checks : null;
+  const names = fingers.map((f) => f.name);
+  const events = [];
+  if (checks) {
+    const add = (list, kind) => {
+      if (!Array.isArray(list)) return;
+      for (const e of list) {
+        if (!e || typeof e !== "object") continue;
+        events.push({
+          kind,
+          a: String(e.a), b: String(e.b),
+          partA: parsePartName(e.a, names), partB: parsePartName(e.b, names),
+          t: isNum(e.t) ? e.t : null,
+          value: kind === "pair" ? e.min_distance_m : e.depth_m,
+          phase: typeof e.phase === "string" ? e.phase : "",
+        });
+      }
+    };
+    add(checks.pairs, "pair");
+    add(checks.interference, "interference");
+  }
+
+  return {
+    fingers, n, times, joints, tips, objPos, objRot, traces, traceTimes, phases,
+    palm, objectRadius, bounds, checks, events,
+    contacts: pointList(plan.contacts_m),
+    pregrasp: pointList(plan.pregrasp_m),
+    t0: times[0], t1: times[n - 1],
+    rateHz: isNum(plan.rate_hz) ? plan.rate_hz : null,
+    title: [plan.hand.name, plan.grasp && plan.grasp.type && plan.grasp.type.name]
+      .filter((x) => typeof x === "string" && x).join(" \u00b7 "),
+  };
+}
+
+/** Interpolated state at time t: joints per finger, object centre and rotation. */
+function stateAt(model, t) {
+  const { i0, i1, f } = sampleBlend(model.times, t);
+  const joints = model.joints.map((q) => {
+    const out = [0, 0, 0, 0];
+    for (let j = 0; j < 4; j++) out[j] = q[i0 * 4 + j] + (q[i1 * 4 + j] - q[i0 * 4 + j]) * f;
+    return out;
+  });
+  const p = model.objPos;
+  const objCenter = vLerp([p[i0 * 3], p[i0 * 3 + 1], p[i0 * 3 + 2]], [p[i1 * 3], p[i1 * 3 + 1], p[i1 * 3 + 2]], f);
+  // Rotation is only used for a surface marker: the nearest sample is enough.
+  const ir = f < 0.5 ? i0 : i1;
+  const objRot = Array.from(model.objRot.subarray(ir * 9, ir * 9 + 9));
+  return { t, i: f < 0.5 ? i0 : i1, joints, objCenter, objRot };
+}
+
+/** Window around a check's time in which it is shown as "active". */
+function checkWindow(model) {
+  const dur = model.t1 - model.t0;
+  // Two sample intervals at least, so a coarse plan still lights the check up
+  // on the frames around it.
+  const dt = dur / Math.max(1, model.n - 1);
+  return Math.max(0.015 * dur, 2 * dt);
+}
+
+/** Events (closest pairs, interference) active at time t. */
+function activeEvents(model, t) {
+  const w = checkWindow(model);
+  return model.events.filter((e) => e.t !== null && Math.abs(t - e.t) <= w);
+}
+
+// ---------------------------------------------------------------------------
+// Formatting.
+// ---------------------------------------------------------------------------
+
+function fmtTime(t) { return `${t.toFixed(3)} s`; }
+function fmtMm(m) { return isNum(m) ? `${(m * 1000).toFixed(1)} mm` : "?"; }
+
+// ===========================================================================
+// DOM viewer.
+// ===========================================================================
+
+const FINGER_COLORS = ["#d9822b", "#2a9d8f", "#5b6fd6", "#c2417f", "#7a9a2e", "#8d6e63"];
+const JOINT_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"];
+const HILITE = { pair: "#f4b400", interference: "#e53935" };
+
+/** Mix a #rrggbb colour towards white (f > 0) or black (f < 0). */
+function shade(hex, f) {
+  const n = parseInt(hex.slice(1), 16);
+  const ch = [(n >> 16) & 255, (n >> 8) & 255, n & 255].map((c) =>
+    Math.round(f >= 0 ? c + (255 - c) * f : c * (1 + f)));
+  return `rgb(${ch[0]},${ch[1]},${ch[2]})`;
+}
+
+function startViewer() {
+  const $ = (id) => document.getElementById(id);
+  const messageEl = $("message");
+
+  function fail(text) {
+    // A broken plan is a user-facing condition, not a page bug: show it in the
+    // page and keep the console clean.
+    messageEl.textContent = text;
+    messageEl.hidden = false;
+    document.body.classList.add("has-error");
+    window.handplanViewer = { ready: false, error: text, seek() {}, frameTimeMs: () => 0, phaseAt: () => "" };
+  }
+
+  // --- Load the plan ------------------------------------------------------
+  const dataEl = $("plan-data");
+  const raw = dataEl ? dataEl.textContent.trim() : "";
+  // An unreplaced placeholder is a comment-looking string; check its shape
+  // without spelling it out (see the note at the top of this file).
+  if (raw === "" || (raw.startsWith("/*") && raw.endsWith("*/"))) {
+    fail("This page contains no plan data. Generate it with the handplan tool, which embeds the plan JSON.");
+    return;
+  }
+  let plan;
+  try {
+    plan = JSON.parse(raw);
+  } catch (err) {
+    fail(`The embedded plan JSON is malformed: ${err.message}`);
+    return;
+  }
+  const { errors, warnings } = validatePlan(plan);
+  if (errors.length > 0) {
+    fail(`The embedded plan cannot be shown:\n  \u2022 ${errors.slice(0, 8).join("\n  \u2022 ")}`);
+    return;
+  }
+  let model;
+  try {
+    model = buildModel(plan);
+  } catch (err) {
+    fail(`The embedded plan cannot be shown: ${err.message}`);
+    return;
+  }
+  plan = null; // the typed arrays hold everything; let the big JSON graph go
+
+  // --- DOM handles ----------------------------------------------------------
+  const sceneCanvas = $("scene");
+  const chartCanvas = $("chart");
+  const sceneCtx = sceneCanvas.getContext("2d");
+  const chartCtx = chartCanvas.getContext("2d");
+  const slider = $("time-slider");
+  const playBtn = $("play");
+  const speedSel = $("speed");
+  const timeLabel = $("time-label");
+  const phaseLabel = $("phase-label");
+
+  $("plan-title").textContent = model.title || "plan";
+  $("plan-info").textContent =
+    `${model.fingers.length} fingers \u00b7 ${model.n} samples` +
+    (model.rateHz ? ` @ ${model.rateHz} Hz` : "") +
+    ` \u00b7 ${(model.t1 - model.t0).toFixed(2)} s`;
+  if (warnings.length) {
+    const w = $("warnings");
+    w.textContent = warnings.join("; ");
+    w.hidden = false;
+  }
+
+  slider.min = String(model.t0);
+  slider.max = String(model.t1);
+  slider.step = "any";
+
+  // --- State ----------------------------------------------------------------
+  let cam = null; // set by resize()
+  let view = "default";
+  let time = model.t0;
+  let playing = false;
+  let lastTick = 0;
+  let lastFrameMs = 0;
+  let redrawPending = false;
+  let chartLayer = null; // offscreen canvas with the static chart
+  let chartGeom = null;
+
+  // --- Legend & checks panel -------------------------------------------------
+  const legend = $("legend");
+  model.fingers.forEach((f, k) => {
+    const item = document.createElement("span");
+    item.className = "legend-item";
+    const sw = document.createElement("i");
+    sw.style.background = FINGER_COLORS[k % FINGER_COLORS.length];
+    item.append(sw, document.createTextNode(f.name));
+    legend.append(item);
+  });
+  const jointLegend = $("joint-legend");
+  JOINT_COLORS.forEach((c, j) => {
+    const item = document.createElement("span");
+    item.className = "legend-item";
+    const sw = document.createElement("i");
+    sw.style.background = c;
+    item.append(sw, document.createTextNode(`t${j + 1}`));
+    jointLegend.append(item);
+  });
+
+  const eventEls = [];
+  buildChecksPanel();
+
+  function buildChecksPanel() {
+    const panel = $("checks");
+    const c = model.checks;
+    panel.textContent = "";
+    const h = document.createElement("h2");
+    h.textContent = "Checks";
+    panel.append(h);
+    if (!c) {
+      const p = document.createElement("p");
+      p.className = "muted";
+      p.textContent = "This plan has no checks.";
+      panel.append(p);
+      return;
+    }
+    const summary = document.createElement("p");
+    const parts = [];
+    if (typeof c.clean === "boolean") parts.push(c.clean ? "clean" : "NOT clean");
+    if (isNum(c.min_clearance_m)) parts.push(`min clearance ${fmtMm(c.min_clearance_m)}`);
+    summary.textContent = parts.join(" \u00b7 ") || "checks present";
+    summary.className = c.clean === false ? "bad" : c.clean === true ? "good" : "";
+    panel.append(summary);
+
+    const list = document.createElement("ul");
+    list.className = "events";
+    model.events.forEach((e) => {
+      const li = document.createElement("li");
+      li.className = `event ${e.kind}`;
+      const btn = document.createElement("button");
+      btn.type = "button";
+      const what = e.kind === "pair" ? `closest ${fmtMm(e.value)}` : `interference ${fmtMm(e.value)} deep`;
+      btn.textContent = `${e.a} \u2194 ${e.b}: ${what}` +
+        (e.t !== null ? ` @ ${fmtTime(e.t)}` : "") + (e.phase ? ` (${e.phase})` : "");
+      btn.title = e.t !== null ? "Go to this time" : "";
+      btn.disabled = e.t === null;
+      btn.addEventListener("click", () => { setPlaying(false); seek(e.t); });
+      li.append(btn);
+      list.append(li);
+      eventEls.push(li);
+    });
+    if (model.events.length) panel.append(list);
+    if (Array.isArray(c.interference) && c.interference.length === 0) {
+      const p = document.createElement("p");
+      p.className = "good";
+      p.textContent = "no interference";
+      panel.append(p);
+    }
+    if (c.physics && typeof c.physics === "object") {
+      const p = document.createElement("p");
+      p.id = "physics-verdict";
+      const held = c.physics.held;
+      p.className = held === true ? "good" : held === false ? "bad" : "";
+      const verdict = typeof c.physics.verdict === "string" ? c.physics.verdict
+        : held === true ? "held" : held === false ? "not held" : "no verdict";
+      p.textContent = `physics: ${verdict}`;
+      panel.append(p);
+    }
+  }
+
+  // --- Sizing -----------------------------------------------------------------
+  function sizeCanvas(canvas, ctx) {
+    const rect = canvas.getBoundingClientRect();
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.max(1, Math.round(rect.width));
+    const h = Math.max(1, Math.round(rect.height));
+    if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
+      canvas.width = Math.round(w * dpr);
+      canvas.height = Math.round(h * dpr);
+    }
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    return { w, h };
+  }
+
+  function resize() {
+    const s = sizeCanvas(sceneCanvas, sceneCtx);
+    if (!cam) cam = fitCamera(model.bounds.center, model.bounds.radius, s.w, s.h, view);
+    else cam = { ...cam, width: s.w, height: s.h };
+    const c = sizeCanvas(chartCanvas, chartCtx);
+    buildChartLayer(c.w, c.h);
+    drawNow();
+  }
+
+  // --- Scene drawing ------------------------------------------------------------
+  function drawScene(state) {
+    const ctx = sceneCtx;
+    const W = cam.width;
+    const H = cam.height;
+    ctx.clearRect(0, 0, W, H);
+    ctx.fillStyle = "#f7f8fa";
+    ctx.fillRect(0, 0, W, H);
+    const P = makeProjector(cam);
+    const basis = cameraBasis(cam);
+    const s = cam.scale;
+    const active = activeEvents(model, state.t);
+    const hiliteOf = new Map(); // "finger:link" / "finger:tip" / "palm" / "object" -> colour
+    const keyOf = (part) =>
+      part.kind === "link" ? `${part.finger}:${part.link}` :
+      part.kind === "tip" ? `${part.finger}:tip` : part.kind;
+    for (const e of active) {
+      const col = HILITE[e.kind];
+      for (const part of [e.partA, e.partB]) {
+        const k = keyOf(part);
+        // Interference wins over a closest-pair highlight on the same part.
+        if (!hiliteOf.has(k) || e.kind === "interference") hiliteOf.set(k, col);
+      }
+    }
+
+    // Geometry at this instant (palm frame).
+    const fingerPts = model.fingers.map((f, k) => fingerPoints(f, state.joints[k]));
+
+    // Collect depth-sorted primitives: capsules, fingertip spheres, the ball.
+    const items = [];
+    model.fingers.forEach((f, k) => {
+      const pts = fingerPts[k];
+      const color = FINGER_COLORS[k % FINGER_COLORS.length];
+      for (let l = 0; l < 3; l++) {
+        const a = P(pts[l]);
+        const b = P(pts[l + 1]);
+        items.push({
+          kind: "capsule", a, b, r: f.link_radii_m[l] * s, depth: (a[2] + b[2]) / 2,
+          color, hilite: hiliteOf.get(`${k}:${l + 2}`),
+        });
+      }
+      const c = P(pts[3]);
+      items.push({
+        kind: "sphere", c, r: f.tip_radius_m * s, depth: c[2], color,
+        hilite: hiliteOf.get(`${k}:tip`) || hiliteOf.get(`${k}:4`),
+      });
+    });
+    if (model.objectRadius > 0) {
+      const c = P(state.objCenter);
+      items.push({
+        kind: "ball", c, r: model.objectRadius * s, depth: c[2], color: "#9fb7cc",
+        hilite: hiliteOf.get("object"), rot: state.objRot, center: state.objCenter,
+      });
+    }
+    items.sort((x, y) => x.depth - y.depth);
+
+    // Painter's order with one exception: the palm is a large flat box under
+    // the fingers, and sorting it by its centre would paint it over fingers on
+    // the far side. Everything else sits on the +z side of the palm, so the
+    // palm is behind all of it exactly when the viewer looks from +z.
+    const palmFirst = basis.eye[2] >= 0;
+    if (model.palm && palmFirst) drawPalm(ctx, P, basis, hiliteOf.get("palm"));
+    for (const it of items) {
+      if (it.kind === "capsule") drawCapsule(ctx, it);
+      else if (it.kind === "sphere") drawSphere(ctx, it.c, it.r, it.color, it.hilite, 1);
+      else drawBall(ctx, it, P, basis);
+    }
+    if (model.palm && !palmFirst) drawPalm(ctx, P, basis, hiliteOf.get("palm"));
+
+    // Overlays drawn last so they stay readable: traces, targets, axes.
+    drawTraces(ctx, P, state.t);
+    drawTargets(ctx, P);
+    drawAxes(ctx, P);
+    drawCheckOverlay(ctx, P, active, fingerPts, state);
+  }
+
+  function drawPalm(ctx, P, basis, hilite) {
+    const g = boxGeometry(model.palm);
+    const sc = g.corners.map(P);
+    const light = [0.3, -0.5, 0.8];
+    const ll = vLen(light);
+    for (const face of g.faces) {
+      // Back faces of a convex box are fully hidden: skip them.
+      if (vDot(face.n, basis.eye) <= 1e-9) continue;
+      const lum = 0.62 + 0.33 * Math.max(0, vDot(face.n, light) / ll);
+      const v = Math.round(lum * 225);
+      ctx.beginPath();
+      face.idx.forEach((ci, j) => (j ? ctx.lineTo(sc[ci][0], sc[ci][1]) : ctx.moveTo(sc[ci][0], sc[ci][1])));
+      ctx.closePath();
+      ctx.fillStyle = `rgb(${v},${v},${Math.min(255, v + 8)})`;
+      ctx.fill();
+    }
+    ctx.lineWidth = hilite ? 2.5 : 1.2;
+    ctx.strokeStyle = hilite || "#5c6470";
+    ctx.beginPath();
+    for (const [i, j] of g.edges) {
+      ctx.moveTo(sc[i][0], sc[i][1]);
+      ctx.lineTo(sc[j][0], sc[j][1]);
+    }
+    ctx.globalAlpha = 0.85;
+    ctx.stroke();
+    ctx.globalAlpha = 1;
+  }
+
+  function drawCapsule(ctx, it) {
+    // An orthographic capsule projects to a thick segment with round caps.
+    const w = Math.max(1, 2 * it.r);
+    ctx.lineCap = "round";
+    ctx.beginPath();
+    ctx.moveTo(it.a[0], it.a[1]);
+    ctx.lineTo(it.b[0], it.b[1]);
+    ctx.strokeStyle = it.hilite || shade(it.color, -0.45);
+    ctx.lineWidth = w + (it.hilite ? 5 : 2);
+    ctx.stroke();
+    ctx.strokeStyle = shade(it.color, 0.15);
+    ctx.lineWidth = w;
+    ctx.stroke();
+    // A thin light stripe offset up-left fakes a cylinder highlight.
+    const off = 0.3 * it.r;
+    ctx.beginPath();
+    ctx.moveTo(it.a[0] - off, it.a[1] - off);
+    ctx.lineTo(it.b[0] - off, it.b[1] - off);
+    ctx.strokeStyle = "rgba(255,255,255,0.35)";
+    ctx.lineWidth = Math.max(1, 0.5 * it.r);
+    ctx.stroke();
+  }
+
+  function drawSphere(ctx, c, r, color, hilite, alpha) {
+    r = Math.max(r, 1);
+    const g = ctx.createRadialGradient(c[0] - 0.35 * r, c[1] - 0.35 * r, 0.1 * r, c[0], c[1], r);
+    g.addColorStop(0, shade(color, 0.6));
+    g.addColorStop(0.7, color);
+    g.addColorStop(1, shade(color, -0.35));
+    ctx.globalAlpha = alpha;
+    ctx.beginPath();
+    ctx.arc(c[0], c[1], r, 0, 2 * Math.PI);
+    ctx.fillStyle = g;
+    ctx.fill();
+    ctx.globalAlpha = 1;
+    ctx.lineWidth = hilite ? 4 : 1;
+    ctx.strokeStyle = hilite || shade(color, -0.5);
+    ctx.stroke();
+  }
+
+  function drawBall(ctx, it, P, basis) {
+    // Slightly translucent so contacts and fingers behind it stay readable.
+    drawSphere(ctx, it.c, it.r, it.color, it.hilite, 0.82);
+    // Mark the object's x axis on its surface so rotations are visible.
+    const R = it.rot;
+    const ax = [R[0], R[3], R[6]];
+    const m = P(vAdd(it.center, vScale(ax, model.objectRadius)));
+    const front = vDot(ax, basis.eye) >= 0;
+    ctx.beginPath();
+    ctx.arc(m[0], m[1], Math.max(2, it.r * 0.08), 0, 2 * Math.PI);
+    ctx.fillStyle = front ? "#34495e" : "rgba(52,73,94,0.3)";
+    ctx.fill();
+  }
+
+  function drawTraces(ctx, P, t) {
+    // The part already travelled is drawn stronger than the part to come.
+    const split = indexAtOrBefore(model.traceTimes, t);
+    ctx.lineJoin = "round";
+    ctx.lineCap = "round";
+    model.traces.forEach((tr, k) => {
+      if (tr.length < 2) return;
+      const color = FINGER_COLORS[k % FINGER_COLORS.length];
+      const pts = tr.map(P);
+      ctx.strokeStyle = color;
+      ctx.globalAlpha = 0.35;
+      ctx.lineWidth = 1.2;
+      ctx.beginPath();
+      ctx.moveTo(pts[0][0], pts[0][1]);
+      for (let i = 1; i < pts.length; i++) ctx.lineTo(pts[i][0], pts[i][1]);
+      ctx.stroke();
+      ctx.globalAlpha = 0.9;
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ctx.moveTo(pts[0][0], pts[0][1]);
+      for (let i = 1; i <= split; i++) ctx.lineTo(pts[i][0], pts[i][1]);
+      ctx.stroke();
+    });
+    ctx.globalAlpha = 1;
+  }
+
+  function drawTargets(ctx, P) {
+    // Contacts: filled diamonds; pre-grasp targets: hollow circles.
+    model.contacts.forEach((p, k) => {
+      const c = P(p);
+      const r = 5;
+      ctx.beginPath();
+      ctx.moveTo(c[0], c[1] - r); ctx.lineTo(c[0] + r, c[1]);
+      ctx.lineTo(c[0], c[1] + r); ctx.lineTo(c[0] - r, c[1]);
+      ctx.closePath();
+      ctx.fillStyle = FINGER_COLORS[k % FINGER_COLORS.length];
+      ctx.fill();
+      ctx.lineWidth = 1.5;
+      ctx.strokeStyle = "#fff";
+      ctx.stroke();
+    });
+    model.pregrasp.forEach((p, k) => {
+      const c = P(p);
+      ctx.beginPath();
+      ctx.arc(c[0], c[1], 4, 0, 2 * Math.PI);
+      ctx.lineWidth = 2;
+      ctx.strokeStyle = FINGER_COLORS[k % FINGER_COLORS.length];
+      ctx.stroke();
+    });
+  }
+
+  function drawAxes(ctx, P) {
+    const L = model.palm ? 0.6 * Math.max(...model.palm.half_extents_m) : 0.04;
+    const o = P([0, 0, 0]);
+    const axes = [
+      [[L, 0, 0], "#d62728", "x"],
+      [[0, L, 0], "#2ca02c", "y"],
+      [[0, 0, L], "#1f5fd6", "z"],
+    ];
+    ctx.lineWidth = 2.5;
+    ctx.lineCap = "round";
+    ctx.font = "bold 12px system-ui, sans-serif";
+    for (const [v, color, label] of axes) {
+      const e = P(v);
+      ctx.strokeStyle = color;
+      ctx.beginPath();
+      ctx.moveTo(o[0], o[1]);
+      ctx.lineTo(e[0], e[1]);
+      ctx.stroke();
+      ctx.fillStyle = color;
+      ctx.fillText(label, e[0] + 3, e[1] - 3);
+    }
+  }
+
+  /** Axis segment (and radius) of a named part at this instant, if drawable. */
+  function partSegment(part, fingerPts, state) {
+    if (part.kind === "link") {
+      const pts = fingerPts[part.finger];
+      return { p: pts[part.link - 2], q: pts[part.link - 1], r: model.fingers[part.finger].link_radii_m[part.link - 2] };
+    }
+    if (part.kind === "tip") {
+      const c = fingerPts[part.finger][3];
+      return { p: c, q: c, r: model.fingers[part.finger].tip_radius_m };
+    }
+    if (part.kind === "object" && model.objectRadius > 0) {
+      return { p: state.objCenter, q: state.objCenter, r: model.objectRadius };
+    }
+    return null;
+  }
+
+  function drawCheckOverlay(ctx, P, active, fingerPts, state) {
+    ctx.font = "12px system-ui, sans-serif";
+    for (const e of active) {
+      const A = partSegment(e.partA, fingerPts, state);
+      const B = partSegment(e.partB, fingerPts, state);
+      if (!A || !B) continue;
+      // Connect the surfaces, not the axes: move each closest axis point by
+      // its radius towards the other part.
+      const cp = closestSegmentPoints(A.p, A.q, B.p, B.q);
+      const d = vSub(cp.b, cp.a);
+      const len = vLen(d) || 1;
+      const pa = P(vAdd(cp.a, vScale(d, A.r / len)));
+      const pb = P(vSub(cp.b, vScale(d, B.r / len)));
+      ctx.strokeStyle = HILITE[e.kind];
+      ctx.lineWidth = 2;
+      ctx.setLineDash([4, 3]);
+      ctx.beginPath();
+      ctx.moveTo(pa[0], pa[1]);
+      ctx.lineTo(pb[0], pb[1]);
+      ctx.stroke();
+      ctx.setLineDash([]);
+      const label = e.kind === "pair" ? fmtMm(e.value) : `${fmtMm(e.value)} deep`;
+      const mx = (pa[0] + pb[0]) / 2 + 6;
+      const my = (pa[1] + pb[1]) / 2 - 6;
+      ctx.lineWidth = 3;
+      ctx.strokeStyle = "rgba(255,255,255,0.9)";
+      ctx.strokeText(label, mx, my);
+      ctx.fillStyle = e.kind === "pair" ? "#8a6500" : "#b71c1c";
+      ctx.fillText(label, mx, my);
+    }
+  }
+
+  // --- Chart -------------------------------------------------------------------
+  function buildChartLayer(W, H) {
+    const dpr = window.devicePixelRatio || 1;
+    const layer = document.createElement("canvas");
+    layer.width = Math.round(W * dpr);
+    layer.height = Math.round(H * dpr);
+    const ctx = layer.getContext("2d");
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    const m = { left: 52, right: 12, top: 20, bottom: 22 };
+    const plot = { x0: m.left, x1: Math.max(m.left + 10, W - m.right), y0: m.top, y1: Math.max(m.top + 10, H - m.bottom) };
+    const x = linearScale(model.t0, model.t1 > model.t0 ? model.t1 : model.t0 + 1, plot.x0, plot.x1);
+    const nf = model.fingers.length;
+    const rowH = (plot.y1 - plot.y0) / nf;
+    // Rows are separated enough that the top and bottom tick labels of
+    // neighbouring rows (11 px text) never overlap.
+    const gap = 14;
+
+    ctx.fillStyle = "#ffffff";
+    ctx.fillRect(0, 0, W, H);
+    ctx.font = "11px system-ui, sans-serif";
+    ctx.textBaseline = "middle";
+
+    const buckets = Math.max(50, Math.round(plot.x1 - plot.x0));
+    model.fingers.forEach((f, k) => {
+      const top = plot.y0 + k * rowH + (k ? gap / 2 : 0);
+      const bot = plot.y0 + (k + 1) * rowH - (k < nf - 1 ? gap / 2 : 0);
+      const q = model.joints[k];
+      let lo = Infinity;
+      let hi = -Infinity;
+      for (let i = 0; i < q.length; i++) {
+        if (q[i] < lo) lo = q[i];
+        if (q[i] > hi) hi = q[i];
+      }
+      const nt = niceTicks(lo, hi, Math.max(2, Math.min(4, Math.floor((bot - top) / 18))));
+      const y = linearScale(nt.lo, nt.hi, bot, top);
+      ctx.fillStyle = k % 2 ? "#f6f7f9" : "#fbfcfd";
+      ctx.fillRect(plot.x0, top, plot.x1 - plot.x0, bot - top);
+      ctx.strokeStyle = "#e3e6ea";
+      ctx.lineWidth = 1;
+      ctx.fillStyle = "#666";
+      ctx.textAlign = "right";
+      for (const tv of nt.ticks) {
+        const yy = Math.round(y(tv)) + 0.5;
+        ctx.beginPath();
+        ctx.moveTo(plot.x0, yy);
+        ctx.lineTo(plot.x1, yy);
+        ctx.stroke();
+        ctx.fillText(String(tv), plot.x0 - 4, yy);
+      }
+      // Joint curves, min/max decimated to about two points per pixel column.
+      for (let j = 0; j < 4; j++) {
+        const idx = decimateMinMax(model.n, buckets, (i) => q[i * 4 + j]);
+        ctx.strokeStyle = JOINT_COLORS[j];
+        ctx.lineWidth = 1.4;
+        ctx.beginPath();
+        idx.forEach((i, n) => {
+          const px = x(model.times[i]);
+          const py = y(q[i * 4 + j]);
+          if (n) ctx.lineTo(px, py); else ctx.moveTo(px, py);
+        });
+        ctx.stroke();
+      }
+      ctx.textAlign = "left";
+      ctx.fillStyle = FINGER_COLORS[k % FINGER_COLORS.length];
+      ctx.font = "bold 11px system-ui, sans-serif";
+      ctx.fillText(f.name, plot.x0 + 4, top + 8);
+      ctx.font = "11px system-ui, sans-serif";
+    });
+
+    // Phase boundaries with names centred in each span.
+    ctx.strokeStyle = "#8a8f98";
+    ctx.setLineDash([3, 3]);
+    ctx.fillStyle = "#444";
+    ctx.textAlign = "center";
+    const bounds = new Set();
+    for (const p of model.phases) { bounds.add(p.start_s); bounds.add(p.end_s); }
+    for (const b of bounds) {
+      const xx = Math.round(x(b)) + 0.5;
+      ctx.beginPath();
+      ctx.moveTo(xx, plot.y0 - 4);
+      ctx.lineTo(xx, plot.y1);
+      ctx.stroke();
+    }
+    ctx.setLineDash([]);
+    for (const p of model.phases) {
+      const xm = x((p.start_s + p.end_s) / 2);
+      ctx.fillText(p.name, xm, m.top / 2);
+    }
+
+    // Check events as small triangles on the top edge.
+    for (const e of model.events) {
+      if (e.t === null) continue;
+      const xx = x(e.t);
+      ctx.fillStyle = HILITE[e.kind];
+      ctx.beginPath();
+      ctx.moveTo(xx - 4, plot.y0 - 6);
+      ctx.lineTo(xx + 4, plot.y0 - 6);
+      ctx.lineTo(xx, plot.y0);
+      ctx.closePath();
+      ctx.fill();
+    }
+
+    // Time axis.
+    const tt = niceTicks(model.t0, model.t1, Math.max(2, Math.floor((plot.x1 - plot.x0) / 80)));
+    ctx.fillStyle = "#666";
+    ctx.textBaseline = "top";
+    for (const tv of tt.ticks) {
+      if (tv < model.t0 - 1e-9 || tv > model.t1 + 1e-9) continue;
+      const xx = x(tv);
+      ctx.fillRect(Math.round(xx), plot.y1, 1, 4);
+      ctx.fillText(`${tv}`, xx, plot.y1 + 6);
+    }
+    ctx.textAlign = "left";
+    ctx.fillText("t (s)", 4, plot.y1 + 6);
+    ctx.save();
+    ctx.translate(12, (plot.y0 + plot.y1) / 2);
+    ctx.rotate(-Math.PI / 2);
+    ctx.textAlign = "center";
+    ctx.fillText("joint angle (rad)", 0, 0);
+    ctx.restore();
+
+    chartLayer = layer;
+    chartGeom = { W, H, plot, x };
+  }
+
+  function drawChart(t) {
+    if (!chartLayer) return;
+    const ctx = chartCtx;
+    const { W, H, plot, x } = chartGeom;
+    ctx.clearRect(0, 0, W, H);
+    ctx.drawImage(chartLayer, 0, 0, W, H);
+    const xx = Math.round(x(t)) + 0.5;
+    ctx.strokeStyle = "#e53935";
+    ctx.lineWidth = 1.5;
+    ctx.beginPath();
+    ctx.moveTo(xx, plot.y0 - 4);
+    ctx.lineTo(xx, plot.y1);
+    ctx.stroke();
+  }
+
+  // --- Frame --------------------------------------------------------------------
+  function drawNow() {
+    redrawPending = false;
+    if (!cam) return;
+    const start = performance.now();
+    const state = stateAt(model, time);
+    drawScene(state);
+    drawChart(time);
+    timeLabel.textContent = `${fmtTime(time - model.t0)} / ${fmtTime(model.t1 - model.t0)}`;
+    const ph = phaseAt(model.phases, time);
+    phaseLabel.textContent = ph || "\u2014";
+    phaseLabel.dataset.phase = ph;
+    if (document.activeElement !== slider || playing) slider.value = String(time);
+    const active = new Set(activeEvents(model, time));
+    model.events.forEach((e, i) => eventEls[i] && eventEls[i].classList.toggle("active", active.has(e)));
+    lastFrameMs = performance.now() - start;
+  }
+
+  function requestRedraw() {
+    if (redrawPending) return;
+    redrawPending = true;
+    requestAnimationFrame(drawNow);
+  }
+
+  function seek(t) {
+    const v = Number(t);
+    time = clamp(Number.isFinite(v) ? v : model.t0, model.t0, model.t1);
+    // Draw synchronously so the caller (slider, tests) sees this very frame.
+    drawNow();
+    return lastFrameMs;
+  }
+
+  // --- Playback -------------------------------------------------------------------
+  function setPlaying(on) {
+    playing = on;
+    playBtn.textContent = on ? "Pause" : "Play";
+    playBtn.setAttribute("aria-pressed", String(on));
+    if (on) {
+      if (time >= model.t1) time = model.t0; // play at the end restarts
+      lastTick = performance.now();
+      requestAnimationFrame(tick);
+    }
+  }
+
+  function tick(now) {
+    if (!playing) return;
+    const dt = Math.max(0, (now - lastTick) / 1000);
+    lastTick = now;
+    // Cap a step so a hidden tab coming back does not jump to the end.
+    time = Math.min(model.t1, time + Math.min(dt, 0.1) * Number(speedSel.value || 1));
+    drawNow();
+    if (time >= model.t1) setPlaying(false);
+    else requestAnimationFrame(tick);
+  }
+
+  playBtn.addEventListener("click", () => setPlaying(!playing));
+  slider.addEventListener("input", () => { setPlaying(false); seek(parseFloat(slider.value)); });
+
+  // --- Camera interaction ------------------------------------------------------------
+  function setView(name) {
+    view = name;
+    cam = fitCamera(model.bounds.center, model.bounds.radius, cam.width, cam.height, name);
+    requestRedraw();
+  }
+  $("view-reset").addEventListener("click", () => setView("default"));
+  $("view-front").addEventListener("click", () => setView("front"));
+  $("view-side").addEventListener("click", () => setView("side"));
+  $("view-top").addEventListener("click", () => setView("top"));
+
+  let drag = null;
+  sceneCanvas.addEventListener("pointerdown", (ev) => {
+    drag = { x: ev.clientX, y: ev.clientY, pan: ev.button === 2 || ev.shiftKey || ev.button === 1 };
+    sceneCanvas.setPointerCapture(ev.pointerId);
+    ev.preventDefault();
+  });
+  sceneCanvas.addEventListener("pointermove", (ev) => {
+    if (!drag) return;
+    const dx = ev.clientX - drag.x;
+    const dy = ev.clientY - drag.y;
+    drag.x = ev.clientX;
+    drag.y = ev.clientY;
+    cam = drag.pan ? pan(cam, dx, dy) : orbit(cam, dx, dy);
+    requestRedraw();
+  });
+  const endDrag = () => { drag = null; };
+  sceneCanvas.addEventListener("pointerup", endDrag);
+  sceneCanvas.addEventListener("pointercancel", endDrag);
+  sceneCanvas.addEventListener("contextmenu", (ev) => ev.preventDefault());
+  sceneCanvas.addEventListener("wheel", (ev) => {
+    ev.preventDefault();
+    const rect = sceneCanvas.getBoundingClientRect();
+    // deltaY is in pixels or lines depending on the device; the exponent keeps
+    // zoom multiplicative and symmetric for in/out.
+    const unit = ev.deltaMode === 1 ? 16 : ev.deltaMode === 2 ? 400 : 1;
+    const factor = Math.exp(-ev.deltaY * unit * 0.0015);
+    cam = zoom(cam, factor, ev.clientX - rect.left, ev.clientY - rect.top);
+    requestRedraw();
+  }, { passive: false });
+
+  // --- Chart interaction: click or drag to seek -------------------------------------------
+  let chartDrag = false;
+  function chartSeek(ev) {
+    if (!chartGeom) return;
+    const rect = chartCanvas.getBoundingClientRect();
+    const px = clamp(ev.clientX - rect.left, chartGeom.plot.x0, chartGeom.plot.x1);
+    setPlaying(false);
+    seek(chartGeom.x.invert(px));
+  }
+  chartCanvas.addEventListener("pointerdown", (ev) => {
+    chartDrag = true;
+    chartCanvas.setPointerCapture(ev.pointerId);
+    chartSeek(ev);
+  });
+  chartCanvas.addEventListener("pointermove", (ev) => { if (chartDrag) chartSeek(ev); });
+  chartCanvas.addEventListener("pointerup", () => { chartDrag = false; });
+  chartCanvas.addEventListener("pointercancel", () => { chartDrag = false; });
+
+  // --- Keyboard: space plays/pauses, arrows step one sample -------------------------------
+  document.addEventListener("keydown", (ev) => {
+    const tag = ev.target && ev.target.tagName;
+    if (tag === "SELECT" || tag === "BUTTON" || (tag === "INPUT" && ev.target !== slider)) return;
+    if (ev.key === " ") {
+      ev.preventDefault();
+      setPlaying(!playing);
+    } else if ((ev.key === "ArrowLeft" || ev.key === "ArrowRight") && ev.target !== slider) {
+      const dt = model.rateHz ? 1 / model.rateHz : (model.t1 - model.t0) / Math.max(1, model.n - 1);
+      setPlaying(false);
+      seek(time + (ev.key === "ArrowRight" ? dt : -dt) * (ev.shiftKey ? 10 : 1));
+    }
+  });
+
+  if (typeof ResizeObserver !== "undefined") {
+    new ResizeObserver(() => resize()).observe(sceneCanvas.parentElement);
+  }
+  window.addEventListener("resize", resize);
+  resize();
+
+  window.handplanViewer = {
+    ready: true,
+    seek,
+    frameTimeMs: () => lastFrameMs,
+    phaseAt: (t) => phaseAt(model.phases, Number(t)),
+    time: () => time,
+    duration: () => model.t1 - model.t0,
+    activeChecks: () => activeEvents(model, time).map((e) => `${e.kind}:${e.a}|${e.b}`),
+    setView,
+    play: () => setPlaying(true),
+    pause: () => setPlaying(false),
+  };
+}
+
+if (typeof document !== "undefined") {
+  if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", startViewer);
+  else startViewer();
+}
+
+if (typeof module !== "undefined") {
+  module.exports = {
+    vAdd, vSub, vScale, vDot, vCross, vLen, vDist, mat4ApplyPoint,
+    linkDir, fingerPoints,
+    STANDARD_VIEWS, cameraBasis, makeProjector, project, withView, orbit, zoom, pan,
+    fitCamera, boundingSphere,
+    linearScale, niceStep, niceTicks,
+    decimateMinMax, strideIndices,
+    indexAtOrBefore, sampleBlend, phaseAt,
+    closestSegmentPoints, parsePartName, boxGeometry,
+    validatePlan, buildModel, stateAt, activeEvents, checkWindow,
+  };
+}

@@ -1,0 +1,129 @@
+//! The one error type of the core library.
+//!
+//! Every variant says what went wrong, with which finger, field or value, and how to fix it, so
+//! that the command line can print it as it is.
+
+use std::fmt;
+
+/// A point in SI units, printed as `[x, y, z] m` in messages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointM(pub [f64; 3]);
+
+impl fmt::Display for PointM {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let [x, y, z] = self.0;
+        write!(f, "[{x}, {y}, {z}] m")
+    }
+}
+
+/// Everything that can go wrong in the core library.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// A number given to the library is NaN or infinite.
+    #[error(
+        "{what} is {value}, which is not a finite number; give finite values in SI units (m, rad)"
+    )]
+    NonFinite {
+        /// What the number is (e.g. `point.x`, `theta2`).
+        what: String,
+        /// The offending value.
+        value: f64,
+    },
+
+    /// The point is farther from (or nearer to) the finger base than any posture of the finger
+    /// allows, whatever the abduction and flexion of the first joints.
+    #[error(
+        "finger `{finger}`: point {point} is {distance_m} m from the finger base, outside its reach \
+         [{reach_min_m}, {reach_max_m}] m; move the target into that shell around the base"
+    )]
+    PointOutOfReach {
+        /// Finger name.
+        finger: String,
+        /// The target, in the finger's base frame.
+        point: PointM,
+        /// Distance of the target from the base origin.
+        distance_m: f64,
+        /// The nearest the semi-ball centre can come to the base origin.
+        reach_min_m: f64,
+        /// The farthest the semi-ball centre can reach from the base origin.
+        reach_max_m: f64,
+    },
+
+    /// The point is at a reachable distance, but every posture that reaches it puts a joint
+    /// outside its range.
+    #[error(
+        "finger `{finger}`: point {point} is reachable only with {joint} = {value} rad, outside its \
+         range [{min}, {max}] rad; move the target or widen the range in the hand file"
+    )]
+    JointLimit {
+        /// Finger name.
+        finger: String,
+        /// The target, in the finger's base frame.
+        point: PointM,
+        /// The joint that leaves its range (`theta1` .. `theta4`) in the least-violating solution.
+        joint: String,
+        /// The value it would need.
+        value: f64,
+        /// The range's lower end.
+        min: f64,
+        /// The range's upper end.
+        max: f64,
+    },
+
+    /// A hand description (a TOML hand file or values built in code) is invalid.
+    #[error("{source_name}{}: field `{field}`: {reason}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    InvalidHand {
+        /// Where the description came from (a file name, or `built-in bh4`).
+        source_name: String,
+        /// The 1-based line of the offending field, when known.
+        line: Option<usize>,
+        /// The field, as a dotted path (`fingers[2].link_lengths_m`).
+        field: String,
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
+
+    /// A finger was asked for by a name or index that the hand does not have.
+    #[error(
+        "unknown finger `{given}`; this hand has {available} (give a name or a 0-based index)"
+    )]
+    UnknownFinger {
+        /// What was asked for.
+        given: String,
+        /// The fingers the hand has, comma separated.
+        available: String,
+    },
+
+    /// The Jacobian is too close to singular for a joint-increment step.
+    #[error(
+        "finger `{finger}`: the Jacobian is near-singular (reciprocal condition number {rcond:e}); \
+         the posture is at full extension or the tip is on the abduction axis: step around it"
+    )]
+    NearSingular {
+        /// Finger name.
+        finger: String,
+        /// Reciprocal of the Jacobian's condition number estimate (0 = singular).
+        rcond: f64,
+    },
+}
+
+/// The library's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Checks that every coordinate is finite, naming the first that is not.
+pub(crate) fn ensure_finite(what: &str, values: &[f64]) -> Result<()> {
+    const AXES: [&str; 4] = ["x", "y", "z", "w"];
+    for (i, &value) in values.iter().enumerate() {
+        if !value.is_finite() {
+            let what = if values.len() == 1 {
+                what.to_string()
+            } else if values.len() <= AXES.len() && what.contains("point") {
+                format!("{what}.{}", AXES[i])
+            } else {
+                format!("{what}[{i}]")
+            };
+            return Err(Error::NonFinite { what, value });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,774 @@
+//! One finger of the BH-4 kind: four revolute joints, the last coupled to the third.
+//!
+//! Frame and angles follow the paper (IMECE2007-41683, Fig. 1) exactly. In the finger's base frame
+//! `B` (the paper's `O0`), `theta1` turns the finger about `z0` (abduction), `theta2` is the angle of
+//! the first link above the `x0 y0` plane, and `theta3`, `theta4` are the relative angles of the
+//! second and third links, with `theta4 = coupling * theta3` (eq. 5; 2/3 on the BH-4). The finger is
+//! fully extended and vertical at `theta2 = pi/2, theta3 = theta4 = 0`. Which way it curls follows
+//! from the joint ranges alone.
+//!
+//! * [`Finger::forward`] is eqs. 1-3.
+//! * [`Finger::inverse`] is eqs. 4-7, done so that no solution is lost: eq. 4's `arctg(py/px)` is
+//!   read with a signed `p_xy` (both signs are branches, the paper's `M = +-1`), eq. 6 is solved on
+//!   every monotone piece of the reach function over the `theta3` range (so both roots `+-theta3`
+//!   appear where the range allows), and eq. 7 becomes one `atan2`.
+//! * [`Finger::jacobian`] and [`Finger::increment`] turn a small Cartesian step of the tip into joint
+//!   increments (the paper's sub-processes 2 and 3).
+
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, PointM, Result};
+
+/// The names of the four joints, in order.
+pub const JOINT_NAMES: [&str; 4] = ["theta1", "theta2", "theta3", "theta4"];
+
+/// How far outside a joint range (rad) a solution may fall and still count as inside: rounding
+/// of a target computed from joints exactly at a limit.
+pub const ANGLE_TOLERANCE_RAD: f64 = 1e-12;
+
+/// How far outside the reach shell (m) a target may lie and still be solved, at the nearest point.
+pub const REACH_TOLERANCE_M: f64 = 1e-13;
+
+/// Below this reciprocal condition number the Jacobian step is refused as near-singular.
+pub const SINGULAR_RCOND: f64 = 1e-6;
+
+/// Joint angles of one finger, `[theta1, theta2, theta3, theta4]`, in radians.
+pub type FingerJoints = [f64; 4];
+
+/// The three actuated joint angles `[theta1, theta2, theta3]`; `theta4` follows by coupling.
+pub type ActuatedJoints = [f64; 3];
+
+/// A closed interval of joint angle, in radians. Serialised as `[min, max]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "[f64; 2]", into = "[f64; 2]")]
+pub struct JointRange {
+    /// Lower end.
+    pub min: f64,
+    /// Upper end.
+    pub max: f64,
+}
+
+impl From<[f64; 2]> for JointRange {
+    fn from([min, max]: [f64; 2]) -> Self {
+        JointRange { min, max }
+    }
+}
+
+impl From<JointRange> for [f64; 2] {
+    fn from(range: JointRange) -> Self {
+        [range.min, range.max]
+    }
+}
+
+impl JointRange {
+    /// Whether `angle` lies in the range, allowing [`ANGLE_TOLERANCE_RAD`] at both ends.
+    pub fn contains(&self, angle: f64) -> bool {
+        angle >= self.min - ANGLE_TOLERANCE_RAD && angle <= self.max + ANGLE_TOLERANCE_RAD
+    }
+
+    /// How far `angle` lies outside the range (0 inside).
+    pub fn violation(&self, angle: f64) -> f64 {
+        (self.min - angle).max(angle - self.max).max(0.0)
+    }
+
+    /// The representative `angle + 2 pi n` that lies in the range, if any: an angle from `atan2`
+    /// is only known modulo a turn.
+    pub fn wrap_into(&self, angle: f64) -> Option<f64> {
+        use std::f64::consts::TAU;
+        if self.contains(angle) {
+            return Some(angle);
+        }
+        let turns = ((self.min - ANGLE_TOLERANCE_RAD - angle) / TAU).ceil();
+        let wrapped = angle + turns * TAU;
+        self.contains(wrapped).then_some(wrapped)
+    }
+
+    /// Width of the range.
+    pub fn width(&self) -> f64 {
+        self.max - self.min
+    }
+}
+
+/// The dimensions and limits of one finger: plain data, validated by [`Finger::new`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FingerGeometry {
+    /// Link lengths `[a2, a3, a4]` (m); `a4` ends at the semi-ball centre `O4`.
+    pub link_lengths_m: [f64; 3],
+    /// Radius of the semi-ball fingertip (m).
+    pub tip_radius_m: f64,
+    /// `theta4 = coupling * theta3` (eq. 5; 2/3 on the BH-4).
+    pub coupling: f64,
+    /// Ranges of `theta1..theta4` (rad), in the paper's angle definitions.
+    pub joint_ranges_rad: [JointRange; 4],
+    /// Radii of the collision capsules of links 2, 3, 4 (m).
+    pub link_radii_m: [f64; 3],
+}
+
+/// Which solution of the inverse kinematics a posture is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Branch {
+    /// The paper's `M` of eq. 7: `+1` when the tip lies on the `theta1` side of the abduction axis
+    /// (`p_xy >= 0`), `-1` when the finger is curled past the axis (`p_xy < 0`).
+    pub m: i8,
+    /// Index of the monotone piece of the reach function (over the `theta3` range, in increasing
+    /// `theta3`) that holds `theta3`. On the BH-4: 0 is the hyperextended side (`theta3 <= 0`), 1
+    /// the flexed side.
+    pub theta3_piece: u8,
+}
+
+/// One inverse-kinematics solution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IkSolution {
+    /// The joint angles, `theta4 = coupling * theta3`, all inside their ranges.
+    pub joints: FingerJoints,
+    /// Which branch it is.
+    pub branch: Branch,
+    /// Distance between the forward kinematics of `joints` and the target (m).
+    pub error_m: f64,
+}
+
+/// Samples of `theta3` per monotone piece, used for the first guess of the eq. 6 root.
+const TABLE_NODES: usize = 64;
+
+/// One monotone piece of the reach function over the `theta3` range.
+#[derive(Debug, Clone, PartialEq)]
+struct ReachPiece {
+    /// `theta3` at the nodes, increasing.
+    theta: Vec<f64>,
+    /// The reach deficit `sqrt(D(theta))` at the nodes, monotone (see [`Finger::deficit`]).
+    deficit: Vec<f64>,
+}
+
+impl ReachPiece {
+    fn deficit_range(&self) -> (f64, f64) {
+        let (a, b) = (self.deficit[0], self.deficit[self.deficit.len() - 1]);
+        (a.min(b), a.max(b))
+    }
+}
+
+/// A finger with validated geometry and its inverse-kinematics tables.
+///
+/// ```
+/// use handplan::finger::{Finger, FingerGeometry, JointRange};
+/// let geometry = FingerGeometry {
+///     link_lengths_m: [0.054, 0.0384, 0.0267],
+///     tip_radius_m: 0.012,
+///     coupling: 2.0 / 3.0,
+///     joint_ranges_rad: [
+///         JointRange { min: -0.47, max: 0.47 },
+///         JointRange { min: 1.37, max: 3.18 },
+///         JointRange { min: -0.17, max: 1.71 },
+///         JointRange { min: -0.23, max: 1.62 },
+///     ],
+///     link_radii_m: [0.01, 0.01, 0.01],
+/// };
+/// let finger = Finger::new("index", geometry).unwrap();
+/// let joints = finger.coupled([0.1, 1.9, 0.6]);
+/// let tip = finger.forward(&joints);
+/// let solutions = finger.inverse(tip, Some(&joints)).unwrap();
+/// assert!((solutions[0].joints[2] - 0.6).abs() < 1e-9);
+/// assert!(solutions[0].error_m < 1e-12);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finger {
+    name: String,
+    geometry: FingerGeometry,
+    /// `a2 + a3 + a4`: the reach of the straight finger.
+    straight_reach_m: f64,
+    /// Weights of the three cosine terms of eq. 6: `a2 a3`, `a3 a4`, `a2 a4`.
+    pair_products: [f64; 3],
+    /// Multiples of `theta3` in those terms: `1`, `coupling`, `1 + coupling`.
+    angle_multiples: [f64; 3],
+    pieces: Vec<ReachPiece>,
+    reach_min_m: f64,
+    reach_max_m: f64,
+}
+
+impl Finger {
+    /// Validates the geometry and builds the finger.
+    ///
+    /// Errors name the field: non-positive or non-finite link lengths, negative radii, a coupling
+    /// that is not finite, an empty or non-finite joint range.
+    pub fn new(name: impl Into<String>, geometry: FingerGeometry) -> Result<Finger> {
+        let name = name.into();
+        validate_geometry(&name, &geometry)?;
+        let [a2, a3, a4] = geometry.link_lengths_m;
+        let k = geometry.coupling;
+        let mut finger = Finger {
+            name,
+            straight_reach_m: a2 + a3 + a4,
+            pair_products: [a2 * a3, a3 * a4, a2 * a4],
+            angle_multiples: [1.0, k, 1.0 + k],
+            geometry,
+            pieces: Vec::new(),
+            reach_min_m: 0.0,
+            reach_max_m: 0.0,
+        };
+        finger.pieces = finger.build_pieces();
+        let (mut deficit_lo, mut deficit_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for piece in &finger.pieces {
+            let (lo, hi) = piece.deficit_range();
+            deficit_lo = deficit_lo.min(lo);
+            deficit_hi = deficit_hi.max(hi);
+        }
+        finger.reach_max_m = finger.distance_for_deficit(deficit_lo);
+        finger.reach_min_m = finger.distance_for_deficit(deficit_hi);
+        Ok(finger)
+    }
+
+    /// The finger's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The finger's geometry, as validated.
+    pub fn geometry(&self) -> &FingerGeometry {
+        &self.geometry
+    }
+
+    /// The interval `[min, max]` of distances (m) from the base origin that the semi-ball centre
+    /// can take inside the `theta3` range.
+    pub fn reach_m(&self) -> (f64, f64) {
+        (self.reach_min_m, self.reach_max_m)
+    }
+
+    /// The full joint vector for actuated joints `[theta1, theta2, theta3]`.
+    pub fn coupled(&self, actuated: ActuatedJoints) -> FingerJoints {
+        let [t1, t2, t3] = actuated;
+        [t1, t2, t3, self.geometry.coupling * t3]
+    }
+
+    /// The initial pose of the paper: fully extended and vertical (`theta2 = pi/2`), clamped into
+    /// the ranges for hands whose ranges exclude it.
+    pub fn initial_joints(&self) -> FingerJoints {
+        let r = &self.geometry.joint_ranges_rad;
+        let t1 = 0.0f64.clamp(r[0].min, r[0].max);
+        let t2 = std::f64::consts::FRAC_PI_2.clamp(r[1].min, r[1].max);
+        let t3 = 0.0f64.clamp(r[2].min, r[2].max);
+        self.coupled([t1, t2, t3])
+    }
+
+    /// Whether all four joints lie in their ranges (with [`ANGLE_TOLERANCE_RAD`]).
+    pub fn within_ranges(&self, joints: &FingerJoints) -> bool {
+        joints
+            .iter()
+            .zip(&self.geometry.joint_ranges_rad)
+            .all(|(&angle, range)| range.contains(angle))
+    }
+
+    /// Forward kinematics (eqs. 1-3): the semi-ball centre `O4` in the base frame, for any four
+    /// joint angles (the coupling is not imposed here; use [`Finger::coupled`]).
+    pub fn forward(&self, joints: &FingerJoints) -> DVec3 {
+        let [a2, a3, a4] = self.geometry.link_lengths_m;
+        let [t1, t2, t3, t4] = *joints;
+        let (s1, c1) = t1.sin_cos();
+        let (s2, c2) = t2.sin_cos();
+        let (s23, c23) = (t2 + t3).sin_cos();
+        let (s234, c234) = (t2 + t3 + t4).sin_cos();
+        let radial = a4 * c234 + a3 * c23 + a2 * c2;
+        DVec3::new(radial * c1, radial * s1, a4 * s234 + a3 * s23 + a2 * s2)
+    }
+
+    /// The joint points `[O1, O2, O3, O4]` in the base frame: the base (the `theta1`/`theta2` axes
+    /// meet at the origin), the ends of links 2 and 3, and the semi-ball centre.
+    pub fn joint_points(&self, joints: &FingerJoints) -> [DVec3; 4] {
+        let [a2, a3, a4] = self.geometry.link_lengths_m;
+        let [t1, t2, t3, t4] = *joints;
+        let (s1, c1) = t1.sin_cos();
+        let direction = |elevation: f64| {
+            let (s, c) = elevation.sin_cos();
+            DVec3::new(c * c1, c * s1, s)
+        };
+        let o2 = a2 * direction(t2);
+        let o3 = o2 + a3 * direction(t2 + t3);
+        let o4 = o3 + a4 * direction(t2 + t3 + t4);
+        [DVec3::ZERO, o2, o3, o4]
+    }
+
+    /// Inverse kinematics (eqs. 4-7): every posture inside the joint ranges whose semi-ball centre
+    /// is `target` (base frame), ordered by distance to `reference` in `[theta1, theta2, theta3]`
+    /// when one is given (so that a trajectory stays on its branch).
+    ///
+    /// Errors: [`Error::NonFinite`], [`Error::PointOutOfReach`] when no posture reaches that far,
+    /// [`Error::JointLimit`] when the reaching postures all leave a joint range.
+    pub fn inverse(
+        &self,
+        target: DVec3,
+        reference: Option<&FingerJoints>,
+    ) -> Result<Vec<IkSolution>> {
+        let mut solutions = Vec::with_capacity(4);
+        self.inverse_into(target, reference, &mut solutions)?;
+        Ok(solutions)
+    }
+
+    /// [`Finger::inverse`] into a caller's buffer (cleared first), for hot loops.
+    pub fn inverse_into(
+        &self,
+        target: DVec3,
+        reference: Option<&FingerJoints>,
+        solutions: &mut Vec<IkSolution>,
+    ) -> Result<()> {
+        solutions.clear();
+        ensure_finite("point", &target.to_array())?;
+        let distance = target.length();
+        if !distance.is_finite() {
+            // Finite coordinates around 1e300 overflow the squared length.
+            return Err(self.out_of_reach(target, distance));
+        }
+        if distance > self.reach_max_m + REACH_TOLERANCE_M
+            || distance < self.reach_min_m - REACH_TOLERANCE_M
+        {
+            return Err(self.out_of_reach(target, distance));
+        }
+        // sqrt(D) with D = (a2+a3+a4)^2 - |p|^2, factored to keep precision near full extension.
+        let clamped = distance.clamp(self.reach_min_m, self.reach_max_m);
+        let target_deficit = ((self.straight_reach_m - clamped)
+            * (self.straight_reach_m + clamped))
+            .max(0.0)
+            .sqrt();
+        let radial = target.x.hypot(target.y);
+        let ranges = &self.geometry.joint_ranges_rad;
+        let mut least_violation: Option<(usize, f64, f64)> = None;
+        let mut note_violation = |joint: usize, value: f64| {
+            let amount = ranges[joint].violation(value);
+            if least_violation.is_none_or(|(_, _, worst)| amount < worst) {
+                least_violation = Some((joint, value, amount));
+            }
+        };
+
+        for (piece_index, piece) in self.pieces.iter().enumerate() {
+            let Some(theta3) = self.solve_piece(piece, target_deficit) else {
+                continue;
+            };
+            let theta4 = self.geometry.coupling * theta3;
+            if !ranges[3].contains(theta4) {
+                note_violation(3, theta4);
+                continue;
+            }
+            let [a2, a3, a4] = self.geometry.link_lengths_m;
+            let (s3, c3) = theta3.sin_cos();
+            let (s34, c34) = (theta3 + theta4).sin_cos();
+            // In the finger plane the tip is exp(i theta2) (c + i b) (eq. 7's B and C).
+            let b = a4 * s34 + a3 * s3;
+            let c = a4 * c34 + a3 * c3 + a2;
+            for m in [1i8, -1] {
+                let signed_radial = f64::from(m) * radial;
+                let theta1_raw = if radial == 0.0 {
+                    // On the abduction axis theta1 is free: keep the reference's, or 0.
+                    if m == -1 {
+                        continue;
+                    }
+                    let wanted = reference.map_or(0.0, |r| r[0]);
+                    wanted.clamp(ranges[0].min, ranges[0].max)
+                } else {
+                    (f64::from(m) * target.y).atan2(f64::from(m) * target.x)
+                };
+                let Some(theta1) = ranges[0].wrap_into(theta1_raw) else {
+                    note_violation(0, theta1_raw);
+                    continue;
+                };
+                // theta2 = atan2(pz, p_xy) - atan2(b, c), as one atan2.
+                let theta2_raw =
+                    (target.z * c - signed_radial * b).atan2(signed_radial * c + target.z * b);
+                let Some(theta2) = ranges[1].wrap_into(theta2_raw) else {
+                    note_violation(1, theta2_raw);
+                    continue;
+                };
+                let joints = [theta1, theta2, theta3, theta4];
+                let (s1, c1) = theta1.sin_cos();
+                let (s2, c2) = theta2.sin_cos();
+                let in_plane = c * c2 - b * s2;
+                let reached = DVec3::new(in_plane * c1, in_plane * s1, c * s2 + b * c2);
+                let branch = Branch {
+                    m,
+                    theta3_piece: piece_index as u8,
+                };
+                let duplicate = solutions.iter().any(|s: &IkSolution| {
+                    s.joints
+                        .iter()
+                        .zip(&joints)
+                        .all(|(a, b)| (a - b).abs() <= 1e-12)
+                });
+                if !duplicate {
+                    solutions.push(IkSolution {
+                        joints,
+                        branch,
+                        error_m: (reached - target).length(),
+                    });
+                }
+            }
+        }
+
+        if solutions.is_empty() {
+            return Err(match least_violation {
+                Some((joint, value, _)) => {
+                    let range = ranges[joint];
+                    Error::JointLimit {
+                        finger: self.name.clone(),
+                        point: PointM(target.to_array()),
+                        joint: JOINT_NAMES[joint].to_string(),
+                        value,
+                        min: range.min,
+                        max: range.max,
+                    }
+                }
+                None => self.out_of_reach(target, distance),
+            });
+        }
+        if let Some(reference) = reference {
+            let distance_to = |s: &IkSolution| {
+                (0..3)
+                    .map(|i| (s.joints[i] - reference[i]).powi(2))
+                    .sum::<f64>()
+            };
+            solutions.sort_by(|a, b| distance_to(a).total_cmp(&distance_to(b)));
+        }
+        Ok(())
+    }
+
+    /// The solution nearest to `reference` (see [`Finger::inverse`]).
+    pub fn inverse_nearest(&self, target: DVec3, reference: &FingerJoints) -> Result<IkSolution> {
+        let solutions = self.inverse(target, Some(reference))?;
+        // inverse() never returns an empty list without an error.
+        Ok(solutions[0])
+    }
+
+    /// The coupled Jacobian `d tip / d [theta1, theta2, theta3]` (base frame, m/rad), with
+    /// `theta4 = coupling * theta3` following. Column `j` is the tip velocity per unit rate of
+    /// actuated joint `j`.
+    pub fn jacobian(&self, joints: &FingerJoints) -> DMat3 {
+        let [a2, a3, a4] = self.geometry.link_lengths_m;
+        let k = self.geometry.coupling;
+        let [t1, t2, t3, t4] = *joints;
+        let (s1, c1) = t1.sin_cos();
+        let (s2, c2) = t2.sin_cos();
+        let (s23, c23) = (t2 + t3).sin_cos();
+        let (s234, c234) = (t2 + t3 + t4).sin_cos();
+        let radial = a4 * c234 + a3 * c23 + a2 * c2;
+        let height = a4 * s234 + a3 * s23 + a2 * s2;
+        // d(radial, height)/d theta3 with theta4 = k theta3 moving along.
+        let radial_t3 = -(1.0 + k) * a4 * s234 - a3 * s23;
+        let height_t3 = (1.0 + k) * a4 * c234 + a3 * c23;
+        DMat3::from_cols(
+            DVec3::new(-radial * s1, radial * c1, 0.0),
+            DVec3::new(-height * c1, -height * s1, radial),
+            DVec3::new(radial_t3 * c1, radial_t3 * s1, height_t3),
+        )
+    }
+
+    /// The reciprocal condition number of the Jacobian at `joints` (Frobenius estimate, in
+    /// `[0, 1]`; 0 at a singular posture).
+    pub fn jacobian_rcond(&self, joints: &FingerJoints) -> f64 {
+        rcond(&self.jacobian(joints))
+    }
+
+    /// Joint increments `[d theta1, d theta2, d theta3]` that move the tip by `tip_step` (base
+    /// frame) to first order: `J^-1 tip_step`, the paper's "increment values of the joints
+    /// corresponding to the increments of track interpolation".
+    ///
+    /// Errors: [`Error::NearSingular`] where the reciprocal condition number is below
+    /// [`SINGULAR_RCOND`] (full extension, or the tip on the abduction axis).
+    pub fn increment(&self, joints: &FingerJoints, tip_step: DVec3) -> Result<ActuatedJoints> {
+        ensure_finite("joints", joints)?;
+        ensure_finite("tip step", &tip_step.to_array())?;
+        let jacobian = self.jacobian(joints);
+        let rcond = rcond(&jacobian);
+        if !(rcond >= SINGULAR_RCOND) {
+            return Err(Error::NearSingular {
+                finger: self.name.clone(),
+                rcond,
+            });
+        }
+        Ok((jacobian.inverse() * tip_step).to_array())
+    }
+
+    fn out_of_reach(&self, target: DVec3, distance: f64) -> Error {
+        Error::PointOutOfReach {
+            finger: self.name.clone(),
+            point: PointM(target.to_array()),
+            distance_m: distance,
+            reach_min_m: self.reach_min_m,
+            reach_max_m: self.reach_max_m,
+        }
+    }
+
+    fn distance_for_deficit(&self, deficit: f64) -> f64 {
+        (self.straight_reach_m.powi(2) - deficit * deficit)
+            .max(0.0)
+            .sqrt()
+    }
+
+    /// `D(theta3) = (a2+a3+a4)^2 - |O4|^2 = 4 sum w_j sin^2(m_j theta3 / 2)` (eq. 6 rearranged so
+    /// that it keeps full precision near the extended pose), and its derivative.
+    fn deficit_squared(&self, theta3: f64) -> (f64, f64) {
+        let mut value = 0.0;
+        let mut slope = 0.0;
+        for (w, m) in self.pair_products.iter().zip(&self.angle_multiples) {
+            let (s, c) = (0.5 * m * theta3).sin_cos();
+            value += w * s * s;
+            slope += w * m * s * c;
+        }
+        (4.0 * value, 4.0 * slope)
+    }
+
+    /// `sqrt(D(theta3))` and its derivative. Near `theta3 = 0` this is close to linear in
+    /// `|theta3|`, which is what makes Newton's method work where eq. 6 is flat.
+    fn deficit(&self, theta3: f64) -> (f64, f64) {
+        let (value, slope) = self.deficit_squared(theta3);
+        let root = value.sqrt();
+        if root > 0.0 {
+            (root, slope / (2.0 * root))
+        } else {
+            // The limit of the slope at theta3 = 0 from the side of theta3's sign.
+            let curvature: f64 = self
+                .pair_products
+                .iter()
+                .zip(&self.angle_multiples)
+                .map(|(w, m)| w * m * m)
+                .sum();
+            (
+                0.0,
+                curvature.sqrt() * if theta3 < 0.0 { -1.0 } else { 1.0 },
+            )
+        }
+    }
+
+    /// Splits the `theta3` range into pieces on which `D` is monotone, and tabulates each.
+    fn build_pieces(&self) -> Vec<ReachPiece> {
+        let range = self.geometry.joint_ranges_rad[2];
+        let mut cuts = vec![range.min];
+        if range.width() > 0.0 {
+            // D is even with its maximum slope change at 0: cut there exactly, then wherever the
+            // slope of D changes sign (found on a fine grid, refined by bisection).
+            const GRID: usize = 4096;
+            let slope = |t: f64| self.deficit_squared(t).1;
+            let step = range.width() / GRID as f64;
+            let mut previous = (range.min, slope(range.min));
+            for i in 1..=GRID {
+                let t = if i == GRID {
+                    range.max
+                } else {
+                    range.min + step * i as f64
+                };
+                let current = (t, slope(t));
+                if previous.1 == 0.0 && previous.0 > range.min {
+                    cuts.push(previous.0);
+                } else if previous.1 * current.1 < 0.0 {
+                    cuts.push(bisect_root(slope, previous.0, current.0));
+                }
+                previous = current;
+            }
+            if range.min < 0.0 && range.max > 0.0 {
+                cuts.push(0.0);
+            }
+            cuts.sort_by(f64::total_cmp);
+            cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+            if (range.max - cuts[cuts.len() - 1]).abs() >= 1e-12 {
+                cuts.push(range.max);
+            } else {
+                let last = cuts.len() - 1;
+                cuts[last] = range.max;
+            }
+        }
+        if cuts.len() == 1 {
+            // A fixed theta3: one node, one piece.
+            return vec![ReachPiece {
+                theta: vec![range.min],
+                deficit: vec![self.deficit(range.min).0],
+            }];
+        }
+        cuts.windows(2)
+            .map(|w| {
+                let theta: Vec<f64> = (0..=TABLE_NODES)
+                    .map(|i| w[0] + (w[1] - w[0]) * i as f64 / TABLE_NODES as f64)
+                    .collect();
+                let deficit = theta.iter().map(|&t| self.deficit(t).0).collect();
+                ReachPiece { theta, deficit }
+            })
+            .collect()
+    }
+
+    /// The `theta3` in `piece` whose deficit is `target`, if the piece reaches it.
+    fn solve_piece(&self, piece: &ReachPiece, target: f64) -> Option<f64> {
+        let (lo, hi) = piece.deficit_range();
+        let tolerance = 1e-12 * self.straight_reach_m;
+        if target < lo - tolerance || target > hi + tolerance {
+            return None;
+        }
+        let nodes = &piece.deficit;
+        let last = nodes.len() - 1;
+        if last == 0 {
+            return Some(piece.theta[0]);
+        }
+        let increasing = nodes[last] >= nodes[0];
+        // Exact hits of the ends (the extended pose above all) need no iteration.
+        for end in [0, last] {
+            if (nodes[end] - target).abs() <= f64::EPSILON * hi.max(1e-300)
+                || (end == 0) == increasing && target <= lo
+                || (end == last) == increasing && target >= hi
+            {
+                return Some(piece.theta[end]);
+            }
+        }
+        // First node whose deficit passes the target, then Newton inside that cell.
+        let passes = |d: f64| if increasing { d >= target } else { d <= target };
+        let upper = nodes.partition_point(|&d| !passes(d)).clamp(1, last);
+        let (mut left, mut right) = (piece.theta[upper - 1], piece.theta[upper]);
+        let (d_left, d_right) = (nodes[upper - 1], nodes[upper]);
+        let fraction = if d_right != d_left {
+            ((target - d_left) / (d_right - d_left)).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let mut theta = left + fraction * (right - left);
+        // Sign convention: residual < 0 on the `left` side of the root.
+        let orient = if increasing { 1.0 } else { -1.0 };
+        for _ in 0..60 {
+            let (value, slope) = self.deficit(theta);
+            let residual = orient * (value - target);
+            if residual == 0.0 {
+                return Some(theta);
+            }
+            if residual < 0.0 {
+                left = theta;
+            } else {
+                right = theta;
+            }
+            let newton = theta - (value - target) / slope;
+            let next = if slope != 0.0 && newton > left && newton < right {
+                newton
+            } else {
+                0.5 * (left + right)
+            };
+            let moved = (next - theta).abs();
+            theta = next;
+            if moved <= 1e-9 * (1.0 + theta.abs()) || right - left <= 1e-15 {
+                break;
+            }
+        }
+        Some(theta)
+    }
+}
+
+/// A root of `f` between `a` and `b`, where `f` changes sign, by bisection to full precision.
+fn bisect_root(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let fa = f(a);
+    for _ in 0..200 {
+        let mid = 0.5 * (a + b);
+        if mid <= a || mid >= b {
+            break;
+        }
+        if f(mid) * fa > 0.0 {
+            a = mid;
+        } else {
+            b = mid;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Reciprocal condition number estimate `1 / (|J|_F |J^-1|_F)` of a 3x3 matrix.
+fn rcond(matrix: &DMat3) -> f64 {
+    let frobenius = |m: &DMat3| {
+        (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
+    };
+    let det = matrix.determinant();
+    if det == 0.0 || !det.is_finite() {
+        return 0.0;
+    }
+    // 3 = the condition number of the identity in this norm, so that rcond is 1 at best.
+    3.0 / (frobenius(matrix) * frobenius(&matrix.inverse()))
+}
+
+fn validate_geometry(name: &str, g: &FingerGeometry) -> Result<()> {
+    let invalid = |field: &str, reason: String| Error::InvalidHand {
+        source_name: format!("finger `{name}`"),
+        line: None,
+        field: field.to_string(),
+        reason,
+    };
+    for (i, &a) in g.link_lengths_m.iter().enumerate() {
+        if !(a.is_finite() && a > 0.0) {
+            return Err(invalid(
+                "link_lengths_m",
+                format!(
+                    "a{} = {a} m; link lengths must be finite and positive",
+                    i + 2
+                ),
+            ));
+        }
+    }
+    if !(g.tip_radius_m.is_finite() && g.tip_radius_m >= 0.0) {
+        return Err(invalid(
+            "tip_radius_m",
+            format!("{} m; must be finite and >= 0", g.tip_radius_m),
+        ));
+    }
+    for (i, &r) in g.link_radii_m.iter().enumerate() {
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(invalid(
+                "link_radii_m",
+                format!("link {} radius {r} m; must be finite and >= 0", i + 2),
+            ));
+        }
+    }
+    if !g.coupling.is_finite() {
+        return Err(invalid(
+            "coupling",
+            format!(
+                "{}; the coupling ratio theta4/theta3 must be a finite number (2/3 on the BH-4)",
+                g.coupling
+            ),
+        ));
+    }
+    for (i, range) in g.joint_ranges_rad.iter().enumerate() {
+        if !(range.min.is_finite() && range.max.is_finite()) {
+            return Err(invalid(
+                "joint_ranges_rad",
+                format!(
+                    "{} range [{}, {}] is not finite",
+                    JOINT_NAMES[i], range.min, range.max
+                ),
+            ));
+        }
+        if range.min > range.max {
+            return Err(invalid(
+                "joint_ranges_rad",
+                format!(
+                    "{} range [{}, {}] is empty; give [min, max] with min <= max",
+                    JOINT_NAMES[i], range.min, range.max
+                ),
+            ));
+        }
+        if range.width() > 4.0 * std::f64::consts::PI {
+            return Err(invalid(
+                "joint_ranges_rad",
+                format!(
+                    "{} range [{}, {}] is wider than two turns; give it within [-2 pi, 2 pi]",
+                    JOINT_NAMES[i], range.min, range.max
+                ),
+            ));
+        }
+    }
+    // theta4 = k theta3 must be able to sit in its range somewhere in theta3's range.
+    let (t3, t4) = (g.joint_ranges_rad[2], g.joint_ranges_rad[3]);
+    let (lo, hi) = {
+        let (a, b) = (g.coupling * t3.min, g.coupling * t3.max);
+        (a.min(b), a.max(b))
+    };
+    if hi < t4.min - ANGLE_TOLERANCE_RAD || lo > t4.max + ANGLE_TOLERANCE_RAD {
+        return Err(invalid(
+            "joint_ranges_rad",
+            format!(
+                "with coupling {} theta4 spans [{lo}, {hi}] rad over theta3's range, which misses \
+                 theta4's range [{}, {}]: no posture is possible",
+                g.coupling, t4.min, t4.max
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

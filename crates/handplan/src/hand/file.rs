@@ -1,0 +1,264 @@
+//! The TOML hand file: parsing with source spans, so that every error names its line.
+
+use std::ops::Range;
+
+use glam::{DQuat, DVec3, EulerRot};
+use glamx::DPose3;
+use serde::Deserialize;
+use toml::Spanned;
+
+use super::{validate_palm, Hand, MountedFinger, Palm};
+use crate::error::{Error, Result};
+use crate::finger::{Finger, FingerGeometry, JointRange};
+
+/// The `format` value a hand file carries.
+pub const HAND_FORMAT: &str = "handplan.hand/1";
+
+/// Fields a finger may give itself or take from `[finger_defaults]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SharedFields {
+    link_lengths_m: Option<Spanned<[f64; 3]>>,
+    tip_radius_m: Option<Spanned<f64>>,
+    coupling: Option<Spanned<f64>>,
+    joint_ranges_rad: Option<Spanned<[[f64; 2]; 4]>>,
+    joint_ranges_deg: Option<Spanned<[[f64; 2]; 4]>>,
+    link_radii_m: Option<Spanned<[f64; 3]>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FingerEntry {
+    name: Spanned<String>,
+    base_xyz_m: Spanned<[f64; 3]>,
+    base_rpy_deg: Option<Spanned<[f64; 3]>>,
+    base_rpy_rad: Option<Spanned<[f64; 3]>>,
+    link_lengths_m: Option<Spanned<[f64; 3]>>,
+    tip_radius_m: Option<Spanned<f64>>,
+    coupling: Option<Spanned<f64>>,
+    joint_ranges_rad: Option<Spanned<[[f64; 2]; 4]>>,
+    joint_ranges_deg: Option<Spanned<[[f64; 2]; 4]>>,
+    link_radii_m: Option<Spanned<[f64; 3]>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HandFile {
+    format: Spanned<String>,
+    name: Spanned<String>,
+    #[serde(default)]
+    description: String,
+    palm: Spanned<Palm>,
+    #[serde(default)]
+    finger_defaults: SharedFields,
+    fingers: Spanned<Vec<FingerEntry>>,
+}
+
+struct Context<'a> {
+    text: &'a str,
+    source_name: &'a str,
+}
+
+impl Context<'_> {
+    fn line_of(&self, span: &Range<usize>) -> usize {
+        let end = span.start.min(self.text.len());
+        self.text.as_bytes()[..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1
+    }
+
+    fn error(&self, span: Option<&Range<usize>>, field: String, reason: String) -> Error {
+        Error::InvalidHand {
+            source_name: self.source_name.to_string(),
+            line: span.map(|s| self.line_of(s)),
+            field,
+            reason,
+        }
+    }
+}
+
+/// A field taken from the finger, else from the defaults; with its span for messages.
+fn pick<'a, T>(
+    own: &'a Option<Spanned<T>>,
+    default: &'a Option<Spanned<T>>,
+) -> Option<&'a Spanned<T>> {
+    own.as_ref().or(default.as_ref())
+}
+
+pub(super) fn parse(text: &str, source_name: &str) -> Result<Hand> {
+    let cx = Context { text, source_name };
+    let file: HandFile = toml::from_str(text).map_err(|e| {
+        let field = e
+            .message()
+            .split('`')
+            .nth(1)
+            .map(str::to_string)
+            .unwrap_or_else(|| "(document)".to_string());
+        cx.error(e.span().as_ref(), field, one_line(e.message()))
+    })?;
+    if file.format.get_ref() != HAND_FORMAT {
+        return Err(cx.error(
+            Some(&file.format.span()),
+            "format".to_string(),
+            format!(
+                "is `{}`; this version of handplan reads `{HAND_FORMAT}`",
+                file.format.get_ref()
+            ),
+        ));
+    }
+    if let Err((field, reason)) = validate_palm(file.palm.get_ref()) {
+        return Err(cx.error(Some(&file.palm.span()), field, reason));
+    }
+    let defaults = &file.finger_defaults;
+    let mut fingers = Vec::new();
+    for (i, entry) in file.fingers.get_ref().iter().enumerate() {
+        fingers.push(parse_finger(&cx, i, entry, defaults)?);
+    }
+    let hand = Hand {
+        name: file.name.get_ref().clone(),
+        description: file.description.clone(),
+        palm: file.palm.into_inner(),
+        fingers,
+    };
+    if hand.name.trim().is_empty() {
+        return Err(cx.error(
+            Some(&file.name.span()),
+            "name".to_string(),
+            "is empty; give the hand a name".to_string(),
+        ));
+    }
+    hand.validate_names().map_err(|(field, reason)| {
+        let span = field
+            .strip_prefix("fingers[")
+            .and_then(|rest| rest.split(']').next())
+            .and_then(|i| i.parse::<usize>().ok())
+            .and_then(|i| file.fingers.get_ref().get(i))
+            .map(|entry| entry.name.span())
+            .unwrap_or_else(|| file.fingers.span());
+        cx.error(Some(&span), field, reason)
+    })?;
+    Ok(hand)
+}
+
+fn parse_finger(
+    cx: &Context<'_>,
+    index: usize,
+    entry: &FingerEntry,
+    defaults: &SharedFields,
+) -> Result<MountedFinger> {
+    let field = |name: &str| format!("fingers[{index}].{name}");
+    let name_span = entry.name.span();
+    let missing = |name: &str| {
+        cx.error(
+            Some(&name_span),
+            field(name),
+            format!("is missing; give it in this finger or in [finger_defaults]"),
+        )
+    };
+    let link_lengths = pick(&entry.link_lengths_m, &defaults.link_lengths_m)
+        .ok_or_else(|| missing("link_lengths_m"))?;
+    let tip_radius =
+        pick(&entry.tip_radius_m, &defaults.tip_radius_m).ok_or_else(|| missing("tip_radius_m"))?;
+    let coupling = pick(&entry.coupling, &defaults.coupling).ok_or_else(|| missing("coupling"))?;
+    let link_radii =
+        pick(&entry.link_radii_m, &defaults.link_radii_m).ok_or_else(|| missing("link_radii_m"))?;
+
+    // Ranges: in rad or deg, the finger's own first, never both at one level.
+    let ranges = match (&entry.joint_ranges_rad, &entry.joint_ranges_deg) {
+        (Some(_), Some(deg)) => {
+            return Err(cx.error(
+                Some(&deg.span()),
+                field("joint_ranges_deg"),
+                "both joint_ranges_rad and joint_ranges_deg are given; keep one".to_string(),
+            ))
+        }
+        (Some(rad), None) => Some((rad, 1.0)),
+        (None, Some(deg)) => Some((deg, 1f64.to_radians())),
+        (None, None) => match (&defaults.joint_ranges_rad, &defaults.joint_ranges_deg) {
+            (Some(_), Some(deg)) => {
+                return Err(cx.error(
+                    Some(&deg.span()),
+                    "finger_defaults.joint_ranges_deg".to_string(),
+                    "both joint_ranges_rad and joint_ranges_deg are given; keep one".to_string(),
+                ))
+            }
+            (Some(rad), None) => Some((rad, 1.0)),
+            (None, Some(deg)) => Some((deg, 1f64.to_radians())),
+            (None, None) => None,
+        },
+    };
+    let (ranges, scale) = ranges.ok_or_else(|| missing("joint_ranges_rad"))?;
+    let joint_ranges_rad = ranges.get_ref().map(|[lo, hi]| JointRange {
+        min: lo * scale,
+        max: hi * scale,
+    });
+
+    let geometry = FingerGeometry {
+        link_lengths_m: *link_lengths.get_ref(),
+        tip_radius_m: *tip_radius.get_ref(),
+        coupling: *coupling.get_ref(),
+        joint_ranges_rad,
+        link_radii_m: *link_radii.get_ref(),
+    };
+    let finger = Finger::new(entry.name.get_ref().clone(), geometry).map_err(|e| match e {
+        Error::InvalidHand {
+            field: bad, reason, ..
+        } => {
+            let span = match bad.as_str() {
+                "link_lengths_m" => link_lengths.span(),
+                "tip_radius_m" => tip_radius.span(),
+                "coupling" => coupling.span(),
+                "link_radii_m" => link_radii.span(),
+                _ => ranges.span(),
+            };
+            cx.error(Some(&span), field(&bad), reason)
+        }
+        other => other,
+    })?;
+
+    let xyz = *entry.base_xyz_m.get_ref();
+    if xyz.iter().any(|v| !v.is_finite()) {
+        return Err(cx.error(
+            Some(&entry.base_xyz_m.span()),
+            field("base_xyz_m"),
+            format!("{xyz:?} is not finite"),
+        ));
+    }
+    let rpy = match (&entry.base_rpy_rad, &entry.base_rpy_deg) {
+        (Some(_), Some(deg)) => {
+            return Err(cx.error(
+                Some(&deg.span()),
+                field("base_rpy_deg"),
+                "both base_rpy_rad and base_rpy_deg are given; keep one".to_string(),
+            ))
+        }
+        (Some(rad), None) => Some((*rad.get_ref(), rad.span())),
+        (None, Some(deg)) => Some((deg.get_ref().map(f64::to_radians), deg.span())),
+        (None, None) => None,
+    };
+    let rotation = match rpy {
+        None => DQuat::IDENTITY,
+        Some((angles, span)) => {
+            if angles.iter().any(|v| !v.is_finite()) {
+                return Err(cx.error(
+                    Some(&span),
+                    field("base_rpy"),
+                    format!("{angles:?} is not finite"),
+                ));
+            }
+            // URDF's convention: R = Rz(yaw) Ry(pitch) Rx(roll).
+            let [roll, pitch, yaw] = angles;
+            DQuat::from_euler(EulerRot::ZYX, yaw, pitch, roll)
+        }
+    };
+    Ok(MountedFinger {
+        finger,
+        palm_from_base: DPose3::from_parts(DVec3::from_array(xyz), rotation),
+    })
+}
+
+fn one_line(message: &str) -> String {
+    message.split_whitespace().collect::<Vec<_>>().join(" ")
+}

@@ -1,0 +1,21 @@
+//! # handplan
+//!
+//! Grasp and in-hand operation planning for multi-fingered dexterous hands whose fingers have the
+//! structure of the BH-4 hand of IMECE2007-41683: an abduction joint, then three flexion joints with
+//! the last coupled to the one before (`theta4 = 2/3 theta3` on the BH-4).
+//!
+//! * [`finger`]: one finger's forward and inverse kinematics (paper eqs. 1-7) and its Jacobian.
+//! * [`hand`]: fingers on the palm (eqs. 8-9), the hand file, the built-in BH-4.
+//!
+//! Units are SI everywhere (m, rad, s). Frames: the palm frame `P` and each finger's base frame
+//! `B_i`; transforms are named `a_from_b` (`palm_from_base * p_base = p_palm`).
+
+pub mod error;
+pub mod finger;
+pub mod hand;
+
+pub use error::{Error, Result};
+pub use finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointRange};
+pub use glam;
+pub use glamx;
+pub use hand::{Hand, HandModel};

@@ -1,0 +1,327 @@
+// End-to-end test of a generated viewer page in Debian's Chromium, driven by
+// playwright-core (no downloaded browser).
+//
+//   node e2e.mjs PAGE.html [--big] [--screenshot FILE]
+//
+// --big additionally requires the page to hold a large plan (>= 20,000
+// samples, e.g. make_plan.py --duration 20 --rate 1000), so the frame-time
+// check really measures the worst case. Prints "viewer-e2e: N passed, M failed"
+// last and exits non-zero on any failure.
+
+import { chromium } from "playwright-core";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import { pathToFileURL } from "node:url";
+
+const CHROMIUM = "/usr/bin/chromium";
+const ARGS = [
+  "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+  "--disable-component-update", "--no-first-run", "--disable-sync", "--disable-quic",
+];
+
+function parseArgs(argv) {
+  const out = { page: null, big: false, screenshot: null };
+  for (let i = 0; i < argv.length; i++) {
+    const a = argv[i];
+    if (a === "--big") out.big = true;
+    else if (a === "--screenshot") out.screenshot = argv[++i];
+    else if (!out.page && !a.startsWith("--")) out.page = a;
+    else throw new Error(`unknown argument ${a}`);
+  }
+  if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--screenshot FILE]");
+  return out;
+}
+
+let passed = 0;
+let failed = 0;
+async function check(name, fn) {
+  try {
+    const note = await fn();
+    passed++;
+    console.log(`ok   ${name}${note ? ` (${note})` : ""}`);
+  } catch (err) {
+    failed++;
+    console.log(`FAIL ${name}: ${err && err.message ? err.message : err}`);
+  }
+}
+function assert(cond, msg) { if (!cond) throw new Error(msg); }
+
+/** Open a page and record console errors and uncaught page errors. */
+async function openPage(context, file) {
+  const page = await context.newPage();
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(`console: ${m.text()}`); });
+  page.on("pageerror", (e) => errors.push(`pageerror: ${e.message}`));
+  await page.goto(pathToFileURL(path.resolve(file)).href, { waitUntil: "load", timeout: 120000 });
+  return { page, errors };
+}
+
+/** Pixel statistics of the scene canvas: non-background count and a hash. */
+async function canvasStats(page) {
+  return page.evaluate(() => {
+    const c = document.getElementById("scene");
+    const ctx = c.getContext("2d");
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    const bg = [d[0], d[1], d[2]];
+    let nonBg = 0;
+    const colors = new Set();
+    for (let i = 0; i < d.length; i += 4) {
+      if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 12) nonBg++;
+      if ((i & 63) === 0) colors.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    }
+    return { w: c.width, h: c.height, nonBg, colors: colors.size };
+  });
+}
+
+/** Number of scene pixels that differ between two getImageData snapshots. */
+async function snapshot(page) {
+  return page.evaluate(() => {
+    const c = document.getElementById("scene");
+    const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    // Keep the snapshot in the page (a big array over the wire is slow).
+    window.__snaps = window.__snaps || [];
+    window.__snaps.push(d);
+    return window.__snaps.length - 1;
+  });
+}
+async function pixelDiff(page, a, b) {
+  return page.evaluate(([a, b]) => {
+    const x = window.__snaps[a];
+    const y = window.__snaps[b];
+    if (x.length !== y.length) return Infinity;
+    let n = 0;
+    for (let i = 0; i < x.length; i += 4) {
+      if (Math.abs(x[i] - y[i]) + Math.abs(x[i + 1] - y[i + 1]) + Math.abs(x[i + 2] - y[i + 2]) > 30) n++;
+    }
+    return n;
+  }, [a, b]);
+}
+
+/** Write a copy of the page with the plan JSON replaced by `json`. */
+function variantPage(srcHtml, json, dir, name) {
+  const re = /(<script type="application\/json" id="plan-data">)([\s\S]*?)(<\/script>)/;
+  assert(re.test(srcHtml), "page has no plan-data script element");
+  const file = path.join(dir, name);
+  fs.writeFileSync(file, srcHtml.replace(re, (_, a, _b, c) => a + json + c));
+  return file;
+}
+
+async function main() {
+  const opts = parseArgs(process.argv.slice(2));
+  assert(fs.existsSync(CHROMIUM), `${CHROMIUM} is missing: apt-get install -y chromium`);
+  const userDataDir = fs.mkdtempSync(path.join(os.tmpdir(), "viewer-e2e-"));
+  const context = await chromium.launchPersistentContext(userDataDir, {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: ARGS,
+    viewport: { width: 1280, height: 900 },
+    deviceScaleFactor: 1,
+  });
+  try {
+    const { page, errors } = await openPage(context, opts.page);
+    await page.waitForFunction(() => window.handplanViewer && "ready" in window.handplanViewer, null, { timeout: 120000 });
+
+    const info = await page.evaluate(() => {
+      const plan = JSON.parse(document.getElementById("plan-data").textContent);
+      return {
+        ready: window.handplanViewer.ready,
+        error: window.handplanViewer.error || null,
+        n: plan.samples.length,
+        t0: plan.samples[0].t,
+        t1: plan.samples[plan.samples.length - 1].t,
+        phases: plan.phases,
+        pairs: (plan.checks && plan.checks.pairs) || [],
+        hasPhysics: !!(plan.checks && plan.checks.physics),
+      };
+    });
+
+    await check("viewer starts (handplanViewer.ready, no error message)", async () => {
+      assert(info.ready === true, `not ready: ${info.error}`);
+      assert(await page.locator("#message").isHidden(), "error message is shown");
+      return `${info.n} samples, ${info.t1 - info.t0} s`;
+    });
+
+    await check("scene canvas is not blank", async () => {
+      await page.evaluate(() => window.handplanViewer.seek(0));
+      const s = await canvasStats(page);
+      assert(s.w > 100 && s.h > 100, `canvas is ${s.w}x${s.h}`);
+      assert(s.nonBg > 0.02 * s.w * s.h, `only ${s.nonBg} drawn pixels`);
+      assert(s.colors > 20, `only ${s.colors} colours`);
+      const png = await page.locator("#scene").screenshot();
+      assert(png.length > 5000, `screenshot is only ${png.length} bytes`);
+      return `${s.nonBg} drawn pixels, ${s.colors} colours`;
+    });
+
+    await check("t=0 differs from the end of the grasp phase", async () => {
+      const grasp = info.phases.find((p) => p.name === "grasp");
+      assert(grasp, "plan has no grasp phase");
+      await page.evaluate(() => window.handplanViewer.seek(0));
+      const shotA = await page.locator("#scene").screenshot();
+      const a = await snapshot(page);
+      await page.evaluate((t) => window.handplanViewer.seek(t), grasp.end_s - 1e-6);
+      const shotB = await page.locator("#scene").screenshot();
+      const b = await snapshot(page);
+      assert(!shotA.equals(shotB), "screenshots are identical");
+      const diff = await pixelDiff(page, a, b);
+      assert(diff > 500, `only ${diff} pixels changed`);
+      return `${diff} pixels changed`;
+    });
+
+    await check("moving the time slider changes #phase-label", async () => {
+      const setSlider = (t) => page.evaluate((t) => {
+        const s = document.getElementById("time-slider");
+        s.value = String(t);
+        s.dispatchEvent(new Event("input", { bubbles: true }));
+        return document.getElementById("phase-label").textContent;
+      }, t);
+      const mid = (p) => (p.start_s + p.end_s) / 2;
+      const labels = [];
+      for (const p of info.phases) {
+        const label = await setSlider(mid(p));
+        assert(label === p.name, `at t=${mid(p)} label is "${label}", expected "${p.name}"`);
+        const viaApi = await page.evaluate((t) => window.handplanViewer.phaseAt(t), mid(p));
+        assert(viaApi === p.name, `phaseAt(${mid(p)}) = "${viaApi}"`);
+        labels.push(label);
+      }
+      assert(new Set(labels).size >= 2, `label never changed: ${labels}`);
+      const timeText = await page.locator("#time-label").textContent();
+      assert(/\d\.\d{3} s/.test(timeText), `time label "${timeText}"`);
+      return labels.join(" -> ");
+    });
+
+    await check("play advances time, pause stops it", async () => {
+      await page.evaluate(() => window.handplanViewer.seek(0));
+      await page.click("#play");
+      await page.waitForTimeout(600);
+      await page.click("#play");
+      const t1 = await page.evaluate(() => window.handplanViewer.time());
+      await page.waitForTimeout(200);
+      const t2 = await page.evaluate(() => window.handplanViewer.time());
+      assert(t1 > 0.1, `time only reached ${t1}`);
+      assert(t1 === t2, `time moved after pause: ${t1} -> ${t2}`);
+      return `t=${t1.toFixed(3)} s after 0.6 s`;
+    });
+
+    await check("view buttons and mouse orbit/zoom change the scene", async () => {
+      await page.evaluate((t) => window.handplanViewer.seek(t), info.t1 * 0.4);
+      const base = await snapshot(page);
+      const diffs = [];
+      for (const id of ["view-front", "view-side", "view-top"]) {
+        await page.click(`#${id}`);
+        await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+        diffs.push(await pixelDiff(page, base, await snapshot(page)));
+      }
+      await page.click("#view-reset");
+      const box = await page.locator("#scene").boundingBox();
+      await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+      await page.mouse.down();
+      await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 40, { steps: 5 });
+      await page.mouse.up();
+      await page.mouse.wheel(0, -300);
+      await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+      diffs.push(await pixelDiff(page, base, await snapshot(page)));
+      await page.click("#view-reset");
+      await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+      const back = await pixelDiff(page, base, await snapshot(page));
+      assert(diffs.every((d) => d > 500), `some view did not change the scene: ${diffs}`);
+      assert(back === 0, `reset view does not restore the default view (${back} px differ)`);
+      return `changed px: ${diffs.join(", ")}`;
+    });
+
+    await check("clicking the chart seeks", async () => {
+      const box = await page.locator("#chart").boundingBox();
+      await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+      const t = await page.evaluate(() => window.handplanViewer.time());
+      const mid = (info.t0 + info.t1) / 2;
+      const tol = 0.08 * (info.t1 - info.t0);
+      assert(Math.abs(t - mid) < tol, `clicked the middle, got t=${t}`);
+      const slider = await page.evaluate(() => Number(document.getElementById("time-slider").value));
+      assert(Math.abs(slider - t) < 1e-6, `slider ${slider} does not follow ${t}`);
+      return `t=${t.toFixed(3)} s`;
+    });
+
+    if (info.pairs.length > 0 && typeof info.pairs[0].t === "number") {
+      await check("closest pair is highlighted at its time", async () => {
+        const p = info.pairs[0];
+        await page.evaluate((t) => window.handplanViewer.seek(t), p.t);
+        const active = await page.evaluate(() => window.handplanViewer.activeChecks());
+        assert(active.some((a) => a.includes(p.a) && a.includes(p.b)), `active: ${active}`);
+        const listed = await page.locator("#checks .event.active").count();
+        assert(listed >= 1, "no check entry is marked active");
+        if (info.hasPhysics) {
+          const v = await page.locator("#physics-verdict").textContent();
+          assert(v.startsWith("physics:"), `verdict line "${v}"`);
+        }
+        return active.join(", ");
+      });
+    }
+
+    await check(`median frame time over 60 seeks < 16 ms${opts.big ? " (big plan)" : ""}`, async () => {
+      if (opts.big) assert(info.n >= 20000, `--big needs >= 20000 samples, page has ${info.n}`);
+      const times = await page.evaluate(([t0, t1]) => {
+        const out = [];
+        for (let k = 0; k < 60; k++) {
+          // Spread the seeks along the plan, jumping back and forth.
+          const f = ((k * 37) % 60) / 59;
+          window.handplanViewer.seek(t0 + f * (t1 - t0));
+          out.push(window.handplanViewer.frameTimeMs());
+        }
+        return out;
+      }, [info.t0, info.t1]);
+      const sorted = [...times].sort((a, b) => a - b);
+      const median = sorted[Math.floor(sorted.length / 2)];
+      assert(median < 16, `median ${median.toFixed(2)} ms`);
+      return `median ${median.toFixed(2)} ms, max ${sorted[sorted.length - 1].toFixed(2)} ms`;
+    });
+
+    if (opts.screenshot) {
+      const grasp = info.phases.find((p) => p.name === "grasp");
+      await page.click("#view-reset");
+      await page.evaluate((t) => window.handplanViewer.seek(t), grasp ? grasp.end_s - 1e-6 : info.t1 / 2);
+      await page.screenshot({ path: opts.screenshot });
+      console.log(`screenshot written to ${opts.screenshot}`);
+    }
+
+    await check("no console errors or page errors", async () => {
+      assert(errors.length === 0, errors.join("; "));
+    });
+    await page.close();
+
+    // Broken pages must explain themselves in the page, with a clean console.
+    const html = fs.readFileSync(opts.page, "utf8");
+    const dir = fs.mkdtempSync(path.join(os.tmpdir(), "viewer-e2e-pages-"));
+    const cases = [
+      ["malformed JSON shows a message", variantPage(html, '{"format": "handplan.plan/1", broken', dir, "bad.html"), /malformed/i],
+      ["missing plan data shows a message", variantPage(html, "/*HANDPLAN_" + "PLAN_JSON*/", dir, "none.html"), /no plan data/i],
+      ["invalid plan shows a message", variantPage(html, '{"format":"handplan.plan/1","hand":{"fingers":[]},"samples":[]}', dir, "invalid.html"), /cannot be shown/i],
+    ];
+    for (const [name, file, re] of cases) {
+      await check(name, async () => {
+        const { page: p, errors: errs } = await openPage(context, file);
+        await p.waitForFunction(() => window.handplanViewer && "ready" in window.handplanViewer, null, { timeout: 30000 });
+        const visible = await p.locator("#message").isVisible();
+        const text = (await p.locator("#message").textContent()) || "";
+        await p.close();
+        assert(visible, "message is not visible");
+        assert(re.test(text), `message "${text}"`);
+        assert(errs.length === 0, errs.join("; "));
+        return text.split("\n")[0].slice(0, 70);
+      });
+    }
+    fs.rmSync(dir, { recursive: true, force: true });
+  } finally {
+    await context.close();
+    fs.rmSync(userDataDir, { recursive: true, force: true });
+  }
+}
+
+main()
+  .catch((err) => {
+    failed++;
+    console.log(`FAIL e2e run: ${err && err.stack ? err.stack : err}`);
+  })
+  .finally(() => {
+    console.log(`viewer-e2e: ${passed} passed, ${failed} failed`);
+    process.exitCode = failed === 0 ? 0 : 1;
+  });

@@ -1,0 +1,52 @@
+#!/usr/bin/env python3
+"""Assemble the viewer page exactly as the Rust side does: read
+viewer/template.html and replace the literal placeholders with viewer.css,
+viewer.js and the plan JSON, the JSON with every "</" escaped as "<\\/" so it
+cannot close its script element.
+
+    python3 make_page.py PLAN.json OUT.html
+    python3 make_page.py --no-plan OUT.html      (placeholder left in: error page)
+"""
+
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+VIEWER = os.path.join(HERE, "..", "..", "crates", "handplan-cli", "viewer")
+PLACEHOLDERS = ("/*HANDPLAN_CSS*/", "/*HANDPLAN_JS*/", "/*HANDPLAN_PLAN_JSON*/")
+
+
+def read(name):
+    with open(os.path.join(VIEWER, name), encoding="utf-8") as f:
+        return f.read()
+
+
+def main():
+    args = sys.argv[1:]
+    if len(args) != 2:
+        sys.exit(__doc__)
+    template, css, js = read("template.html"), read("viewer.css"), read("viewer.js")
+    for p in PLACEHOLDERS:
+        if template.count(p) != 1:
+            sys.exit(f"template.html must contain {p} exactly once")
+        # A placeholder inside the inlined files would be replaced too (order
+        # dependent), so they must never contain one.
+        for name, text in (("viewer.css", css), ("viewer.js", js)):
+            if p in text:
+                sys.exit(f"{name} must not contain the placeholder {p}")
+    if "</style" in css.lower():
+        sys.exit("viewer.css must not contain </style")
+    if "</script" in js.lower():
+        sys.exit("viewer.js must not contain </script")
+
+    page = template.replace("/*HANDPLAN_CSS*/", css).replace("/*HANDPLAN_JS*/", js)
+    if args[0] != "--no-plan":
+        with open(args[0], encoding="utf-8") as f:
+            plan = f.read()
+        page = page.replace("/*HANDPLAN_PLAN_JSON*/", plan.replace("</", "<\\/"))
+    with open(args[1], "w", encoding="utf-8") as f:
+        f.write(page)
+
+
+if __name__ == "__main__":
+    main()
