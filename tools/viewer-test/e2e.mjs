@@ -126,6 +126,7 @@ async function main() {
       const plan = JSON.parse(document.getElementById("plan-data").textContent);
       return {
         ready: window.handplanViewer.ready,
+        startupMs: window.handplanViewer.startupMs,
         error: window.handplanViewer.error || null,
         n: plan.samples.length,
         t0: plan.samples[0].t,
@@ -139,7 +140,7 @@ async function main() {
     await check("viewer starts (handplanViewer.ready, no error message)", async () => {
       assert(info.ready === true, `not ready: ${info.error}`);
       assert(await page.locator("#message").isHidden(), "error message is shown");
-      return `${info.n} samples, ${info.t1 - info.t0} s`;
+      return `${info.n} samples, ${info.t1 - info.t0} s, ready after ${Math.round(info.startupMs)} ms`;
     });
 
     await check("scene canvas is not blank", async () => {
@@ -273,6 +274,19 @@ async function main() {
       const median = sorted[Math.floor(sorted.length / 2)];
       assert(median < 16, `median ${median.toFixed(2)} ms`);
       return `median ${median.toFixed(2)} ms, max ${sorted[sorted.length - 1].toFixed(2)} ms`;
+    });
+
+    await check("resizing the window re-lays out the canvases", async () => {
+      const before = await page.evaluate(() => [document.getElementById("scene").width, document.getElementById("chart").width]);
+      await page.setViewportSize({ width: 1000, height: 800 });
+      await page.waitForTimeout(200);
+      const after = await page.evaluate(() => [document.getElementById("scene").width, document.getElementById("chart").width]);
+      await page.setViewportSize({ width: 1280, height: 900 });
+      await page.waitForTimeout(200);
+      assert(after[0] < before[0] && after[1] < before[1], `canvas widths ${before} -> ${after}`);
+      const s = await canvasStats(page);
+      assert(s.nonBg > 0.02 * s.w * s.h, "scene blank after resize");
+      return `scene ${before[0]} -> ${after[0]} px wide`;
     });
 
     if (opts.screenshot) {

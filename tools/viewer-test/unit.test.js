@@ -122,11 +122,23 @@ test("pan moves the scene with the mouse", () => {
   close(b[1] - a[1], -7, 1e-9);
 });
 
-test("fitCamera fits the bounding sphere into the canvas", () => {
-  const cam = V.fitCamera([0, 0, 0.05], 0.1, 800, 600);
-  assert.ok(2 * 0.1 * cam.scale <= 600);
-  assert.ok(2 * 0.1 * cam.scale >= 0.8 * 600);
-  closeVec(V.project(cam, [0, 0, 0.05]).slice(0, 2), [400, 300]);
+test("fitCamera frames the scene box in every standard view", () => {
+  // A hand-sized box; fitCamera gets the bounding sphere of its corners.
+  const lo = [-0.07, -0.07, -0.024];
+  const hi = [0.07, 0.07, 0.125];
+  const corners = [];
+  for (let i = 0; i < 8; i++) corners.push([i & 1 ? hi[0] : lo[0], i & 2 ? hi[1] : lo[1], i & 4 ? hi[2] : lo[2]]);
+  const { center, radius } = V.boundingSphere(corners);
+  for (const view of ["default", "front", "side", "top"]) {
+    const cam = V.fitCamera(center, radius, 800, 600, view);
+    closeVec(V.project(cam, center).slice(0, 2), [400, 300]);
+    const ps = corners.map((c) => V.project(cam, c));
+    for (const p of ps) assert.ok(p[0] >= 0 && p[0] <= 800 && p[1] >= 0 && p[1] <= 600, `${view}: ${p}`);
+    // ...and uses a good part of the canvas.
+    const h = Math.max(...ps.map((p) => p[1])) - Math.min(...ps.map((p) => p[1]));
+    const w = Math.max(...ps.map((p) => p[0])) - Math.min(...ps.map((p) => p[0]));
+    assert.ok(Math.max(w / 800, h / 600) > 0.5, `${view}: only ${w}x${h} px`);
+  }
 });
 
 test("linear scale maps the domain ends to the plot box and inverts", () => {

@@ -1406,6 +1406,8 @@ function startViewer() {
 
   window.handplanViewer = {
     ready: true,
+    // Time from navigation start until the viewer was drawn (parse included).
+    startupMs: performance.now(),
     seek,
     frameTimeMs: () => lastFrameMs,
     phaseAt: (t) => phaseAt(model.phases, Number(t)),
