@@ -1,1 +1,102 @@
-fn main() {}
+//! `handplan`: the command line of the handplan library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+mod commands;
+mod output;
+
+const FRAMES_AND_UNITS: &str = "\
+Units: SI everywhere (m, rad, s); `--deg` switches joint angles given on the command line to degrees.
+Frames: `palm` is the palm frame P (origin at the palm centre, z along the palm normal on the side the
+fingers extend to); `base` is the finger's base frame B_i, the paper's O_i0 (z0 the abduction axis,
+the finger fully extended and vertical at theta2 = 90 deg, theta3 = theta4 = 0). A finger is named by
+its name in the hand file or by its 0-based index. Joint angles follow the paper (IMECE2007-41683):
+[theta1, theta2, theta3, theta4] with theta4 = coupling * theta3 (2/3 on the BH-4).";
+
+/// Grasp and operation planning for coupled multi-fingered dexterous hands (the BH-4 and its kind).
+#[derive(Debug, Parser)]
+#[command(name = "handplan", version, about, after_help = FRAMES_AND_UNITS)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Which frame points are given or printed in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Frame {
+    /// The finger's base frame (the paper's O_i0).
+    Base,
+    /// The palm frame.
+    Palm,
+}
+
+impl Frame {
+    fn name(self) -> &'static str {
+        match self {
+            Frame::Base => "base",
+            Frame::Palm => "palm",
+        }
+    }
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print the hand as loaded: fingers in order with their dimensions, ranges and placement.
+    #[command(after_help = FRAMES_AND_UNITS)]
+    Model {
+        /// A hand file (TOML); the built-in BH-4 when omitted.
+        #[arg(long, value_name = "FILE")]
+        hand: Option<PathBuf>,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Forward kinematics (paper eqs. 1-3): joint angles to the semi-ball centre.
+    #[command(after_help = FRAMES_AND_UNITS)]
+    Fk {
+        /// Finger name or 0-based index.
+        #[arg(long)]
+        finger: String,
+        /// The actuated joints theta1,theta2,theta3 (theta4 follows by coupling).
+        #[arg(long, value_name = "T1,T2,T3", allow_hyphen_values = true)]
+        joints: String,
+        /// Joint angles in degrees instead of radians.
+        #[arg(long)]
+        deg: bool,
+        /// Frame of the printed tip.
+        #[arg(long, value_enum, default_value = "palm")]
+        frame: Frame,
+        /// A hand file (TOML); the built-in BH-4 when omitted.
+        #[arg(long, value_name = "FILE")]
+        hand: Option<PathBuf>,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Inverse kinematics (paper eqs. 4-7): every in-range posture reaching a semi-ball centre.
+    #[command(after_help = FRAMES_AND_UNITS)]
+    Ik(commands::kinematics::IkArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model { hand, json } => commands::kinematics::model(hand.as_deref(), json),
+        Command::Fk {
+            finger,
+            joints,
+            deg,
+            frame,
+            hand,
+            json,
+        } => commands::kinematics::fk(&finger, &joints, deg, frame, hand.as_deref(), json),
+        Command::Ik(args) => commands::kinematics::ik(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => failure.report(),
+    }
+}

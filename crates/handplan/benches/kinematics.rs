@@ -1,1 +1,98 @@
-fn main() {}
+//! Kinematics hot paths: FK, IK with every solution, the Jacobian step.
+//!
+//! `cargo bench -p handplan --bench kinematics`. The IK figure is per solve: each iteration solves
+//! the same 10,000 random reachable targets (joints uniform in the BH-4 ranges), so divide the
+//! reported time by 10,000 (criterion's throughput line gives it as elements/s).
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use handplan::finger::FingerJoints;
+use handplan::glam::DVec3;
+use handplan::Hand;
+
+/// 10,000 random postures inside the BH-4 ranges (a fixed-seed LCG, so every run is the same)
+/// and their tips.
+pub fn targets(hand: &Hand) -> Vec<(FingerJoints, DVec3)> {
+    let finger = &hand.fingers[1].finger;
+    let ranges = finger.geometry().joint_ranges_rad;
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut uniform = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..10_000)
+        .map(|_| {
+            let mut actuated = [0.0; 3];
+            for (j, a) in actuated.iter_mut().enumerate() {
+                *a = ranges[j].min + uniform() * ranges[j].width();
+            }
+            let joints = finger.coupled(actuated);
+            (joints, finger.forward(&joints))
+        })
+        .collect()
+}
+
+fn kinematics(c: &mut Criterion) {
+    let hand = Hand::bh4();
+    let finger = &hand.fingers[1].finger;
+    let cases = targets(&hand);
+
+    // The figures mean nothing unless every target is solved and its joints recovered.
+    let mut recovered = 0;
+    let mut worst_tip = 0.0f64;
+    for (joints, tip) in &cases {
+        let solutions = finger.inverse(*tip, None).expect("reachable target");
+        worst_tip = solutions.iter().fold(worst_tip, |w, s| w.max(s.error_m));
+        let found = solutions.iter().any(|s| {
+            s.joints
+                .iter()
+                .zip(joints)
+                .all(|(a, b)| (a - b).abs() < 1e-9)
+        });
+        recovered += usize::from(found);
+    }
+    println!(
+        "IK check: {} / {} targets solved with the original joints among the solutions (1e-9 rad); worst tip error {worst_tip:.1e} m",
+        recovered,
+        cases.len()
+    );
+
+    c.bench_function("fk", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % cases.len();
+            black_box(finger.forward(black_box(&cases[i].0)))
+        })
+    });
+
+    let mut group = c.benchmark_group("ik_all_solutions");
+    group.throughput(Throughput::Elements(cases.len() as u64));
+    group.bench_function("10k_targets", |b| {
+        let mut buffer = Vec::with_capacity(4);
+        b.iter(|| {
+            let mut count = 0;
+            for (_, tip) in &cases {
+                finger
+                    .inverse_into(black_box(*tip), None, &mut buffer)
+                    .expect("reachable");
+                count += buffer.len();
+            }
+            black_box(count)
+        })
+    });
+    group.finish();
+
+    c.bench_function("jacobian_increment", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % cases.len();
+            black_box(finger.increment(&cases[i].0, black_box(DVec3::new(1e-6, 0.0, -1e-6))))
+        })
+    });
+}
+
+criterion_group!(benches, kinematics);
+criterion_main!(benches);

@@ -107,6 +107,20 @@ pub enum Error {
     },
 }
 
+impl Error {
+    /// A stable machine-readable name of the variant (used in JSON error objects).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Error::NonFinite { .. } => "non_finite",
+            Error::PointOutOfReach { .. } => "point_out_of_reach",
+            Error::JointLimit { .. } => "joint_limit",
+            Error::InvalidHand { .. } => "invalid_hand",
+            Error::UnknownFinger { .. } => "unknown_finger",
+            Error::NearSingular { .. } => "near_singular",
+        }
+    }
+}
+
 /// The library's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 

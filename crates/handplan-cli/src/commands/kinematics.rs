@@ -1,0 +1,391 @@
+//! `model`, `fk` and `ik`.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use handplan::finger::{Branch, IkSolution};
+use handplan::glam::DVec3;
+use handplan::Hand;
+use serde::Serialize;
+
+use crate::output::{load_hand, parse_numbers, write_file, CommandResult, Failure};
+use crate::Frame;
+
+/// Arguments of `handplan ik`.
+#[derive(Debug, Args)]
+pub struct IkArgs {
+    /// Finger name or 0-based index.
+    #[arg(long)]
+    finger: String,
+    /// The semi-ball centre to reach, X,Y,Z in metres.
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        allow_hyphen_values = true,
+        conflicts_with = "points_file",
+        required_unless_present = "points_file"
+    )]
+    point: Option<String>,
+    /// Batch mode: a CSV file of `x,y,z` lines (m; one header line allowed). Writes one JSON
+    /// object per input line (JSON Lines) in input order; a bad line gives an error object for
+    /// that line and the batch goes on.
+    #[arg(long, value_name = "FILE.csv")]
+    points_file: Option<PathBuf>,
+    /// Batch output file (written atomically); stdout when omitted.
+    #[arg(short = 'o', long, value_name = "FILE.jsonl", requires = "points_file")]
+    output: Option<PathBuf>,
+    /// Order solutions by closeness to this posture T1,T2,T3 (rad, or deg with --deg).
+    #[arg(long, value_name = "T1,T2,T3", allow_hyphen_values = true)]
+    near: Option<String>,
+    /// `--near` in degrees.
+    #[arg(long)]
+    deg: bool,
+    /// Frame of the given point(s).
+    #[arg(long, value_enum, default_value = "palm")]
+    frame: Frame,
+    /// A hand file (TOML); the built-in BH-4 when omitted.
+    #[arg(long, value_name = "FILE")]
+    hand: Option<PathBuf>,
+    /// Machine-readable output (batch output is always JSON Lines).
+    #[arg(long)]
+    json: bool,
+}
+
+/// `handplan model`.
+pub fn model(hand_path: Option<&Path>, json: bool) -> CommandResult {
+    let hand = load_hand(hand_path, json)?;
+    let model = hand.to_model();
+    if json {
+        println!("{}", to_json(&model));
+        return Ok(());
+    }
+    println!("hand `{}`: {}", hand.name, hand.description);
+    match &model.palm {
+        handplan::hand::Palm::Box {
+            half_extents_m,
+            center_m,
+        } => println!("palm: box, half extents {half_extents_m:?} m, centre {center_m:?} m"),
+    }
+    for (i, f) in model.fingers.iter().enumerate() {
+        let base = [
+            f.palm_from_base[0][3],
+            f.palm_from_base[1][3],
+            f.palm_from_base[2][3],
+        ];
+        println!(
+            "finger {i} `{}`: links a2,a3,a4 = {:?} m, tip radius {} m, coupling {}, base at {:?} m",
+            f.name, f.link_lengths_m, f.tip_radius_m, f.coupling, base
+        );
+        for (name, [lo, hi]) in handplan::finger::JOINT_NAMES.iter().zip(f.joint_ranges_rad) {
+            println!("    {name}: [{lo:.4}, {hi:.4}] rad");
+        }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct FkOutput<'a> {
+    finger: &'a str,
+    frame: &'static str,
+    joints_rad: [f64; 4],
+    tip_m: [f64; 3],
+}
+
+/// `handplan fk`.
+pub fn fk(
+    finger: &str,
+    joints: &str,
+    deg: bool,
+    frame: Frame,
+    hand_path: Option<&Path>,
+    json: bool,
+) -> CommandResult {
+    let hand = load_hand(hand_path, json)?;
+    let index = hand
+        .finger_index(finger)
+        .map_err(|e| Failure::from_error(&e, json))?;
+    let mut actuated = parse_numbers::<3>("--joints", joints, json)?;
+    if deg {
+        actuated = actuated.map(f64::to_radians);
+    }
+    let mounted = &hand.fingers[index];
+    let joints = mounted.finger.coupled(actuated);
+    let tip = match frame {
+        Frame::Base => mounted.finger.forward(&joints),
+        Frame::Palm => hand.tip_in_palm(index, &joints),
+    };
+    let outside: Vec<_> = handplan::finger::JOINT_NAMES
+        .iter()
+        .zip(&joints)
+        .zip(&mounted.finger.geometry().joint_ranges_rad)
+        .filter(|((_, &angle), range)| !range.contains(angle))
+        .map(|((name, angle), range)| {
+            format!(
+                "{name} = {angle} rad is outside [{}, {}]",
+                range.min, range.max
+            )
+        })
+        .collect();
+    if !outside.is_empty() {
+        eprintln!("warning: {}", outside.join("; "));
+    }
+    let name = mounted.finger.name();
+    if json {
+        println!(
+            "{}",
+            to_json(&FkOutput {
+                finger: name,
+                frame: frame.name(),
+                joints_rad: joints,
+                tip_m: tip.to_array(),
+            })
+        );
+    } else {
+        println!(
+            "finger `{name}` joints {:?} rad -> tip [{:.9}, {:.9}, {:.9}] m ({} frame)",
+            joints,
+            tip.x,
+            tip.y,
+            tip.z,
+            frame.name()
+        );
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct SolutionOutput {
+    joints_rad: [f64; 4],
+    branch: Branch,
+    error_m: f64,
+}
+
+impl From<&IkSolution> for SolutionOutput {
+    fn from(s: &IkSolution) -> Self {
+        SolutionOutput {
+            joints_rad: s.joints,
+            branch: s.branch,
+            error_m: s.error_m,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct IkOutput<'a> {
+    finger: &'a str,
+    frame: &'static str,
+    point_m: [f64; 3],
+    solutions: Vec<SolutionOutput>,
+}
+
+/// `handplan ik`.
+pub fn ik(args: &IkArgs) -> CommandResult {
+    let json = args.json;
+    let hand = load_hand(args.hand.as_deref(), json)?;
+    let index = hand
+        .finger_index(&args.finger)
+        .map_err(|e| Failure::from_error(&e, json))?;
+    let reference = match &args.near {
+        None => None,
+        Some(text) => {
+            let mut near = parse_numbers::<3>("--near", text, json)?;
+            if args.deg {
+                near = near.map(f64::to_radians);
+            }
+            Some(hand.fingers[index].finger.coupled(near))
+        }
+    };
+    let solver = Solver {
+        hand: &hand,
+        index,
+        frame: args.frame,
+        reference,
+    };
+    if let Some(path) = &args.points_file {
+        return batch(&solver, path, args.output.as_deref());
+    }
+    let point = parse_numbers::<3>("--point", args.point.as_deref().unwrap_or_default(), json)?;
+    let mut buffer = Vec::new();
+    let solutions = solver
+        .solve(DVec3::from_array(point), &mut buffer)
+        .map_err(|e| Failure::from_error(&e, json))?;
+    let name = hand.fingers[index].finger.name();
+    if json {
+        println!(
+            "{}",
+            to_json(&IkOutput {
+                finger: name,
+                frame: args.frame.name(),
+                point_m: point,
+                solutions: solutions.iter().map(Into::into).collect(),
+            })
+        );
+    } else {
+        println!(
+            "finger `{name}`, point {point:?} m ({} frame): {} solution(s)",
+            args.frame.name(),
+            solutions.len()
+        );
+        for s in solutions {
+            println!(
+                "  joints [{:.9}, {:.9}, {:.9}, {:.9}] rad  branch M={:+} theta3 piece {}  error {:.1e} m",
+                s.joints[0], s.joints[1], s.joints[2], s.joints[3], s.branch.m, s.branch.theta3_piece, s.error_m
+            );
+        }
+    }
+    Ok(())
+}
+
+struct Solver<'a> {
+    hand: &'a Hand,
+    index: usize,
+    frame: Frame,
+    reference: Option<[f64; 4]>,
+}
+
+impl Solver<'_> {
+    fn solve<'b>(
+        &self,
+        point: DVec3,
+        buffer: &'b mut Vec<IkSolution>,
+    ) -> handplan::Result<&'b [IkSolution]> {
+        let in_base = match self.frame {
+            Frame::Base => point,
+            Frame::Palm => self.hand.palm_to_base(self.index, point),
+        };
+        self.hand.fingers[self.index].finger.inverse_into(
+            in_base,
+            self.reference.as_ref(),
+            buffer,
+        )?;
+        Ok(buffer)
+    }
+}
+
+#[derive(Serialize)]
+struct BatchLine<'a> {
+    line: usize,
+    point_m: [f64; 3],
+    solutions: &'a [SolutionOutput],
+}
+
+#[derive(Serialize)]
+struct BatchError<'a> {
+    line: usize,
+    error: ErrorBody<'a>,
+}
+
+#[derive(Serialize)]
+struct ErrorBody<'a> {
+    kind: &'a str,
+    message: &'a str,
+}
+
+/// Parses one CSV line `x,y,z`.
+fn parse_csv_point(line: &str) -> Result<[f64; 3], String> {
+    let mut values = [0.0; 3];
+    let mut fields = line.split(',');
+    for (axis, slot) in ["x", "y", "z"].iter().zip(values.iter_mut()) {
+        let field = fields
+            .next()
+            .ok_or_else(|| format!("has no {axis} value; give `x,y,z` in metres"))?
+            .trim();
+        let value: f64 = field
+            .parse()
+            .map_err(|_| format!("{axis} value `{field}` is not a number"))?;
+        if !value.is_finite() {
+            return Err(format!("{axis} value `{field}` is not finite"));
+        }
+        *slot = value;
+    }
+    if fields.next().is_some() {
+        return Err("has more than 3 values; give `x,y,z` in metres".to_string());
+    }
+    Ok(values)
+}
+
+fn batch(solver: &Solver<'_>, path: &Path, output: Option<&Path>) -> CommandResult {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Failure::new(
+            "io",
+            format!("cannot read points file {}: {e}", path.display()),
+            false,
+        )
+    })?;
+    let mut buffer = Vec::with_capacity(4);
+    let mut solutions_out: Vec<SolutionOutput> = Vec::with_capacity(4);
+    let mut out: Vec<u8> = Vec::with_capacity(text.len() * 4);
+    let (mut solved, mut failed) = (0usize, 0usize);
+    for (i, raw) in text.lines().enumerate() {
+        let line = i + 1;
+        let trimmed = raw.trim();
+        // A header is a first line that is not numbers and starts like a name (`x,y,z`).
+        let is_header = line == 1
+            && trimmed.starts_with(|c: char| c.is_ascii_alphabetic() || c == '"')
+            && parse_csv_point(trimmed).is_err();
+        if is_header || trimmed.is_empty() {
+            continue;
+        }
+        let record = match parse_csv_point(trimmed) {
+            Err(reason) => Err(("parse", format!("{}:{line}: {reason}", path.display()))),
+            Ok(point) => match solver.solve(DVec3::from_array(point), &mut buffer) {
+                Err(e) => Err((e.kind(), e.to_string())),
+                Ok(solutions) => {
+                    solutions_out.clear();
+                    solutions_out.extend(solutions.iter().map(SolutionOutput::from));
+                    Ok(point)
+                }
+            },
+        };
+        let written = match record {
+            Ok(point_m) => {
+                solved += 1;
+                serde_json::to_writer(
+                    &mut out,
+                    &BatchLine {
+                        line,
+                        point_m,
+                        solutions: &solutions_out,
+                    },
+                )
+            }
+            Err((kind, message)) => {
+                failed += 1;
+                serde_json::to_writer(
+                    &mut out,
+                    &BatchError {
+                        line,
+                        error: ErrorBody {
+                            kind,
+                            message: &message,
+                        },
+                    },
+                )
+            }
+        };
+        written.map_err(|e| Failure::new("io", format!("cannot format output: {e}"), false))?;
+        out.push(b'\n');
+    }
+    match output {
+        Some(path) => write_file(path, &out, false)?,
+        None => {
+            let stdout = std::io::stdout();
+            let mut writer = BufWriter::new(stdout.lock());
+            writer
+                .write_all(&out)
+                .and_then(|()| writer.flush())
+                .map_err(|e| Failure::new("io", format!("cannot write to stdout: {e}"), false))?;
+        }
+    }
+    eprintln!(
+        "{} points: {solved} solved, {failed} with an error object",
+        solved + failed
+    );
+    Ok(())
+}
+
+fn to_json<T: Serialize>(value: &T) -> String {
+    // Serialising plain data with finite numbers cannot fail.
+    serde_json::to_string(value).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+}
