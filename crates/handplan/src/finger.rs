@@ -20,6 +20,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, PointM, Result};
 
+mod reach;
+
+use reach::{sin_cos, Deficit, ReachPiece, Theta3Root};
+
 /// The names of the four joints, in order.
 pub const JOINT_NAMES: [&str; 4] = ["theta1", "theta2", "theta3", "theta4"];
 
@@ -128,25 +132,6 @@ pub struct IkSolution {
     pub error_m: f64,
 }
 
-/// Samples of `theta3` per monotone piece, used for the first guess of the eq. 6 root.
-const TABLE_NODES: usize = 64;
-
-/// One monotone piece of the reach function over the `theta3` range.
-#[derive(Debug, Clone, PartialEq)]
-struct ReachPiece {
-    /// `theta3` at the nodes, increasing.
-    theta: Vec<f64>,
-    /// The reach deficit `sqrt(D(theta))` at the nodes, monotone (see [`Finger::deficit`]).
-    deficit: Vec<f64>,
-}
-
-impl ReachPiece {
-    fn deficit_range(&self) -> (f64, f64) {
-        let (a, b) = (self.deficit[0], self.deficit[self.deficit.len() - 1]);
-        (a.min(b), a.max(b))
-    }
-}
-
 /// A finger with validated geometry and its inverse-kinematics tables.
 ///
 /// ```
@@ -176,10 +161,9 @@ pub struct Finger {
     geometry: FingerGeometry,
     /// `a2 + a3 + a4`: the reach of the straight finger.
     straight_reach_m: f64,
-    /// Weights of the three cosine terms of eq. 6: `a2 a3`, `a3 a4`, `a2 a4`.
-    pair_products: [f64; 3],
-    /// Multiples of `theta3` in those terms: `1`, `coupling`, `1 + coupling`.
-    angle_multiples: [f64; 3],
+    /// Eq. 6 as a deficit function of `theta3`.
+    deficit: Deficit,
+    /// Its monotone pieces over the `theta3` range, tabulated.
     pieces: Vec<ReachPiece>,
     reach_min_m: f64,
     reach_max_m: f64,
@@ -195,20 +179,20 @@ impl Finger {
         validate_geometry(&name, &geometry)?;
         let [a2, a3, a4] = geometry.link_lengths_m;
         let k = geometry.coupling;
+        let deficit = Deficit::new(geometry.link_lengths_m, k);
+        let pieces = reach::build_pieces(&deficit, geometry.joint_ranges_rad[2]);
         let mut finger = Finger {
             name,
             straight_reach_m: a2 + a3 + a4,
-            pair_products: [a2 * a3, a3 * a4, a2 * a4],
-            angle_multiples: [1.0, k, 1.0 + k],
+            deficit,
+            pieces,
             geometry,
-            pieces: Vec::new(),
             reach_min_m: 0.0,
             reach_max_m: 0.0,
         };
-        finger.pieces = finger.build_pieces();
         let (mut deficit_lo, mut deficit_hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for piece in &finger.pieces {
-            let (lo, hi) = piece.deficit_range();
+            let (lo, hi) = piece.v_range();
             deficit_lo = deficit_lo.min(lo);
             deficit_hi = deficit_hi.max(hi);
         }
@@ -262,10 +246,10 @@ impl Finger {
     pub fn forward(&self, joints: &FingerJoints) -> DVec3 {
         let [a2, a3, a4] = self.geometry.link_lengths_m;
         let [t1, t2, t3, t4] = *joints;
-        let (s1, c1) = t1.sin_cos();
-        let (s2, c2) = t2.sin_cos();
-        let (s23, c23) = (t2 + t3).sin_cos();
-        let (s234, c234) = (t2 + t3 + t4).sin_cos();
+        let (s1, c1) = sin_cos(t1);
+        let (s2, c2) = sin_cos(t2);
+        let (s23, c23) = sin_cos(t2 + t3);
+        let (s234, c234) = sin_cos(t2 + t3 + t4);
         let radial = a4 * c234 + a3 * c23 + a2 * c2;
         DVec3::new(radial * c1, radial * s1, a4 * s234 + a3 * s23 + a2 * s2)
     }
@@ -275,9 +259,9 @@ impl Finger {
     pub fn joint_points(&self, joints: &FingerJoints) -> [DVec3; 4] {
         let [a2, a3, a4] = self.geometry.link_lengths_m;
         let [t1, t2, t3, t4] = *joints;
-        let (s1, c1) = t1.sin_cos();
+        let (s1, c1) = sin_cos(t1);
         let direction = |elevation: f64| {
-            let (s, c) = elevation.sin_cos();
+            let (s, c) = sin_cos(elevation);
             DVec3::new(c * c1, c * s1, s)
         };
         let o2 = a2 * direction(t2);
@@ -327,7 +311,10 @@ impl Finger {
             * (self.straight_reach_m + clamped))
             .max(0.0)
             .sqrt();
+        let reach_tolerance = 1e-12 * self.straight_reach_m;
         let radial = target.x.hypot(target.y);
+        // eq. 4 with a signed p_xy: atan2 once; the M = -1 branch is half a turn away.
+        let theta1_positive = target.y.atan2(target.x);
         let ranges = &self.geometry.joint_ranges_rad;
         let mut least_violation: Option<(usize, f64, f64)> = None;
         let mut note_violation = |joint: usize, value: f64| {
@@ -338,7 +325,12 @@ impl Finger {
         };
 
         for (piece_index, piece) in self.pieces.iter().enumerate() {
-            let Some(theta3) = self.solve_piece(piece, target_deficit) else {
+            let Some(Theta3Root {
+                theta3,
+                sin_cos: (s3, c3),
+                sin_cos_sum: (s34, c34),
+            }) = piece.solve(&self.deficit, target_deficit, reach_tolerance)
+            else {
                 continue;
             };
             let theta4 = self.geometry.coupling * theta3;
@@ -347,8 +339,6 @@ impl Finger {
                 continue;
             }
             let [a2, a3, a4] = self.geometry.link_lengths_m;
-            let (s3, c3) = theta3.sin_cos();
-            let (s34, c34) = (theta3 + theta4).sin_cos();
             // In the finger plane the tip is exp(i theta2) (c + i b) (eq. 7's B and C).
             let b = a4 * s34 + a3 * s3;
             let c = a4 * c34 + a3 * c3 + a2;
@@ -361,8 +351,12 @@ impl Finger {
                     }
                     let wanted = reference.map_or(0.0, |r| r[0]);
                     wanted.clamp(ranges[0].min, ranges[0].max)
+                } else if m == 1 {
+                    theta1_positive
+                } else if theta1_positive > 0.0 {
+                    theta1_positive - std::f64::consts::PI
                 } else {
-                    (f64::from(m) * target.y).atan2(f64::from(m) * target.x)
+                    theta1_positive + std::f64::consts::PI
                 };
                 let Some(theta1) = ranges[0].wrap_into(theta1_raw) else {
                     note_violation(0, theta1_raw);
@@ -376,8 +370,14 @@ impl Finger {
                     continue;
                 };
                 let joints = [theta1, theta2, theta3, theta4];
-                let (s1, c1) = theta1.sin_cos();
-                let (s2, c2) = theta2.sin_cos();
+                // cos, sin of theta1 = atan2(M py, M px) are M (px, py) / p_xy to one rounding.
+                let (s1, c1) = if radial == 0.0 {
+                    sin_cos(theta1)
+                } else {
+                    let m = f64::from(m);
+                    (m * target.y / radial, m * target.x / radial)
+                };
+                let (s2, c2) = sin_cos(theta2);
                 let in_plane = c * c2 - b * s2;
                 let reached = DVec3::new(in_plane * c1, in_plane * s1, c * s2 + b * c2);
                 let branch = Branch {
@@ -441,10 +441,10 @@ impl Finger {
         let [a2, a3, a4] = self.geometry.link_lengths_m;
         let k = self.geometry.coupling;
         let [t1, t2, t3, t4] = *joints;
-        let (s1, c1) = t1.sin_cos();
-        let (s2, c2) = t2.sin_cos();
-        let (s23, c23) = (t2 + t3).sin_cos();
-        let (s234, c234) = (t2 + t3 + t4).sin_cos();
+        let (s1, c1) = sin_cos(t1);
+        let (s2, c2) = sin_cos(t2);
+        let (s23, c23) = sin_cos(t2 + t3);
+        let (s234, c234) = sin_cos(t2 + t3 + t4);
         let radial = a4 * c234 + a3 * c23 + a2 * c2;
         let height = a4 * s234 + a3 * s23 + a2 * s2;
         // d(radial, height)/d theta3 with theta4 = k theta3 moving along.
@@ -474,7 +474,7 @@ impl Finger {
         ensure_finite("tip step", &tip_step.to_array())?;
         let jacobian = self.jacobian(joints);
         let rcond = rcond(&jacobian);
-        if !(rcond >= SINGULAR_RCOND) {
+        if rcond.is_nan() || rcond < SINGULAR_RCOND {
             return Err(Error::NearSingular {
                 finger: self.name.clone(),
                 rcond,
@@ -498,174 +498,6 @@ impl Finger {
             .max(0.0)
             .sqrt()
     }
-
-    /// `D(theta3) = (a2+a3+a4)^2 - |O4|^2 = 4 sum w_j sin^2(m_j theta3 / 2)` (eq. 6 rearranged so
-    /// that it keeps full precision near the extended pose), and its derivative.
-    fn deficit_squared(&self, theta3: f64) -> (f64, f64) {
-        let mut value = 0.0;
-        let mut slope = 0.0;
-        for (w, m) in self.pair_products.iter().zip(&self.angle_multiples) {
-            let (s, c) = (0.5 * m * theta3).sin_cos();
-            value += w * s * s;
-            slope += w * m * s * c;
-        }
-        (4.0 * value, 4.0 * slope)
-    }
-
-    /// `sqrt(D(theta3))` and its derivative. Near `theta3 = 0` this is close to linear in
-    /// `|theta3|`, which is what makes Newton's method work where eq. 6 is flat.
-    fn deficit(&self, theta3: f64) -> (f64, f64) {
-        let (value, slope) = self.deficit_squared(theta3);
-        let root = value.sqrt();
-        if root > 0.0 {
-            (root, slope / (2.0 * root))
-        } else {
-            // The limit of the slope at theta3 = 0 from the side of theta3's sign.
-            let curvature: f64 = self
-                .pair_products
-                .iter()
-                .zip(&self.angle_multiples)
-                .map(|(w, m)| w * m * m)
-                .sum();
-            (
-                0.0,
-                curvature.sqrt() * if theta3 < 0.0 { -1.0 } else { 1.0 },
-            )
-        }
-    }
-
-    /// Splits the `theta3` range into pieces on which `D` is monotone, and tabulates each.
-    fn build_pieces(&self) -> Vec<ReachPiece> {
-        let range = self.geometry.joint_ranges_rad[2];
-        let mut cuts = vec![range.min];
-        if range.width() > 0.0 {
-            // D is even with its maximum slope change at 0: cut there exactly, then wherever the
-            // slope of D changes sign (found on a fine grid, refined by bisection).
-            const GRID: usize = 4096;
-            let slope = |t: f64| self.deficit_squared(t).1;
-            let step = range.width() / GRID as f64;
-            let mut previous = (range.min, slope(range.min));
-            for i in 1..=GRID {
-                let t = if i == GRID {
-                    range.max
-                } else {
-                    range.min + step * i as f64
-                };
-                let current = (t, slope(t));
-                if previous.1 == 0.0 && previous.0 > range.min {
-                    cuts.push(previous.0);
-                } else if previous.1 * current.1 < 0.0 {
-                    cuts.push(bisect_root(slope, previous.0, current.0));
-                }
-                previous = current;
-            }
-            if range.min < 0.0 && range.max > 0.0 {
-                cuts.push(0.0);
-            }
-            cuts.sort_by(f64::total_cmp);
-            cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-            if (range.max - cuts[cuts.len() - 1]).abs() >= 1e-12 {
-                cuts.push(range.max);
-            } else {
-                let last = cuts.len() - 1;
-                cuts[last] = range.max;
-            }
-        }
-        if cuts.len() == 1 {
-            // A fixed theta3: one node, one piece.
-            return vec![ReachPiece {
-                theta: vec![range.min],
-                deficit: vec![self.deficit(range.min).0],
-            }];
-        }
-        cuts.windows(2)
-            .map(|w| {
-                let theta: Vec<f64> = (0..=TABLE_NODES)
-                    .map(|i| w[0] + (w[1] - w[0]) * i as f64 / TABLE_NODES as f64)
-                    .collect();
-                let deficit = theta.iter().map(|&t| self.deficit(t).0).collect();
-                ReachPiece { theta, deficit }
-            })
-            .collect()
-    }
-
-    /// The `theta3` in `piece` whose deficit is `target`, if the piece reaches it.
-    fn solve_piece(&self, piece: &ReachPiece, target: f64) -> Option<f64> {
-        let (lo, hi) = piece.deficit_range();
-        let tolerance = 1e-12 * self.straight_reach_m;
-        if target < lo - tolerance || target > hi + tolerance {
-            return None;
-        }
-        let nodes = &piece.deficit;
-        let last = nodes.len() - 1;
-        if last == 0 {
-            return Some(piece.theta[0]);
-        }
-        let increasing = nodes[last] >= nodes[0];
-        // Exact hits of the ends (the extended pose above all) need no iteration.
-        for end in [0, last] {
-            if (nodes[end] - target).abs() <= f64::EPSILON * hi.max(1e-300)
-                || (end == 0) == increasing && target <= lo
-                || (end == last) == increasing && target >= hi
-            {
-                return Some(piece.theta[end]);
-            }
-        }
-        // First node whose deficit passes the target, then Newton inside that cell.
-        let passes = |d: f64| if increasing { d >= target } else { d <= target };
-        let upper = nodes.partition_point(|&d| !passes(d)).clamp(1, last);
-        let (mut left, mut right) = (piece.theta[upper - 1], piece.theta[upper]);
-        let (d_left, d_right) = (nodes[upper - 1], nodes[upper]);
-        let fraction = if d_right != d_left {
-            ((target - d_left) / (d_right - d_left)).clamp(0.0, 1.0)
-        } else {
-            0.5
-        };
-        let mut theta = left + fraction * (right - left);
-        // Sign convention: residual < 0 on the `left` side of the root.
-        let orient = if increasing { 1.0 } else { -1.0 };
-        for _ in 0..60 {
-            let (value, slope) = self.deficit(theta);
-            let residual = orient * (value - target);
-            if residual == 0.0 {
-                return Some(theta);
-            }
-            if residual < 0.0 {
-                left = theta;
-            } else {
-                right = theta;
-            }
-            let newton = theta - (value - target) / slope;
-            let next = if slope != 0.0 && newton > left && newton < right {
-                newton
-            } else {
-                0.5 * (left + right)
-            };
-            let moved = (next - theta).abs();
-            theta = next;
-            if moved <= 1e-9 * (1.0 + theta.abs()) || right - left <= 1e-15 {
-                break;
-            }
-        }
-        Some(theta)
-    }
-}
-
-/// A root of `f` between `a` and `b`, where `f` changes sign, by bisection to full precision.
-fn bisect_root(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
-    let fa = f(a);
-    for _ in 0..200 {
-        let mid = 0.5 * (a + b);
-        if mid <= a || mid >= b {
-            break;
-        }
-        if f(mid) * fa > 0.0 {
-            a = mid;
-        } else {
-            b = mid;
-        }
-    }
-    0.5 * (a + b)
 }
 
 /// Reciprocal condition number estimate `1 / (|J|_F |J^-1|_F)` of a 3x3 matrix.

@@ -2,8 +2,13 @@ use super::*;
 use proptest::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// The BH-4 finger of `models/bh4.toml`.
-fn bh4_finger() -> Finger {
+/// The BH-4 finger of `models/bh4.toml` (built once: its tables take a moment in debug builds).
+fn bh4_finger() -> &'static Finger {
+    static FINGER: std::sync::LazyLock<Finger> = std::sync::LazyLock::new(make_bh4_finger);
+    &FINGER
+}
+
+fn make_bh4_finger() -> Finger {
     Finger::new(
         "index",
         FingerGeometry {
@@ -35,7 +40,12 @@ fn bh4_finger() -> Finger {
 }
 
 /// A finger whose ranges admit all four branches (both M, both theta3 signs).
-fn wide_finger() -> Finger {
+fn wide_finger() -> &'static Finger {
+    static FINGER: std::sync::LazyLock<Finger> = std::sync::LazyLock::new(make_wide_finger);
+    &FINGER
+}
+
+fn make_wide_finger() -> Finger {
     Finger::new(
         "wide",
         FingerGeometry {
@@ -108,7 +118,7 @@ fn all_four_branches_on_a_wide_finger() {
     let joints = f.coupled([0.4, 1.0, 0.8]);
     let target = f.forward(&joints);
     let solutions = f.inverse(target, None).unwrap();
-    assert_hits(&f, target, &solutions);
+    assert_hits(f, target, &solutions);
     assert_eq!(solutions.len(), 4, "{solutions:?}");
     let mut branches: Vec<_> = solutions
         .iter()
@@ -141,7 +151,7 @@ fn tip_behind_the_base_axis_uses_negative_p_xy() {
     let target = f.forward(&joints);
     assert!(target.x < 0.0);
     let solutions = f.inverse(target, None).unwrap();
-    assert_hits(&f, target, &solutions);
+    assert_hits(f, target, &solutions);
     assert_eq!(solutions.len(), 1);
     assert_eq!(solutions[0].branch.m, -1);
     assert!((solutions[0].joints[0] - 0.1).abs() < 1e-12);
@@ -161,14 +171,14 @@ fn targets_within_micrometres_of_the_axis() {
         for offset in [1e-6, -1e-6, 1e-9, -1e-9, 3e-7] {
             let target = on_axis + DVec3::new(offset, 0.25 * offset, 0.0);
             let solutions = f.inverse(target, None).unwrap();
-            assert_hits(&f, target, &solutions);
+            assert_hits(f, target, &solutions);
         }
     }
     // Exactly on the axis theta1 is free; the reference's is kept.
     let target = DVec3::new(0.0, 0.0, f.forward(&f.coupled([0.0, 1.5, 0.2])).length());
     let reference = f.coupled([0.2, 2.0, 0.5]);
     let solutions = f.inverse(target, Some(&reference)).unwrap();
-    assert_hits(&f, target, &solutions);
+    assert_hits(f, target, &solutions);
     assert!((solutions[0].joints[0] - 0.2).abs() < 1e-15);
 }
 
@@ -177,7 +187,7 @@ fn full_extension_and_near_it() {
     let f = bh4_finger();
     let straight = f.forward(&f.initial_joints());
     let solutions = f.inverse(straight, None).unwrap();
-    assert_hits(&f, straight, &solutions);
+    assert_hits(f, straight, &solutions);
     // theta3 is fixed by the tip only to second order here: sqrt(rounding) ~ 1e-8 rad.
     assert!(
         solutions.iter().all(|s| s.joints[2].abs() < 1e-7),
@@ -187,7 +197,7 @@ fn full_extension_and_near_it() {
         let joints = f.coupled([0.05, 1.8, theta3]);
         let target = f.forward(&joints);
         let solutions = f.inverse(target, Some(&joints)).unwrap();
-        assert_hits(&f, target, &solutions);
+        assert_hits(f, target, &solutions);
     }
 }
 
@@ -199,7 +209,7 @@ fn joint_limits_are_honoured_exactly_at_the_ends() {
             let joints = f.coupled([t1, 2.0, t3]);
             let target = f.forward(&joints);
             let s = f.inverse(target, Some(&joints)).unwrap();
-            assert_hits(&f, target, &s);
+            assert_hits(f, target, &s);
             assert!((s[0].joints[0] - t1).abs() < 1e-12);
             assert!((s[0].joints[2] - t3).abs() < 1e-9);
         }
@@ -330,7 +340,7 @@ proptest! {
         let joints = f.coupled(actuated);
         let target = f.forward(&joints);
         let solutions = f.inverse(target, Some(&joints)).unwrap();
-        assert_hits(&f, target, &solutions);
+        assert_hits(f, target, &solutions);
         // theta3 is determined only to second order by the tip at full extension (the Jacobian
         // is singular there), so joint recovery to 1e-9 rad holds from |theta3| >= 1e-4 on; the
         // tip is hit to 1e-12 m everywhere (assert_hits).
@@ -347,7 +357,7 @@ proptest! {
         let joints = f.coupled([t1, t2, t3]);
         let target = f.forward(&joints);
         let solutions = f.inverse(target, None).unwrap();
-        assert_hits(&f, target, &solutions);
+        assert_hits(f, target, &solutions);
         prop_assert!(solutions.iter().any(|s| s.joints.iter().zip(&joints).all(|(a, b)| (a - b).abs() < 1e-6)));
     }
 
@@ -357,7 +367,7 @@ proptest! {
         let joints = f.coupled([t1, t2, t3]);
         let target = f.forward(&joints);
         let solutions = f.inverse(target, Some(&joints)).unwrap();
-        assert_hits(&f, target, &solutions);
+        assert_hits(f, target, &solutions);
     }
 
     #[test]
@@ -374,7 +384,7 @@ proptest! {
     fn jacobian_matches_central_differences(actuated in joint_strategy()) {
         let f = bh4_finger();
         let analytic = f.jacobian(&f.coupled(actuated));
-        let numeric = central_difference(&f, actuated);
+        let numeric = central_difference(f, actuated);
         let difference = (analytic - numeric).to_cols_array();
         prop_assert!(difference.iter().all(|d| d.abs() < 1e-9), "{analytic} vs {numeric}");
     }
@@ -402,7 +412,7 @@ proptest! {
         let f = bh4_finger();
         let _ = f.forward(&[x, y, z, x]);
         match f.inverse(DVec3::new(x, y, z), Some(&[y, z, x, y])) {
-            Ok(solutions) => assert_hits(&f, DVec3::new(x, y, z), &solutions),
+            Ok(solutions) => assert_hits(f, DVec3::new(x, y, z), &solutions),
             Err(Error::NonFinite { .. } | Error::PointOutOfReach { .. } | Error::JointLimit { .. }) => {}
             Err(other) => prop_assert!(false, "unexpected error {other:?}"),
         }
@@ -415,7 +425,7 @@ proptest! {
         let f = bh4_finger();
         for target in [DVec3::new(x, y, 0.1), DVec3::new(y, x, 0.1), DVec3::new(0.01, y, x)] {
             if let Ok(solutions) = f.inverse(target, None) {
-                assert_hits(&f, target, &solutions);
+                assert_hits(f, target, &solutions);
             }
         }
     }

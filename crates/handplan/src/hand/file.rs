@@ -154,7 +154,7 @@ fn parse_finger(
         cx.error(
             Some(&name_span),
             field(name),
-            format!("is missing; give it in this finger or in [finger_defaults]"),
+            "is missing; give it in this finger or in [finger_defaults]".to_string(),
         )
     };
     let link_lengths = pick(&entry.link_lengths_m, &defaults.link_lengths_m)

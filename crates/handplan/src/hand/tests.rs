@@ -230,7 +230,8 @@ proptest! {
 
     #[test]
     fn palm_frame_round_trip(i in 0usize..4, t1 in -0.47f64..0.47, t2 in 1.3748f64..3.1808, t3 in 1e-3f64..1.709) {
-        let hand = Hand::bh4();
+        static HAND: std::sync::LazyLock<Hand> = std::sync::LazyLock::new(Hand::bh4);
+        let hand = &*HAND;
         let joints = hand.fingers[i].finger.coupled([t1, t2, t3]);
         let tip = hand.tip_in_palm(i, &joints);
         let solutions = hand.inverse_in_palm(i, tip, Some(&joints)).unwrap();
