@@ -7,6 +7,7 @@ use clap::Args;
 use handplan::finger::{Branch, IkSolution};
 use handplan::glam::DVec3;
 use handplan::Hand;
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::output::{load_hand, parse_numbers, write_file, CommandResult, Failure};
@@ -313,12 +314,48 @@ fn batch(solver: &Solver<'_>, path: &Path, output: Option<&Path>) -> CommandResu
             false,
         )
     })?;
+    // Lines are independent: solve them in parallel chunks, then join the chunks in order.
+    let lines: Vec<(usize, &str)> = text.lines().enumerate().map(|(i, l)| (i + 1, l)).collect();
+    let chunks: Vec<(Vec<u8>, usize, usize)> = lines
+        .par_chunks(16 * 1024)
+        .map(|chunk| batch_chunk(solver, path, chunk))
+        .collect::<Result<_, _>>()?;
+    let mut out: Vec<u8> = Vec::with_capacity(chunks.iter().map(|c| c.0.len()).sum());
+    let (mut solved, mut failed) = (0usize, 0usize);
+    for (bytes, ok, bad) in chunks {
+        out.extend_from_slice(&bytes);
+        solved += ok;
+        failed += bad;
+    }
+    match output {
+        Some(path) => write_file(path, &out, false)?,
+        None => {
+            let stdout = std::io::stdout();
+            let mut writer = BufWriter::new(stdout.lock());
+            writer
+                .write_all(&out)
+                .and_then(|()| writer.flush())
+                .map_err(|e| Failure::new("io", format!("cannot write to stdout: {e}"), false))?;
+        }
+    }
+    eprintln!(
+        "{} points: {solved} solved, {failed} with an error object",
+        solved + failed
+    );
+    Ok(())
+}
+
+/// One chunk of a batch: its JSON Lines and the counts of solved and failed lines.
+fn batch_chunk(
+    solver: &Solver<'_>,
+    path: &Path,
+    lines: &[(usize, &str)],
+) -> Result<(Vec<u8>, usize, usize), Failure> {
     let mut buffer = Vec::with_capacity(4);
     let mut solutions_out: Vec<SolutionOutput> = Vec::with_capacity(4);
-    let mut out: Vec<u8> = Vec::with_capacity(text.len() * 4);
+    let mut out: Vec<u8> = Vec::with_capacity(lines.len() * 200);
     let (mut solved, mut failed) = (0usize, 0usize);
-    for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
+    for &(line, raw) in lines {
         let trimmed = raw.trim();
         // A header is a first line that is not numbers and starts like a name (`x,y,z`).
         let is_header = line == 1
@@ -367,22 +404,7 @@ fn batch(solver: &Solver<'_>, path: &Path, output: Option<&Path>) -> CommandResu
         written.map_err(|e| Failure::new("io", format!("cannot format output: {e}"), false))?;
         out.push(b'\n');
     }
-    match output {
-        Some(path) => write_file(path, &out, false)?,
-        None => {
-            let stdout = std::io::stdout();
-            let mut writer = BufWriter::new(stdout.lock());
-            writer
-                .write_all(&out)
-                .and_then(|()| writer.flush())
-                .map_err(|e| Failure::new("io", format!("cannot write to stdout: {e}"), false))?;
-        }
-    }
-    eprintln!(
-        "{} points: {solved} solved, {failed} with an error object",
-        solved + failed
-    );
-    Ok(())
+    Ok((out, solved, failed))
 }
 
 fn to_json<T: Serialize>(value: &T) -> String {
