@@ -211,7 +211,7 @@ fn batch_ik_keeps_order_and_survives_broken_lines() {
     assert_eq!(lines.len(), 5);
     let numbers: Vec<u64> = lines.iter().map(|l| l["line"].as_u64().unwrap()).collect();
     assert_eq!(numbers, [2, 3, 4, 5, 6]);
-    assert!(lines[0]["solutions"].as_array().unwrap().len() >= 1);
+    assert!(!lines[0]["solutions"].as_array().unwrap().is_empty());
     assert_eq!(lines[1]["error"]["kind"], "parse");
     assert!(lines[1]["error"]["message"]
         .as_str()
@@ -219,7 +219,7 @@ fn batch_ik_keeps_order_and_survives_broken_lines() {
         .contains("points.csv:3"));
     assert_eq!(lines[2]["error"]["kind"], "parse");
     assert_eq!(lines[3]["error"]["kind"], "point_out_of_reach");
-    assert!(lines[4]["solutions"].as_array().unwrap().len() >= 1);
+    assert!(!lines[4]["solutions"].as_array().unwrap().is_empty());
 
     // To stdout, the same records.
     let out = handplan()
