@@ -94,6 +94,32 @@ pub enum Error {
         available: String,
     },
 
+    /// A task description (a TOML task file or values built in code) is invalid.
+    #[error("{source_name}{}: field `{field}`: {reason}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    InvalidTask {
+        /// Where the task came from (a file name).
+        source_name: String,
+        /// The 1-based line of the offending field, when known.
+        line: Option<usize>,
+        /// The field, as a dotted path (`object.radius_m`).
+        field: String,
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
+
+    /// The task cannot be planned: a target out of reach, a limit exceeded along the motion.
+    #[error("cannot plan: phase `{phase}`, finger `{finger}`, t = {time_s:.4} s: {reason}")]
+    Infeasible {
+        /// The phase (`grasp_synthesis`, `approach`, `grasp`, `operate`, `return`).
+        phase: String,
+        /// The finger concerned (or `all`).
+        finger: String,
+        /// The time in the plan (s); 0 for the key states.
+        time_s: f64,
+        /// What limit is exceeded, by how much, and what to change.
+        reason: String,
+    },
+
     /// The Jacobian is too close to singular for a joint-increment step.
     #[error(
         "finger `{finger}`: the Jacobian is near-singular (reciprocal condition number {rcond:e}); \
@@ -117,6 +143,8 @@ impl Error {
             Error::InvalidHand { .. } => "invalid_hand",
             Error::UnknownFinger { .. } => "unknown_finger",
             Error::NearSingular { .. } => "near_singular",
+            Error::InvalidTask { .. } => "invalid_task",
+            Error::Infeasible { .. } => "infeasible",
         }
     }
 }

@@ -34,6 +34,10 @@ pub const ANGLE_TOLERANCE_RAD: f64 = 1e-12;
 /// How far outside the reach shell (m) a target may lie and still be solved, at the nearest point.
 pub const REACH_TOLERANCE_M: f64 = 1e-13;
 
+/// A target this close (m) to the abduction axis `z0` leaves `theta1` free (its rounding would
+/// otherwise pick an arbitrary direction); the reference's `theta1`, or 0, is kept.
+pub const AXIS_TOLERANCE_M: f64 = 1e-13;
+
 /// Below this reciprocal condition number the Jacobian step is refused as near-singular.
 pub const SINGULAR_RCOND: f64 = 1e-6;
 
@@ -343,8 +347,8 @@ impl Finger {
             let b = a4 * s34 + a3 * s3;
             let c = a4 * c34 + a3 * c3 + a2;
             for m in [1i8, -1] {
-                let signed_radial = f64::from(m) * radial;
-                let theta1_raw = if radial == 0.0 {
+                let on_axis = radial <= AXIS_TOLERANCE_M;
+                let theta1_raw = if on_axis {
                     // On the abduction axis theta1 is free: keep the reference's, or 0.
                     if m == -1 {
                         continue;
@@ -362,6 +366,19 @@ impl Finger {
                     note_violation(0, theta1_raw);
                     continue;
                 };
+                // cos, sin of theta1 = atan2(M py, M px) are M (px, py) / p_xy to one rounding.
+                let (s1, c1) = if on_axis {
+                    sin_cos(theta1)
+                } else {
+                    let m = f64::from(m);
+                    (m * target.y / radial, m * target.x / radial)
+                };
+                // The signed p_xy: the target's projection on the finger plane's radial axis.
+                let signed_radial = if on_axis {
+                    target.x * c1 + target.y * s1
+                } else {
+                    f64::from(m) * radial
+                };
                 // theta2 = atan2(pz, p_xy) - atan2(b, c), as one atan2.
                 let theta2_raw =
                     (target.z * c - signed_radial * b).atan2(signed_radial * c + target.z * b);
@@ -370,13 +387,6 @@ impl Finger {
                     continue;
                 };
                 let joints = [theta1, theta2, theta3, theta4];
-                // cos, sin of theta1 = atan2(M py, M px) are M (px, py) / p_xy to one rounding.
-                let (s1, c1) = if radial == 0.0 {
-                    sin_cos(theta1)
-                } else {
-                    let m = f64::from(m);
-                    (m * target.y / radial, m * target.x / radial)
-                };
                 let (s2, c2) = sin_cos(theta2);
                 let in_plane = c * c2 - b * s2;
                 let reached = DVec3::new(in_plane * c1, in_plane * s1, c * s2 + b * c2);

@@ -6,13 +6,26 @@
 //!
 //! * [`finger`]: one finger's forward and inverse kinematics (paper eqs. 1-7) and its Jacobian.
 //! * [`hand`]: fingers on the palm (eqs. 8-9), the hand file, the built-in BH-4.
+//! * [`taxonomy`]: Cutkosky's grasp types and the experience method that picks one.
+//! * [`grasp`]: planar fingertip targets for the pre-grasp and grasped states (paper Fig. 3).
+//! * [`motion`]: the object's compound motion (eqs. 10-11).
+//! * [`trajectory`]: time laws and sampling.
+//! * [`plan`]: the four sub-processes, sampled and checked: a [`plan::Plan`].
+//! * [`task`]: the task file.
 //!
 //! Units are SI everywhere (m, rad, s). Frames: the palm frame `P` and each finger's base frame
 //! `B_i`; transforms are named `a_from_b` (`palm_from_base * p_base = p_palm`).
 
 pub mod error;
 pub mod finger;
+pub mod grasp;
 pub mod hand;
+pub mod motion;
+pub mod object;
+pub mod plan;
+pub mod task;
+pub mod taxonomy;
+pub mod trajectory;
 
 pub use error::{Error, Result};
 pub use finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointRange};

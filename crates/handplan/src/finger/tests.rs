@@ -183,6 +183,19 @@ fn targets_within_micrometres_of_the_axis() {
 }
 
 #[test]
+fn rounding_off_the_axis_does_not_pick_a_wild_theta1() {
+    // The initial pose seen through a palm transform: the tip is on z0 up to 1e-17 m.
+    let f = bh4_finger();
+    let target = DVec3::new(3.5e-18, -6.0e-18, 0.1191);
+    let solutions = f.inverse(target, None).unwrap();
+    assert_hits(f, target, &solutions);
+    assert_eq!(solutions[0].joints[0], 0.0);
+    let reference = f.coupled([0.3, FRAC_PI_2, 0.0]);
+    let near = f.inverse(target, Some(&reference)).unwrap();
+    assert_eq!(near[0].joints[0], 0.3);
+}
+
+#[test]
 fn full_extension_and_near_it() {
     let f = bh4_finger();
     let straight = f.forward(&f.initial_joints());

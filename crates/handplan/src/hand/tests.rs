@@ -104,24 +104,20 @@ fn a_non_rigid_palm_from_base_is_refused() {
 
 #[test]
 fn every_finger_reaches_a_precision_sphere_grasp_of_25_to_45_mm_balls() {
+    use crate::grasp;
+    use crate::object::Object;
+    use crate::task::Task;
     let hand = Hand::bh4();
+    let spec = Task::ball().grasp;
     for radius in [0.025, 0.03, 0.035, 0.04, 0.045] {
-        // Some ball height on the palm axis lets all four tips reach the equator, facing the ball.
-        let found = (0..100).map(|k| 0.06 + 0.001 * k as f64).find(|&height| {
-            let centre = DVec3::new(0.0, 0.0, height);
-            hand.fingers.iter().enumerate().all(|(i, m)| {
-                let base = m.palm_from_base.translation;
-                let normal = DVec3::new(base.x, base.y, 0.0).normalize();
-                let contact = centre + (radius + m.finger.geometry().tip_radius_m) * normal;
-                let Ok(solutions) = hand.inverse_in_palm(i, contact, None) else {
-                    return false;
-                };
-                let points = m.finger.joint_points(&solutions[0].joints);
-                let link4 = m
-                    .palm_from_base
-                    .transform_vector((points[3] - points[2]).normalize());
-                link4.dot(-normal) >= 0.5
-            })
+        // Some ball height 60-80 mm in front of the palm admits a planar grasp with margin.
+        let found = (0..=8).map(|k| 0.06 + 0.0025 * k as f64).find(|&height| {
+            let ball = Object::Sphere {
+                radius_m: radius,
+                center_m: [0.0, 0.0, height],
+            };
+            grasp::candidates(&hand, &ball, &spec, &[true; 4])
+                .is_ok_and(|c| c[0].joint_margin_rad >= 0.05)
         });
         assert!(
             found.is_some(),

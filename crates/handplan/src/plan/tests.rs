@@ -1,0 +1,326 @@
+use super::*;
+use crate::motion::eq10_rotation_matrix;
+use crate::task::BALL_TASK_TOML;
+use glam::{DMat3, DMat4};
+use proptest::prelude::*;
+use std::sync::LazyLock;
+
+static HAND: LazyLock<Hand> = LazyLock::new(Hand::bh4);
+
+fn ball_plan() -> &'static Plan {
+    static PLAN: LazyLock<Plan> = LazyLock::new(|| plan(&Task::ball(), &HAND).unwrap());
+    &PLAN
+}
+
+fn task_with(edit: impl Fn(&str) -> String) -> Task {
+    Task::from_toml_str(&edit(BALL_TASK_TOML), "edited.toml").unwrap()
+}
+
+fn phase(plan: &Plan, name: &str) -> Phase {
+    plan.phases.iter().find(|p| p.name == name).unwrap().clone()
+}
+
+fn samples_in<'a>(plan: &'a Plan, name: &str) -> Vec<&'a Sample> {
+    let p = phase(plan, name);
+    plan.samples
+        .iter()
+        .filter(|s| s.t >= p.start_s - 1e-12 && s.t <= p.end_s + 1e-12)
+        .collect()
+}
+
+fn v(a: [f64; 3]) -> DVec3 {
+    DVec3::from_array(a)
+}
+
+#[test]
+fn contacts_pregrasps_and_the_grasp_plane() {
+    let plan = ball_plan();
+    let Object::Sphere { radius_m, center_m } = plan.object;
+    let centre = v(center_m);
+    assert_eq!(plan.grasp.id, 13);
+    assert_eq!(plan.grasp.chosen_by, "auto");
+    assert_eq!(plan.grasp.fingers.len(), 4);
+    let z0 = plan.contacts_m[0].unwrap()[2];
+    for (i, (c, p)) in plan.contacts_m.iter().zip(&plan.pregrasp_m).enumerate() {
+        let (c, p) = (v(c.unwrap()), v(p.unwrap()));
+        let tip = plan.hand.fingers[i].tip_radius_m;
+        assert!(((c - centre).length() - (radius_m + tip)).abs() < 1e-9);
+        assert!(((p - centre).length() - (radius_m + tip + 0.015)).abs() < 1e-9);
+        // The pre-grasp is straight out from the contact along the normal.
+        assert!((p - c).normalize().dot((c - centre).normalize()) > 1.0 - 1e-12);
+        assert!((c.z - z0).abs() < 1e-9, "contacts not coplanar");
+    }
+}
+
+#[test]
+fn operated_contacts_are_t_applied_to_the_grasped_ones() {
+    let plan = ball_plan();
+    let op = &plan.operation;
+    let t = DMat4::from_cols_array_2d(&op.matrix).transpose();
+    let r = DMat3::from_mat4(t);
+    let [x, y, z] = op.rotation_xyz_rad;
+    let independent = eq10_rotation_matrix(x, y, z);
+    for (a, b) in r.to_cols_array().iter().zip(independent.to_cols_array()) {
+        assert!((a - b).abs() < 1e-14);
+    }
+    assert!((r.transpose() * r - DMat3::IDENTITY)
+        .to_cols_array()
+        .iter()
+        .all(|e| e.abs() < 1e-14));
+    let operate = samples_in(plan, "operate");
+    let last = samples_in(plan, "return")[0];
+    for (i, c) in plan.contacts_m.iter().enumerate() {
+        let expected = t.transform_point3(v(c.unwrap()));
+        // The first return sample is the operated state; check it through FK of the joints.
+        let tip = HAND.tip_in_palm(i, &last.fingers[i].joints_rad);
+        assert!(
+            (tip - expected).length() < 1e-9,
+            "finger {i}: {tip} vs {expected}"
+        );
+    }
+    // Pairwise distances constant all along `operate` (rigid motion, no squeeze, no drop).
+    let tips = |s: &Sample| -> Vec<DVec3> {
+        (0..4)
+            .map(|i| HAND.tip_in_palm(i, &s.fingers[i].joints_rad))
+            .collect()
+    };
+    let reference = tips(operate[0]);
+    for s in &operate {
+        let now = tips(s);
+        for a in 0..4 {
+            for b in a + 1..4 {
+                let d0 = (reference[a] - reference[b]).length();
+                let d = (now[a] - now[b]).length();
+                assert!((d - d0).abs() < 1e-9, "t = {}: {a}-{b} {d} vs {d0}", s.t);
+            }
+        }
+        // And each tip at R + r_tip from the moved centre.
+        let pose = DMat4::from_cols_array_2d(&s.object_pose).transpose();
+        let centre = pose.w_axis.truncate();
+        for (i, tip) in now.iter().enumerate() {
+            let expected = 0.035 + plan.hand.fingers[i].tip_radius_m;
+            assert!(((*tip - centre).length() - expected).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn grasp_phase_tips_run_on_straight_lines_with_jacobian_steps() {
+    let plan = ball_plan();
+    let grasp = samples_in(plan, "grasp");
+    assert!(grasp.len() > 10);
+    for i in 0..4 {
+        let (c, p) = (
+            v(plan.contacts_m[i].unwrap()),
+            v(plan.pregrasp_m[i].unwrap()),
+        );
+        let direction = (c - p).normalize();
+        for s in &grasp {
+            let tip = HAND.tip_in_palm(i, &s.fingers[i].joints_rad);
+            let off_line = (tip - p) - (tip - p).dot(direction) * direction;
+            assert!(
+                off_line.length() < 1e-9,
+                "finger {i} at t = {} is {} off",
+                s.t,
+                off_line.length()
+            );
+        }
+        // The joint increments between samples are the Jacobian step of the tip increment.
+        let finger = &HAND.fingers[i].finger;
+        for pair in grasp.windows(2) {
+            let (a, b) = (pair[0].fingers[i].joints_rad, pair[1].fingers[i].joints_rad);
+            let step_palm = v(pair[1].fingers[i].tip_m) - v(pair[0].fingers[i].tip_m);
+            let step = HAND.fingers[i]
+                .palm_from_base
+                .inverse_transform_vector(step_palm);
+            let increment = finger.increment(&a, step).unwrap();
+            let scale = increment.iter().fold(1e-12f64, |m, d| m.max(d.abs()));
+            for j in 0..3 {
+                assert!(
+                    ((b[j] - a[j]) - increment[j]).abs() <= 0.05 * scale + 1e-9,
+                    "finger {i} joint {j}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn samples_are_continuous_and_at_rest_at_phase_boundaries() {
+    let plan = ball_plan();
+    let dt = 1.0 / plan.rate_hz;
+    for pair in plan.samples.windows(2) {
+        assert!(
+            (pair[1].t - pair[0].t - dt).abs() < 1e-9,
+            "grid at t = {}",
+            pair[0].t
+        );
+        for (a, b) in pair[0].fingers.iter().zip(&pair[1].fingers) {
+            for j in 0..4 {
+                assert!((b.joints_rad[j] - a.joints_rad[j]).abs() / dt <= 4.0);
+            }
+        }
+    }
+    // At each boundary the quintic law gives zero velocity: the step into and out of it is
+    // O(dt^3) of the phase's travel, far below the peak step.
+    let peak = plan
+        .summary
+        .iter()
+        .map(|s| s.max_joint_speed_rad_s)
+        .fold(0.0, f64::max);
+    for p in &plan.phases {
+        let k = plan
+            .samples
+            .iter()
+            .position(|s| (s.t - p.start_s).abs() < 1e-9)
+            .unwrap();
+        for w in [k.saturating_sub(1), k] {
+            if w + 1 >= plan.samples.len() {
+                continue;
+            }
+            let (a, b) = (&plan.samples[w], &plan.samples[w + 1]);
+            for (fa, fb) in a.fingers.iter().zip(&b.fingers) {
+                for j in 0..4 {
+                    let speed = (fb.joints_rad[j] - fa.joints_rad[j]).abs() / dt;
+                    assert!(
+                        speed < 0.02 * peak.max(1e-9),
+                        "phase {} starts moving at {speed} rad/s",
+                        p.name
+                    );
+                }
+            }
+        }
+    }
+    let first = &plan.samples[0];
+    let last = plan.samples.last().unwrap();
+    assert_eq!(first.t, 0.0);
+    assert!((last.t - plan.phases[3].end_s).abs() < 1e-9);
+    for (i, (a, b)) in first.fingers.iter().zip(&last.fingers).enumerate() {
+        assert_eq!(a.joints_rad, HAND.fingers[i].finger.initial_joints());
+        for j in 0..4 {
+            assert!((a.joints_rad[j] - b.joints_rad[j]).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn every_sample_is_inside_the_joint_ranges() {
+    for s in &ball_plan().samples {
+        for (i, f) in s.fingers.iter().enumerate() {
+            assert!(
+                HAND.fingers[i].finger.within_ranges(&f.joints_rad),
+                "t = {}",
+                s.t
+            );
+            let tip = HAND.tip_in_palm(i, &f.joints_rad);
+            assert!((tip - v(f.tip_m)).length() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn the_plan_round_trips_through_json() {
+    let plan = ball_plan();
+    let text = serde_json::to_string(plan).unwrap();
+    let back: Plan = serde_json::from_str(&text).unwrap();
+    assert_eq!(&back, plan);
+    let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(value["format"], "handplan.plan/1");
+    let names: Vec<&str> = value["phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, PHASE_NAMES);
+}
+
+#[test]
+fn the_tripod_uses_three_fingers_and_leaves_the_fourth_at_rest() {
+    let task = task_with(|t| t.replace("type = \"auto\"", "type = 14"));
+    let plan = plan(&task, &HAND).unwrap();
+    assert_eq!(plan.grasp.name, "tripod");
+    assert_eq!(plan.grasp.fingers, ["thumb", "index", "middle"]);
+    assert!(plan.contacts_m[3].is_none());
+    let ring = HAND.fingers[3].finger.initial_joints();
+    assert!(plan.samples.iter().all(|s| s.fingers[3].joints_rad == ring));
+}
+
+#[track_caller]
+fn infeasible_phase(task: &Task) -> (String, String) {
+    match plan(task, &HAND) {
+        Err(Error::Infeasible { phase, reason, .. }) => (phase, reason),
+        Ok(p) => panic!("expected infeasible, got a plan with grasp {:?}", p.grasp),
+        Err(e) => panic!("expected infeasible, got {e}"),
+    }
+}
+
+#[test]
+fn infeasible_tasks_say_why() {
+    let too_big = task_with(|t| t.replace("radius_m = 0.035", "radius_m = 0.2"));
+    let (phase, reason) = infeasible_phase(&too_big);
+    assert_eq!(phase, "grasp_synthesis");
+    assert!(
+        reason.contains("reach") || reason.contains("range"),
+        "{reason}"
+    );
+
+    let too_far =
+        task_with(|t| t.replace("center_m = [0.0, 0.0, 0.075]", "center_m = [0.0, 0.0, 0.4]"));
+    let (phase, reason) = infeasible_phase(&too_far);
+    assert_eq!(phase, "grasp_synthesis");
+    assert!(reason.contains("reach"), "{reason}");
+
+    let too_small = task_with(|t| t.replace("radius_m = 0.035", "radius_m = 0.004"));
+    let (phase, _) = infeasible_phase(&too_small);
+    assert_eq!(phase, "grasp_synthesis");
+
+    let pushed_away = task_with(|t| t.replace("[0.0, 0.0, 0.005]", "[0.0, 0.0, 0.06]"));
+    let (phase, reason) = infeasible_phase(&pushed_away);
+    assert_eq!(phase, "operate");
+    assert!(reason.contains("reach"), "{reason}");
+
+    let over_turned = task_with(|t| t.replace("[0.0, 0.0, 10.0]", "[70.0, 0.0, 0.0]"));
+    let (phase, reason) = infeasible_phase(&over_turned);
+    assert_eq!(phase, "operate");
+    assert!(
+        reason.contains("theta") || reason.contains("reach"),
+        "{reason}"
+    );
+
+    let too_fast = task_with(|t| t.replace("approach_s = 1.0", "approach_s = 0.05"));
+    let (phase, reason) = infeasible_phase(&too_fast);
+    assert_eq!(phase, "approach");
+    assert!(reason.contains("rad/s"), "{reason}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn arbitrary_tasks_end_in_a_plan_or_a_typed_error(
+        radius in prop_oneof![0.001f64..0.3, Just(0.035)],
+        height in prop_oneof![-0.2f64..0.5, Just(0.12)],
+        offset in -0.05f64..0.05,
+        turn in -40.0f64..40.0,
+        shift in -0.03f64..0.03,
+        rate in prop_oneof![Just(1.0), 1.0f64..400.0],
+        clearance in 0.0f64..0.05,
+    ) {
+        let text = format!(
+            "format = \"handplan.task/1\"\n[object]\nshape = \"sphere\"\nradius_m = {radius}\ncenter_m = [{offset}, 0.0, {height}]\n[grasp]\npregrasp_clearance_m = {clearance}\n[operation]\ntranslation_m = [{shift}, 0.0, 0.0]\nrotation_xyz_deg = [{turn}, 0.0, {turn}]\n[timing]\nrate_hz = {rate}\n"
+        );
+        let task = Task::from_toml_str(&text, "p.toml").unwrap();
+        match plan(&task, &HAND) {
+            Ok(plan) => {
+                prop_assert!(plan.samples.windows(2).all(|w| w[0].t < w[1].t));
+                for s in &plan.samples {
+                    for (i, f) in s.fingers.iter().enumerate() {
+                        prop_assert!(HAND.fingers[i].finger.within_ranges(&f.joints_rad));
+                    }
+                }
+            }
+            Err(e) => prop_assert!(matches!(e, Error::Infeasible { .. }), "{e:?}"),
+        }
+    }
+}

@@ -1,0 +1,562 @@
+//! The task: which hand, which object, which grasp, what operation, what timing.
+//!
+//! Read from a TOML task file (`format = "handplan.task/1"`, see the README) or built in code.
+//! Every value is checked here, with the file's line in the message, so that the planner sees only
+//! sane numbers.
+
+use std::ops::Range;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::error::{Error, Result};
+use crate::motion::CompoundMotion;
+use crate::object::Object;
+use crate::taxonomy::{self, GraspType};
+
+/// The `format` value a task file carries.
+pub const TASK_FORMAT: &str = "handplan.task/1";
+
+/// The paper's task: a ball grasped in a planar precision grasp by the four fingers of the BH-4,
+/// then turned and shifted in the hand (`tasks/ball.toml`).
+pub const BALL_TASK_TOML: &str = include_str!("../../../tasks/ball.toml");
+
+/// Where the hand comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum HandSource {
+    /// A hand built into handplan (`bh4`).
+    Builtin(String),
+    /// A hand file, relative to the task file's folder unless absolute.
+    File(String),
+}
+
+/// The grasp type: chosen by the experience method, or given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GraspSelection {
+    /// Chosen from the object, the hand and the operation ([`taxonomy::choose`]).
+    Auto,
+    /// Given by the task.
+    Given(GraspType),
+}
+
+/// The grasp section.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspSpec {
+    /// The grasp type.
+    pub selection: GraspSelection,
+    /// How far each semi-ball stands off the surface in the pre-grasp state (m).
+    pub pregrasp_clearance_m: f64,
+    /// The height (palm z, m) of the plane of the contacts; chosen by the planner when `None`.
+    pub plane_height_m: Option<f64>,
+    /// Azimuth (rad, about the palm z axis through the object's centre) of each finger's contact,
+    /// in the hand's finger order; each finger's base azimuth when `None`.
+    pub finger_azimuths_rad: Option<Vec<f64>>,
+}
+
+/// Phase durations, control rate, speed limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Sub-process 1: initial -> pre-grasp (s).
+    pub approach_s: f64,
+    /// Sub-process 2: pre-grasp -> grasped (s).
+    pub grasp_s: f64,
+    /// Sub-process 3: grasped -> operated (s).
+    pub operate_s: f64,
+    /// Sub-process 4: operated -> release -> initial (s).
+    pub return_s: f64,
+    /// The control rate the plan is sampled at (Hz).
+    pub rate_hz: f64,
+    /// The largest joint speed allowed anywhere (rad/s).
+    pub max_joint_speed_rad_s: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Timing {
+            approach_s: 1.0,
+            grasp_s: 0.5,
+            operate_s: 1.5,
+            return_s: 1.0,
+            rate_hz: 100.0,
+            max_joint_speed_rad_s: 4.0,
+        }
+    }
+}
+
+impl Timing {
+    /// The whole plan's duration (s).
+    pub fn total_s(&self) -> f64 {
+        self.approach_s + self.grasp_s + self.operate_s + self.return_s
+    }
+}
+
+/// A validated task.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Task {
+    /// The hand.
+    pub hand: HandSource,
+    /// The object at its initial pose.
+    pub object: Object,
+    /// The grasp.
+    pub grasp: GraspSpec,
+    /// The compound motion of the held object (eq. 10).
+    pub operation: CompoundMotion,
+    /// Timing.
+    pub timing: Timing,
+}
+
+/// The most samples a plan may have (memory: about 1 KB each in JSON).
+pub const MAX_SAMPLES: f64 = 2.0e6;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskFile {
+    format: Spanned<String>,
+    #[serde(default)]
+    hand: Option<Spanned<String>>,
+    object: Spanned<ObjectFile>,
+    #[serde(default)]
+    grasp: Option<Spanned<GraspFile>>,
+    #[serde(default)]
+    operation: Option<Spanned<OperationFile>>,
+    #[serde(default)]
+    timing: Option<Spanned<TimingFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectFile {
+    shape: Spanned<String>,
+    radius_m: Option<Spanned<f64>>,
+    center_m: Spanned<[f64; 3]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum GraspKey {
+    Id(i64),
+    Name(String),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GraspFile {
+    #[serde(rename = "type")]
+    kind: Option<Spanned<GraspKey>>,
+    pregrasp_clearance_m: Option<Spanned<f64>>,
+    plane_height_m: Option<Spanned<f64>>,
+    finger_azimuths_deg: Option<Spanned<Vec<f64>>>,
+    finger_azimuths_rad: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OperationFile {
+    translation_m: Option<Spanned<[f64; 3]>>,
+    rotation_xyz_rad: Option<Spanned<[f64; 3]>>,
+    rotation_xyz_deg: Option<Spanned<[f64; 3]>>,
+    base_point_m: Option<Spanned<[f64; 3]>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TimingFile {
+    approach_s: Option<Spanned<f64>>,
+    grasp_s: Option<Spanned<f64>>,
+    operate_s: Option<Spanned<f64>>,
+    return_s: Option<Spanned<f64>>,
+    rate_hz: Option<Spanned<f64>>,
+    max_joint_speed_rad_s: Option<Spanned<f64>>,
+}
+
+struct Context<'a> {
+    text: &'a str,
+    source_name: &'a str,
+}
+
+impl Context<'_> {
+    fn error(&self, span: Option<Range<usize>>, field: &str, reason: String) -> Error {
+        let line = span.map(|s| {
+            let end = s.start.min(self.text.len());
+            self.text.as_bytes()[..end]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count()
+                + 1
+        });
+        Error::InvalidTask {
+            source_name: self.source_name.to_string(),
+            line,
+            field: field.to_string(),
+            reason,
+        }
+    }
+
+    /// A number that must be finite and satisfy `ok`, else an error with `rule`.
+    fn number(
+        &self,
+        value: Option<&Spanned<f64>>,
+        field: &str,
+        default: f64,
+        ok: impl Fn(f64) -> bool,
+        rule: &str,
+    ) -> Result<f64> {
+        let Some(v) = value else {
+            return Ok(default);
+        };
+        let x = *v.get_ref();
+        if !x.is_finite() || !ok(x) {
+            return Err(self.error(Some(v.span()), field, format!("is {x}; {rule}")));
+        }
+        Ok(x)
+    }
+
+    fn vector(&self, value: &Spanned<[f64; 3]>, field: &str) -> Result<[f64; 3]> {
+        let v = *value.get_ref();
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(self.error(
+                Some(value.span()),
+                field,
+                format!("is {v:?}; give three finite numbers"),
+            ));
+        }
+        Ok(v)
+    }
+}
+
+impl Task {
+    /// The paper's ball task (`tasks/ball.toml`).
+    pub fn ball() -> Task {
+        // The embedded file is checked by this crate's tests; failing here is a build defect.
+        Task::from_toml_str(BALL_TASK_TOML, "built-in ball task").expect("tasks/ball.toml is valid")
+    }
+
+    /// Parses and validates a task file; `source_name` names it in error messages.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Task> {
+        let cx = Context { text, source_name };
+        let file: TaskFile = toml::from_str(text).map_err(|e| {
+            let field = e
+                .message()
+                .split('`')
+                .nth(1)
+                .unwrap_or("(document)")
+                .to_string();
+            let reason = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+            cx.error(e.span(), &field, reason)
+        })?;
+        if file.format.get_ref() != TASK_FORMAT {
+            return Err(cx.error(
+                Some(file.format.span()),
+                "format",
+                format!(
+                    "is `{}`; this handplan reads `{TASK_FORMAT}`",
+                    file.format.get_ref()
+                ),
+            ));
+        }
+        let hand = match &file.hand {
+            None => HandSource::Builtin("bh4".to_string()),
+            Some(h) if h.get_ref() == "bh4" => HandSource::Builtin("bh4".to_string()),
+            Some(h) if h.get_ref().trim().is_empty() => {
+                return Err(cx.error(
+                    Some(h.span()),
+                    "hand",
+                    "is empty; give `bh4` or a hand file path".to_string(),
+                ))
+            }
+            Some(h) => HandSource::File(h.get_ref().clone()),
+        };
+        let object = parse_object(&cx, &file.object)?;
+        let grasp = parse_grasp(&cx, file.grasp.as_ref())?;
+        let operation = parse_operation(&cx, file.operation.as_ref(), &object)?;
+        let timing = parse_timing(&cx, file.timing.as_ref())?;
+        Ok(Task {
+            hand,
+            object,
+            grasp,
+            operation,
+            timing,
+        })
+    }
+}
+
+fn parse_object(cx: &Context<'_>, object: &Spanned<ObjectFile>) -> Result<Object> {
+    let o = object.get_ref();
+    match o.shape.get_ref().as_str() {
+        "sphere" => {
+            let radius = o.radius_m.as_ref().ok_or_else(|| {
+                cx.error(
+                    Some(object.span()),
+                    "object.radius_m",
+                    "is missing; a sphere needs its radius".to_string(),
+                )
+            })?;
+            let radius_m = cx.number(
+                Some(radius),
+                "object.radius_m",
+                0.0,
+                |r| r > 0.0 && r < 1.0,
+                "give a radius between 0 and 1 m",
+            )?;
+            Ok(Object::Sphere {
+                radius_m,
+                center_m: cx.vector(&o.center_m, "object.center_m")?,
+            })
+        }
+        other => Err(cx.error(
+            Some(o.shape.span()),
+            "object.shape",
+            format!("is `{other}`; handplan plans spheres (`sphere`) so far"),
+        )),
+    }
+}
+
+fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<GraspSpec> {
+    let mut spec = GraspSpec {
+        selection: GraspSelection::Auto,
+        pregrasp_clearance_m: 0.015,
+        plane_height_m: None,
+        finger_azimuths_rad: None,
+    };
+    let Some(grasp) = grasp else {
+        return Ok(spec);
+    };
+    let g = grasp.get_ref();
+    if let Some(kind) = &g.kind {
+        let key = match kind.get_ref() {
+            GraspKey::Id(id) => id.to_string(),
+            GraspKey::Name(name) => name.clone(),
+        };
+        spec.selection = if key.trim().eq_ignore_ascii_case("auto") {
+            GraspSelection::Auto
+        } else {
+            let found = taxonomy::find(&key).ok_or_else(|| {
+                cx.error(
+                    Some(kind.span()),
+                    "grasp.type",
+                    format!(
+                        "`{key}` is not in Cutkosky's taxonomy; give `auto`, a number 1-16 or a \
+                         name such as `precision sphere` or `tripod`"
+                    ),
+                )
+            })?;
+            GraspSelection::Given(found)
+        };
+    }
+    spec.pregrasp_clearance_m = cx.number(
+        g.pregrasp_clearance_m.as_ref(),
+        "grasp.pregrasp_clearance_m",
+        spec.pregrasp_clearance_m,
+        |c| (0.0..=0.1).contains(&c),
+        "give a clearance between 0 and 0.1 m",
+    )?;
+    if let Some(h) = &g.plane_height_m {
+        spec.plane_height_m = Some(cx.number(
+            Some(h),
+            "grasp.plane_height_m",
+            0.0,
+            |_| true,
+            "give the plane's height in metres",
+        )?);
+    }
+    let azimuths = match (&g.finger_azimuths_rad, &g.finger_azimuths_deg) {
+        (Some(_), Some(deg)) => {
+            return Err(cx.error(
+                Some(deg.span()),
+                "grasp.finger_azimuths_deg",
+                "both finger_azimuths_rad and finger_azimuths_deg are given; keep one".to_string(),
+            ))
+        }
+        (Some(rad), None) => Some((rad, 1.0, "grasp.finger_azimuths_rad")),
+        (None, Some(deg)) => Some((deg, 1f64.to_radians(), "grasp.finger_azimuths_deg")),
+        (None, None) => None,
+    };
+    if let Some((values, scale, field)) = azimuths {
+        if values.get_ref().iter().any(|a| !a.is_finite()) {
+            return Err(cx.error(
+                Some(values.span()),
+                field,
+                format!("{:?} has a value that is not finite", values.get_ref()),
+            ));
+        }
+        spec.finger_azimuths_rad = Some(values.get_ref().iter().map(|a| a * scale).collect());
+    }
+    Ok(spec)
+}
+
+fn parse_operation(
+    cx: &Context<'_>,
+    operation: Option<&Spanned<OperationFile>>,
+    object: &Object,
+) -> Result<CompoundMotion> {
+    let mut motion = CompoundMotion {
+        translation_m: [0.0; 3],
+        rotation_xyz_rad: [0.0; 3],
+        base_point_m: object.center().to_array(),
+    };
+    let Some(operation) = operation else {
+        return Ok(motion);
+    };
+    let o = operation.get_ref();
+    if let Some(t) = &o.translation_m {
+        motion.translation_m = cx.vector(t, "operation.translation_m")?;
+    }
+    match (&o.rotation_xyz_rad, &o.rotation_xyz_deg) {
+        (Some(_), Some(deg)) => {
+            return Err(cx.error(
+                Some(deg.span()),
+                "operation.rotation_xyz_deg",
+                "both rotation_xyz_rad and rotation_xyz_deg are given; keep one".to_string(),
+            ))
+        }
+        (Some(rad), None) => {
+            motion.rotation_xyz_rad = cx.vector(rad, "operation.rotation_xyz_rad")?
+        }
+        (None, Some(deg)) => {
+            motion.rotation_xyz_rad = cx
+                .vector(deg, "operation.rotation_xyz_deg")?
+                .map(f64::to_radians)
+        }
+        (None, None) => {}
+    }
+    let limit = std::f64::consts::PI;
+    if motion.rotation_xyz_rad.iter().any(|a| a.abs() > limit) {
+        let span = o
+            .rotation_xyz_rad
+            .as_ref()
+            .map(Spanned::span)
+            .or(o.rotation_xyz_deg.as_ref().map(Spanned::span));
+        return Err(cx.error(
+            span,
+            "operation.rotation_xyz",
+            format!(
+                "{:?} rad: each angle must lie within [-pi, pi] (180 deg)",
+                motion.rotation_xyz_rad
+            ),
+        ));
+    }
+    if let Some(b) = &o.base_point_m {
+        motion.base_point_m = cx.vector(b, "operation.base_point_m")?;
+    }
+    Ok(motion)
+}
+
+fn parse_timing(cx: &Context<'_>, timing: Option<&Spanned<TimingFile>>) -> Result<Timing> {
+    let mut t = Timing::default();
+    let Some(timing) = timing else {
+        return Ok(t);
+    };
+    let f = timing.get_ref();
+    let duration = |v: &Option<Spanned<f64>>, field: &str, default: f64| {
+        cx.number(
+            v.as_ref(),
+            field,
+            default,
+            |d| d > 0.0 && d <= 600.0,
+            "give a duration between 0 and 600 s",
+        )
+    };
+    t.approach_s = duration(&f.approach_s, "timing.approach_s", t.approach_s)?;
+    t.grasp_s = duration(&f.grasp_s, "timing.grasp_s", t.grasp_s)?;
+    t.operate_s = duration(&f.operate_s, "timing.operate_s", t.operate_s)?;
+    t.return_s = duration(&f.return_s, "timing.return_s", t.return_s)?;
+    t.rate_hz = cx.number(
+        f.rate_hz.as_ref(),
+        "timing.rate_hz",
+        t.rate_hz,
+        |r| (1.0..=100_000.0).contains(&r),
+        "give a control rate between 1 and 100000 Hz",
+    )?;
+    t.max_joint_speed_rad_s = cx.number(
+        f.max_joint_speed_rad_s.as_ref(),
+        "timing.max_joint_speed_rad_s",
+        t.max_joint_speed_rad_s,
+        |v| v > 0.0,
+        "give a positive speed limit in rad/s",
+    )?;
+    if t.total_s() * t.rate_hz > MAX_SAMPLES {
+        return Err(cx.error(
+            f.rate_hz
+                .as_ref()
+                .map(Spanned::span)
+                .or(Some(timing.span())),
+            "timing.rate_hz",
+            format!(
+                "{} s at {} Hz is {:.0} samples, more than the {MAX_SAMPLES:.0} a plan may hold; \
+                 lower the rate or shorten the phases",
+                t.total_s(),
+                t.rate_hz,
+                t.total_s() * t.rate_hz
+            ),
+        ));
+    }
+    Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn the_ball_task_parses() {
+        let task = Task::ball();
+        assert_eq!(task.hand, HandSource::Builtin("bh4".into()));
+        assert!(matches!(task.object, Object::Sphere { radius_m, .. } if radius_m > 0.02));
+    }
+
+    fn err_of(text: &str) -> String {
+        Task::from_toml_str(text, "t.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_values_name_line_and_field() {
+        let base = BALL_TASK_TOML;
+        let bad = base.replacen("radius_m = ", "radius_m = -", 1);
+        let line = bad
+            .lines()
+            .position(|l| l.contains("radius_m = -"))
+            .unwrap()
+            + 1;
+        let e = err_of(&bad);
+        assert!(
+            e.starts_with(&format!("t.toml:{line}: field `object.radius_m`")),
+            "{e}"
+        );
+        let e = err_of(&format!("{base}\n[extra]\nx = 1\n"));
+        assert!(e.contains("extra"), "{e}");
+        let e = err_of(&base.replacen("rate_hz = ", "rate_hz = -", 1));
+        assert!(e.contains("timing.rate_hz"), "{e}");
+        let e = err_of(&base.replacen("shape = \"sphere\"", "shape = \"cube\"", 1));
+        assert!(e.contains("object.shape") && e.contains("cube"), "{e}");
+        let e = err_of("format = \"handplan.task/1\"\n[object]\nshape = \"sphere\"\nradius_m = 0.03\ncenter_m = [0, 0]\n");
+        assert!(e.contains("center_m") || e.contains("t.toml:5"), "{e}");
+        let e = err_of(&base.replacen("type = ", "type = \"fist\" #", 1));
+        assert!(e.contains("grasp.type") && e.contains("Cutkosky"), "{e}");
+    }
+
+    proptest! {
+        #[test]
+        fn arbitrary_text_never_panics(text in "\\PC*") {
+            let _ = Task::from_toml_str(&text, "fuzz.toml");
+        }
+
+        #[test]
+        fn arbitrary_numbers_are_values_or_typed_errors(
+            radius in prop_oneof![any::<f64>(), -1.0f64..1.0],
+            rate in prop_oneof![any::<f64>(), Just(0.0), Just(1e9), 1.0f64..2000.0],
+            speed in any::<f64>(),
+            angle in any::<f64>(),
+        ) {
+            let text = format!(
+                "format = \"handplan.task/1\"\n[object]\nshape = \"sphere\"\nradius_m = {radius:?}\ncenter_m = [0.0, 0.0, 0.12]\n[operation]\nrotation_xyz_rad = [0.0, 0.0, {angle:?}]\n[timing]\nrate_hz = {rate:?}\nmax_joint_speed_rad_s = {speed:?}\n"
+            );
+            match Task::from_toml_str(&text.replace("NaN", "nan"), "p.toml") {
+                Ok(task) => {
+                    prop_assert!(task.timing.rate_hz >= 1.0 && task.timing.max_joint_speed_rad_s > 0.0);
+                }
+                Err(e) => prop_assert!(matches!(e, Error::InvalidTask { .. }), "{e:?}"),
+            }
+        }
+    }
+}
