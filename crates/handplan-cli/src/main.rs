@@ -79,6 +79,42 @@ enum Command {
     /// Inverse kinematics (paper eqs. 4-7): every in-range posture reaching a semi-ball centre.
     #[command(after_help = FRAMES_AND_UNITS)]
     Ik(commands::kinematics::IkArgs),
+    /// Plan a task file: grasp choice, the four sub-processes, every sample checked.
+    #[command(after_help = FRAMES_AND_UNITS)]
+    Plan {
+        /// The task file (TOML, `format = "handplan.task/1"`; see the README).
+        task: PathBuf,
+        /// The plan file to write (JSON, `handplan.plan/1`).
+        #[arg(short = 'o', long, value_name = "plan.json")]
+        output: PathBuf,
+        /// Also write the joint angles, one row per sample, as CSV.
+        #[arg(long, value_name = "joints.csv")]
+        csv: Option<PathBuf>,
+        /// Machine-readable summary on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The main job: plan the paper's ball task on the built-in BH-4 and write the plan, the joint
+    /// CSV, the viewer page and the plots into a folder.
+    Demo {
+        /// The folder to write into.
+        #[arg(long, value_name = "DIR", default_value = "handplan-demo")]
+        out: PathBuf,
+        /// Machine-readable summary on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a self-contained HTML page that plays a plan in any browser (no network needed).
+    View {
+        /// The plan file.
+        plan: PathBuf,
+        /// The page to write.
+        #[arg(short = 'o', long, value_name = "plan.html")]
+        output: PathBuf,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -94,6 +130,14 @@ fn main() -> ExitCode {
             json,
         } => commands::kinematics::fk(&finger, &joints, deg, frame, hand.as_deref(), json),
         Command::Ik(args) => commands::kinematics::ik(&args),
+        Command::Plan {
+            task,
+            output,
+            csv,
+            json,
+        } => commands::plan::run(&task, &output, csv.as_deref(), json),
+        Command::Demo { out, json } => commands::plan::demo(&out, json),
+        Command::View { plan, output, json } => commands::view::run(&plan, &output, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,3 +1,5 @@
 //! The subcommands.
 
 pub mod kinematics;
+pub mod plan;
+pub mod view;
