@@ -215,52 +215,123 @@ fn phase_bounds(task: &Task) -> Vec<Phase> {
         .collect()
 }
 
-/// The state of every finger along a Cartesian path, by exact IK on the finger's branch.
-struct CartesianTracker<'a> {
-    hand: &'a Hand,
-    targets: &'a GraspTargets,
-    /// Fingers that do not grasp stay here.
-    resting: Vec<FingerSample>,
-    previous: Vec<FingerJoints>,
-    buffer: Vec<crate::finger::IkSolution>,
+/// What a sample time belongs to, and how far along its segment it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Segment {
+    /// Joint space, initial -> pre-grasp.
+    Approach,
+    /// Straight tip lines, pre-grasp -> contact.
+    Grasp,
+    /// Contacts carried by the object's motion.
+    Operate,
+    /// Backing off along the moved contact normals.
+    Release,
+    /// Joint space, released -> initial.
+    Home,
 }
 
-impl CartesianTracker<'_> {
-    /// Every finger at time `t`: the grasping ones at `point(targets)` by IK, the others at rest.
-    fn track_all(
-        &mut self,
-        phase: &str,
-        t: f64,
-        point: impl Fn(&FingerTargets) -> DVec3,
-    ) -> Result<Vec<FingerSample>> {
-        let targets = self.targets;
-        (0..self.resting.len())
-            .map(|i| match &targets.fingers[i] {
-                None => Ok(self.resting[i]),
-                Some(f) => self.track(i, point(f), phase, t),
-            })
-            .collect()
+/// Sample times with their segment and path parameter `s` (quintic in the segment's time).
+fn timeline(phases: &[Phase], rate: f64) -> Vec<(f64, Segment, f64)> {
+    let back = &phases[3];
+    let release_end = back.start_s + RELEASE_SHARE * (back.end_s - back.start_s);
+    let segments = [
+        (Segment::Approach, phases[0].start_s, phases[0].end_s, false),
+        (Segment::Grasp, phases[1].start_s, phases[1].end_s, false),
+        (Segment::Operate, phases[2].start_s, phases[2].end_s, false),
+        (Segment::Release, back.start_s, release_end, false),
+        (Segment::Home, release_end, back.end_s, true),
+    ];
+    let mut times = Vec::new();
+    for (segment, start, end, last) in segments {
+        for t in sample_times(start, end, rate, last) {
+            times.push((t, segment, quintic((t - start) / (end - start))));
+        }
     }
+    times
+}
 
-    fn track(&mut self, finger: usize, target: DVec3, phase: &str, t: f64) -> Result<FingerSample> {
-        let mounted = &self.hand.fingers[finger];
-        let in_base = mounted.palm_from_base.inverse_transform_point(target);
-        let reference = self.previous[finger];
-        mounted
-            .finger
-            .inverse_into(in_base, Some(&reference), &mut self.buffer)
-            .map_err(|e| Error::Infeasible {
-                phase: phase.into(),
-                finger: mounted.finger.name().into(),
-                time_s: t,
-                reason: format!("the tip path leaves the workspace: {e}"),
-            })?;
-        let joints = self.buffer[0].joints;
-        self.previous[finger] = joints;
-        Ok(FingerSample {
+/// Everything a finger's column needs.
+struct FingerPath<'a> {
+    hand: &'a Hand,
+    index: usize,
+    targets: &'a FingerTargets,
+    /// The object's motion at each sample of the timeline (identity before `operate`).
+    moved_from_held: &'a [DPose3],
+    /// The full operation.
+    operated: DPose3,
+    clearance: f64,
+}
+
+impl FingerPath<'_> {
+    /// The finger's samples along the whole timeline: joint-space segments interpolated, the
+    /// Cartesian ones by exact IK on the finger's branch (the nearest solution to the previous
+    /// sample), so that a branch change would show as a speed spike and fail the check.
+    fn column(&self, times: &[(f64, Segment, f64)]) -> Result<Vec<FingerSample>> {
+        let mounted = &self.hand.fingers[self.index];
+        let finger = &mounted.finger;
+        let f = self.targets;
+        let initial = finger.initial_joints();
+        let mut previous = f.pregrasp_joints;
+        let mut released: Option<FingerJoints> = None;
+        let mut buffer = Vec::with_capacity(4);
+        let mut out = Vec::with_capacity(times.len());
+        let phase_name = |segment: Segment| match segment {
+            Segment::Approach => "approach",
+            Segment::Grasp => "grasp",
+            Segment::Operate => "operate",
+            Segment::Release | Segment::Home => "return",
+        };
+        let backed_off = |s: f64| {
+            self.operated * f.contact
+                + s * self.clearance * self.operated.transform_vector(f.normal)
+        };
+        let mut solve = |target: DVec3, segment: Segment, t: f64, previous: &mut FingerJoints| {
+            let in_base = mounted.palm_from_base.inverse_transform_point(target);
+            finger
+                .inverse_into(in_base, Some(previous), &mut buffer)
+                .map_err(|e| Error::Infeasible {
+                    phase: phase_name(segment).into(),
+                    finger: finger.name().into(),
+                    time_s: t,
+                    reason: format!("the tip path leaves the workspace: {e}"),
+                })?;
+            *previous = buffer[0].joints;
+            Ok::<_, Error>(FingerSample {
+                joints_rad: buffer[0].joints,
+                tip_m: target.to_array(),
+            })
+        };
+        let joint_sample = |joints: FingerJoints| FingerSample {
             joints_rad: joints,
-            tip_m: target.to_array(),
-        })
+            tip_m: self.hand.tip_in_palm(self.index, &joints).to_array(),
+        };
+        for (k, &(t, segment, s)) in times.iter().enumerate() {
+            out.push(match segment {
+                Segment::Approach => joint_sample(lerp4(&initial, &f.pregrasp_joints, s)),
+                Segment::Grasp => solve(f.pregrasp.lerp(f.contact, s), segment, t, &mut previous)?,
+                Segment::Operate => solve(
+                    self.moved_from_held[k] * f.contact,
+                    segment,
+                    t,
+                    &mut previous,
+                )?,
+                Segment::Release => solve(backed_off(s), segment, t, &mut previous)?,
+                Segment::Home => {
+                    let from = match released {
+                        Some(joints) => joints,
+                        // The released posture: exact IK at the end of the back-off.
+                        None => {
+                            let joints =
+                                solve(backed_off(1.0), segment, t, &mut previous)?.joints_rad;
+                            released = Some(joints);
+                            joints
+                        }
+                    };
+                    joint_sample(lerp4(&from, &initial, s))
+                }
+            });
+        }
+        Ok(out)
     }
 }
 
@@ -268,109 +339,83 @@ type Sampled = (Vec<Sample>, Vec<Phase>);
 
 fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> Result<Sampled> {
     let phases = phase_bounds(task);
-    let rate = task.timing.rate_hz;
-    let initial = hand.initial_joints();
+    let times = timeline(&phases, task.timing.rate_hz);
     let held_pose = DPose3::from_translation(task.object.center());
-    let held_matrix = pose_to_row_major(&held_pose);
     let operation = task.operation;
-    let finger_count = hand.fingers.len();
-    let pregrasp_joints: Vec<FingerJoints> = targets
-        .fingers
+    let operated = operation.transform();
+    let moved_from_held: Vec<DPose3> = times
         .iter()
-        .zip(&initial)
-        .map(|(f, rest)| f.map_or(*rest, |f| f.pregrasp_joints))
+        .map(|&(_, segment, s)| match segment {
+            Segment::Approach | Segment::Grasp => DPose3::IDENTITY,
+            Segment::Operate => operation.transform_at(s),
+            Segment::Release | Segment::Home => operated,
+        })
         .collect();
-    let total_samples = (task.timing.total_s() * rate).ceil() as usize + 2;
-    let mut samples = Vec::with_capacity(total_samples);
-    let joint_sample = |i: usize, joints: FingerJoints| FingerSample {
-        joints_rad: joints,
-        tip_m: hand.tip_in_palm(i, &joints).to_array(),
+
+    // Fingers are independent: half of them on a second thread.
+    let column = |i: usize| -> Result<Vec<FingerSample>> {
+        match &targets.fingers[i] {
+            None => {
+                let rest = hand.fingers[i].finger.initial_joints();
+                let sample = FingerSample {
+                    joints_rad: rest,
+                    tip_m: hand.tip_in_palm(i, &rest).to_array(),
+                };
+                Ok(vec![sample; times.len()])
+            }
+            Some(f) => FingerPath {
+                hand,
+                index: i,
+                targets: f,
+                moved_from_held: &moved_from_held,
+                operated,
+                clearance: task.grasp.pregrasp_clearance_m,
+            }
+            .column(&times),
+        }
     };
-
-    // 1. approach: joint space.
-    let approach = &phases[0];
-    for t in sample_times(approach.start_s, approach.end_s, rate, false) {
-        let s = quintic((t - approach.start_s) / (approach.end_s - approach.start_s));
-        let fingers = (0..finger_count)
-            .map(|i| joint_sample(i, lerp4(&initial[i], &pregrasp_joints[i], s)))
-            .collect::<Vec<_>>();
-        samples.push(Sample {
-            t,
-            fingers,
-            object_pose: held_matrix,
-        });
+    let count = hand.fingers.len();
+    let split = count / 2;
+    let columns: Vec<Result<Vec<FingerSample>>> = std::thread::scope(|scope| {
+        let second = scope.spawn(|| (split..count).map(column).collect::<Vec<_>>());
+        let mut first: Vec<_> = (0..split).map(column).collect();
+        // A panic in the helper thread is a bug; re-raise it here.
+        first.extend(
+            second
+                .join()
+                .unwrap_or_else(|e| std::panic::resume_unwind(e)),
+        );
+        first
+    });
+    // The earliest failure is the one to report.
+    let mut earliest: Option<Error> = None;
+    let mut ok_columns = Vec::with_capacity(count);
+    for c in columns {
+        match c {
+            Ok(c) => ok_columns.push(c),
+            Err(e) => {
+                let time = |e: &Error| match e {
+                    Error::Infeasible { time_s, .. } => *time_s,
+                    _ => f64::INFINITY,
+                };
+                if earliest.as_ref().is_none_or(|best| time(&e) < time(best)) {
+                    earliest = Some(e);
+                }
+            }
+        }
     }
-
-    // 2. grasp: straight lines in Cartesian space.
-    let mut tracker = CartesianTracker {
-        hand,
-        targets,
-        resting: (0..finger_count)
-            .map(|i| joint_sample(i, initial[i]))
-            .collect(),
-        previous: pregrasp_joints.clone(),
-        buffer: Vec::with_capacity(4),
-    };
-    let grasp_phase = &phases[1];
-    for t in sample_times(grasp_phase.start_s, grasp_phase.end_s, rate, false) {
-        let s = quintic((t - grasp_phase.start_s) / (grasp_phase.end_s - grasp_phase.start_s));
-        let fingers = tracker.track_all("grasp", t, |f| f.pregrasp.lerp(f.contact, s))?;
-        samples.push(Sample {
-            t,
-            fingers,
-            object_pose: held_matrix,
-        });
+    if let Some(e) = earliest {
+        return Err(e);
     }
-
-    // 3. operate: contacts carried rigidly by the object's interpolated motion (eq. 11).
-    let operate = &phases[2];
-    for t in sample_times(operate.start_s, operate.end_s, rate, false) {
-        let s = quintic((t - operate.start_s) / (operate.end_s - operate.start_s));
-        let moved_from_held = operation.transform_at(s);
-        let fingers = tracker.track_all("operate", t, |f| moved_from_held * f.contact)?;
-        samples.push(Sample {
-            t,
-            fingers,
-            object_pose: pose_to_row_major(&(moved_from_held * held_pose)),
-        });
-    }
-
-    // 4. return: back off along the moved normals, then joint space to the initial pose.
-    let moved_from_held = operation.transform();
-    let operated_pose = pose_to_row_major(&(moved_from_held * held_pose));
-    let back = &phases[3];
-    let release_end = back.start_s + RELEASE_SHARE * (back.end_s - back.start_s);
-    let clearance = task.grasp.pregrasp_clearance_m;
-    let backed_off = |f: &FingerTargets, s: f64| {
-        moved_from_held * f.contact + s * clearance * moved_from_held.transform_vector(f.normal)
-    };
-    for t in sample_times(back.start_s, release_end, rate, false) {
-        let s = quintic((t - back.start_s) / (release_end - back.start_s));
-        let fingers = tracker.track_all("return", t, |f| backed_off(f, s))?;
-        samples.push(Sample {
-            t,
-            fingers,
-            object_pose: operated_pose,
-        });
-    }
-    // The released posture: exact IK at the end of the back-off.
-    let released: Vec<FingerJoints> = tracker
-        .track_all("return", release_end, |f| backed_off(f, 1.0))?
+    let samples: Vec<Sample> = times
         .iter()
-        .map(|f| f.joints_rad)
-        .collect();
-    for t in sample_times(release_end, back.end_s, rate, true) {
-        let s = quintic((t - release_end) / (back.end_s - release_end));
-        let fingers = (0..finger_count)
-            .map(|i| joint_sample(i, lerp4(&released[i], &initial[i], s)))
-            .collect();
-        samples.push(Sample {
+        .enumerate()
+        .map(|(k, &(t, _, _))| Sample {
             t,
-            fingers,
-            object_pose: operated_pose,
-        });
-    }
-
+            fingers: ok_columns.iter().map(|c| c[k]).collect(),
+            object_pose: pose_to_row_major(&(moved_from_held[k] * held_pose)),
+        })
+        .collect();
     check_speeds(task, hand, &samples, &phases)?;
     Ok((samples, phases))
 }

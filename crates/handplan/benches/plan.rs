@@ -1,0 +1,24 @@
+//! The whole demo plan (the paper's ball task on the BH-4), all four phases, sampled at 1 kHz.
+//!
+//! `cargo bench -p handplan --bench plan`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use handplan::plan::plan;
+use handplan::task::Task;
+use handplan::Hand;
+
+fn demo_plan(c: &mut Criterion) {
+    let hand = Hand::bh4();
+    let mut task = Task::ball();
+    task.timing.rate_hz = 1000.0;
+    let samples = plan(&task, &hand).expect("the demo plans").samples.len();
+    println!("demo plan at 1 kHz: {samples} samples");
+    c.bench_function("demo_plan_1khz", |b| {
+        b.iter(|| black_box(plan(black_box(&task), &hand).expect("plans")))
+    });
+}
+
+criterion_group!(benches, demo_plan);
+criterion_main!(benches);
