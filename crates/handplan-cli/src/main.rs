@@ -104,6 +104,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Plot a plan: joint angles against time, fingertip paths, contact forces (when present).
+    Plot {
+        /// The plan file.
+        plan: PathBuf,
+        /// The joint-angle figure (`.svg` or `.png`); `<stem>-tips` and `<stem>-forces` beside it.
+        #[arg(short = 'o', long, value_name = "joints.svg")]
+        output: PathBuf,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
     /// Write a self-contained HTML page that plays a plan in any browser (no network needed).
     View {
         /// The plan file.
@@ -138,6 +149,7 @@ fn main() -> ExitCode {
         } => commands::plan::run(&task, &output, csv.as_deref(), json),
         Command::Demo { out, json } => commands::plan::demo(&out, json),
         Command::View { plan, output, json } => commands::view::run(&plan, &output, json),
+        Command::Plot { plan, output, json } => commands::plot::run(&plan, &output, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,4 +2,5 @@
 
 pub mod kinematics;
 pub mod plan;
+pub mod plot;
 pub mod view;

@@ -160,8 +160,12 @@ pub fn demo(out: &Path, json: bool) -> CommandResult {
     write_file(&plan_path, &plan_bytes, json)?;
     write_file(&csv_path, joints_csv(&plan).as_bytes(), json)?;
     write_file(&html_path, html.as_bytes(), json)?;
-    let written = vec![plan_path, csv_path, html_path];
-    // PLOTS
+    let mut written = vec![plan_path, csv_path, html_path];
+    for figure in ["joints.svg", "joints.png"] {
+        let plots = crate::commands::plot::plot_plan(&plan_value, &out.join(figure))
+            .map_err(|reason| Failure::new("io", reason, json))?;
+        written.extend(plots);
+    }
     print_summary(&plan, &written, json);
     if !json {
         println!(

@@ -12,21 +12,20 @@
 //! the files are then written atomically (temp file in the same folder, then rename), so an error
 //! leaves no file and no half file behind.
 //!
-//! Text: SVG text is left to the viewer's sans-serif font. PNG text is rasterised by plotters'
-//! `ab_glyph` backend with Noto Sans Regular, embedded in the binary (crate `ttf-noto-sans`), so no
-//! system font or font library is needed.
+//! Text: SVG text is left to the viewer's sans-serif font (plotters lays it out with the embedded
+//! font's metrics). PNG text is rasterised here with `ab_glyph` from Noto Sans Regular, embedded in
+//! the binary (crate `ttf-noto-sans`), so no system font or font library is needed.
 
 use std::error::Error;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use ab_glyph::{Font, FontRef, Glyph, GlyphId, PxScale, ScaleFont};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters_backend::{BackendColor, BackendCoord, DrawingErrorKind};
-use ab_glyph::{Font, FontRef, Glyph, GlyphId, PxScale, ScaleFont};
 use serde_json::Value;
 
 /// The plan format this module reads.
@@ -114,7 +113,10 @@ enum Format {
 
 impl Format {
     fn of(out: &Path) -> Result<Format, String> {
-        let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let ext = out
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
         match ext.as_deref() {
             Some("svg") => Ok(Format::Svg),
             Some("png") => Ok(Format::Png),
@@ -135,23 +137,21 @@ enum Figure {
 
 /// `dir/stem.ext` -> `dir/stem-suffix.ext`, keeping the extension as given.
 fn sibling(out: &Path, suffix: &str) -> PathBuf {
-    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let ext = out.extension().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     out.with_file_name(format!("{stem}-{suffix}.{ext}"))
 }
 
-/// Writes `bytes` to a temp file in `path`'s folder, then renames it over `path`.
+/// [`crate::output::write_atomic`] with the error as a message naming the file.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let fail = |e: &dyn std::fmt::Display| format!("cannot write `{}`: {e}", path.display());
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| fail(&e))?;
-    tmp.write_all(bytes).map_err(|e| fail(&e))?;
-    tmp.as_file().sync_all().map_err(|e| fail(&e))?;
-    tmp.persist(path).map_err(|e| fail(&e.error))?;
-    Ok(())
+    crate::output::write_atomic(path, bytes)
+        .map_err(|e| format!("cannot write `{}`: {e}", path.display()))
 }
 
 fn register_font() -> Result<(), String> {
@@ -179,7 +179,8 @@ fn render(format: Format, figure: Figure, plan: &Plan) -> Result<Vec<u8>, Box<dy
         Format::Png => {
             let mut rgb = vec![0u8; w as usize * h as usize * 3];
             {
-                let root = PngBackend(BitMapBackend::with_buffer(&mut rgb, SIZE)).into_drawing_area();
+                let root =
+                    PngBackend(BitMapBackend::with_buffer(&mut rgb, SIZE)).into_drawing_area();
                 draw_figure(&root, figure, plan)?;
                 root.present()?;
             }
@@ -208,7 +209,8 @@ struct PngBackend<'a>(BitMapBackend<'a>);
 /// Noto Sans Regular, parsed once.
 fn png_font() -> &'static FontRef<'static> {
     static FONT_REF: OnceLock<FontRef<'static>> = OnceLock::new();
-    FONT_REF.get_or_init(|| FontRef::try_from_slice(ttf_noto_sans::REGULAR).expect("Noto Sans parses"))
+    FONT_REF
+        .get_or_init(|| FontRef::try_from_slice(ttf_noto_sans::REGULAR).expect("Noto Sans parses"))
 }
 
 /// The glyph scale for a plotters font size: an em of `size / 1.24` px, as the SVG backend writes.
@@ -229,7 +231,8 @@ fn png_layout(text: &str, size: f64) -> (Vec<Glyph>, (f32, f32)) {
         if let Some(p) = prev {
             caret += font.kern(p, id);
         }
-        glyphs.push(id.with_scale_and_position(font.scale(), ab_glyph::point(caret, font.ascent())));
+        glyphs
+            .push(id.with_scale_and_position(font.scale(), ab_glyph::point(caret, font.ascent())));
         caret += font.h_advance(id);
         prev = Some(id);
     }
@@ -248,34 +251,77 @@ impl DrawingBackend for PngBackend<'_> {
     fn present(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.present()
     }
-    fn draw_pixel(&mut self, p: BackendCoord, c: BackendColor) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn draw_pixel(
+        &mut self,
+        p: BackendCoord,
+        c: BackendColor,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.draw_pixel(p, c)
     }
-    fn draw_line<S: plotters_backend::BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, s: &S) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn draw_line<S: plotters_backend::BackendStyle>(
+        &mut self,
+        a: BackendCoord,
+        b: BackendCoord,
+        s: &S,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.draw_line(a, b, s)
     }
-    fn draw_rect<S: plotters_backend::BackendStyle>(&mut self, a: BackendCoord, b: BackendCoord, s: &S, fill: bool) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn draw_rect<S: plotters_backend::BackendStyle>(
+        &mut self,
+        a: BackendCoord,
+        b: BackendCoord,
+        s: &S,
+        fill: bool,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.draw_rect(a, b, s, fill)
     }
-    fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, path: I, s: &S) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        path: I,
+        s: &S,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.draw_path(path, s)
     }
-    fn draw_circle<S: plotters_backend::BackendStyle>(&mut self, c: BackendCoord, r: u32, s: &S, fill: bool) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn draw_circle<S: plotters_backend::BackendStyle>(
+        &mut self,
+        c: BackendCoord,
+        r: u32,
+        s: &S,
+        fill: bool,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.draw_circle(c, r, s, fill)
     }
-    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, vert: I, s: &S) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        vert: I,
+        s: &S,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.fill_polygon(vert, s)
     }
-    fn blit_bitmap(&mut self, pos: BackendCoord, size: (u32, u32), src: &[u8]) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn blit_bitmap(
+        &mut self,
+        pos: BackendCoord,
+        size: (u32, u32),
+        src: &[u8],
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.0.blit_bitmap(pos, size, src)
     }
 
-    fn estimate_text_size<T: plotters_backend::BackendTextStyle>(&self, text: &str, style: &T) -> Result<(u32, u32), DrawingErrorKind<Self::ErrorType>> {
+    fn estimate_text_size<T: plotters_backend::BackendTextStyle>(
+        &self,
+        text: &str,
+        style: &T,
+    ) -> Result<(u32, u32), DrawingErrorKind<Self::ErrorType>> {
         let (_, (w, h)) = png_layout(text, style.size());
         Ok((w.ceil() as u32, h.ceil() as u32))
     }
 
-    fn draw_text<T: plotters_backend::BackendTextStyle>(&mut self, text: &str, style: &T, pos: BackendCoord) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    fn draw_text<T: plotters_backend::BackendTextStyle>(
+        &mut self,
+        text: &str,
+        style: &T,
+        pos: BackendCoord,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         let colour = style.color();
         if colour.alpha == 0.0 {
             return Ok(());
@@ -295,7 +341,9 @@ impl DrawingBackend for PngBackend<'_> {
         let transform = style.transform();
         for glyph in glyphs {
             let mut result = Ok(());
-            let Some(outline) = png_font().outline_glyph(glyph) else { continue };
+            let Some(outline) = png_font().outline_glyph(glyph) else {
+                continue;
+            };
             let bounds = outline.px_bounds();
             let (bx, by) = (bounds.min.x as i32, bounds.min.y as i32);
             outline.draw(|x, y, coverage| {
@@ -303,7 +351,10 @@ impl DrawingBackend for PngBackend<'_> {
                     return;
                 }
                 let (x, y) = transform.transform(bx + x as i32 + dx, by + y as i32 + dy);
-                let c = BackendColor { alpha: colour.alpha * f64::from(coverage.min(1.0)), rgb: colour.rgb };
+                let c = BackendColor {
+                    alpha: colour.alpha * f64::from(coverage.min(1.0)),
+                    rgb: colour.rgb,
+                };
                 result = self.0.draw_pixel((pos.0 + x, pos.1 + y), c);
             });
             result?;
@@ -361,7 +412,10 @@ fn kind(v: &Value) -> &'static str {
 }
 
 fn wrong(path: &str, want: &str, got: &Value) -> String {
-    format!("plan file: field `{path}` must be {want}, not {}; {FIX}", kind(got))
+    format!(
+        "plan file: field `{path}` must be {want}, not {}; {FIX}",
+        kind(got)
+    )
 }
 
 fn field<'a>(v: &'a Value, key: &str, path: &str) -> Result<&'a Value, String> {
@@ -369,7 +423,9 @@ fn field<'a>(v: &'a Value, key: &str, path: &str) -> Result<&'a Value, String> {
 }
 
 fn array<'a>(v: &'a Value, path: &str) -> Result<&'a [Value], String> {
-    v.as_array().map(Vec::as_slice).ok_or_else(|| wrong(path, "an array", v))
+    v.as_array()
+        .map(Vec::as_slice)
+        .ok_or_else(|| wrong(path, "an array", v))
 }
 
 fn number(v: &Value, path: &str) -> Result<f64, String> {
@@ -377,7 +433,9 @@ fn number(v: &Value, path: &str) -> Result<f64, String> {
 }
 
 fn string(v: &Value, path: &str) -> Result<String, String> {
-    v.as_str().map(str::to_owned).ok_or_else(|| wrong(path, "a string", v))
+    v.as_str()
+        .map(str::to_owned)
+        .ok_or_else(|| wrong(path, "a string", v))
 }
 
 fn numbers(v: &Value, path: &str) -> Result<Vec<f64>, String> {
@@ -400,7 +458,9 @@ fn point(v: &Value, path: &str) -> Result<[f64; 3], String> {
 
 /// An optional `[[x, y, z], ...]` with one point per finger.
 fn points_per_finger(plan: &Value, key: &str, n: usize) -> Result<Option<Vec<[f64; 3]>>, String> {
-    let Some(v) = plan.get(key) else { return Ok(None) };
+    let Some(v) = plan.get(key) else {
+        return Ok(None);
+    };
     let items = array(v, key)?;
     if items.len() != n {
         return Err(format!(
@@ -420,7 +480,10 @@ fn points_per_finger(plan: &Value, key: &str, n: usize) -> Result<Option<Vec<[f6
 impl Plan {
     fn parse(v: &Value) -> Result<Plan, String> {
         if !v.is_object() {
-            return Err(format!("plan file: must be a JSON object, not {}; {FIX}", kind(v)));
+            return Err(format!(
+                "plan file: must be a JSON object, not {}; {FIX}",
+                kind(v)
+            ));
         }
         let format = string(field(v, "format", "format")?, "format")?;
         if format != FORMAT {
@@ -430,7 +493,11 @@ impl Plan {
         }
 
         let hand = field(v, "hand", "hand")?;
-        let hand_name = hand.get("name").and_then(Value::as_str).unwrap_or("hand").to_owned();
+        let hand_name = hand
+            .get("name")
+            .and_then(Value::as_str)
+            .unwrap_or("hand")
+            .to_owned();
         let finger_list = array(field(hand, "fingers", "hand.fingers")?, "hand.fingers")?;
         if finger_list.is_empty() {
             return Err(format!("plan file: field `hand.fingers` is empty; {FIX}"));
@@ -527,7 +594,11 @@ impl Plan {
         let pregrasp = points_per_finger(v, "pregrasp_m", n)?;
 
         let mut forces = Vec::new();
-        if let Some(list) = v.get("checks").and_then(|c| c.get("physics")).and_then(|p| p.get("forces")) {
+        if let Some(list) = v
+            .get("checks")
+            .and_then(|c| c.get("physics"))
+            .and_then(|p| p.get("forces"))
+        {
             let base = "checks.physics.forces";
             for (i, f) in array(list, base)?.iter().enumerate() {
                 let at = |k: &str| format!("{base}[{i}].{k}");
@@ -538,7 +609,10 @@ impl Plan {
                     Some(x) => Some(numbers(x, &at("friction_n"))?),
                     None => None,
                 };
-                for (name, len) in [("normal_n", Some(normal.len())), ("friction_n", friction.as_ref().map(Vec::len))] {
+                for (name, len) in [
+                    ("normal_n", Some(normal.len())),
+                    ("friction_n", friction.as_ref().map(Vec::len)),
+                ] {
                     if let Some(len) = len.filter(|&l| l != ft.len()) {
                         return Err(format!(
                             "plan file: field `{}` has {len} values but `{}` has {}; give one \
@@ -556,12 +630,27 @@ impl Plan {
                     ));
                 }
                 if !ft.is_empty() {
-                    forces.push(Force { finger, t: ft, normal, friction });
+                    forces.push(Force {
+                        finger,
+                        t: ft,
+                        normal,
+                        friction,
+                    });
                 }
             }
         }
 
-        Ok(Plan { hand: hand_name, fingers, phases, t, joints, tips, contacts, pregrasp, forces })
+        Ok(Plan {
+            hand: hand_name,
+            fingers,
+            phases,
+            t,
+            joints,
+            tips,
+            contacts,
+            pregrasp,
+            forces,
+        })
     }
 
     fn time_range(&self) -> (f64, f64) {
@@ -575,7 +664,11 @@ impl Plan {
     }
 
     fn colour_of(&self, finger: &str, fallback: usize) -> RGBColor {
-        let k = self.fingers.iter().position(|f| f == finger).unwrap_or(fallback);
+        let k = self
+            .fingers
+            .iter()
+            .position(|f| f == finger)
+            .unwrap_or(fallback);
         PALETTE[k % PALETTE.len()]
     }
 }
@@ -627,7 +720,9 @@ fn decimate(n: usize, budget: usize, series: &[&[f64]]) -> Vec<usize> {
 }
 
 fn decimated<'a>(x: &'a [f64], y: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + Clone + 'a {
-    decimate(x.len(), MAX_POINTS, &[y]).into_iter().map(move |i| (x[i], y[i]))
+    decimate(x.len(), MAX_POINTS, &[y])
+        .into_iter()
+        .map(move |i| (x[i], y[i]))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -719,7 +814,10 @@ enum Swatch {
 const SWATCH_W: i32 = 34;
 
 /// A centred row of legend entries.
-fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, entries: &[(Swatch, String)]) -> DrawResult
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(Swatch, String)],
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -729,14 +827,18 @@ where
     for (_, label) in entries {
         widths.push(area.estimate_text_size(label, &style)?.0 as i32);
     }
-    let total: i32 = widths.iter().map(|w| SWATCH_W + 8 + w).sum::<i32>() + gap * (entries.len() as i32 - 1).max(0);
+    let total: i32 = widths.iter().map(|w| SWATCH_W + 8 + w).sum::<i32>()
+        + gap * (entries.len() as i32 - 1).max(0);
     let (aw, ah) = area.dim_in_pixel();
     let y = ah as i32 / 2;
     let mut x = (aw as i32 - total) / 2;
     for ((swatch, label), w) in entries.iter().zip(widths) {
         let mid = x + SWATCH_W / 2;
         match *swatch {
-            Swatch::Line(c) => area.draw(&PathElement::new(vec![(x, y), (x + SWATCH_W, y)], c.stroke_width(3)))?,
+            Swatch::Line(c) => area.draw(&PathElement::new(
+                vec![(x, y), (x + SWATCH_W, y)],
+                c.stroke_width(3),
+            ))?,
             Swatch::Dashed(c) => area.draw(&DashedPathElement::new(
                 vec![(x, y), (x + SWATCH_W, y)],
                 7,
@@ -778,10 +880,14 @@ const MARGIN: u32 = 14;
 const X_LABEL_AREA: u32 = 60;
 const Y_LABEL_AREA: u32 = 88;
 
-type TimeChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+type TimeChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
 
 /// A time-series chart: phases shaded and named, phase boundaries dashed, the mesh labelled.
-fn time_chart<'a, DB: DrawingBackend>(
+fn time_chart<'a, DB: DrawingBackend + 'a>(
     area: &DrawingArea<DB, Shift>,
     plan: &Plan,
     (t0, t1): (f64, f64),
@@ -789,7 +895,6 @@ fn time_chart<'a, DB: DrawingBackend>(
     y_desc: &str,
 ) -> Result<TimeChart<'a, DB>, Box<dyn Error>>
 where
-    DB: 'a,
     DB::ErrorType: 'static,
 {
     let mut chart = ChartBuilder::on(area)
@@ -818,7 +923,10 @@ where
         if i % 2 == 1 {
             let (a, b) = (p.start.max(t0), p.end.min(t1));
             if b > a {
-                chart.draw_series(std::iter::once(Rectangle::new([(a, y0), (b, y1)], PHASE_SHADE.filled())))?;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0), (b, y1)],
+                    PHASE_SHADE.filled(),
+                )))?;
             }
         }
     }
@@ -828,10 +936,17 @@ where
     bounds.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
     let eps = 1e-9 * (t1 - t0);
     for b in bounds.into_iter().filter(|&b| b > t0 + eps && b < t1 - eps) {
-        chart.draw_series(DashedLineSeries::new(vec![(b, y0), (b, y1)], 6, 4, PHASE_LINE.stroke_width(1)))?;
+        chart.draw_series(DashedLineSeries::new(
+            vec![(b, y0), (b, y1)],
+            6,
+            4,
+            PHASE_LINE.stroke_width(1),
+        ))?;
     }
     // Phase names centred at the top of their span, where they fit.
-    let style = font(PHASE_SIZE).color(&PHASE_INK).pos(Pos::new(HPos::Center, VPos::Top));
+    let style = font(PHASE_SIZE)
+        .color(&PHASE_INK)
+        .pos(Pos::new(HPos::Center, VPos::Top));
     for p in &plan.phases {
         let (a, b) = (p.start.max(t0), p.end.min(t1));
         if b < a {
@@ -842,7 +957,8 @@ where
         let (tw, _) = area.estimate_text_size(&p.name, &style)?;
         if i64::from(xb - xa) >= i64::from(tw) + 4 {
             chart.draw_series(std::iter::once(
-                EmptyElement::at(((a + b) / 2.0, y1)) + Text::new(p.name.clone(), (0, 6), style.clone()),
+                EmptyElement::at(((a + b) / 2.0, y1))
+                    + Text::new(p.name.clone(), (0, 6), style.clone()),
             ))?;
         }
     }
@@ -858,7 +974,9 @@ where
     DB::ErrorType: 'static,
 {
     let n_joints = plan.joints.iter().map(Vec::len).max().unwrap_or(0);
-    let legend: Vec<_> = (0..n_joints).map(|j| (Swatch::Line(PALETTE[j % PALETTE.len()]), joint_label(j))).collect();
+    let legend: Vec<_> = (0..n_joints)
+        .map(|j| (Swatch::Line(PALETTE[j % PALETTE.len()]), joint_label(j)))
+        .collect();
     let body = header(root, &format!("Joint angles — {}", plan.hand), &legend)?;
 
     let trange = plan.time_range();
@@ -879,7 +997,10 @@ where
 }
 
 /// `n` panels in a grid of two columns (one when `n` is 1), row by row.
-fn grid<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, n: usize) -> Vec<DrawingArea<DB, Shift>> {
+fn grid<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    n: usize,
+) -> Vec<DrawingArea<DB, Shift>> {
     let cols = if n <= 1 { 1 } else { 2 };
     let rows = n.div_ceil(cols).max(1);
     let mut cells = area.split_evenly((rows, cols));
@@ -903,9 +1024,16 @@ where
     if plan.pregrasp.is_some() {
         legend.push((Swatch::Ring(INK), "pre-grasp target".into()));
     }
-    let body = header(root, &format!("Fingertip paths in the palm frame — {}", plan.hand), &legend)?;
+    let body = header(
+        root,
+        &format!("Fingertip paths in the palm frame — {}", plan.hand),
+        &legend,
+    )?;
     let panels = body.split_evenly((1, 2));
-    for (panel, (axis, name, caption)) in panels.iter().zip([(1, "y", "top view (x–y)"), (2, "z", "side view (x–z)")]) {
+    for (panel, (axis, name, caption)) in panels
+        .iter()
+        .zip([(1, "y", "top view (x–y)"), (2, "z", "side view (x–z)")])
+    {
         let area = captioned(panel, caption)?;
         draw_projection(&area, plan, axis, name)?;
     }
@@ -913,13 +1041,26 @@ where
 }
 
 /// One projection of the tip paths on the palm's x-`axis` plane, to equal scale on both axes.
-fn draw_projection<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, plan: &Plan, axis: usize, name: &str) -> DrawResult
+fn draw_projection<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    plan: &Plan,
+    axis: usize,
+    name: &str,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
     let targets = plan.contacts.iter().chain(plan.pregrasp.iter()).flatten();
-    let xs = plan.tips.iter().flat_map(|t| t[0].iter()).chain(targets.clone().map(|p| &p[0]));
-    let vs = plan.tips.iter().flat_map(|t| t[axis].iter()).chain(targets.map(|p| &p[axis]));
+    let xs = plan
+        .tips
+        .iter()
+        .flat_map(|t| t[0].iter())
+        .chain(targets.clone().map(|p| &p[0]));
+    let vs = plan
+        .tips
+        .iter()
+        .flat_map(|t| t[axis].iter())
+        .chain(targets.map(|p| &p[axis]));
     let (x0, x1) = pad(min_max(xs).unwrap_or((0.0, 0.0)), 0.08, 0.01);
     let (v0, v1) = pad(min_max(vs).unwrap_or((0.0, 0.0)), 0.08, 0.01);
 
@@ -976,7 +1117,10 @@ where
                 (p1.0 - p0.0) * (p2.0 - p1.0) + (p1.1 - p0.1) * (p2.1 - p1.1) < 0.0
             };
             if turns_back || i + 1 == path.len() {
-                chart.draw_series(LineSeries::new(path[run_start..=i].iter().copied(), c.stroke_width(2)))?;
+                chart.draw_series(LineSeries::new(
+                    path[run_start..=i].iter().copied(),
+                    c.stroke_width(2),
+                ))?;
                 run_start = i;
             }
         }
@@ -1013,18 +1157,33 @@ where
         t0 = t0.min(f.t[0]);
         t1 = t1.max(f.t[f.t.len() - 1]);
     }
-    let all = plan.forces.iter().flat_map(|f| f.normal.iter().chain(f.friction.iter().flatten()));
+    let all = plan
+        .forces
+        .iter()
+        .flat_map(|f| f.normal.iter().chain(f.friction.iter().flatten()));
     let (lo, hi) = min_max(all).unwrap_or((0.0, 1.0));
     let (y0, y1) = pad((lo.min(0.0), hi.max(0.0)), 0.06, 0.5);
     let y1 = y1 + 0.10 * (y1 - y0);
 
-    for (i, (panel, f)) in grid(&body, plan.forces.len()).iter().zip(&plan.forces).enumerate() {
+    for (i, (panel, f)) in grid(&body, plan.forces.len())
+        .iter()
+        .zip(&plan.forces)
+        .enumerate()
+    {
         let area = captioned(panel, &f.finger)?;
         let mut chart = time_chart(&area, plan, (t0, t1), (y0, y1), "force (N)")?;
         let c = plan.colour_of(&f.finger, i);
-        chart.draw_series(LineSeries::new(decimated(&f.t, &f.normal), c.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new(
+            decimated(&f.t, &f.normal),
+            c.stroke_width(2),
+        ))?;
         if let Some(fr) = &f.friction {
-            chart.draw_series(DashedLineSeries::new(decimated(&f.t, fr), 7, 4, c.stroke_width(2)))?;
+            chart.draw_series(DashedLineSeries::new(
+                decimated(&f.t, fr),
+                7,
+                4,
+                c.stroke_width(2),
+            ))?;
         }
     }
     Ok(())
@@ -1040,7 +1199,8 @@ mod tests {
 
     /// A plan from `tools/viewer-test/make_plan.py` (the workspace's synthetic plan generator).
     fn make_plan(args: &[&str]) -> Value {
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/viewer-test/make_plan.py");
+        let script =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/viewer-test/make_plan.py");
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("plan.json");
         let status = Command::new("python3")
@@ -1055,9 +1215,19 @@ mod tests {
 
     /// Adds `checks.physics.forces`: one entry per finger, a ramp with a one-sample spike.
     fn with_forces(mut plan: Value) -> Value {
-        let t: Vec<f64> = plan["samples"].as_array().unwrap().iter().map(|s| s["t"].as_f64().unwrap()).collect();
+        let t: Vec<f64> = plan["samples"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["t"].as_f64().unwrap())
+            .collect();
         let n = t.len();
-        let names: Vec<String> = plan["hand"]["fingers"].as_array().unwrap().iter().map(|f| f["name"].as_str().unwrap().to_owned()).collect();
+        let names: Vec<String> = plan["hand"]["fingers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["name"].as_str().unwrap().to_owned())
+            .collect();
         let forces: Vec<Value> = names
             .iter()
             .enumerate()
@@ -1065,8 +1235,14 @@ mod tests {
                 let normal: Vec<f64> = (0..n)
                     .map(|i| {
                         let s = i as f64 / (n - 1).max(1) as f64;
-                        let base = 2.0 * (std::f64::consts::PI * s).sin().max(0.0) * (1.0 + 0.1 * k as f64);
-                        if i == n / 2 { base + 5.0 } else { base }
+                        let base = 2.0
+                            * (std::f64::consts::PI * s).sin().max(0.0)
+                            * (1.0 + 0.1 * k as f64);
+                        if i == n / 2 {
+                            base + 5.0
+                        } else {
+                            base
+                        }
                     })
                     .collect();
                 let friction: Vec<f64> = normal.iter().map(|x| 0.3 * x).collect();
@@ -1088,10 +1264,13 @@ mod tests {
 
     /// The trimmed contents of every `<text>` element.
     fn svg_texts(svg: &str) -> Vec<String> {
-        svg.split("<text").skip(1).filter_map(|t| {
-            let body = &t[t.find('>')? + 1..];
-            Some(body[..body.find("</text>")?].trim().to_owned())
-        }).collect()
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let body = &t[t.find('>')? + 1..];
+                Some(body[..body.find("</text>")?].trim().to_owned())
+            })
+            .collect()
     }
 
     fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
@@ -1114,7 +1293,10 @@ mod tests {
         let expect = ["plan.svg", "plan-tips.svg", "plan-forces.svg"].map(|n| dir.path().join(n));
         assert_eq!(written, expect);
         // Nothing else in the folder: no temp file left behind.
-        assert_eq!(files_in(dir.path()), ["plan-forces.svg", "plan-tips.svg", "plan.svg"]);
+        assert_eq!(
+            files_in(dir.path()),
+            ["plan-forces.svg", "plan-tips.svg", "plan.svg"]
+        );
 
         let read = |p: &Path| {
             let svg = std::fs::read_to_string(p).unwrap();
@@ -1136,13 +1318,27 @@ mod tests {
             assert_eq!(count(&forces), 4, "force figure: phase {phase}");
         }
         for label in ["time (s)", "angle (rad)", "θ1", "θ4", "Joint angles — bh4"] {
-            assert!(joints.iter().any(|t| t == label), "joint figure lacks {label}");
+            assert!(
+                joints.iter().any(|t| t == label),
+                "joint figure lacks {label}"
+            );
         }
-        for label in ["x (m)", "y (m)", "z (m)", "top view (x–y)", "side view (x–z)", "contact target", "pre-grasp target"] {
+        for label in [
+            "x (m)",
+            "y (m)",
+            "z (m)",
+            "top view (x–y)",
+            "side view (x–z)",
+            "contact target",
+            "pre-grasp target",
+        ] {
             assert!(tips.iter().any(|t| t == label), "tips figure lacks {label}");
         }
         for label in ["time (s)", "force (N)", "normal", "friction"] {
-            assert!(forces.iter().any(|t| t == label), "force figure lacks {label}");
+            assert!(
+                forces.iter().any(|t| t == label),
+                "force figure lacks {label}"
+            );
         }
     }
 
@@ -1153,25 +1349,51 @@ mod tests {
         let out = dir.path().join("p.PNG");
         let written = plot_plan(&plan, &out).unwrap();
         // No forces in this plan: two figures, the extension kept as given.
-        assert_eq!(written, [dir.path().join("p.PNG"), dir.path().join("p-tips.PNG")]);
+        assert_eq!(
+            written,
+            [dir.path().join("p.PNG"), dir.path().join("p-tips.PNG")]
+        );
         assert_eq!(files_in(dir.path()), ["p-tips.PNG", "p.PNG"]);
         for path in &written {
             let (w, h, rgb) = decode_png(path);
             assert_eq!((w, h), SIZE);
             let first = &rgb[..3];
-            assert!(rgb.chunks(3).any(|px| px != first), "{} is one colour", path.display());
+            assert!(
+                rgb.chunks(3).any(|px| px != first),
+                "{} is one colour",
+                path.display()
+            );
             // The title band (above the legend) holds only the title: dark pixels there are text.
             let band = &rgb[(12 * w * 3) as usize..(44 * w * 3) as usize];
-            let dark = band.chunks(3).filter(|px| px.iter().all(|&c| c < 100)).count();
-            assert!(dark > 200, "{}: no title text drawn ({dark} dark pixels)", path.display());
+            let dark = band
+                .chunks(3)
+                .filter(|px| px.iter().all(|&c| c < 100))
+                .count();
+            assert!(
+                dark > 200,
+                "{}: no title text drawn ({dark} dark pixels)",
+                path.display()
+            );
             // Several colours: the finger/joint palette is in use.
             for c in &PALETTE[..4] {
                 let hits = rgb.chunks(3).filter(|px| px == &[c.0, c.1, c.2]).count();
-                assert!(hits > 50, "{}: colour {c:?} barely used ({hits} px)", path.display());
+                assert!(
+                    hits > 50,
+                    "{}: colour {c:?} barely used ({hits} px)",
+                    path.display()
+                );
             }
         }
-        std::fs::copy(&written[0], std::env::temp_dir().join("handplan-plot-sample.png")).ok();
-        std::fs::copy(&written[1], std::env::temp_dir().join("handplan-plot-sample-tips.png")).ok();
+        std::fs::copy(
+            &written[0],
+            std::env::temp_dir().join("handplan-plot-sample.png"),
+        )
+        .ok();
+        std::fs::copy(
+            &written[1],
+            std::env::temp_dir().join("handplan-plot-sample-tips.png"),
+        )
+        .ok();
     }
 
     #[test]
@@ -1183,7 +1405,11 @@ mod tests {
         let (w, h, rgb) = decode_png(&written[2]);
         assert_eq!((w, h), SIZE);
         assert!(rgb.chunks(3).any(|px| px != [255, 255, 255]));
-        std::fs::copy(&written[2], std::env::temp_dir().join("handplan-plot-sample-forces.png")).ok();
+        std::fs::copy(
+            &written[2],
+            std::env::temp_dir().join("handplan-plot-sample-forces.png"),
+        )
+        .ok();
     }
 
     #[test]
@@ -1201,7 +1427,10 @@ mod tests {
         // The one-sample force spike at the middle survives decimation: its peak (>= 5 N above
         // the ramp) sets the force axis, so a tick label of at least 6 N is drawn.
         let forces = svg_texts(&std::fs::read_to_string(&written[2]).unwrap());
-        let top = forces.iter().filter_map(|t| t.parse::<f64>().ok()).fold(0.0, f64::max);
+        let top = forces
+            .iter()
+            .filter_map(|t| t.parse::<f64>().ok())
+            .fold(0.0, f64::max);
         assert!(top >= 6.0, "force axis tops at {top} N: the spike was lost");
         let written = plot_plan(&plan, &dir.path().join("big.png")).unwrap();
         assert_eq!(written.len(), 3);
@@ -1250,7 +1479,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let err = plot_plan(plan, &dir.path().join(file)).unwrap_err();
         assert!(err.contains(want), "error {err:?} lacks {want:?}");
-        assert!(files_in(dir.path()).is_empty(), "files left: {:?}", files_in(dir.path()));
+        assert!(
+            files_in(dir.path()).is_empty(),
+            "files left: {:?}",
+            files_in(dir.path())
+        );
     }
 
     #[test]
@@ -1275,6 +1508,15 @@ mod tests {
         std::fs::write(&out, "old").unwrap();
         plot_plan(&tiny(), &out).unwrap();
         assert!(std::fs::read_to_string(&out).unwrap().starts_with("<svg"));
+        // Ordinary permissions, not the temp file's private 0600.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let plain = dir.path().join("plain");
+            std::fs::write(&plain, "x").unwrap();
+            let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode(&dir.path().join("o-tips.svg")), mode(&plain));
+        }
     }
 
     #[test]
@@ -1284,7 +1526,11 @@ mod tests {
 
         let mut p = tiny();
         p.as_object_mut().unwrap().remove("samples");
-        fails(&p, "o.svg", "plan file: field `samples` is missing; give a handplan.plan/1 file");
+        fails(
+            &p,
+            "o.svg",
+            "plan file: field `samples` is missing; give a handplan.plan/1 file",
+        );
 
         let mut p = tiny();
         p["samples"] = json!([]);
@@ -1294,7 +1540,11 @@ mod tests {
 
         let mut p = tiny();
         p["format"] = json!("handplan.plan/9");
-        fails(&p, "o.svg", "field `format` is `handplan.plan/9`, not `handplan.plan/1`");
+        fails(
+            &p,
+            "o.svg",
+            "field `format` is `handplan.plan/9`, not `handplan.plan/1`",
+        );
 
         let mut p = tiny();
         p.as_object_mut().unwrap().remove("format");
@@ -1306,31 +1556,62 @@ mod tests {
 
         let mut p = tiny();
         p["samples"][1]["fingers"][1]["joints_rad"] = json!("fast");
-        fails(&p, "o.svg", "field `samples[1].fingers[1].joints_rad` must be an array, not a string");
+        fails(
+            &p,
+            "o.svg",
+            "field `samples[1].fingers[1].joints_rad` must be an array, not a string",
+        );
 
         let mut p = tiny();
         p["samples"][2]["fingers"][0]["tip_m"] = json!([0.0, 1.0]);
-        fails(&p, "o.svg", "field `samples[2].fingers[0].tip_m` must be [x, y, z] in m");
+        fails(
+            &p,
+            "o.svg",
+            "field `samples[2].fingers[0].tip_m` must be [x, y, z] in m",
+        );
 
         let mut p = tiny();
-        p["samples"][2]["fingers"][0].as_object_mut().unwrap().remove("tip_m");
-        fails(&p, "o.svg", "field `samples[2].fingers[0].tip_m` is missing");
+        p["samples"][2]["fingers"][0]
+            .as_object_mut()
+            .unwrap()
+            .remove("tip_m");
+        fails(
+            &p,
+            "o.svg",
+            "field `samples[2].fingers[0].tip_m` is missing",
+        );
 
         let mut p = tiny();
         p["samples"][2]["fingers"] = json!([p["samples"][2]["fingers"][0]]);
-        fails(&p, "o.svg", "field `samples[2].fingers` has 1 entries but `hand.fingers` has 2");
+        fails(
+            &p,
+            "o.svg",
+            "field `samples[2].fingers` has 1 entries but `hand.fingers` has 2",
+        );
 
         let mut p = tiny();
         p["samples"][2]["t"] = json!(0.005);
-        fails(&p, "o.svg", "field `samples[2].t` (0.005 s) is before the previous sample's");
+        fails(
+            &p,
+            "o.svg",
+            "field `samples[2].t` (0.005 s) is before the previous sample's",
+        );
 
         let mut p = tiny();
         p["samples"][0]["t"] = json!("zero");
-        fails(&p, "o.svg", "field `samples[0].t` must be a number, not a string");
+        fails(
+            &p,
+            "o.svg",
+            "field `samples[0].t` must be a number, not a string",
+        );
 
         let mut p = tiny();
         p["contacts_m"] = json!([[0.0, 0.0, 0.0]]);
-        fails(&p, "o.svg", "field `contacts_m` has 1 points but `hand.fingers` has 2 fingers");
+        fails(
+            &p,
+            "o.svg",
+            "field `contacts_m` has 1 points but `hand.fingers` has 2 fingers",
+        );
 
         let mut p = tiny();
         p["phases"][1]["end_s"] = json!(0.0);
@@ -1342,7 +1623,11 @@ mod tests {
 
         let mut p = tiny();
         p["checks"] = json!({"physics": {"forces": {"alpha": 1}}});
-        fails(&p, "o.png", "field `checks.physics.forces` must be an array, not an object");
+        fails(
+            &p,
+            "o.png",
+            "field `checks.physics.forces` must be an array, not an object",
+        );
 
         fails(&tiny(), "no/such/dir/o.svg", "cannot write");
     }
@@ -1358,6 +1643,24 @@ mod tests {
         assert_eq!(written.len(), 3);
         let texts = svg_texts(&std::fs::read_to_string(&written[2]).unwrap());
         let has = |s: &str| texts.iter().any(|t| t == s);
-        assert!(has("beta") && has("normal") && !has("friction"), "{texts:?}");
+        assert!(
+            has("beta") && has("normal") && !has("friction"),
+            "{texts:?}"
+        );
     }
+}
+
+/// `handplan plot`.
+pub fn run(plan_path: &Path, output: &Path, json: bool) -> crate::output::CommandResult {
+    let plan = crate::commands::view::read_plan(plan_path, json)?;
+    let written = plot_plan(&plan, output)
+        .map_err(|reason| crate::output::Failure::new("invalid_plan", reason, json))?;
+    if json {
+        println!("{}", serde_json::json!({ "files": written }));
+    } else {
+        for path in &written {
+            println!("wrote {}", path.display());
+        }
+    }
+    Ok(())
 }

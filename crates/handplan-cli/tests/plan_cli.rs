@@ -1,0 +1,221 @@
+//! `plan`, `demo`, `view` and `plot`, end to end.
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn handplan() -> Command {
+    Command::cargo_bin("handplan").unwrap()
+}
+
+fn ball_task() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tasks/ball.toml"
+    ))
+    .unwrap()
+}
+
+#[test]
+fn plan_writes_a_versioned_plan_and_a_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("ball.toml");
+    std::fs::write(&task, ball_task()).unwrap();
+    let (plan, csv) = (dir.path().join("plan.json"), dir.path().join("joints.csv"));
+    let out = handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&plan)
+        .arg("--csv")
+        .arg(&csv)
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout);
+    for phase in ["approach", "grasp", "operate", "return"] {
+        assert!(stdout.contains(phase), "{stdout}");
+    }
+    assert!(stdout.contains("precision sphere") && stdout.contains("plan.json"));
+    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    assert_eq!(value["format"], "handplan.plan/1");
+    assert_eq!(value["rate_hz"], 100.0);
+    let samples = value["samples"].as_array().unwrap();
+    let times: Vec<f64> = samples.iter().map(|s| s["t"].as_f64().unwrap()).collect();
+    assert!(times.windows(2).all(|w| (w[1] - w[0] - 0.01).abs() < 1e-9));
+    assert_eq!(samples[0]["fingers"].as_array().unwrap().len(), 4);
+    assert_eq!(samples[0]["object_pose"].as_array().unwrap().len(), 4);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    assert!(
+        header.starts_with("t,thumb.theta1,thumb.theta2,thumb.theta3,thumb.theta4,index.theta1")
+    );
+    assert_eq!(header.split(',').count(), 17);
+    assert_eq!(lines.count(), samples.len());
+}
+
+#[test]
+fn a_hand_file_next_to_the_task_is_used() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("myhand.toml"),
+        handplan::hand::BH4_TOML.replace("name = \"bh4\"", "name = \"copy\""),
+    )
+    .unwrap();
+    let task = dir.path().join("t.toml");
+    std::fs::write(
+        &task,
+        ball_task().replace("hand = \"bh4\"", "hand = \"myhand.toml\""),
+    )
+    .unwrap();
+    let plan = dir.path().join("p.json");
+    handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&plan)
+        .assert()
+        .success();
+    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    assert_eq!(value["hand"]["name"], "copy");
+}
+
+#[test]
+fn infeasible_and_invalid_tasks_fail_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.json");
+    let cases = [
+        (
+            ball_task().replace("radius_m = 0.035", "radius_m = 0.2"),
+            "cannot plan",
+            "infeasible",
+        ),
+        (
+            ball_task().replace("radius_m = 0.035", "radius_m = -1"),
+            "object.radius_m",
+            "invalid_task",
+        ),
+        (
+            ball_task().replace("[timing]", "[timing]\nspeed = 3"),
+            "speed",
+            "invalid_task",
+        ),
+        (
+            "format = \"handplan.task/1\"\n[object\n".to_string(),
+            "t.toml:2",
+            "invalid_task",
+        ),
+    ];
+    for (text, expected, kind) in cases {
+        let task = dir.path().join("t.toml");
+        std::fs::write(&task, &text).unwrap();
+        let out = handplan()
+            .arg("plan")
+            .arg(&task)
+            .arg("-o")
+            .arg(&plan)
+            .arg("--json")
+            .assert()
+            .failure();
+        let stderr = String::from_utf8_lossy(&out.get_output().stderr);
+        assert!(stderr.contains(expected), "{stderr}");
+        let body: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+        assert_eq!(body["error"]["kind"], kind);
+        assert!(!plan.exists(), "a failed plan wrote a file");
+    }
+}
+
+#[test]
+fn demo_writes_everything_and_the_plan_parses_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let run = handplan()
+        .arg("demo")
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&run.get_output().stdout);
+    for file in [
+        "plan.json",
+        "joints.csv",
+        "plan.html",
+        "joints.svg",
+        "joints-tips.svg",
+        "joints.png",
+    ] {
+        let path = out.join(file);
+        assert!(
+            path.exists() && std::fs::metadata(&path).unwrap().len() > 100,
+            "{file}"
+        );
+        assert!(stdout.contains(file), "{stdout}");
+    }
+    let plan: handplan::plan::Plan =
+        serde_json::from_slice(&std::fs::read(out.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(plan.phases.len(), 4);
+    let html = std::fs::read_to_string(out.join("plan.html")).unwrap();
+    assert!(html.contains("id=\"plan-data\"") && !html.contains("/*HANDPLAN_"));
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "the page must not reach the network"
+    );
+}
+
+#[test]
+fn view_and_plot_read_a_plan_and_refuse_other_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    handplan()
+        .arg("demo")
+        .arg("--out")
+        .arg(&demo)
+        .assert()
+        .success();
+    let page = dir.path().join("page.html");
+    handplan()
+        .arg("view")
+        .arg(demo.join("plan.json"))
+        .arg("-o")
+        .arg(&page)
+        .assert()
+        .success();
+    assert!(std::fs::read_to_string(&page)
+        .unwrap()
+        .contains("handplan.plan/1"));
+    let svg = dir.path().join("j.svg");
+    handplan()
+        .arg("plot")
+        .arg(demo.join("plan.json"))
+        .arg("-o")
+        .arg(&svg)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("thumb") && text.contains("time (s)"));
+
+    let bogus = dir.path().join("bogus.json");
+    std::fs::write(&bogus, "{\"format\": \"something/1\"}").unwrap();
+    for command in ["view", "plot"] {
+        let target = dir.path().join(format!(
+            "x.{}",
+            if command == "view" { "html" } else { "svg" }
+        ));
+        let out = handplan()
+            .arg(command)
+            .arg(&bogus)
+            .arg("-o")
+            .arg(&target)
+            .assert()
+            .failure();
+        assert!(String::from_utf8_lossy(&out.get_output().stderr).contains("handplan.plan/1"));
+        assert!(!target.exists());
+    }
+    let out = handplan()
+        .arg("plot")
+        .arg(demo.join("plan.json"))
+        .arg("-o")
+        .arg(dir.path().join("x.pdf"))
+        .assert()
+        .failure();
+    assert!(String::from_utf8_lossy(&out.get_output().stderr).contains(".svg or .png"));
+}
