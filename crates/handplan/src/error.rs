@@ -120,6 +120,18 @@ pub enum Error {
         reason: String,
     },
 
+    /// Every candidate grasp interferes somewhere along the motion.
+    #[error(
+        "cannot plan without interference: all {candidates} candidate grasps interfere; the first: {}",
+        events.iter().map(|e| format!("{} - {} by {:.4} m at t = {:.3} s ({})", e.a, e.b, e.depth_m, e.t, e.phase)).collect::<Vec<_>>().join("; ")
+    )]
+    Interference {
+        /// How many candidates were tried.
+        candidates: usize,
+        /// The interfering pairs of the first candidate.
+        events: Vec<crate::interference::InterferenceEvent>,
+    },
+
     /// The Jacobian is too close to singular for a joint-increment step.
     #[error(
         "finger `{finger}`: the Jacobian is near-singular (reciprocal condition number {rcond:e}); \
@@ -145,6 +157,7 @@ impl Error {
             Error::NearSingular { .. } => "near_singular",
             Error::InvalidTask { .. } => "invalid_task",
             Error::Infeasible { .. } => "infeasible",
+            Error::Interference { .. } => "interference",
         }
     }
 }

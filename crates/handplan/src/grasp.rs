@@ -155,7 +155,8 @@ fn max_tip_radius(hand: &Hand, used: &[bool]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn azimuths(hand: &Hand, centre: DVec3, spec: &GraspSpec) -> Result<Vec<f64>> {
+/// The contact azimuth of every finger: the task's, or each base's direction from the object.
+pub fn azimuths(hand: &Hand, centre: DVec3, spec: &GraspSpec) -> Result<Vec<f64>> {
     match &spec.finger_azimuths_rad {
         Some(given) if given.len() != hand.fingers.len() => Err(Error::Infeasible {
             phase: "grasp_synthesis".into(),

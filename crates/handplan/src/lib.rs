@@ -20,6 +20,7 @@ pub mod error;
 pub mod finger;
 pub mod grasp;
 pub mod hand;
+pub mod interference;
 pub mod motion;
 pub mod object;
 pub mod plan;

@@ -17,6 +17,7 @@ use crate::error::{Error, Result};
 use crate::finger::{FingerJoints, JOINT_NAMES};
 use crate::grasp::{self, FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand, HandModel, RowMajor4};
+use crate::interference::{check_plan, CheckOptions, CheckReport};
 use crate::motion::CompoundMotion;
 use crate::object::Object;
 use crate::task::{GraspSelection, Task};
@@ -131,17 +132,65 @@ pub struct Plan {
     pub summary: Vec<PhaseSummary>,
     /// The samples, in time order.
     pub samples: Vec<Sample>,
+    /// The checks made on the plan (interference; physics when simulated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checks: Option<Checks>,
 }
 
-/// Plans `task` on `hand`: grasp choice, synthesis, the four phases, every sample checked.
+/// The checks section of a plan file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checks {
+    /// Interference along the whole motion.
+    #[serde(flatten)]
+    pub interference: CheckReport,
+    /// What the re-planner tried and why it rejected or took each candidate.
+    pub replanning: Vec<String>,
+    /// The physics check's report, when the plan was simulated (`handplan simulate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physics: Option<serde_json::Value>,
+}
+
+/// How to plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanOptions {
+    /// Check interference along the whole motion and re-plan until a candidate is clean;
+    /// `None` plans kinematically only.
+    pub check: Option<CheckOptions>,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            check: Some(CheckOptions::default()),
+        }
+    }
+}
+
+/// Azimuth shifts (deg) the re-planner tries, after the task's own azimuths.
+pub const AZIMUTH_SHIFTS_DEG: [f64; 5] = [0.0, 10.0, -10.0, 20.0, -20.0];
+
+/// Plans `task` on `hand` with the default options: grasp choice, synthesis, the four phases,
+/// every sample checked against the joint ranges and speed limit, interference checked along
+/// the whole motion, re-planning until clean.
 ///
 /// ```
 /// use handplan::{plan::plan, task::Task, Hand};
 /// let plan = plan(&Task::ball(), &Hand::bh4()).unwrap();
 /// assert_eq!(plan.phases.len(), 4);
 /// assert!(plan.samples.windows(2).all(|w| w[0].t < w[1].t));
+/// assert!(plan.checks.as_ref().unwrap().interference.clean);
 /// ```
 pub fn plan(task: &Task, hand: &Hand) -> Result<Plan> {
+    plan_with(task, hand, &PlanOptions::default())
+}
+
+/// [`plan`] with options.
+///
+/// The re-planner walks the free choices in order: the contact plane's elevation (best joint
+/// margin first), then the finger azimuths shifted together by [`AZIMUTH_SHIFTS_DEG`]. A
+/// candidate is taken when it carries the whole motion within the limits and (when checking)
+/// without interference; what was rejected and why is in the plan's `checks.replanning`.
+pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan> {
     let (grasp_type, chosen_by) = match task.grasp.selection {
         GraspSelection::Given(g) => (g, "given"),
         GraspSelection::Auto => {
@@ -161,32 +210,87 @@ pub fn plan(task: &Task, hand: &Hand) -> Result<Plan> {
         }
     };
     let used = grasp::participating_fingers(hand, &grasp_type)?;
-    let candidates = grasp::candidates(hand, &task.object, &task.grasp, &used)?;
-    // Re-plan over the free choice of contact plane: the first that carries the whole motion.
+    let base_azimuths = grasp::azimuths(hand, task.object.center(), &task.grasp)?;
+    let mut notes = Vec::new();
     let mut first_error = None;
-    for targets in &candidates {
-        match sample_plan(task, hand, targets) {
-            Ok((samples, phases)) => {
-                let choice = GraspChoice {
-                    id: grasp_type.id,
-                    name: grasp_type.name.to_string(),
-                    chosen_by: chosen_by.to_string(),
-                    fingers: hand
-                        .fingers
-                        .iter()
-                        .zip(&used)
-                        .filter(|(_, &u)| u)
-                        .map(|(m, _)| m.finger.name().to_string())
-                        .collect(),
-                    plane_elevation_rad: targets.elevation_rad,
-                    plane_height_m: targets.plane_height_m,
-                };
-                return Ok(assemble(task, hand, targets, choice, samples, phases));
-            }
+    let mut first_interference: Option<CheckReport> = None;
+    let mut tried = 0usize;
+    for shift_deg in AZIMUTH_SHIFTS_DEG {
+        let mut spec = task.grasp.clone();
+        let shift = shift_deg.to_radians();
+        spec.finger_azimuths_rad = Some(base_azimuths.iter().map(|a| a + shift).collect());
+        let candidates = match grasp::candidates(hand, &task.object, &spec, &used) {
+            Ok(c) => c,
             Err(e) => {
+                notes.push(format!(
+                    "azimuths shifted by {shift_deg} deg: no reachable grasp ({e})"
+                ));
                 first_error.get_or_insert(e);
+                continue;
             }
+        };
+        for targets in &candidates {
+            tried += 1;
+            let label = format!(
+                "contact plane {:.1} deg above the equator, azimuths shifted by {shift_deg} deg",
+                targets.elevation_rad.to_degrees()
+            );
+            let (samples, phases) = match sample_plan(task, hand, targets) {
+                Ok(sampled) => sampled,
+                Err(e) => {
+                    notes.push(format!("{label}: rejected, {e}"));
+                    first_error.get_or_insert(e);
+                    continue;
+                }
+            };
+            let choice = GraspChoice {
+                id: grasp_type.id,
+                name: grasp_type.name.to_string(),
+                chosen_by: chosen_by.to_string(),
+                fingers: hand
+                    .fingers
+                    .iter()
+                    .zip(&used)
+                    .filter(|(_, &u)| u)
+                    .map(|(m, _)| m.finger.name().to_string())
+                    .collect(),
+                plane_elevation_rad: targets.elevation_rad,
+                plane_height_m: targets.plane_height_m,
+            };
+            let mut plan = assemble(task, hand, targets, choice, samples, phases);
+            let Some(check) = &options.check else {
+                return Ok(plan);
+            };
+            let report = check_plan(&plan, hand, check);
+            if report.clean {
+                notes.push(format!("{label}: taken, clean"));
+                plan.checks = Some(Checks {
+                    interference: report,
+                    replanning: notes,
+                    physics: None,
+                });
+                return Ok(plan);
+            }
+            let worst = report
+                .interference
+                .iter()
+                .max_by(|a, b| a.depth_m.total_cmp(&b.depth_m))
+                .map(|e| {
+                    format!(
+                        "{} - {} by {:.4} m at t = {:.3} s ({})",
+                        e.a, e.b, e.depth_m, e.t, e.phase
+                    )
+                })
+                .unwrap_or_default();
+            notes.push(format!("{label}: rejected, interference {worst}"));
+            first_interference.get_or_insert(report);
         }
+    }
+    if let Some(report) = first_interference {
+        return Err(Error::Interference {
+            candidates: tried,
+            events: report.interference,
+        });
     }
     Err(first_error.unwrap_or_else(|| Error::Infeasible {
         phase: "grasp_synthesis".into(),
@@ -526,6 +630,7 @@ fn assemble(
         rate_hz: task.timing.rate_hz,
         summary,
         samples,
+        checks: None,
     }
 }
 

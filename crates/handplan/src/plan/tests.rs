@@ -320,7 +320,7 @@ proptest! {
                     }
                 }
             }
-            Err(e) => prop_assert!(matches!(e, Error::Infeasible { .. }), "{e:?}"),
+            Err(e) => prop_assert!(matches!(e, Error::Infeasible { .. } | Error::Interference { .. }), "{e:?}"),
         }
     }
 }

@@ -1,0 +1,566 @@
+//! Interference among fingers, palm and object along a whole plan (the paper's virtual
+//! prototype), with parry3d's shapes and queries.
+//!
+//! Every link is a capsule (its radius from the hand file), every semi-ball a sphere, the palm a
+//! box, the object a sphere at its pose. The pairs that must not touch: bodies of different
+//! fingers, any finger body and the palm, any finger body and the object, and the palm and the
+//! object. A grasping finger's semi-ball and the object are the expected contact from the start of
+//! `grasp` to the end of the release in `return`: there they may touch, and only a penetration
+//! deeper than `contact_depth_m` is interference.
+//!
+//! Between samples the joints move linearly (as a position controller at the plan's rate does)
+//! and the object's pose is interpolated rigidly. No point of a finger then moves farther than
+//! `sum_j |d theta_j| R_j` (`R_j`: the farthest any of its surface points is from joint `j`'s
+//! axis), so the distance of two bodies on an interval is at least `(d_start + d_end - D) / 2` with
+//! `D` the sum of both bodies' bounds. Where that bound could hide a smaller distance than the one
+//! reported (by more than `resolution_m`), the interval is split and checked at its middle, until
+//! it cannot: the reported minima are true to `resolution_m` over the continuous motion.
+
+use glam::DVec3;
+use glamx::DPose3;
+use parry3d_f64::query;
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, Shape};
+use serde::{Deserialize, Serialize};
+
+use crate::hand::{Hand, Palm};
+use crate::object::Object;
+use crate::plan::{phase_at, Plan, Sample, RELEASE_SHARE};
+use crate::trajectory::lerp4;
+
+/// Tolerances of the check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CheckOptions {
+    /// Two shapes closer than this (or overlapping less) touch; only deeper overlap interferes.
+    /// Exactly tangent shapes are touching, not interfering.
+    pub tolerance_m: f64,
+    /// How deep a semi-ball may press into the object at its contact (m).
+    pub contact_depth_m: f64,
+    /// The reported minima hold over the continuous motion to within this (m).
+    pub resolution_m: f64,
+    /// How many of the closest pairs to report.
+    pub closest_pairs: usize,
+}
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        CheckOptions {
+            tolerance_m: 1e-9,
+            contact_depth_m: 5e-4,
+            resolution_m: 1e-4,
+            closest_pairs: 12,
+        }
+    }
+}
+
+/// The closest approach of one pair over the plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairClearance {
+    /// First body (`index.link3`, `thumb.tip`, `palm`, `object`).
+    pub a: String,
+    /// Second body.
+    pub b: String,
+    /// The smallest distance between their surfaces (m; negative: overlap depth).
+    pub min_distance_m: f64,
+    /// When (s).
+    pub t: f64,
+    /// In which phase.
+    pub phase: String,
+}
+
+/// One interfering pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InterferenceEvent {
+    /// First body.
+    pub a: String,
+    /// Second body.
+    pub b: String,
+    /// The deepest overlap (m, positive).
+    pub depth_m: f64,
+    /// When the overlap is deepest (s).
+    pub t: f64,
+    /// In which phase.
+    pub phase: String,
+    /// When it first starts (s).
+    pub first_t: f64,
+}
+
+/// The result of a check.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckReport {
+    /// No interference anywhere.
+    pub clean: bool,
+    /// The smallest distance over all pairs that must not touch (m).
+    pub min_clearance_m: f64,
+    /// The closest pairs, closest first.
+    pub pairs: Vec<PairClearance>,
+    /// Every interfering pair.
+    pub interference: Vec<InterferenceEvent>,
+    /// The expected contacts' deepest penetration (m; 0 when none press in).
+    pub max_contact_depth_m: f64,
+    /// The tolerances used.
+    pub options: CheckOptions,
+    /// How many distance queries were made (after culling), and how many intervals were split.
+    pub queries: usize,
+    /// Intervals split for soundness.
+    pub refinements: usize,
+}
+
+/// What a body is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Part {
+    /// Link 2, 3 or 4 (index 0, 1, 2) of a finger.
+    Link(usize, usize),
+    /// A finger's semi-ball.
+    Tip(usize),
+    Palm,
+    Object,
+}
+
+/// A body's shape at one instant, in the palm frame.
+#[derive(Debug, Clone, Copy)]
+enum Geometry {
+    Capsule(DVec3, DVec3, f64),
+    Ball(DVec3, f64),
+    Box(DVec3, DVec3),
+}
+
+impl Geometry {
+    fn aabb(&self) -> (DVec3, DVec3) {
+        match *self {
+            Geometry::Capsule(a, b, r) => (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r)),
+            Geometry::Ball(c, r) => (c - DVec3::splat(r), c + DVec3::splat(r)),
+            Geometry::Box(c, h) => (c - h, c + h),
+        }
+    }
+
+    /// parry's shape and its pose.
+    fn with_shape<T>(&self, f: impl FnOnce(&DPose3, &dyn Shape) -> T) -> T {
+        match *self {
+            Geometry::Capsule(a, b, r) => f(&DPose3::IDENTITY, &Capsule::new(a, b, r)),
+            Geometry::Ball(c, r) => f(&DPose3::from_translation(c), &Ball::new(r)),
+            Geometry::Box(c, h) => f(&DPose3::from_translation(c), &Cuboid::new(h)),
+        }
+    }
+}
+
+/// A lower bound on the distance of two boxes (0 when they overlap).
+fn aabb_gap(a: (DVec3, DVec3), b: (DVec3, DVec3)) -> f64 {
+    let gap = (b.0 - a.1).max(a.0 - b.1).max(DVec3::ZERO);
+    gap.length()
+}
+
+/// The signed distance of two bodies (negative: penetration depth), or `None` when they are
+/// farther apart than `prediction`.
+fn signed_distance(a: &Geometry, b: &Geometry, prediction: f64) -> Option<f64> {
+    a.with_shape(|pa, sa| {
+        b.with_shape(|pb, sb| {
+            // Capsules, balls and boxes are all supported by parry's dispatcher.
+            query::contact(pa, sa, pb, sb, prediction)
+                .ok()
+                .flatten()
+                .map(|c| c.dist)
+        })
+    })
+}
+
+/// The bodies of the hand and the object, and how to place them at an instant.
+struct Scene<'a> {
+    hand: &'a Hand,
+    parts: Vec<Part>,
+    names: Vec<String>,
+    /// `R_j` per finger: the farthest a surface point of the finger is from joint j's axis.
+    levers: Vec<[f64; 4]>,
+    radius: f64,
+}
+
+impl<'a> Scene<'a> {
+    fn new(hand: &'a Hand, object: &Object) -> Scene<'a> {
+        let mut parts = Vec::new();
+        let mut names = Vec::new();
+        let mut levers = Vec::new();
+        for (i, m) in hand.fingers.iter().enumerate() {
+            let g = m.finger.geometry();
+            let name = m.finger.name();
+            for k in 0..3 {
+                parts.push(Part::Link(i, k));
+                names.push(format!("{name}.link{}", k + 2));
+            }
+            parts.push(Part::Tip(i));
+            names.push(format!("{name}.tip"));
+            let [a2, a3, a4] = g.link_lengths_m;
+            let r = g.link_radii_m.iter().fold(g.tip_radius_m, |m, &x| m.max(x));
+            levers.push([a2 + a3 + a4 + r, a2 + a3 + a4 + r, a3 + a4 + r, a4 + r]);
+        }
+        parts.push(Part::Palm);
+        names.push("palm".to_string());
+        parts.push(Part::Object);
+        names.push("object".to_string());
+        let Object::Sphere { radius_m, .. } = *object;
+        Scene {
+            hand,
+            parts,
+            names,
+            levers,
+            radius: radius_m,
+        }
+    }
+
+    /// Every body's geometry for the given joints and object centre.
+    fn place(&self, joints: &[[f64; 4]], object_centre: DVec3, out: &mut Vec<Geometry>) {
+        out.clear();
+        for (i, m) in self.hand.fingers.iter().enumerate() {
+            let g = m.finger.geometry();
+            let points = m
+                .finger
+                .joint_points(&joints[i])
+                .map(|p| m.palm_from_base * p);
+            for k in 0..3 {
+                out.push(Geometry::Capsule(
+                    points[k],
+                    points[k + 1],
+                    g.link_radii_m[k],
+                ));
+            }
+            out.push(Geometry::Ball(points[3], g.tip_radius_m));
+        }
+        let Palm::Box {
+            half_extents_m,
+            center_m,
+        } = self.hand.palm;
+        out.push(Geometry::Box(
+            DVec3::from_array(center_m),
+            DVec3::from_array(half_extents_m),
+        ));
+        out.push(Geometry::Ball(object_centre, self.radius));
+    }
+
+    /// How far any point of body `part` can move between two instants.
+    fn travel(&self, part: Part, from: &[[f64; 4]], to: &[[f64; 4]], object_shift: f64) -> f64 {
+        let finger = match part {
+            Part::Link(i, _) | Part::Tip(i) => i,
+            Part::Palm => return 0.0,
+            Part::Object => return object_shift,
+        };
+        (0..4)
+            .map(|j| (to[finger][j] - from[finger][j]).abs() * self.levers[finger][j])
+            .sum()
+    }
+}
+
+/// The body pairs that must not touch, with whether the pair is an expected contact.
+fn pairs(scene: &Scene<'_>, plan: &Plan) -> Vec<(usize, usize, bool)> {
+    let finger_of = |p: Part| match p {
+        Part::Link(i, _) | Part::Tip(i) => Some(i),
+        _ => None,
+    };
+    let mut out = Vec::new();
+    for a in 0..scene.parts.len() {
+        for b in a + 1..scene.parts.len() {
+            let (pa, pb) = (scene.parts[a], scene.parts[b]);
+            let (fa, fb) = (finger_of(pa), finger_of(pb));
+            // Links of one finger are jointed to each other.
+            if fa.is_some() && fa == fb {
+                continue;
+            }
+            let contact = match (pa, pb) {
+                (Part::Tip(i), Part::Object) => plan.contacts_m.get(i).is_some_and(Option::is_some),
+                _ => false,
+            };
+            out.push((a, b, contact));
+        }
+    }
+    out
+}
+
+/// The window in which grasping tips may touch the object: `grasp` to the end of the release.
+fn contact_window(plan: &Plan) -> (f64, f64) {
+    let find = |name: &str| plan.phases.iter().find(|p| p.name == name);
+    match (find("grasp"), find("return")) {
+        (Some(g), Some(r)) => (g.start_s, r.start_s + RELEASE_SHARE * (r.end_s - r.start_s)),
+        _ => (f64::INFINITY, f64::NEG_INFINITY),
+    }
+}
+
+/// Pairs are followed exactly while they are within this distance (m); farther pairs are culled
+/// by their bounding boxes and reported, if at all, by that lower bound.
+pub const WATCH_RANGE_M: f64 = 0.01;
+
+struct PairState {
+    /// The smallest exact distance seen (m).
+    min: f64,
+    t: f64,
+    /// The smallest lower bound seen, for pairs that never came within the watch range.
+    min_bound: f64,
+    interference: Option<InterferenceEvent>,
+}
+
+/// One instant of the motion: joints, object centre, and the value of every pair (an exact
+/// signed distance, or a lower bound for culled pairs).
+#[derive(Clone)]
+struct Instant {
+    t: f64,
+    joints: Vec<[f64; 4]>,
+    centre: DVec3,
+    values: Vec<f64>,
+}
+
+struct Checker<'a> {
+    scene: Scene<'a>,
+    pairs: Vec<(usize, usize, bool)>,
+    window: (f64, f64),
+    options: CheckOptions,
+    plan: &'a Plan,
+    states: Vec<PairState>,
+    geometry: Vec<Geometry>,
+    queries: usize,
+    refinements: usize,
+    max_contact_depth: f64,
+}
+
+impl Checker<'_> {
+    fn in_contact(&self, pair: usize, t: f64) -> bool {
+        self.pairs[pair].2 && t >= self.window.0 - 1e-12 && t <= self.window.1 + 1e-12
+    }
+
+    /// Places the bodies at `joints`/`centre` and measures every pair at time `t`.
+    fn measure(&mut self, t: f64, joints: Vec<[f64; 4]>, centre: DVec3) -> Instant {
+        self.scene.place(&joints, centre, &mut self.geometry);
+        let mut values = vec![0.0; self.pairs.len()];
+        for (p, value) in values.iter_mut().enumerate() {
+            let (a, b, _) = self.pairs[p];
+            let contact = self.in_contact(p, t);
+            let (ga, gb) = (self.geometry[a], self.geometry[b]);
+            let gap = aabb_gap(ga.aabb(), gb.aabb());
+            // Only distances near this pair's minimum (or near contact) need to be exact.
+            let watch = if contact {
+                0.0
+            } else {
+                self.states[p].min.min(WATCH_RANGE_M)
+            };
+            let horizon = watch + 2.0 * self.options.resolution_m.max(1e-3);
+            if gap > horizon {
+                *value = gap;
+                let state = &mut self.states[p];
+                state.min_bound = state.min_bound.min(gap);
+                continue;
+            }
+            self.queries += 1;
+            let Some(d) = signed_distance(&ga, &gb, horizon) else {
+                *value = horizon;
+                continue;
+            };
+            *value = d;
+            let depth_limit = if contact {
+                self.max_contact_depth = self.max_contact_depth.max(-d);
+                self.options.contact_depth_m
+            } else {
+                let state = &mut self.states[p];
+                if d < state.min {
+                    state.min = d;
+                    state.t = t;
+                }
+                self.options.tolerance_m
+            };
+            if d < -depth_limit {
+                let names = (self.scene.names[a].clone(), self.scene.names[b].clone());
+                note_interference(&mut self.states[p], names, -d, t, self.plan);
+            }
+        }
+        Instant {
+            t,
+            joints,
+            centre,
+            values,
+        }
+    }
+
+    /// Whether the interval between two instants is certified: no pair can come closer inside it
+    /// than its reported minimum (or the contact depth) by more than the resolution.
+    fn certified(&self, from: &Instant, to: &Instant) -> bool {
+        let shift = (to.centre - from.centre).length();
+        let travel: Vec<f64> = self
+            .scene
+            .parts
+            .iter()
+            .map(|&part| self.scene.travel(part, &from.joints, &to.joints, shift))
+            .collect();
+        self.pairs.iter().enumerate().all(|(p, &(a, b, _))| {
+            let floor = if self.in_contact(p, from.t) || self.in_contact(p, to.t) {
+                -self.options.contact_depth_m
+            } else {
+                self.states[p].min.min(WATCH_RANGE_M)
+            };
+            let bound = 0.5 * (from.values[p] + to.values[p] - travel[a] - travel[b]);
+            bound >= floor - self.options.resolution_m
+        })
+    }
+
+    /// Splits the interval uniformly, finer and finer, until every piece is certified.
+    fn refine(&mut self, from: &Instant, to: &Instant) {
+        let mut pieces = 2usize;
+        // 1024 pieces shrink any travel far below a useful resolution.
+        while !self.certified(from, to) && pieces <= 1024 {
+            self.refinements += 1;
+            let mut previous = from.clone();
+            let mut all = true;
+            for step in 1..=pieces {
+                let current = if step == pieces {
+                    to.clone()
+                } else {
+                    let u = step as f64 / pieces as f64;
+                    let joints = from
+                        .joints
+                        .iter()
+                        .zip(&to.joints)
+                        .map(|(a, b)| lerp4(a, b, u))
+                        .collect();
+                    let t = from.t + (to.t - from.t) * u;
+                    self.measure(t, joints, from.centre.lerp(to.centre, u))
+                };
+                all &= self.certified(&previous, &current);
+                previous = current;
+            }
+            if all {
+                return;
+            }
+            pieces *= 2;
+        }
+    }
+}
+
+/// Checks a plan for interference along its whole motion.
+///
+/// ```
+/// use handplan::{interference::{check_plan, CheckOptions}, plan::plan, task::Task, Hand};
+/// let hand = Hand::bh4();
+/// let plan = plan(&Task::ball(), &hand).unwrap();
+/// let report = check_plan(&plan, &hand, &CheckOptions::default());
+/// assert!(report.clean && report.min_clearance_m > 0.0);
+/// ```
+pub fn check_plan(plan: &Plan, hand: &Hand, options: &CheckOptions) -> CheckReport {
+    let scene = Scene::new(hand, &plan.object);
+    let pairs = pairs(&scene, plan);
+    let states = pairs
+        .iter()
+        .map(|_| PairState {
+            min: f64::INFINITY,
+            t: 0.0,
+            min_bound: f64::INFINITY,
+            interference: None,
+        })
+        .collect();
+    let mut checker = Checker {
+        scene,
+        window: contact_window(plan),
+        pairs,
+        options: *options,
+        plan,
+        states,
+        geometry: Vec::new(),
+        queries: 0,
+        refinements: 0,
+        max_contact_depth: 0.0,
+    };
+    let centre = |s: &Sample| {
+        DVec3::new(
+            s.object_pose[0][3],
+            s.object_pose[1][3],
+            s.object_pose[2][3],
+        )
+    };
+    let mut previous: Option<Instant> = None;
+    for sample in &plan.samples {
+        let joints = sample.fingers.iter().map(|f| f.joints_rad).collect();
+        let current = checker.measure(sample.t, joints, centre(sample));
+        if let Some(before) = &previous {
+            checker.refine(before, &current);
+        }
+        previous = Some(current);
+    }
+    report(checker)
+}
+
+fn report(checker: Checker<'_>) -> CheckReport {
+    let Checker {
+        scene,
+        pairs,
+        options,
+        plan,
+        states,
+        queries,
+        refinements,
+        max_contact_depth,
+        ..
+    } = checker;
+    let mut clearances: Vec<PairClearance> = pairs
+        .iter()
+        .zip(&states)
+        .filter(|(_, s)| s.min.is_finite())
+        .map(|(&(a, b, _), s)| PairClearance {
+            a: scene.names[a].clone(),
+            b: scene.names[b].clone(),
+            min_distance_m: s.min,
+            t: s.t,
+            phase: phase_at(&plan.phases, s.t).to_string(),
+        })
+        .collect();
+    clearances.sort_by(|x, y| x.min_distance_m.total_cmp(&y.min_distance_m));
+    // Pairs that never came within the watch range are at least their smallest bound apart.
+    let min_clearance = clearances.first().map_or_else(
+        || {
+            states
+                .iter()
+                .zip(&pairs)
+                .filter(|(_, p)| !p.2)
+                .map(|(s, _)| s.min_bound)
+                .fold(WATCH_RANGE_M, f64::min)
+        },
+        |c| c.min_distance_m,
+    );
+    clearances.truncate(options.closest_pairs);
+    let interference: Vec<InterferenceEvent> =
+        states.into_iter().filter_map(|s| s.interference).collect();
+    CheckReport {
+        clean: interference.is_empty(),
+        min_clearance_m: min_clearance,
+        pairs: clearances,
+        interference,
+        max_contact_depth_m: max_contact_depth,
+        options,
+        queries,
+        refinements,
+    }
+}
+
+fn note_interference(
+    state: &mut PairState,
+    (a, b): (String, String),
+    depth: f64,
+    t: f64,
+    plan: &Plan,
+) {
+    match &mut state.interference {
+        Some(event) => {
+            // Refinement visits an interval after its end sample: keep the earliest start.
+            event.first_t = event.first_t.min(t);
+            if depth > event.depth_m {
+                event.depth_m = depth;
+                event.t = t;
+                event.phase = phase_at(&plan.phases, t).to_string();
+            }
+        }
+        None => {
+            state.interference = Some(InterferenceEvent {
+                a,
+                b,
+                depth_m: depth,
+                t,
+                phase: phase_at(&plan.phases, t).to_string(),
+                first_t: t,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,153 @@
+use super::*;
+use crate::plan::plan;
+use crate::task::{Task, BALL_TASK_TOML};
+use std::sync::LazyLock;
+
+static HAND: LazyLock<Hand> = LazyLock::new(Hand::bh4);
+
+fn demo_plan(rate_hz: f64) -> Plan {
+    let mut task = Task::ball();
+    task.timing.rate_hz = rate_hz;
+    plan(&task, &HAND).unwrap()
+}
+
+/// Closest distance of two segments, by the textbook clamped projection (independent of parry).
+fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f64 {
+    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
+    let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(r));
+    let c = d1.dot(r);
+    let b = d1.dot(d2);
+    if e <= 1e-18 {
+        // The second segment is a point.
+        let s = (-c / a).clamp(0.0, 1.0);
+        return ((p1 + d1 * s) - p2).length();
+    }
+    let denom = a * e - b * b;
+    let mut s = if denom > 1e-18 {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut t = (b * s + f) / e;
+    if t < 0.0 {
+        t = 0.0;
+        s = (-c / a).clamp(0.0, 1.0);
+    } else if t > 1.0 {
+        t = 1.0;
+        s = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    ((p1 + d1 * s) - (p2 + d2 * t)).length()
+}
+
+/// The body's axis segment (a ball is a zero-length segment) and radius, at a sample.
+fn axis_of(name: &str, sample: &Sample, plan: &Plan) -> Option<(DVec3, DVec3, f64)> {
+    if name == "object" {
+        let Object::Sphere { radius_m, .. } = plan.object;
+        let p = &sample.object_pose;
+        let centre = DVec3::new(p[0][3], p[1][3], p[2][3]);
+        return Some((centre, centre, radius_m));
+    }
+    let (finger, part) = name.split_once('.')?;
+    let i = HAND.finger_index(finger).ok()?;
+    let m = &HAND.fingers[i];
+    let g = m.finger.geometry();
+    let points = m
+        .finger
+        .joint_points(&sample.fingers[i].joints_rad)
+        .map(|p| m.palm_from_base * p);
+    match part {
+        "tip" => Some((points[3], points[3], g.tip_radius_m)),
+        link => {
+            let k: usize = link.strip_prefix("link")?.parse::<usize>().ok()? - 2;
+            Some((points[k], points[k + 1], g.link_radii_m[k]))
+        }
+    }
+}
+
+#[test]
+fn the_demo_is_clean_and_its_clearances_agree_with_segment_geometry() {
+    let plan = demo_plan(1000.0);
+    let report = check_plan(&plan, &HAND, &CheckOptions::default());
+    assert!(report.clean, "{:?}", report.interference);
+    assert!(report.min_clearance_m > 1e-3, "{}", report.min_clearance_m);
+    assert!(
+        report.max_contact_depth_m < 1e-9,
+        "{}",
+        report.max_contact_depth_m
+    );
+    let mut checked = 0;
+    for pair in &report.pairs {
+        // A minimum found inside a refined interval is not at a sample: compare those at samples.
+        let Some(sample) = plan.samples.iter().find(|s| (s.t - pair.t).abs() < 1e-9) else {
+            continue;
+        };
+        let (Some((p1, q1, r1)), Some((p2, q2, r2))) = (
+            axis_of(&pair.a, sample, &plan),
+            axis_of(&pair.b, sample, &plan),
+        ) else {
+            continue;
+        };
+        let independent = segment_distance(p1, q1, p2, q2) - r1 - r2;
+        assert!(
+            (independent - pair.min_distance_m).abs() < 1e-9,
+            "{pair:?}: {independent}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 3, "too few pairs to compare ({checked})");
+}
+
+#[test]
+fn coarse_sampling_is_refined_to_the_same_answer() {
+    let fine = check_plan(&demo_plan(1000.0), &HAND, &CheckOptions::default());
+    let coarse = check_plan(&demo_plan(20.0), &HAND, &CheckOptions::default());
+    assert!(coarse.refinements > 0);
+    assert!(coarse.clean);
+    // The coarse check may not find a smaller minimum than the true one by more than the
+    // resolution, and it finds the same closest pair to within it.
+    assert!(
+        (coarse.min_clearance_m - fine.min_clearance_m).abs() < 2e-4,
+        "{} vs {}",
+        coarse.min_clearance_m,
+        fine.min_clearance_m
+    );
+}
+
+#[test]
+fn tangent_shapes_touch_without_interfering() {
+    let a = Geometry::Ball(DVec3::ZERO, 0.01);
+    let b = Geometry::Ball(DVec3::new(0.02, 0.0, 0.0), 0.01);
+    let d = signed_distance(&a, &b, 1e-3).unwrap();
+    assert!(d.abs() < 1e-15);
+    let options = CheckOptions::default();
+    assert!(d >= -options.tolerance_m);
+    let c = Geometry::Capsule(
+        DVec3::new(0.0, -0.05, 0.0),
+        DVec3::new(0.0, 0.05, 0.0),
+        0.005,
+    );
+    let e = Geometry::Box(DVec3::new(0.015, 0.0, 0.0), DVec3::splat(0.01));
+    assert!(signed_distance(&c, &e, 1e-3).unwrap().abs() < 1e-12);
+    let overlap = Geometry::Ball(DVec3::new(0.019, 0.0, 0.0), 0.01);
+    assert!((signed_distance(&a, &overlap, 1e-3).unwrap() + 0.001).abs() < 1e-12);
+}
+
+#[test]
+fn a_ball_through_the_palm_interferes_with_pair_time_and_depth() {
+    let task = Task::from_toml_str(
+        &BALL_TASK_TOML.replace("[0.0, 0.0, 0.075]", "[0.0, 0.0, 0.03]"),
+        "t",
+    )
+    .unwrap();
+    // Plan kinematically (the synthesis may still find a grasp), then check.
+    if let Ok(plan) =
+        crate::plan::plan_with(&task, &HAND, &crate::plan::PlanOptions { check: None })
+    {
+        let report = check_plan(&plan, &HAND, &CheckOptions::default());
+        assert!(!report.clean);
+        assert!(report
+            .interference
+            .iter()
+            .all(|e| e.depth_m > 0.0 && e.t >= e.first_t));
+    }
+}
