@@ -1,0 +1,810 @@
+//! # handplan-sim
+//!
+//! Physics validation of a [`handplan::plan::Plan`]: does the hand really hold and move the ball?
+//!
+//! * [`simulate`] replays a plan on the hand with rapier3d-f64: every finger a chain of four
+//!   revolute joints in one reduced-coordinates multibody rooted on the fixed palm, each joint driven
+//!   by a force-based position motor (N m/rad, N m s/rad) towards the plan's joints (linearly
+//!   interpolated between samples), `theta4`'s target being `coupling * theta3`; the ball a dynamic
+//!   sphere under gravity. It reports whether the ball is held, the object pose error against the
+//!   plan, the grip forces, every interference (finger-finger, finger-palm) and the rotation that
+//!   the compliant contacts actually achieved. See [`SimReport`].
+//! * [`mjcf::export`] writes the same hand (and ball) as a MuJoCo MJCF model, for the cross-check
+//!   of `tools/mujoco_replay.py`.
+//!
+//! Units are SI everywhere except where a field's name says `_mm` or `_deg`.
+
+pub mod mjcf;
+mod world;
+
+use std::time::Instant;
+
+use glam::{DMat3, DMat4, DQuat, DVec3};
+use handplan::hand::RowMajor4;
+use handplan::object::Object;
+use handplan::plan::Plan;
+use handplan::Hand;
+use serde::{Deserialize, Serialize};
+
+pub use world::{BodyRole, SimWorld};
+
+/// Errors of [`simulate`].
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The plan and the hand disagree, or the plan is empty.
+    #[error("invalid plan: {0}")]
+    InvalidPlan(String),
+    /// An option is out of its domain.
+    #[error("invalid option `{field}`: {reason}")]
+    InvalidOption {
+        /// The option's name.
+        field: String,
+        /// Why.
+        reason: String,
+    },
+    /// The simulation produced a non-finite state.
+    #[error("the simulation diverged at t = {time_s} s: {reason}")]
+    Diverged {
+        /// Simulated time (s).
+        time_s: f64,
+        /// What was non-finite.
+        reason: String,
+    },
+}
+
+/// Simulation settings. [`SimOptions::default`] gives the values the issue asks for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SimOptions {
+    /// Physics step (s). Default 1 ms.
+    pub dt_s: f64,
+    /// Position-motor stiffness of every joint (N m/rad). Default 10.
+    pub stiffness_nm_per_rad: f64,
+    /// Position-motor damping of every joint (N m s/rad). Default 0.1.
+    pub damping_nms_per_rad: f64,
+    /// Largest torque a motor may apply (N m). Default: unbounded.
+    pub max_torque_nm: Option<f64>,
+    /// Ball mass (kg). Default 0.1.
+    pub ball_mass_kg: f64,
+    /// Ball friction coefficient (the pair uses the smaller of ball and finger). Default 1.0.
+    pub ball_friction: f64,
+    /// Finger (link and tip) friction coefficient. Default 1.0.
+    pub finger_friction: f64,
+    /// Ball restitution. Default 0.
+    pub ball_restitution: f64,
+    /// Whether the ball exists at all (false: the fingers move in empty space, for interference
+    /// checks). Default true.
+    pub with_ball: bool,
+    /// Density of the finger links (kg/m^3), from their capsules and tip spheres. Default 1000.
+    pub link_density_kg_m3: f64,
+    /// |g| (m/s^2), along world -z. Default 9.81.
+    pub gravity_m_s2: f64,
+    /// The palm's pose in the world, row-major 4x4. Default: palm facing down (palm +z is world
+    /// -z: a rotation of 180 deg about x), so that gravity pulls the ball out of the hand.
+    pub world_from_palm: RowMajor4,
+    /// The ball is held by a kinematic support (it stays at its planned pose) until this time (s);
+    /// `None`: the end of the `grasp` phase.
+    pub support_until_s: Option<f64>,
+    /// Stop after this phase (`approach`, `grasp`, `operate`, `return`). Default `return` (the whole
+    /// plan).
+    pub until_phase: String,
+    /// A grasping tip's semi-ball surface may leave the ball's surface by at most this (m) while the
+    /// ball is held. Default 4 mm.
+    pub contact_tolerance_m: f64,
+    /// The ball must end `operate` within this distance (m) of its planned position. Default 3 mm.
+    pub final_position_tolerance_m: f64,
+    /// The ball has fallen when its centre is this far (m) from the planned one. Default 20 mm.
+    pub fall_distance_m: f64,
+    /// Rapier's `length_unit`. Default 0.1 (objects of about 10 cm).
+    pub length_unit: f64,
+    /// Rapier's solver iterations per step. Default 4.
+    pub solver_iterations: usize,
+    /// Keep the per-sample series in the report. Default true.
+    pub keep_series: bool,
+    /// Contact softness: natural frequency (Hz) of rapier's soft contact constraints. Default 300:
+    /// rapier's own default (30 Hz, damping ratio 10, made for piles) lets the tips sink 1-1.5 mm
+    /// into the ball under a 1 N grip; 300 Hz with ratio 1 keeps it near 0.02-0.07 mm.
+    pub contact_frequency_hz: f64,
+    /// Contact softness: damping ratio. Default 1 (rapier's default is 10).
+    pub contact_damping_ratio: f64,
+    /// Give each motor the plan's joint velocity as its velocity target, so that the damping acts
+    /// on the velocity error (PD tracking) instead of braking the motion. Default true.
+    pub velocity_feedforward: bool,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            dt_s: 1e-3,
+            stiffness_nm_per_rad: 10.0,
+            damping_nms_per_rad: 0.1,
+            max_torque_nm: None,
+            ball_mass_kg: 0.1,
+            ball_friction: 1.0,
+            finger_friction: 1.0,
+            ball_restitution: 0.0,
+            with_ball: true,
+            link_density_kg_m3: 1000.0,
+            gravity_m_s2: 9.81,
+            world_from_palm: PALM_DOWN,
+            support_until_s: None,
+            until_phase: "return".to_string(),
+            contact_tolerance_m: 4e-3,
+            final_position_tolerance_m: 3e-3,
+            fall_distance_m: 0.02,
+            length_unit: 0.1,
+            solver_iterations: 4,
+            keep_series: true,
+            contact_frequency_hz: 300.0,
+            contact_damping_ratio: 1.0,
+            velocity_feedforward: true,
+        }
+    }
+}
+
+/// The palm facing down: 180 deg about world x.
+pub const PALM_DOWN: RowMajor4 = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, -1.0, 0.0, 0.0],
+    [0.0, 0.0, -1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
+/// The palm facing up (identity).
+pub const PALM_UP: RowMajor4 = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
+/// The object pose error at one plan sample.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PoseErrorSample {
+    /// Time (s).
+    pub t: f64,
+    /// |simulated - planned| ball centre (mm), palm frame.
+    pub position_mm: f64,
+    /// Angle of the rotation from the planned to the simulated orientation (deg).
+    pub rotation_deg: f64,
+}
+
+/// Grip forces of one finger on the ball in one phase.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FingerForces {
+    /// Finger name.
+    pub finger: String,
+    /// Whether the plan uses this finger to grasp.
+    pub grasping: bool,
+    /// Steady normal force (N): the median over the last 80% of the phase of the per-step sum of
+    /// normal contact impulses / dt (the median filters the solver's step-to-step noise).
+    pub normal_n: f64,
+    /// Steady friction force (N), likewise from the tangent impulses.
+    pub friction_n: f64,
+    /// Friction / normal of the steady values (0 when there is no normal force).
+    pub friction_ratio: f64,
+    /// Share of the phase's steps (last 80%) in which this finger touched the ball.
+    pub contact_share: f64,
+}
+
+/// The grip in one phase.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhaseForces {
+    /// `grasp` or `operate`.
+    pub phase: String,
+    /// Every finger.
+    pub fingers: Vec<FingerForces>,
+}
+
+/// A contact that should not happen: finger-finger or finger-palm.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Interference {
+    /// `finger-finger` or `finger-palm`.
+    pub kind: String,
+    /// The two bodies, e.g. `["thumb/link4", "middle/link4"]`.
+    pub pair: [String; 2],
+    /// First and last time in contact (s).
+    pub first_s: f64,
+    /// Last time in contact (s).
+    pub last_s: f64,
+    /// Deepest penetration seen (mm, >= 0).
+    pub max_depth_mm: f64,
+    /// Time of the deepest penetration (s).
+    pub max_depth_at_s: f64,
+    /// Steps in contact.
+    pub steps: usize,
+}
+
+/// Commanded vs achieved object rotation over `operate`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RotationCheck {
+    /// The plan's rotation of the object from the start to the end of `operate` (deg).
+    pub commanded_deg: f64,
+    /// The simulated one (deg), same definition.
+    pub achieved_deg: f64,
+    /// commanded - achieved (deg): what the compliant contacts lost by rolling and slipping.
+    pub gap_deg: f64,
+    /// The plan's translation of the object over `operate` (mm).
+    pub commanded_translation_mm: f64,
+    /// The simulated one (mm).
+    pub achieved_translation_mm: f64,
+}
+
+/// What [`simulate`] found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimReport {
+    /// The ball stayed in the hand through `grasp` and `operate` (every grasping tip within
+    /// `contact_tolerance_m` of its surface once the support is gone, never fallen) and ended
+    /// `operate` within `final_position_tolerance_m` of the planned position.
+    pub held: bool,
+    /// Why `held` is false (empty when it is true).
+    pub held_failures: Vec<String>,
+    /// When the kinematic support let the ball go (s).
+    pub support_released_s: f64,
+    /// |simulated - planned| ball position at the end of `operate` (mm).
+    pub final_position_error_mm: f64,
+    /// The largest position error during `grasp` + `operate` (mm).
+    pub max_position_error_mm: f64,
+    /// The largest rotation error during `grasp` + `operate` (deg).
+    pub max_rotation_error_deg: f64,
+    /// The largest distance of a grasping tip's surface from the ball's surface while unsupported
+    /// and in `grasp` or `operate` (mm; negative: pressed in).
+    pub max_tip_gap_mm: f64,
+    /// The smallest such distance (mm; negative: the deepest penetration of a tip into the ball).
+    pub min_tip_gap_mm: f64,
+    /// Every finger's tip-to-ball surface distance at the end of `operate` (mm).
+    pub final_tip_gaps_mm: Vec<f64>,
+    /// Every finger's tip-centre distance from its planned position at the end of `operate` (mm):
+    /// the finger's compliance under the grip load.
+    pub final_tip_tracking_mm: Vec<f64>,
+    /// The pose error at every plan sample that was simulated (empty without `keep_series`).
+    pub pose_error: Vec<PoseErrorSample>,
+    /// Grip forces in `grasp` and `operate`.
+    pub forces: Vec<PhaseForces>,
+    /// Finger-finger and finger-palm contacts.
+    pub interference: Vec<Interference>,
+    /// Commanded vs achieved rotation over `operate`.
+    pub rotation: Option<RotationCheck>,
+    /// The largest |commanded - achieved| joint angle during `grasp` + `operate` (deg).
+    pub max_joint_tracking_error_deg: f64,
+    /// One line: held or not, and the main numbers.
+    pub verdict: String,
+    /// Wall-clock time of the simulation (s).
+    pub wall_time_s: f64,
+    /// Simulated time (s).
+    pub simulated_s: f64,
+    /// Physics steps taken.
+    pub steps: usize,
+}
+
+/// A row-major 4x4 as (rotation, translation).
+pub(crate) fn split_pose(rows: &RowMajor4) -> (DQuat, DVec3) {
+    let m = DMat4::from_cols_array_2d(rows).transpose();
+    let r = DMat3::from_mat4(m);
+    (DQuat::from_mat3(&r).normalize(), m.w_axis.truncate())
+}
+
+fn check_options(o: &SimOptions) -> Result<(), SimError> {
+    let bad = |field: &str, reason: &str| {
+        Err(SimError::InvalidOption {
+            field: field.into(),
+            reason: reason.into(),
+        })
+    };
+    let positive = [
+        ("dt_s", o.dt_s),
+        ("ball_mass_kg", o.ball_mass_kg),
+        ("link_density_kg_m3", o.link_density_kg_m3),
+        ("length_unit", o.length_unit),
+        ("contact_tolerance_m", o.contact_tolerance_m),
+        ("final_position_tolerance_m", o.final_position_tolerance_m),
+        ("fall_distance_m", o.fall_distance_m),
+        ("contact_frequency_hz", o.contact_frequency_hz),
+        ("contact_damping_ratio", o.contact_damping_ratio),
+    ];
+    for (name, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return bad(name, "must be finite and > 0");
+        }
+    }
+    let non_negative = [
+        ("stiffness_nm_per_rad", o.stiffness_nm_per_rad),
+        ("damping_nms_per_rad", o.damping_nms_per_rad),
+        ("ball_friction", o.ball_friction),
+        ("finger_friction", o.finger_friction),
+        ("ball_restitution", o.ball_restitution),
+        ("gravity_m_s2", o.gravity_m_s2),
+    ];
+    for (name, v) in non_negative {
+        if !(v.is_finite() && v >= 0.0) {
+            return bad(name, "must be finite and >= 0");
+        }
+    }
+    if handplan::hand::pose_from_row_major(&o.world_from_palm).is_none() {
+        return bad("world_from_palm", "not a rigid transform");
+    }
+    if !handplan::plan::PHASE_NAMES.contains(&o.until_phase.as_str()) {
+        return bad("until_phase", "must be approach, grasp, operate or return");
+    }
+    if o.solver_iterations == 0 {
+        return bad("solver_iterations", "must be >= 1");
+    }
+    Ok(())
+}
+
+fn check_plan(plan: &Plan, hand: &Hand) -> Result<(), SimError> {
+    let invalid = |s: String| Err(SimError::InvalidPlan(s));
+    if plan.samples.len() < 2 {
+        return invalid("fewer than two samples".into());
+    }
+    for (i, s) in plan.samples.iter().enumerate() {
+        if s.fingers.len() != hand.fingers.len() {
+            return invalid(format!(
+                "sample {i} has {} fingers, the hand {}",
+                s.fingers.len(),
+                hand.fingers.len()
+            ));
+        }
+        if i > 0 && s.t.partial_cmp(&plan.samples[i - 1].t) != Some(std::cmp::Ordering::Greater) {
+            return invalid(format!("sample times are not increasing at sample {i}"));
+        }
+    }
+    for name in ["grasp", "operate"] {
+        if !plan.phases.iter().any(|p| p.name == name) {
+            return invalid(format!("no `{name}` phase"));
+        }
+    }
+    Ok(())
+}
+
+fn phase_span(plan: &Plan, name: &str) -> (f64, f64) {
+    plan.phases
+        .iter()
+        .find(|p| p.name == name)
+        .map_or((0.0, 0.0), |p| (p.start_s, p.end_s))
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// Joint velocity targets at time `t`: the slope of the plan's segment that holds `t` (zero
+/// outside the plan).
+pub fn joint_rates_at(plan: &Plan, t: f64) -> Vec<[f64; 4]> {
+    let s = &plan.samples;
+    let k = s.partition_point(|x| x.t <= t);
+    if k == 0 || k >= s.len() {
+        return vec![[0.0; 4]; s[0].fingers.len()];
+    }
+    let (a, b) = (&s[k - 1], &s[k]);
+    let dt = b.t - a.t;
+    a.fingers
+        .iter()
+        .zip(&b.fingers)
+        .map(|(fa, fb)| std::array::from_fn(|j| (fb.joints_rad[j] - fa.joints_rad[j]) / dt))
+        .collect()
+}
+
+/// Joint targets at time `t`: the plan's joints linearly interpolated between samples.
+pub fn joints_at(plan: &Plan, t: f64) -> Vec<[f64; 4]> {
+    let s = &plan.samples;
+    let k = s.partition_point(|x| x.t <= t);
+    if k == 0 {
+        return s[0].fingers.iter().map(|f| f.joints_rad).collect();
+    }
+    if k >= s.len() {
+        return s[s.len() - 1]
+            .fingers
+            .iter()
+            .map(|f| f.joints_rad)
+            .collect();
+    }
+    let (a, b) = (&s[k - 1], &s[k]);
+    let w = ((t - a.t) / (b.t - a.t)).clamp(0.0, 1.0);
+    a.fingers
+        .iter()
+        .zip(&b.fingers)
+        .map(|(fa, fb)| handplan::trajectory::lerp4(&fa.joints_rad, &fb.joints_rad, w))
+        .collect()
+}
+
+/// Per-step record of the grip of every finger.
+struct StepForces {
+    t: f64,
+    normal: Vec<f64>,
+    friction: Vec<f64>,
+}
+
+/// Simulates `plan` on `hand`; see the crate documentation and [`SimReport`].
+pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimReport, SimError> {
+    let started = Instant::now();
+    check_options(options)?;
+    check_plan(plan, hand)?;
+    let Object::Sphere {
+        radius_m: ball_radius,
+        ..
+    } = plan.object;
+    let (grasp_start, grasp_end) = phase_span(plan, "grasp");
+    let (operate_start, operate_end) = phase_span(plan, "operate");
+    let end_time = phase_span(plan, &options.until_phase)
+        .1
+        .min(plan.samples.last().map_or(0.0, |s| s.t));
+    let support_until = options.support_until_s.unwrap_or(grasp_end);
+    let grasping: Vec<bool> = plan.contacts_m.iter().map(|c| c.is_some()).collect();
+    let grasping: Vec<bool> = (0..hand.fingers.len())
+        .map(|i| grasping.get(i).copied().unwrap_or(false))
+        .collect();
+
+    let mut world = SimWorld::build(plan, hand, options)?;
+    let dt = options.dt_s;
+    let n_steps = ((end_time - plan.samples[0].t) / dt).round().max(0.0) as usize;
+    let t0 = plan.samples[0].t;
+
+    let mut pose_error = Vec::new();
+    let mut next_sample = 1usize; // sample 0 is the initial state
+    let mut held_failures: Vec<String> = Vec::new();
+    let mut fallen_at: Option<f64> = None;
+    let mut max_gap = f64::NEG_INFINITY;
+    let mut min_gap = f64::INFINITY;
+    let mut final_gaps = Vec::new();
+    let mut final_tracking = Vec::new();
+    let mut gap_failure: Option<(f64, usize, f64)> = None;
+    let mut max_pos_err = 0.0f64;
+    let mut max_rot_err = 0.0f64;
+    let mut max_track = 0.0f64;
+    let mut final_error_mm = f64::NAN;
+    let mut step_forces: Vec<StepForces> = Vec::new();
+    let mut interference: Vec<Interference> = Vec::new();
+    let mut operate_start_pose: Option<(DQuat, DVec3)> = None;
+    let mut operate_end_pose: Option<(DQuat, DVec3)> = None;
+    let mut released = false;
+    let mut steps = 0usize;
+
+    for step in 1..=n_steps {
+        let t = t0 + step as f64 * dt;
+        // Targets for this step: the plan at the step's end.
+        let targets = joints_at(plan, t);
+        let rates = if options.velocity_feedforward {
+            joint_rates_at(plan, t)
+        } else {
+            vec![[0.0; 4]; targets.len()]
+        };
+        world.set_targets(&targets, &rates);
+        if !released && t > support_until + 1e-12 {
+            world.release_ball();
+            released = true;
+        }
+        world.step();
+        steps += 1;
+
+        // Contacts: grip forces and interference.
+        let contacts = world.contacts();
+        if t > grasp_start && t <= operate_end + 1e-9 {
+            step_forces.push(StepForces {
+                t,
+                normal: contacts.ball_normal.clone(),
+                friction: contacts.ball_friction.clone(),
+            });
+        }
+        for c in &contacts.interference {
+            match interference.iter_mut().find(|i| i.pair == c.pair) {
+                Some(i) => {
+                    i.last_s = t;
+                    i.steps += 1;
+                    if c.depth_m * 1e3 > i.max_depth_mm {
+                        i.max_depth_mm = c.depth_m * 1e3;
+                        i.max_depth_at_s = t;
+                    }
+                }
+                None => interference.push(Interference {
+                    kind: c.kind.to_string(),
+                    pair: c.pair.clone(),
+                    first_s: t,
+                    last_s: t,
+                    max_depth_mm: c.depth_m.max(0.0) * 1e3,
+                    max_depth_at_s: t,
+                    steps: 1,
+                }),
+            }
+        }
+
+        // Divergence guard.
+        let (ball_q, ball_p) = world.ball_pose_in_palm();
+        if !ball_p.is_finite() || !ball_q.is_finite() {
+            return Err(SimError::Diverged {
+                time_s: t,
+                reason: "ball pose".into(),
+            });
+        }
+
+        // At plan samples: pose error, tracking, tip gaps (no pose error without a ball).
+        while world.has_ball()
+            && next_sample < plan.samples.len()
+            && plan.samples[next_sample].t <= t + 0.5 * dt
+        {
+            let sample = &plan.samples[next_sample];
+            next_sample += 1;
+            let (plan_q, plan_p) = split_pose(&sample.object_pose);
+            let pos_err = (ball_p - plan_p).length();
+            let rot_err = (plan_q.inverse() * ball_q).normalize();
+            let rot_err_deg = (2.0 * rot_err.w.abs().min(1.0).acos()).to_degrees();
+            let in_held = sample.t >= grasp_start - 1e-9 && sample.t <= operate_end + 1e-9;
+            if options.keep_series {
+                pose_error.push(PoseErrorSample {
+                    t: sample.t,
+                    position_mm: pos_err * 1e3,
+                    rotation_deg: rot_err_deg,
+                });
+            }
+            if in_held {
+                max_pos_err = max_pos_err.max(pos_err);
+                max_rot_err = max_rot_err.max(rot_err_deg);
+                let achieved = world.joint_angles();
+                for (fa, fs) in achieved.iter().zip(&sample.fingers) {
+                    for (q, planned) in fa.iter().zip(&fs.joints_rad) {
+                        max_track = max_track.max((q - planned).abs());
+                    }
+                }
+                if released && options.with_ball {
+                    if pos_err > options.fall_distance_m && fallen_at.is_none() {
+                        fallen_at = Some(sample.t);
+                    }
+                    let tips = world.tip_centres_in_palm();
+                    for (i, tip) in tips.iter().enumerate() {
+                        if !grasping[i] {
+                            continue;
+                        }
+                        let r_tip = hand.fingers[i].finger.geometry().tip_radius_m;
+                        let gap = (*tip - ball_p).length() - ball_radius - r_tip;
+                        max_gap = max_gap.max(gap);
+                        min_gap = min_gap.min(gap);
+                        if gap > options.contact_tolerance_m && gap_failure.is_none() {
+                            gap_failure = Some((sample.t, i, gap));
+                        }
+                    }
+                }
+            }
+            if (sample.t - operate_start).abs() < 0.5 / plan.rate_hz {
+                operate_start_pose = Some((ball_q, ball_p));
+            }
+            if (sample.t - operate_end).abs() < 0.5 / plan.rate_hz {
+                operate_end_pose = Some((ball_q, ball_p));
+                final_error_mm = pos_err * 1e3;
+                let tips = world.tip_centres_in_palm();
+                final_gaps = tips
+                    .iter()
+                    .enumerate()
+                    .map(|(i, tip)| {
+                        let r_tip = hand.fingers[i].finger.geometry().tip_radius_m;
+                        ((*tip - ball_p).length() - ball_radius - r_tip) * 1e3
+                    })
+                    .collect();
+                final_tracking = tips
+                    .iter()
+                    .zip(&sample.fingers)
+                    .map(|(tip, f)| (*tip - DVec3::from_array(f.tip_m)).length() * 1e3)
+                    .collect();
+            }
+        }
+    }
+
+    // Held?
+    if !options.with_ball {
+        held_failures.push("there is no ball (with_ball = false)".into());
+    }
+    if end_time + 1e-9 < operate_end {
+        held_failures.push(format!(
+            "the simulation stopped at {end_time} s, before the end of operate ({operate_end} s)"
+        ));
+    }
+    if let Some(t) = fallen_at {
+        held_failures.push(format!(
+            "the ball fell: more than {:.0} mm from its planned position at t = {t:.3} s",
+            options.fall_distance_m * 1e3
+        ));
+    }
+    if let Some((t, i, gap)) = gap_failure {
+        held_failures.push(format!(
+            "{}'s tip left the ball: {:.1} mm from its surface at t = {t:.3} s (tolerance {:.1} mm)",
+            hand.fingers[i].finger.name(),
+            gap * 1e3,
+            options.contact_tolerance_m * 1e3
+        ));
+    }
+    if options.with_ball
+        && final_error_mm.is_finite()
+        && final_error_mm > options.final_position_tolerance_m * 1e3
+    {
+        held_failures.push(format!(
+            "the ball ends operate {final_error_mm:.2} mm from its planned position (tolerance \
+             {:.1} mm)",
+            options.final_position_tolerance_m * 1e3
+        ));
+    }
+    if !grasping.iter().any(|&g| g) {
+        held_failures.push("the plan grasps with no finger".into());
+    }
+    let held = held_failures.is_empty();
+
+    // Forces: medians over the last 80% of each phase.
+    let mut forces = Vec::new();
+    for (name, (start, end)) in [
+        ("grasp", (grasp_start, grasp_end)),
+        ("operate", (operate_start, operate_end)),
+    ] {
+        let from = start + 0.2 * (end - start);
+        let window: Vec<&StepForces> = step_forces
+            .iter()
+            .filter(|s| s.t >= from && s.t <= end + 1e-9)
+            .collect();
+        let fingers = (0..hand.fingers.len())
+            .map(|i| {
+                let mut normal: Vec<f64> = window.iter().map(|s| s.normal[i]).collect();
+                let mut friction: Vec<f64> = window.iter().map(|s| s.friction[i]).collect();
+                let touching = normal.iter().filter(|&&n| n > 0.0).count();
+                let normal_n = median(&mut normal);
+                let friction_n = median(&mut friction);
+                FingerForces {
+                    finger: hand.fingers[i].finger.name().to_string(),
+                    grasping: grasping[i],
+                    normal_n,
+                    friction_n,
+                    friction_ratio: if normal_n > 0.0 {
+                        friction_n / normal_n
+                    } else {
+                        0.0
+                    },
+                    contact_share: if window.is_empty() {
+                        0.0
+                    } else {
+                        touching as f64 / window.len() as f64
+                    },
+                }
+            })
+            .collect();
+        forces.push(PhaseForces {
+            phase: name.to_string(),
+            fingers,
+        });
+    }
+
+    // Commanded vs achieved rotation over operate.
+    let rotation = match (operate_start_pose, operate_end_pose) {
+        (Some((qa, pa)), Some((qb, pb))) => {
+            let find = |t: f64| {
+                plan.samples
+                    .iter()
+                    .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+                    .map(|s| split_pose(&s.object_pose))
+                    .unwrap()
+            };
+            let (pqa, ppa) = find(operate_start);
+            let (pqb, ppb) = find(operate_end);
+            let angle = |q: DQuat| (2.0 * q.normalize().w.abs().min(1.0).acos()).to_degrees();
+            let commanded = angle(pqb * pqa.inverse());
+            let achieved = angle(qb * qa.inverse());
+            Some(RotationCheck {
+                commanded_deg: commanded,
+                achieved_deg: achieved,
+                gap_deg: commanded - achieved,
+                commanded_translation_mm: (ppb - ppa).length() * 1e3,
+                achieved_translation_mm: (pb - pa).length() * 1e3,
+            })
+        }
+        _ => None,
+    };
+
+    let finger_finger = interference
+        .iter()
+        .filter(|i| i.kind == "finger-finger")
+        .count();
+    let finger_palm = interference
+        .iter()
+        .filter(|i| i.kind == "finger-palm")
+        .count();
+    let grip: Vec<String> = forces
+        .iter()
+        .find(|p| p.phase == "operate")
+        .map(|p| {
+            p.fingers
+                .iter()
+                .filter(|f| f.grasping)
+                .map(|f| format!("{} {:.2}", f.finger, f.normal_n))
+                .collect()
+        })
+        .unwrap_or_default();
+    let verdict = format!(
+        "{}: final position error {:.2} mm (max {:.2} mm, {:.2} deg), operate grip normal [{}] N, \
+         rotation {} deg, {} finger-finger and {} finger-palm contact pair(s){}",
+        if held { "HELD" } else { "NOT HELD" },
+        final_error_mm,
+        max_pos_err * 1e3,
+        max_rot_err,
+        grip.join(", "),
+        rotation.as_ref().map_or("n/a".to_string(), |r| format!(
+            "{:.2} of {:.2}",
+            r.achieved_deg, r.commanded_deg
+        )),
+        finger_finger,
+        finger_palm,
+        if held {
+            String::new()
+        } else {
+            format!("; {}", held_failures.join("; "))
+        }
+    );
+
+    Ok(SimReport {
+        held,
+        held_failures,
+        support_released_s: support_until,
+        final_position_error_mm: final_error_mm,
+        max_position_error_mm: max_pos_err * 1e3,
+        max_rotation_error_deg: max_rot_err,
+        max_tip_gap_mm: if max_gap.is_finite() {
+            max_gap * 1e3
+        } else {
+            f64::NAN
+        },
+        min_tip_gap_mm: if min_gap.is_finite() {
+            min_gap * 1e3
+        } else {
+            f64::NAN
+        },
+        final_tip_gaps_mm: final_gaps,
+        final_tip_tracking_mm: final_tracking,
+        pose_error,
+        forces,
+        interference,
+        rotation,
+        max_joint_tracking_error_deg: max_track.to_degrees(),
+        verdict,
+        wall_time_s: started.elapsed().as_secs_f64(),
+        simulated_s: steps as f64 * dt,
+        steps,
+    })
+}
+
+#[cfg(test)]
+mod unit_tests {
+    use super::*;
+    use handplan::{plan::plan, task::Task};
+
+    /// The multibody's joint frames reproduce the paper's kinematics (finger::joint_points).
+    #[test]
+    fn multibody_matches_the_kinematics() {
+        let hand = Hand::bh4();
+        let plan = plan(&Task::ball(), &hand).unwrap();
+        // A posture away from zero in every joint.
+        let mut p = plan.clone();
+        let k = p.samples.len() / 2;
+        p.samples[0] = p.samples[k].clone();
+        let world = SimWorld::build(&p, &hand, &SimOptions::default()).unwrap();
+        for (i, m) in hand.fingers.iter().enumerate() {
+            let q = p.samples[0].fingers[i].joints_rad;
+            let q = [q[0], q[1], q[2], m.finger.geometry().coupling * q[2]];
+            let pts = m.finger.joint_points(&q);
+            let expected_tip = m.palm_from_base * pts[3];
+            let tip = world.tip_centres_in_palm()[i];
+            assert!(
+                (tip - expected_tip).length() < 1e-9,
+                "finger {i}: {tip} vs {expected_tip}"
+            );
+            let o3 = world.link_pose_in_palm(i, 4).translation;
+            assert!((o3 - m.palm_from_base * pts[2]).length() < 1e-9);
+            let angles = world.joint_angles()[i];
+            for j in 0..4 {
+                assert!((angles[j] - q[j]).abs() < 1e-12);
+            }
+        }
+    }
+}

@@ -1,0 +1,304 @@
+//! MJCF export: the hand (and a ball) as a MuJoCo model, for the cross-check of
+//! `tools/mujoco_replay.py`.
+//!
+//! The MuJoCo world frame is the palm frame. Gravity is along palm +z ([`export`]: the palm faces
+//! down, as [`crate::SimOptions::default`]) or as given ([`export_with_gravity`]).
+//!
+//! Per finger `F`: bodies `F_base` (the paper's `T_i^P`), `F_link1` (abduction, no geometry),
+//! `F_link2..4` (capsules along local x), the semi-ball as a sphere geom `F_tip` at the end of link 4;
+//! hinge joints `F_theta1` (axis z) and `F_theta2..4` (axis -y: positive angles turn +x towards +z,
+//! as in the paper) with their ranges and the given damping; position actuators `F_theta1..3`
+//! (`kp` = stiffness, control range = the joint range); `theta4` follows `theta3` through
+//! `<equality><joint joint1="F_theta4" joint2="F_theta3" polycoef="0 COUPLING 0 0 0"/>`.
+
+use std::fmt::Write;
+
+use handplan::hand::Palm;
+use handplan::Hand;
+
+/// The ball of [`export`]: `(radius_m, center_m (palm frame), mass_kg, friction)`.
+pub type BallSpec = (f64, [f64; 3], f64, f64);
+
+/// The hand (and the ball) as MJCF, gravity along palm +z (palm facing down).
+pub fn export(hand: &Hand, ball: Option<BallSpec>, stiffness: f64, damping: f64) -> String {
+    export_with_gravity(hand, ball, stiffness, damping, [0.0, 0.0, 9.81])
+}
+
+fn f(v: f64) -> String {
+    // Shortest round-trip representation, as MuJoCo parses doubles.
+    let s = format!("{v}");
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+fn v3(v: [f64; 3]) -> String {
+    format!("{} {} {}", f(v[0]), f(v[1]), f(v[2]))
+}
+
+fn xml_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// [`export`] with gravity given in the palm frame (m/s^2).
+pub fn export_with_gravity(
+    hand: &Hand,
+    ball: Option<BallSpec>,
+    stiffness: f64,
+    damping: f64,
+    gravity_in_palm: [f64; 3],
+) -> String {
+    let mut x = String::new();
+    let model = xml_name(&hand.name);
+    let _ = writeln!(x, r#"<mujoco model="{model}">"#);
+    let _ = writeln!(
+        x,
+        "  <!-- Written by handplan-sim::mjcf::export. World frame = palm frame. -->"
+    );
+    let _ = writeln!(x, r#"  <compiler angle="radian" autolimits="true"/>"#);
+    let _ = writeln!(
+        x,
+        r#"  <option timestep="0.001" cone="elliptic" impratio="10" gravity="{}" integrator="implicitfast"/>"#,
+        v3(gravity_in_palm)
+    );
+    let _ = writeln!(x, "  <default>");
+    let _ = writeln!(
+        x,
+        r#"    <geom condim="3" density="1000" friction="1 0.005 0.0001" solref="0.004 1"/>"#
+    );
+    let _ = writeln!(x, "  </default>");
+    let _ = writeln!(x, "  <worldbody>");
+    let Palm::Box {
+        half_extents_m,
+        center_m,
+    } = hand.palm;
+    let _ = writeln!(x, r#"    <body name="palm">"#);
+    let _ = writeln!(
+        x,
+        r#"      <geom name="palm" type="box" size="{}" pos="{}"/>"#,
+        v3(half_extents_m),
+        v3(center_m)
+    );
+    for m in &hand.fingers {
+        let n = xml_name(m.finger.name());
+        let g = m.finger.geometry();
+        let t = m.palm_from_base.translation;
+        let q = m.palm_from_base.rotation;
+        let range = |j: usize| {
+            format!(
+                "{} {}",
+                f(g.joint_ranges_rad[j].min),
+                f(g.joint_ranges_rad[j].max)
+            )
+        };
+        let [a2, a3, a4] = g.link_lengths_m;
+        let [r2, r3, r4] = g.link_radii_m;
+        let capsule = |name: &str, a: f64, r: f64| {
+            format!(
+                r#"<geom name="{name}" type="capsule" fromto="0 0 0 {} 0 0" size="{}"/>"#,
+                f(a),
+                f(r.max(1e-4))
+            )
+        };
+        let joint = |j: usize, axis: &str| {
+            format!(
+                r#"<joint name="{n}_theta{}" type="hinge" axis="{axis}" range="{}" damping="{}"/>"#,
+                j + 1,
+                range(j),
+                f(damping)
+            )
+        };
+        let _ = writeln!(
+            x,
+            r#"      <body name="{n}_base" pos="{}" quat="{} {} {} {}">"#,
+            v3(t.to_array()),
+            f(q.w),
+            f(q.x),
+            f(q.y),
+            f(q.z)
+        );
+        let _ = writeln!(x, r#"        <body name="{n}_link1">"#);
+        let _ = writeln!(x, "          {}", joint(0, "0 0 1"));
+        let _ = writeln!(
+            x,
+            r#"          <inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>"#
+        );
+        let _ = writeln!(x, r#"          <body name="{n}_link2">"#);
+        let _ = writeln!(x, "            {}", joint(1, "0 -1 0"));
+        let _ = writeln!(x, "            {}", capsule(&format!("{n}_link2"), a2, r2));
+        let _ = writeln!(
+            x,
+            r#"            <body name="{n}_link3" pos="{} 0 0">"#,
+            f(a2)
+        );
+        let _ = writeln!(x, "              {}", joint(2, "0 -1 0"));
+        let _ = writeln!(
+            x,
+            "              {}",
+            capsule(&format!("{n}_link3"), a3, r3)
+        );
+        let _ = writeln!(
+            x,
+            r#"              <body name="{n}_link4" pos="{} 0 0">"#,
+            f(a3)
+        );
+        let _ = writeln!(x, "                {}", joint(3, "0 -1 0"));
+        let _ = writeln!(
+            x,
+            "                {}",
+            capsule(&format!("{n}_link4"), a4, r4)
+        );
+        let _ = writeln!(
+            x,
+            r#"                <geom name="{n}_tip" type="sphere" size="{}" pos="{} 0 0"/>"#,
+            f(g.tip_radius_m.max(1e-4)),
+            f(a4)
+        );
+        let _ = writeln!(
+            x,
+            r#"                <site name="{n}_tip" pos="{} 0 0" size="0.001"/>"#,
+            f(a4)
+        );
+        let _ = writeln!(x, "              </body>");
+        let _ = writeln!(x, "            </body>");
+        let _ = writeln!(x, "          </body>");
+        let _ = writeln!(x, "        </body>");
+        let _ = writeln!(x, "      </body>");
+    }
+    let _ = writeln!(x, "    </body>");
+    if let Some((radius, center, mass, friction)) = ball {
+        let _ = writeln!(x, r#"    <body name="ball" pos="{}">"#, v3(center));
+        let _ = writeln!(x, r#"      <freejoint name="ball"/>"#);
+        let _ = writeln!(
+            x,
+            r#"      <geom name="ball" type="sphere" size="{}" mass="{}" friction="{} 0.005 0.0001"/>"#,
+            f(radius),
+            f(mass),
+            f(friction)
+        );
+        let _ = writeln!(x, "    </body>");
+    }
+    let _ = writeln!(x, "  </worldbody>");
+    // Same-finger pairs that are not parent and child (MuJoCo already excludes those).
+    let _ = writeln!(x, "  <contact>");
+    for m in &hand.fingers {
+        let n = xml_name(m.finger.name());
+        let _ = writeln!(x, r#"    <exclude body1="{n}_link2" body2="{n}_link4"/>"#);
+        let _ = writeln!(x, r#"    <exclude body1="palm" body2="{n}_link2"/>"#);
+    }
+    let _ = writeln!(x, "  </contact>");
+    let _ = writeln!(x, "  <equality>");
+    for m in &hand.fingers {
+        let n = xml_name(m.finger.name());
+        let _ = writeln!(
+            x,
+            r#"    <joint name="{n}_coupling" joint1="{n}_theta4" joint2="{n}_theta3" polycoef="0 {} 0 0 0"/>"#,
+            f(m.finger.geometry().coupling)
+        );
+    }
+    let _ = writeln!(x, "  </equality>");
+    let _ = writeln!(x, "  <actuator>");
+    for m in &hand.fingers {
+        let n = xml_name(m.finger.name());
+        let g = m.finger.geometry();
+        for j in 0..3 {
+            let r = g.joint_ranges_rad[j];
+            let _ = writeln!(
+                x,
+                r#"    <position name="{n}_theta{}" joint="{n}_theta{}" kp="{}" ctrlrange="{} {}"/>"#,
+                j + 1,
+                j + 1,
+                f(stiffness),
+                f(r.min),
+                f(r.max)
+            );
+        }
+    }
+    let _ = writeln!(x, "  </actuator>");
+    let _ = writeln!(x, "</mujoco>");
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A minimal well-formedness check: every tag closes in order, attributes are quoted.
+    fn check_well_formed(xml: &str) -> Result<Vec<String>, String> {
+        let mut stack: Vec<String> = Vec::new();
+        let mut seen = Vec::new();
+        let mut rest = xml;
+        while let Some(open) = rest.find('<') {
+            let close = rest[open..].find('>').ok_or("unclosed <")? + open;
+            let tag = &rest[open + 1..close];
+            rest = &rest[close + 1..];
+            if tag.starts_with("!--") {
+                if !tag.ends_with("--") {
+                    return Err("comment".into());
+                }
+                continue;
+            }
+            if tag.matches('"').count() % 2 != 0 {
+                return Err(format!("unbalanced quotes in <{tag}>"));
+            }
+            if let Some(name) = tag.strip_prefix('/') {
+                let top = stack.pop().ok_or(format!("stray </{name}>"))?;
+                if top != name.trim() {
+                    return Err(format!("</{name}> closes <{top}>"));
+                }
+            } else {
+                let name = tag
+                    .split(|c: char| c.is_whitespace() || c == '/')
+                    .next()
+                    .unwrap()
+                    .to_string();
+                seen.push(name.clone());
+                if !tag.ends_with('/') {
+                    stack.push(name);
+                }
+            }
+        }
+        if !stack.is_empty() {
+            return Err(format!("unclosed {stack:?}"));
+        }
+        Ok(seen)
+    }
+
+    #[test]
+    fn export_is_well_formed_with_the_expected_elements() {
+        let hand = Hand::bh4();
+        let xml = export(&hand, Some((0.035, [0.0, 0.0, 0.075], 0.1, 1.0)), 10.0, 0.1);
+        let tags = check_well_formed(&xml).unwrap();
+        let count = |t: &str| tags.iter().filter(|x| *x == t).count();
+        assert_eq!(count("mujoco"), 1);
+        assert_eq!(count("joint"), 4 * 4 + 4); // 16 hinges + 4 equalities
+        assert_eq!(count("position"), 12);
+        assert_eq!(count("freejoint"), 1);
+        assert_eq!(count("body"), 1 + 4 * 5 + 1);
+        assert_eq!(count("geom"), 1 + 1 + 4 * 4 + 1); // default, palm, fingers, ball
+        assert!(xml.contains(r#"timestep="0.001" cone="elliptic" impratio="10""#));
+        assert!(xml.contains(r#"gravity="0 0 9.81""#));
+        assert!(xml.contains(
+            r#"<joint name="thumb_coupling" joint1="thumb_theta4" joint2="thumb_theta3" polycoef="0 0.6666666666666666 0 0 0"/>"#
+        ));
+        assert!(xml.contains(r#"<position name="index_theta2" joint="index_theta2" kp="10""#));
+        assert!(xml.contains(r#"damping="0.1""#));
+        assert!(xml.contains(r#"range="-0.47 0.47""#));
+        assert!(xml.contains(r#"<geom name="ring_tip" type="sphere" size="0.012""#));
+        // Without a ball: no free body.
+        let xml = export(&hand, None, 10.0, 0.1);
+        assert!(!check_well_formed(&xml)
+            .unwrap()
+            .contains(&"freejoint".to_string()));
+    }
+}

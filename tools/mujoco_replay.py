@@ -1,0 +1,304 @@
+#!/usr/bin/env python3
+"""Replay a handplan plan in MuJoCo: the cross-check of handplan-sim (rapier).
+
+    pip install -r tools/requirements-mujoco.txt
+    cargo run --release -p handplan-sim --example export_demo -- plan.json model.xml rapier.json
+    python3 tools/mujoco_replay.py model.xml plan.json [--until operate|return] [--compare rapier.json]
+
+The model is handplan-sim's MJCF export (world frame = palm frame, gravity along palm +z: the palm
+faces down). The plan is `serde_json::to_string(&plan)`: samples[].t, samples[].fingers[].joints_rad,
+samples[].object_pose (row-major 4x4, palm frame), phases[], contacts_m[].
+
+As in handplan-sim: the position actuators of theta1..theta3 follow the plan's joints, linearly
+interpolated between samples, at a 1 ms step (theta4 follows theta3 through the model's equality);
+the ball is held at its planned pose by a kinematic support (its free joint reset every step) until
+the end of `grasp`, then released. Prints one JSON report on stdout: held (and why not), the
+final and largest position error (mm), the rotation achieved over `operate`, per-finger grip
+normal / friction force medians over the last 80% of `grasp` and `operate`, and every
+finger-finger or finger-palm contact pair.
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import mujoco
+import numpy as np
+
+PHASES = ("approach", "grasp", "operate", "return")
+
+
+def phase_span(plan, name):
+    for p in plan["phases"]:
+        if p["name"] == name:
+            return p["start_s"], p["end_s"]
+    raise SystemExit(f"the plan has no `{name}` phase")
+
+
+def joints_at(samples, times, t):
+    k = int(np.searchsorted(times, t, side="right"))
+    if k == 0:
+        return [f["joints_rad"] for f in samples[0]["fingers"]]
+    if k >= len(samples):
+        return [f["joints_rad"] for f in samples[-1]["fingers"]]
+    a, b = samples[k - 1], samples[k]
+    w = min(max((t - a["t"]) / (b["t"] - a["t"]), 0.0), 1.0)
+    return [
+        [qa + w * (qb - qa) for qa, qb in zip(fa["joints_rad"], fb["joints_rad"])]
+        for fa, fb in zip(a["fingers"], b["fingers"])
+    ]
+
+
+def pose_parts(rows):
+    m = np.array(rows, dtype=float)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, m[:3, :3].flatten())
+    return quat, m[:3, 3].copy()
+
+
+def quat_angle_deg(q):
+    return math.degrees(2.0 * math.acos(min(1.0, abs(float(q[0])))))
+
+
+def quat_between(qa, qb):
+    """The rotation taking orientation qa to qb: qb * qa^-1."""
+    inv = np.zeros(4)
+    mujoco.mju_negQuat(inv, qa)
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, qb, inv)
+    return out
+
+
+def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, final_tol_mm=3.0):
+    started = time.perf_counter()
+    model = mujoco.MjModel.from_xml_path(model_path)
+    data = mujoco.MjData(model)
+    dt = model.opt.timestep
+    samples = plan["samples"]
+    times = np.array([s["t"] for s in samples])
+    fingers = [f["name"] for f in plan["hand"]["fingers"]]
+    couplings = [f["coupling"] for f in plan["hand"]["fingers"]]
+    tip_r = [f["tip_radius_m"] for f in plan["hand"]["fingers"]]
+    radius = plan["object"]["radius_m"]
+    grasping = [c is not None for c in plan["contacts_m"]]
+    grasp_start, grasp_end = phase_span(plan, "grasp")
+    operate_start, operate_end = phase_span(plan, "operate")
+    end_time = min(phase_span(plan, until)[1], samples[-1]["t"])
+
+    jid = {}
+    for i, n in enumerate(fingers):
+        for j in range(4):
+            jid[(i, j)] = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{n}_theta{j + 1}")]
+    act = {}
+    for i, n in enumerate(fingers):
+        for j in range(3):
+            act[(i, j)] = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{n}_theta{j + 1}")
+    ball_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball")
+    ball_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "ball")
+    ball_qadr = model.jnt_qposadr[model.body_jntadr[ball_body]]
+    ball_vadr = model.jnt_dofadr[model.body_jntadr[ball_body]]
+    tip_site = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{n}_tip") for n in fingers]
+    palm_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "palm")
+
+    def geom_owner(g):
+        """('ball'|'palm'|finger index, name) of a geom."""
+        if g == ball_geom:
+            return "ball", "ball"
+        if g == palm_geom:
+            return "palm", "palm"
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        for i, n in enumerate(fingers):
+            if name.startswith(n + "_"):
+                return i, n + "/" + name[len(n) + 1:]
+        return None, name
+
+    # Initial state: the plan's first sample, theta4 = coupling * theta3.
+    q0 = [f["joints_rad"] for f in samples[0]["fingers"]]
+    for i in range(len(fingers)):
+        for j in range(4):
+            data.qpos[jid[(i, j)]] = q0[i][2] * couplings[i] if j == 3 else q0[i][j]
+    ball_q0, ball_p0 = pose_parts(samples[0]["object_pose"])
+
+    def hold_ball():
+        data.qpos[ball_qadr:ball_qadr + 3] = ball_p0
+        data.qpos[ball_qadr + 3:ball_qadr + 7] = ball_q0
+        data.qvel[ball_vadr:ball_vadr + 6] = 0.0
+
+    hold_ball()
+    mujoco.mj_forward(model, data)
+
+    n_steps = int(round((end_time - samples[0]["t"]) / dt))
+    next_sample = 1
+    per_step = []  # (t, normal[finger], friction[finger])
+    interference = {}
+    max_pos_err = 0.0
+    max_gap = -math.inf
+    fallen_at = None
+    gap_failure = None
+    final_err_mm = float("nan")
+    op_start_pose = op_end_pose = None
+    force6 = np.zeros(6)
+    for step in range(1, n_steps + 1):
+        t = samples[0]["t"] + step * dt
+        target = joints_at(samples, times, t)
+        for i in range(len(fingers)):
+            for j in range(3):
+                data.ctrl[act[(i, j)]] = target[i][j]
+        supported = t <= grasp_end + 1e-12
+        if supported:
+            hold_ball()
+        mujoco.mj_step(model, data)
+        if supported:
+            hold_ball()
+            mujoco.mj_forward(model, data)
+
+        normal = [0.0] * len(fingers)
+        friction = [0.0] * len(fingers)
+        for c in range(data.ncon):
+            con = data.contact[c]
+            (o1, n1), (o2, n2) = geom_owner(con.geom1), geom_owner(con.geom2)
+            mujoco.mj_contactForce(model, data, c, force6)
+            if "ball" in (o1, o2):
+                other = o2 if o1 == "ball" else o1
+                if isinstance(other, int):
+                    normal[other] += float(force6[0])
+                    friction[other] += float(np.linalg.norm(force6[1:3]))
+                continue
+            kind = None
+            if isinstance(o1, int) and isinstance(o2, int) and o1 != o2:
+                kind = "finger-finger"
+            elif "palm" in (o1, o2) and (isinstance(o1, int) or isinstance(o2, int)):
+                kind = "finger-palm"
+            if kind and con.dist < 0.0:
+                pair = tuple(sorted((n1, n2)))
+                rec = interference.setdefault(pair, {"kind": kind, "pair": list(pair), "first_s": t, "last_s": t, "max_depth_mm": 0.0, "steps": 0})
+                rec["last_s"] = t
+                rec["steps"] += 1
+                rec["max_depth_mm"] = max(rec["max_depth_mm"], -con.dist * 1e3)
+        if grasp_start < t <= operate_end + 1e-9:
+            per_step.append((t, normal, friction))
+
+        ball_p = data.xpos[ball_body].copy()
+        ball_q = data.xquat[ball_body].copy()
+        while next_sample < len(samples) and samples[next_sample]["t"] <= t + 0.5 * dt:
+            s = samples[next_sample]
+            next_sample += 1
+            pq, pp = pose_parts(s["object_pose"])
+            err = float(np.linalg.norm(ball_p - pp))
+            if grasp_start - 1e-9 <= s["t"] <= operate_end + 1e-9:
+                max_pos_err = max(max_pos_err, err)
+                if not supported:
+                    if err * 1e3 > fall_mm and fallen_at is None:
+                        fallen_at = s["t"]
+                    for i in range(len(fingers)):
+                        if not grasping[i]:
+                            continue
+                        gap = float(np.linalg.norm(data.site_xpos[tip_site[i]] - ball_p)) - radius - tip_r[i]
+                        max_gap = max(max_gap, gap)
+                        if gap * 1e3 > contact_tol_mm and gap_failure is None:
+                            gap_failure = (s["t"], fingers[i], gap)
+            if abs(s["t"] - operate_start) < 0.5 / plan["rate_hz"]:
+                op_start_pose = (ball_q, ball_p, pq, pp)
+            if abs(s["t"] - operate_end) < 0.5 / plan["rate_hz"]:
+                op_end_pose = (ball_q, ball_p, pq, pp)
+                final_err_mm = err * 1e3
+        if not np.all(np.isfinite(ball_p)):
+            raise SystemExit(f"diverged at t = {t}")
+
+    failures = []
+    if end_time + 1e-9 < operate_end:
+        failures.append("stopped before the end of operate")
+    if fallen_at is not None:
+        failures.append(f"the ball fell at t = {fallen_at:.3f} s")
+    if gap_failure is not None:
+        failures.append(f"{gap_failure[1]}'s tip left the ball: {gap_failure[2] * 1e3:.1f} mm at t = {gap_failure[0]:.3f} s")
+    if math.isfinite(final_err_mm) and final_err_mm > final_tol_mm:
+        failures.append(f"the ball ends operate {final_err_mm:.2f} mm from its planned position")
+
+    forces = []
+    for name, (a, b) in (("grasp", (grasp_start, grasp_end)), ("operate", (operate_start, operate_end))):
+        lo = a + 0.2 * (b - a)
+        window = [x for x in per_step if lo <= x[0] <= b + 1e-9]
+        rows = []
+        for i, n in enumerate(fingers):
+            nv = [w[1][i] for w in window]
+            fv = [w[2][i] for w in window]
+            rows.append({
+                "finger": n,
+                "grasping": grasping[i],
+                "normal_n": float(np.median(nv)) if nv else 0.0,
+                "friction_n": float(np.median(fv)) if fv else 0.0,
+                "contact_share": (sum(1 for v in nv if v > 0) / len(nv)) if nv else 0.0,
+            })
+        forces.append({"phase": name, "fingers": rows})
+
+    rotation = None
+    if op_start_pose and op_end_pose:
+        qa, pa, pqa, ppa = op_start_pose
+        qb, pb, pqb, ppb = op_end_pose
+        commanded = quat_angle_deg(quat_between(pqa, pqb))
+        achieved = quat_angle_deg(quat_between(qa, qb))
+        rotation = {
+            "commanded_deg": commanded,
+            "achieved_deg": achieved,
+            "gap_deg": commanded - achieved,
+            "commanded_translation_mm": float(np.linalg.norm(ppb - ppa)) * 1e3,
+            "achieved_translation_mm": float(np.linalg.norm(pb - pa)) * 1e3,
+        }
+    wall = time.perf_counter() - started
+    return {
+        "engine": f"mujoco {mujoco.__version__}",
+        "held": not failures,
+        "held_failures": failures,
+        "final_position_error_mm": final_err_mm,
+        "max_position_error_mm": max_pos_err * 1e3,
+        "max_tip_gap_mm": max_gap * 1e3 if math.isfinite(max_gap) else None,
+        "forces": forces,
+        "rotation": rotation,
+        "interference": list(interference.values()),
+        "wall_time_s": wall,
+        "simulated_s": n_steps * dt,
+    }
+
+
+def compare(mj, rapier):
+    """What agrees and what does not, with the issue's tolerances (pose: 3 mm, grip: 30%)."""
+    out = {"held": {"mujoco": mj["held"], "rapier": rapier["held"]}}
+    a, b = mj["final_position_error_mm"], rapier["final_position_error_mm"]
+    out["final_position_error_mm"] = {"mujoco": a, "rapier": b, "difference": abs(a - b), "agree": abs(a - b) <= 3.0}
+    grips = []
+    rf = {f["finger"]: f for f in next(p for p in rapier["forces"] if p["phase"] == "operate")["fingers"]}
+    for f in next(p for p in mj["forces"] if p["phase"] == "operate")["fingers"]:
+        r = rf.get(f["finger"])
+        if not r or not f["grasping"]:
+            continue
+        ref = max(abs(r["normal_n"]), 1e-9)
+        rel = abs(f["normal_n"] - r["normal_n"]) / ref
+        grips.append({"finger": f["finger"], "mujoco_n": f["normal_n"], "rapier_n": r["normal_n"], "relative_difference": rel, "agree": rel <= 0.3})
+    out["operate_grip_normal"] = grips
+    if mj.get("rotation") and rapier.get("rotation"):
+        out["achieved_rotation_deg"] = {"mujoco": mj["rotation"]["achieved_deg"], "rapier": rapier["rotation"]["achieved_deg"], "commanded": mj["rotation"]["commanded_deg"]}
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("model", help="MJCF from handplan-sim's export")
+    ap.add_argument("plan", help="plan JSON")
+    ap.add_argument("--until", default="operate", choices=PHASES)
+    ap.add_argument("--compare", help="rapier SimReport JSON to compare with")
+    args = ap.parse_args()
+    with open(args.plan) as fh:
+        plan = json.load(fh)
+    report = replay(args.model, plan, until=args.until)
+    if args.compare:
+        with open(args.compare) as fh:
+            report["comparison"] = compare(report, json.load(fh))
+    json.dump(report, sys.stdout, indent=2)
+    print()
+
+
+if __name__ == "__main__":
+    main()
