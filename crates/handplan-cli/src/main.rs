@@ -90,6 +90,9 @@ enum Command {
         /// Also write the joint angles, one row per sample, as CSV.
         #[arg(long, value_name = "joints.csv")]
         csv: Option<PathBuf>,
+        /// Skip the interference check (and so the re-planning it drives).
+        #[arg(long)]
+        no_check: bool,
         /// Machine-readable summary on stdout.
         #[arg(long)]
         json: bool,
@@ -101,6 +104,36 @@ enum Command {
         #[arg(long, value_name = "DIR", default_value = "handplan-demo")]
         out: PathBuf,
         /// Machine-readable summary on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check a plan file for interference among fingers, palm and object along its whole motion;
+    /// exit code 3 when it interferes.
+    Check {
+        /// The plan file.
+        plan: PathBuf,
+        /// Machine-readable report.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Simulate a plan with a physics engine (rapier): is the ball really held? Exit code 3 when
+    /// it is dropped or fingers interfere.
+    Simulate(commands::checks::SimulateArgs),
+    /// Export the hand (and a task's ball) for another simulator.
+    Export {
+        /// The format.
+        #[arg(long, value_enum)]
+        format: commands::checks::ExportFormat,
+        /// A hand file; the built-in BH-4 when omitted.
+        #[arg(long, value_name = "FILE", conflicts_with = "task")]
+        hand: Option<PathBuf>,
+        /// A task file: its hand and its ball.
+        #[arg(long, value_name = "TASK.toml")]
+        task: Option<PathBuf>,
+        /// The file to write.
+        #[arg(short = 'o', long, value_name = "model.xml")]
+        output: PathBuf,
+        /// Machine-readable output.
         #[arg(long)]
         json: bool,
     },
@@ -130,8 +163,9 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let done = |r: output::CommandResult| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
-        Command::Model { hand, json } => commands::kinematics::model(hand.as_deref(), json),
+        Command::Model { hand, json } => done(commands::kinematics::model(hand.as_deref(), json)),
         Command::Fk {
             finger,
             joints,
@@ -139,20 +173,43 @@ fn main() -> ExitCode {
             frame,
             hand,
             json,
-        } => commands::kinematics::fk(&finger, &joints, deg, frame, hand.as_deref(), json),
-        Command::Ik(args) => commands::kinematics::ik(&args),
+        } => done(commands::kinematics::fk(
+            &finger,
+            &joints,
+            deg,
+            frame,
+            hand.as_deref(),
+            json,
+        )),
+        Command::Ik(args) => done(commands::kinematics::ik(&args)),
         Command::Plan {
             task,
             output,
             csv,
+            no_check,
             json,
-        } => commands::plan::run(&task, &output, csv.as_deref(), json),
-        Command::Demo { out, json } => commands::plan::demo(&out, json),
-        Command::View { plan, output, json } => commands::view::run(&plan, &output, json),
-        Command::Plot { plan, output, json } => commands::plot::run(&plan, &output, json),
+        } => done(commands::plan::run(
+            &task,
+            &output,
+            csv.as_deref(),
+            !no_check,
+            json,
+        )),
+        Command::Demo { out, json } => done(commands::plan::demo(&out, json)),
+        Command::View { plan, output, json } => done(commands::view::run(&plan, &output, json)),
+        Command::Plot { plan, output, json } => done(commands::plot::run(&plan, &output, json)),
+        Command::Check { plan, json } => commands::checks::check(&plan, json),
+        Command::Simulate(args) => commands::checks::run_simulate(&args),
+        Command::Export {
+            format,
+            hand,
+            task,
+            output,
+            json,
+        } => commands::checks::export(format, hand.as_deref(), task.as_deref(), &output, json),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(failure) => failure.report(),
     }
 }

@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use handplan::plan::{plan, Plan};
+use handplan::plan::{plan_with, Plan, PlanOptions};
 use handplan::task::{HandSource, Task, BALL_TASK_TOML};
 use handplan::Hand;
 
@@ -40,9 +40,15 @@ fn hand_for(task: &Task, folder: &Path, json: bool) -> Result<Hand, Failure> {
     }
 }
 
-/// Plans and serialises; the core's error becomes a failure.
-pub fn make_plan(task: &Task, hand: &Hand, json: bool) -> Result<Plan, Failure> {
-    plan(task, hand).map_err(|e| Failure::from_error(&e, json))
+/// Plans (with the interference check and re-planning when `check`); the core's error becomes
+/// a failure.
+pub fn make_plan(task: &Task, hand: &Hand, json: bool, check: bool) -> Result<Plan, Failure> {
+    let options = if check {
+        PlanOptions::default()
+    } else {
+        PlanOptions { check: None }
+    };
+    plan_with(task, hand, &options).map_err(|e| Failure::from_error(&e, json))
 }
 
 /// The plan file's bytes.
@@ -106,9 +112,15 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
 }
 
 /// `handplan plan`.
-pub fn run(task_path: &Path, output: &Path, csv: Option<&Path>, json: bool) -> CommandResult {
+pub fn run(
+    task_path: &Path,
+    output: &Path,
+    csv: Option<&Path>,
+    check: bool,
+    json: bool,
+) -> CommandResult {
     let (task, hand) = load_task(task_path, json)?;
-    let plan = make_plan(&task, &hand, json)?;
+    let plan = make_plan(&task, &hand, json, check)?;
     // Everything is computed before anything is written, so that a failure writes nothing.
     let bytes = plan_json(&plan)?;
     let csv_text = csv.map(|_| joints_csv(&plan));
@@ -127,6 +139,7 @@ fn print_summary(plan: &Plan, written: &[PathBuf], json: bool) {
         let value = serde_json::json!({
             "grasp": plan.grasp,
             "summary": plan.summary,
+            "checks": plan.checks,
             "samples": plan.samples.len(),
             "rate_hz": plan.rate_hz,
             "files": written,
@@ -142,7 +155,7 @@ pub fn demo(out: &Path, json: bool) -> CommandResult {
     let task = Task::from_toml_str(BALL_TASK_TOML, "tasks/ball.toml")
         .map_err(|e| Failure::from_error(&e, json))?;
     let hand = Hand::bh4();
-    let plan = make_plan(&task, &hand, json)?;
+    let plan = make_plan(&task, &hand, json, true)?;
     std::fs::create_dir_all(out).map_err(|e| {
         Failure::new(
             "io",

@@ -1,0 +1,262 @@
+//! `check`, `simulate` and `export`: interference, physics and models for other simulators.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+
+use clap::{Args, ValueEnum};
+use handplan::interference::{check_plan, CheckOptions, CheckReport};
+use handplan::plan::Plan;
+use handplan::Hand;
+use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_UP};
+
+use crate::output::{write_file, Failure};
+
+/// The exit code of a check that ran and found the plan failing (interference, ball dropped).
+pub const FAILED_CHECK: u8 = 3;
+
+/// Reads a plan file into the typed plan and the hand it embeds.
+pub fn read_typed_plan(path: &Path, json: bool) -> Result<(Plan, Hand), Failure> {
+    let value = crate::commands::view::read_plan(path, json)?;
+    let plan: Plan = serde_json::from_value(value).map_err(|e| {
+        Failure::new(
+            "invalid_plan",
+            format!("{}: not a handplan.plan/1 plan: {e}", path.display()),
+            json,
+        )
+    })?;
+    let hand = Hand::from_model(&plan.hand, "from the plan file")
+        .map_err(|e| Failure::from_error(&e, json))?;
+    Ok((plan, hand))
+}
+
+/// The closest-pairs table of an interference report.
+pub fn check_table(report: &CheckReport) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "interference: {}; min clearance {:.4} m; deepest expected contact {:.2e} m",
+        if report.clean {
+            "none (clean)"
+        } else {
+            "FOUND"
+        },
+        report.min_clearance_m,
+        report.max_contact_depth_m
+    );
+    if !report.pairs.is_empty() {
+        let _ = writeln!(
+            out,
+            "{:<14} {:<14} {:>12} {:>9}  phase",
+            "a", "b", "min dist (m)", "t (s)"
+        );
+        for p in &report.pairs {
+            let _ = writeln!(
+                out,
+                "{:<14} {:<14} {:>12.5} {:>9.3}  {}",
+                p.a, p.b, p.min_distance_m, p.t, p.phase
+            );
+        }
+    }
+    for e in &report.interference {
+        let _ = writeln!(
+            out,
+            "INTERFERENCE {} - {}: {:.5} m deep at t = {:.3} s ({}), from t = {:.3} s",
+            e.a, e.b, e.depth_m, e.t, e.phase, e.first_t
+        );
+    }
+    out
+}
+
+/// `handplan check`.
+pub fn check(plan_path: &Path, json: bool) -> Result<ExitCode, Failure> {
+    let (plan, hand) = read_typed_plan(plan_path, json)?;
+    let report = check_plan(&plan, &hand, &CheckOptions::default());
+    if json {
+        println!("{}", serde_json::to_string(&report).unwrap_or_default());
+    } else {
+        print!("{}", check_table(&report));
+    }
+    Ok(if report.clean {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(FAILED_CHECK)
+    })
+}
+
+/// Which way the palm faces in the world during the simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PalmFacing {
+    /// Palm normal along world -z: gravity pulls the ball out of the hand.
+    Down,
+    /// Palm normal along world +z: the ball rests towards the palm.
+    Up,
+}
+
+/// Arguments of `handplan simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// A task file to plan and then simulate.
+    #[arg(conflicts_with = "plan", required_unless_present = "plan")]
+    task: Option<std::path::PathBuf>,
+    /// Simulate an existing plan file instead.
+    #[arg(long, value_name = "plan.json")]
+    plan: Option<std::path::PathBuf>,
+    /// Write the report into the plan file's `checks.physics` (with `--plan`).
+    #[arg(long, requires = "plan")]
+    update_plan: bool,
+    /// Physics step (ms).
+    #[arg(long, default_value_t = 1.0, value_name = "MS")]
+    step_ms: f64,
+    /// Friction coefficient of the ball and the fingers.
+    #[arg(long, default_value_t = 1.0)]
+    friction: f64,
+    /// Ball mass (kg).
+    #[arg(long, default_value_t = 0.1, value_name = "KG")]
+    ball_mass: f64,
+    /// Joint stiffness of the position motors (N m/rad).
+    #[arg(long, default_value_t = 10.0)]
+    stiffness: f64,
+    /// Which way the palm faces (gravity is world -z).
+    #[arg(long, value_enum, default_value = "down")]
+    palm: PalmFacing,
+    /// The full report as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn report_text(report: &SimReport) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "{}", report.verdict);
+    let _ = writeln!(
+        out,
+        "ball: final position error {:.2} mm, max {:.2} mm, max rotation error {:.2} deg",
+        report.final_position_error_mm, report.max_position_error_mm, report.max_rotation_error_deg
+    );
+    if let Some(r) = &report.rotation {
+        let _ = writeln!(
+            out,
+            "rotation over operate: commanded {:.2} deg, achieved {:.2} deg (gap {:.2} deg: compliant tips roll)",
+            r.commanded_deg, r.achieved_deg, r.gap_deg
+        );
+    }
+    for phase in &report.forces {
+        let _ = writeln!(out, "{} (steady, median of the last 80%):", phase.phase);
+        for f in &phase.fingers {
+            let _ = writeln!(
+                out,
+                "  {:<8} normal {:>7.3} N  friction {:>7.3} N",
+                f.finger, f.normal_n, f.friction_n
+            );
+        }
+    }
+    for i in &report.interference {
+        let _ = writeln!(out, "INTERFERENCE {:?}", i);
+    }
+    for why in &report.held_failures {
+        let _ = writeln!(out, "not held: {why}");
+    }
+    let _ = writeln!(
+        out,
+        "simulated {:.2} s in {:.2} s wall ({} steps)",
+        report.simulated_s, report.wall_time_s, report.steps
+    );
+    out
+}
+
+/// `handplan simulate`.
+pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
+    let json = args.json;
+    let (mut plan, hand) = match (&args.task, &args.plan) {
+        (_, Some(path)) => read_typed_plan(path, json)?,
+        (Some(task), None) => {
+            let (task, hand) = crate::commands::plan::load_task(task, json)?;
+            (
+                crate::commands::plan::make_plan(&task, &hand, json, true)?,
+                hand,
+            )
+        }
+        (None, None) => return Err(Failure::new("usage", "give a task file or --plan", json)),
+    };
+    let options = SimOptions {
+        dt_s: args.step_ms * 1e-3,
+        ball_friction: args.friction,
+        finger_friction: args.friction,
+        ball_mass_kg: args.ball_mass,
+        stiffness_nm_per_rad: args.stiffness,
+        world_from_palm: match args.palm {
+            PalmFacing::Down => PALM_DOWN,
+            PalmFacing::Up => PALM_UP,
+        },
+        ..SimOptions::default()
+    };
+    let report = simulate(&plan, &hand, &options)
+        .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
+    let value = serde_json::to_value(&report)
+        .map_err(|e| Failure::new("io", format!("cannot encode the report: {e}"), json))?;
+    if args.update_plan {
+        if let (Some(path), Some(checks)) = (&args.plan, plan.checks.as_mut()) {
+            checks.physics = Some(value.clone());
+            let bytes = crate::commands::plan::plan_json(&plan)?;
+            write_file(path, &bytes, json)?;
+        } else {
+            return Err(Failure::new(
+                "invalid_plan",
+                "the plan file has no `checks` section to add physics to; plan it with checks on",
+                json,
+            ));
+        }
+    }
+    if json {
+        println!("{value}");
+    } else {
+        print!("{}", report_text(&report));
+    }
+    Ok(if report.held && report.interference.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(FAILED_CHECK)
+    })
+}
+
+/// Model formats `export` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    /// MuJoCo's MJCF: the hand, the ball as a free body, position actuators, the coupling as a
+    /// joint equality.
+    Mjcf,
+}
+
+/// `handplan export`.
+pub fn export(
+    format: ExportFormat,
+    hand_path: Option<&Path>,
+    task_path: Option<&Path>,
+    output: &Path,
+    json: bool,
+) -> Result<ExitCode, Failure> {
+    let (hand, ball) = match task_path {
+        Some(task_path) => {
+            let (task, hand) = crate::commands::plan::load_task(task_path, json)?;
+            let handplan::object::Object::Sphere { radius_m, center_m } = task.object;
+            (hand, Some((radius_m, center_m)))
+        }
+        None => (crate::output::load_hand(hand_path, json)?, None),
+    };
+    let defaults = SimOptions::default();
+    let text = match format {
+        ExportFormat::Mjcf => handplan_sim::mjcf::export(
+            &hand,
+            ball.map(|(r, c)| (r, c, defaults.ball_mass_kg, defaults.ball_friction)),
+            defaults.stiffness_nm_per_rad,
+            defaults.damping_nms_per_rad,
+        ),
+    };
+    write_file(output, text.as_bytes(), json)?;
+    if json {
+        println!("{}", serde_json::json!({ "model": output }));
+    } else {
+        println!("wrote {}", output.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
