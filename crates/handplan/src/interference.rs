@@ -205,6 +205,32 @@ impl<'a> Scene<'a> {
         }
     }
 
+    /// One body's geometry for the given joints and object centre.
+    fn body(&self, part: Part, joints: &[[f64; 4]], object_centre: DVec3) -> Geometry {
+        let finger_points = |i: usize| {
+            let m = &self.hand.fingers[i];
+            (m.finger.joint_points(&joints[i]).map(|p| m.palm_from_base * p), m.finger.geometry())
+        };
+        match part {
+            Part::Link(i, k) => {
+                let (points, g) = finger_points(i);
+                Geometry::Capsule(points[k], points[k + 1], g.link_radii_m[k])
+            }
+            Part::Tip(i) => {
+                let (points, g) = finger_points(i);
+                Geometry::Ball(points[3], g.tip_radius_m)
+            }
+            Part::Object => Geometry::Ball(object_centre, self.radius),
+            Part::Palm => {
+                let Palm::Box {
+                    half_extents_m,
+                    center_m,
+                } = self.hand.palm;
+                Geometry::Box(DVec3::from_array(center_m), DVec3::from_array(half_extents_m))
+            }
+        }
+    }
+
     /// Every body's geometry for the given joints and object centre.
     fn place(&self, joints: &[[f64; 4]], object_centre: DVec3, out: &mut Vec<Geometry>) {
         out.clear();
@@ -322,108 +348,173 @@ impl Checker<'_> {
         self.pairs[pair].2 && t >= self.window.0 - 1e-12 && t <= self.window.1 + 1e-12
     }
 
-    /// Places the bodies at `joints`/`centre` and measures every pair at time `t`.
-    fn measure(&mut self, t: f64, joints: Vec<[f64; 4]>, centre: DVec3) -> Instant {
-        self.scene.place(&joints, centre, &mut self.geometry);
+    /// Measures pair `p` between two placed bodies at time `t`: an exact signed distance near the
+    /// pair's minimum (or near contact), a lower bound otherwise. Records minima and interference.
+    fn record(&mut self, p: usize, t: f64, ga: &Geometry, gb: &Geometry) -> f64 {
+        let (a, b, _) = self.pairs[p];
+        let contact = self.in_contact(p, t);
+        let gap = aabb_gap(ga.aabb(), gb.aabb());
+        // Only distances near this pair's minimum (or near contact) need to be exact.
+        let watch = if contact {
+            0.0
+        } else {
+            self.states[p].min.min(WATCH_RANGE_M)
+        };
+        let horizon = watch + 2.0 * self.options.resolution_m.max(1e-3);
+        if gap > horizon {
+            let state = &mut self.states[p];
+            state.min_bound = state.min_bound.min(gap);
+            return gap;
+        }
+        self.queries += 1;
+        let Some(d) = signed_distance(ga, gb, horizon) else {
+            return horizon;
+        };
+        let depth_limit = if contact {
+            self.max_contact_depth = self.max_contact_depth.max(-d);
+            self.options.contact_depth_m
+        } else {
+            let state = &mut self.states[p];
+            if d < state.min {
+                state.min = d;
+                state.t = t;
+            }
+            self.options.tolerance_m
+        };
+        if d < -depth_limit {
+            let names = (self.scene.names[a].clone(), self.scene.names[b].clone());
+            note_interference(&mut self.states[p], names, -d, t, self.plan);
+        }
+        d
+    }
+
+    /// The distance below which pair `p` must be measured exactly: its reported minimum (or the
+    /// contact depth) less the resolution.
+    fn threshold(&self, p: usize, t0: f64, t1: f64) -> f64 {
+        let floor = if self.in_contact(p, t0) || self.in_contact(p, t1) {
+            -self.options.contact_depth_m
+        } else {
+            self.states[p].min.min(WATCH_RANGE_M)
+        };
+        floor - self.options.resolution_m
+    }
+
+    /// Advances every pair to the next instant (conservative advancement): a pair whose lower
+    /// bound over the interval, from the previous instant's value less both bodies' travel or from
+    /// the bounding boxes, stays above its threshold is not measured; the others are measured
+    /// exactly and, where the interval bound still falls short, the interval is bisected.
+    fn step(&mut self, previous: Option<&Instant>, t: f64, joints: Vec<[f64; 4]>, centre: DVec3) -> Instant {
+        let mut geometry = std::mem::take(&mut self.geometry);
+        self.scene.place(&joints, centre, &mut geometry);
+        let travel: Vec<f64> = match previous {
+            None => vec![f64::INFINITY; self.scene.parts.len()],
+            Some(before) => {
+                let shift = (centre - before.centre).length();
+                self.scene
+                    .parts
+                    .iter()
+                    .map(|&part| self.scene.travel(part, &before.joints, &joints, shift))
+                    .collect()
+            }
+        };
         let mut values = vec![0.0; self.pairs.len()];
+        let mut to_refine = Vec::new();
         for (p, value) in values.iter_mut().enumerate() {
             let (a, b, _) = self.pairs[p];
-            let contact = self.in_contact(p, t);
-            let (ga, gb) = (self.geometry[a], self.geometry[b]);
-            let gap = aabb_gap(ga.aabb(), gb.aabb());
-            // Only distances near this pair's minimum (or near contact) need to be exact.
-            let watch = if contact {
-                0.0
-            } else {
-                self.states[p].min.min(WATCH_RANGE_M)
+            let moved = travel[a] + travel[b];
+            let before = previous.map_or(f64::NEG_INFINITY, |i| i.values[p]);
+            let t0 = previous.map_or(t, |i| i.t);
+            let threshold = self.threshold(p, t0, t);
+            let interval_bound = |now: f64| match previous {
+                None => now,
+                Some(_) => 0.5 * (before + now - moved),
             };
-            let horizon = watch + 2.0 * self.options.resolution_m.max(1e-3);
-            if gap > horizon {
-                *value = gap;
+            let gap = aabb_gap(geometry[a].aabb(), geometry[b].aabb());
+            let cheap = gap.max(before - moved);
+            if interval_bound(cheap) >= threshold {
+                *value = cheap;
                 let state = &mut self.states[p];
-                state.min_bound = state.min_bound.min(gap);
+                state.min_bound = state.min_bound.min(cheap);
                 continue;
             }
-            self.queries += 1;
-            let Some(d) = signed_distance(&ga, &gb, horizon) else {
-                *value = horizon;
-                continue;
-            };
-            *value = d;
-            let depth_limit = if contact {
-                self.max_contact_depth = self.max_contact_depth.max(-d);
-                self.options.contact_depth_m
-            } else {
-                let state = &mut self.states[p];
-                if d < state.min {
-                    state.min = d;
-                    state.t = t;
-                }
-                self.options.tolerance_m
-            };
-            if d < -depth_limit {
-                let names = (self.scene.names[a].clone(), self.scene.names[b].clone());
-                note_interference(&mut self.states[p], names, -d, t, self.plan);
+            let exact = self.record(p, t, &geometry[a], &geometry[b]);
+            *value = exact;
+            if previous.is_some() && interval_bound(exact) < threshold {
+                to_refine.push(p);
             }
         }
-        Instant {
+        self.geometry = geometry;
+        let current = Instant {
             t,
             joints,
             centre,
             values,
+        };
+        if let Some(before) = previous {
+            for p in to_refine {
+                // Ten halvings shrink any travel a thousandfold.
+                self.refine_pair(p, before.point(p), current.point(p), 10);
+            }
         }
+        current
     }
 
-    /// Whether the interval between two instants is certified: no pair can come closer inside it
-    /// than its reported minimum (or the contact depth) by more than the resolution.
-    fn certified(&self, from: &Instant, to: &Instant) -> bool {
+    /// Whether pair `p` is certified between two states of the motion (time, joints, object
+    /// centre, the pair's value): it cannot come closer inside than its reported minimum (or the
+    /// contact depth) by more than the resolution.
+    fn certified(&self, p: usize, from: &PairPoint, to: &PairPoint) -> bool {
+        let (a, b, _) = self.pairs[p];
         let shift = (to.centre - from.centre).length();
-        let travel: Vec<f64> = self
-            .scene
-            .parts
-            .iter()
-            .map(|&part| self.scene.travel(part, &from.joints, &to.joints, shift))
-            .collect();
-        self.pairs.iter().enumerate().all(|(p, &(a, b, _))| {
-            let floor = if self.in_contact(p, from.t) || self.in_contact(p, to.t) {
-                -self.options.contact_depth_m
-            } else {
-                self.states[p].min.min(WATCH_RANGE_M)
-            };
-            let bound = 0.5 * (from.values[p] + to.values[p] - travel[a] - travel[b]);
-            bound >= floor - self.options.resolution_m
-        })
+        let travel = self.scene.travel(self.scene.parts[a], &from.joints, &to.joints, shift)
+            + self.scene.travel(self.scene.parts[b], &from.joints, &to.joints, shift);
+        0.5 * (from.value + to.value - travel) >= self.threshold(p, from.t, to.t)
     }
 
-    /// Splits the interval uniformly, finer and finer, until every piece is certified.
-    fn refine(&mut self, from: &Instant, to: &Instant) {
-        let mut pieces = 2usize;
-        // 1024 pieces shrink any travel far below a useful resolution.
-        while !self.certified(from, to) && pieces <= 1024 {
-            self.refinements += 1;
-            let mut previous = from.clone();
-            let mut all = true;
-            for step in 1..=pieces {
-                let current = if step == pieces {
-                    to.clone()
-                } else {
-                    let u = step as f64 / pieces as f64;
-                    let joints = from
-                        .joints
-                        .iter()
-                        .zip(&to.joints)
-                        .map(|(a, b)| lerp4(a, b, u))
-                        .collect();
-                    let t = from.t + (to.t - from.t) * u;
-                    self.measure(t, joints, from.centre.lerp(to.centre, u))
-                };
-                all &= self.certified(&previous, &current);
-                previous = current;
-            }
-            if all {
-                return;
-            }
-            pieces *= 2;
+    /// Bisects the interval for pair `p` until every piece is certified (at most `depth` times).
+    fn refine_pair(&mut self, p: usize, from: PairPoint, to: PairPoint, depth: u32) {
+        if depth == 0 || self.certified(p, &from, &to) {
+            return;
+        }
+        self.refinements += 1;
+        let joints: Vec<[f64; 4]> = from
+            .joints
+            .iter()
+            .zip(&to.joints)
+            .map(|(x, y)| lerp4(x, y, 0.5))
+            .collect();
+        let centre = from.centre.lerp(to.centre, 0.5);
+        let t = 0.5 * (from.t + to.t);
+        let (a, b, _) = self.pairs[p];
+        let ga = self.scene.body(self.scene.parts[a], &joints, centre);
+        let gb = self.scene.body(self.scene.parts[b], &joints, centre);
+        let value = self.record(p, t, &ga, &gb);
+        let middle = PairPoint {
+            t,
+            joints,
+            centre,
+            value,
+        };
+        self.refine_pair(p, from, middle.clone(), depth - 1);
+        self.refine_pair(p, middle, to, depth - 1);
+    }
+}
+
+/// One pair's state at one instant of the motion.
+#[derive(Clone)]
+struct PairPoint {
+    t: f64,
+    joints: Vec<[f64; 4]>,
+    centre: DVec3,
+    value: f64,
+}
+
+impl Instant {
+    fn point(&self, pair: usize) -> PairPoint {
+        PairPoint {
+            t: self.t,
+            joints: self.joints.clone(),
+            centre: self.centre,
+            value: self.values[pair],
         }
     }
 }
@@ -471,10 +562,7 @@ pub fn check_plan(plan: &Plan, hand: &Hand, options: &CheckOptions) -> CheckRepo
     let mut previous: Option<Instant> = None;
     for sample in &plan.samples {
         let joints = sample.fingers.iter().map(|f| f.joints_rad).collect();
-        let current = checker.measure(sample.t, joints, centre(sample));
-        if let Some(before) = &previous {
-            checker.refine(before, &current);
-        }
+        let current = checker.step(previous.as_ref(), sample.t, joints, centre(sample));
         previous = Some(current);
     }
     report(checker)
