@@ -254,40 +254,12 @@ fn synthesise(
             branch: c.branch,
         }));
     }
-    check_tips_apart(hand, &fingers, elevation)?;
     Ok(GraspTargets {
         fingers,
         elevation_rad: elevation,
         plane_height_m: plane_height,
         joint_margin_rad: margin,
     })
-}
-
-/// The semi-balls of two fingers may not overlap at the contacts: a ball too small for the grasp.
-fn check_tips_apart(hand: &Hand, fingers: &[Option<FingerTargets>], elevation: f64) -> Result<()> {
-    for (a, fa) in fingers.iter().enumerate() {
-        for (b, fb) in fingers.iter().enumerate().skip(a + 1) {
-            let (Some(fa), Some(fb)) = (fa, fb) else {
-                continue;
-            };
-            let reach = |i: usize| hand.fingers[i].finger.geometry().tip_radius_m;
-            let gap = (fa.contact - fb.contact).length() - reach(a) - reach(b);
-            if gap < 0.0 {
-                return Err(Error::Infeasible {
-                    phase: "grasp_synthesis".into(),
-                    finger: hand.fingers[a].finger.name().to_string(),
-                    time_s: 0.0,
-                    reason: format!(
-                        "at {:.1} deg above the equator its semi-ball would overlap that of `{}`                          by {:.4} m: the ball is too small for this grasp (use a tripod or fewer                          fingers, or a larger ball)",
-                        elevation.to_degrees(),
-                        hand.fingers[b].finger.name(),
-                        -gap
-                    ),
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 /// The smallest distance of the actuated joints (and the coupled fourth) from their limits.

@@ -209,7 +209,12 @@ impl<'a> Scene<'a> {
     fn body(&self, part: Part, joints: &[[f64; 4]], object_centre: DVec3) -> Geometry {
         let finger_points = |i: usize| {
             let m = &self.hand.fingers[i];
-            (m.finger.joint_points(&joints[i]).map(|p| m.palm_from_base * p), m.finger.geometry())
+            (
+                m.finger
+                    .joint_points(&joints[i])
+                    .map(|p| m.palm_from_base * p),
+                m.finger.geometry(),
+            )
         };
         match part {
             Part::Link(i, k) => {
@@ -226,7 +231,10 @@ impl<'a> Scene<'a> {
                     half_extents_m,
                     center_m,
                 } = self.hand.palm;
-                Geometry::Box(DVec3::from_array(center_m), DVec3::from_array(half_extents_m))
+                Geometry::Box(
+                    DVec3::from_array(center_m),
+                    DVec3::from_array(half_extents_m),
+                )
             }
         }
     }
@@ -274,7 +282,7 @@ impl<'a> Scene<'a> {
 }
 
 /// The body pairs that must not touch, with whether the pair is an expected contact.
-fn pairs(scene: &Scene<'_>, plan: &Plan) -> Vec<(usize, usize, bool)> {
+fn pairs(scene: &Scene<'_>, grasping: &[bool]) -> Vec<(usize, usize, bool)> {
     let finger_of = |p: Part| match p {
         Part::Link(i, _) | Part::Tip(i) => Some(i),
         _ => None,
@@ -289,13 +297,52 @@ fn pairs(scene: &Scene<'_>, plan: &Plan) -> Vec<(usize, usize, bool)> {
                 continue;
             }
             let contact = match (pa, pb) {
-                (Part::Tip(i), Part::Object) => plan.contacts_m.get(i).is_some_and(Option::is_some),
+                (Part::Tip(i), Part::Object) => grasping.get(i).copied().unwrap_or(false),
                 _ => false,
             };
             out.push((a, b, contact));
         }
     }
     out
+}
+
+/// The deepest interference of one posture of the hand (every finger's joints) with the object
+/// centred at `object_centre`: what the re-planner checks at the key states before it samples a
+/// whole motion. `touching` says whether the grasping fingers' tips are meant to be on the object.
+pub fn check_posture(
+    hand: &Hand,
+    object: &Object,
+    object_centre: DVec3,
+    joints: &[[f64; 4]],
+    grasping: &[bool],
+    touching: bool,
+    options: &CheckOptions,
+) -> Option<InterferenceEvent> {
+    let scene = Scene::new(hand, object);
+    let mut geometry = Vec::new();
+    scene.place(joints, object_centre, &mut geometry);
+    let mut worst: Option<InterferenceEvent> = None;
+    for (a, b, contact) in pairs(&scene, grasping) {
+        let Some(d) = signed_distance(&geometry[a], &geometry[b], options.resolution_m) else {
+            continue;
+        };
+        let limit = if contact && touching {
+            options.contact_depth_m
+        } else {
+            options.tolerance_m
+        };
+        if d < -limit && worst.as_ref().is_none_or(|w| -d > w.depth_m) {
+            worst = Some(InterferenceEvent {
+                a: scene.names[a].clone(),
+                b: scene.names[b].clone(),
+                depth_m: -d,
+                t: 0.0,
+                phase: String::new(),
+                first_t: 0.0,
+            });
+        }
+    }
+    worst
 }
 
 /// The window in which grasping tips may touch the object: `grasp` to the end of the release.
@@ -403,7 +450,13 @@ impl Checker<'_> {
     /// bound over the interval, from the previous instant's value less both bodies' travel or from
     /// the bounding boxes, stays above its threshold is not measured; the others are measured
     /// exactly and, where the interval bound still falls short, the interval is bisected.
-    fn step(&mut self, previous: Option<&Instant>, t: f64, joints: Vec<[f64; 4]>, centre: DVec3) -> Instant {
+    fn step(
+        &mut self,
+        previous: Option<&Instant>,
+        t: f64,
+        joints: Vec<[f64; 4]>,
+        centre: DVec3,
+    ) -> Instant {
         let mut geometry = std::mem::take(&mut self.geometry);
         self.scene.place(&joints, centre, &mut geometry);
         let travel: Vec<f64> = match previous {
@@ -465,8 +518,12 @@ impl Checker<'_> {
     fn certified(&self, p: usize, from: &PairPoint, to: &PairPoint) -> bool {
         let (a, b, _) = self.pairs[p];
         let shift = (to.centre - from.centre).length();
-        let travel = self.scene.travel(self.scene.parts[a], &from.joints, &to.joints, shift)
-            + self.scene.travel(self.scene.parts[b], &from.joints, &to.joints, shift);
+        let travel = self
+            .scene
+            .travel(self.scene.parts[a], &from.joints, &to.joints, shift)
+            + self
+                .scene
+                .travel(self.scene.parts[b], &from.joints, &to.joints, shift);
         0.5 * (from.value + to.value - travel) >= self.threshold(p, from.t, to.t)
     }
 
@@ -530,7 +587,8 @@ impl Instant {
 /// ```
 pub fn check_plan(plan: &Plan, hand: &Hand, options: &CheckOptions) -> CheckReport {
     let scene = Scene::new(hand, &plan.object);
-    let pairs = pairs(&scene, plan);
+    let grasping: Vec<bool> = plan.contacts_m.iter().map(Option::is_some).collect();
+    let pairs = pairs(&scene, &grasping);
     let states = pairs
         .iter()
         .map(|_| PairState {

@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::finger::{FingerJoints, JOINT_NAMES};
 use crate::grasp::{self, FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand, HandModel, RowMajor4};
-use crate::interference::{check_plan, CheckOptions, CheckReport};
+use crate::interference::{check_plan, CheckOptions, CheckReport, InterferenceEvent};
 use crate::motion::CompoundMotion;
 use crate::object::Object;
 use crate::task::{GraspSelection, Task};
@@ -213,7 +213,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
     let base_azimuths = grasp::azimuths(hand, task.object.center(), &task.grasp)?;
     let mut notes = Vec::new();
     let mut first_error = None;
-    let mut first_interference: Option<CheckReport> = None;
+    let mut first_interference: Option<Vec<InterferenceEvent>> = None;
     let mut tried = 0usize;
     for shift_deg in AZIMUTH_SHIFTS_DEG {
         let mut spec = task.grasp.clone();
@@ -235,6 +235,17 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 "contact plane {:.1} deg above the equator, azimuths shifted by {shift_deg} deg",
                 targets.elevation_rad.to_degrees()
             );
+            if let Some(check) = &options.check {
+                // The key states first: a candidate that interferes there is not sampled at all.
+                if let Some(event) = key_state_interference(task, hand, targets, check) {
+                    notes.push(format!(
+                        "{label}: rejected, interference at the {} state: {} - {} by {:.4} m",
+                        event.phase, event.a, event.b, event.depth_m
+                    ));
+                    first_interference.get_or_insert(vec![event]);
+                    continue;
+                }
+            }
             let (samples, phases) = match sample_plan(task, hand, targets) {
                 Ok(sampled) => sampled,
                 Err(e) => {
@@ -283,13 +294,13 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 })
                 .unwrap_or_default();
             notes.push(format!("{label}: rejected, interference {worst}"));
-            first_interference.get_or_insert(report);
+            first_interference.get_or_insert(report.interference);
         }
     }
-    if let Some(report) = first_interference {
+    if let Some(events) = first_interference {
         return Err(Error::Interference {
             candidates: tried,
-            events: report.interference,
+            events,
         });
     }
     Err(first_error.unwrap_or_else(|| Error::Infeasible {
@@ -298,6 +309,61 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
         time_s: 0.0,
         reason: "no candidate grasp".into(),
     }))
+}
+
+/// The deepest interference at the pre-grasp or the grasped state, if any (its `phase` names the
+/// state).
+fn key_state_interference(
+    task: &Task,
+    hand: &Hand,
+    targets: &GraspTargets,
+    check: &CheckOptions,
+) -> Option<InterferenceEvent> {
+    let grasping: Vec<bool> = targets.fingers.iter().map(Option::is_some).collect();
+    let initial = hand.initial_joints();
+    let state = |pick: fn(&FingerTargets) -> FingerJoints| -> Vec<FingerJoints> {
+        targets
+            .fingers
+            .iter()
+            .zip(&initial)
+            .map(|(f, rest)| f.as_ref().map_or(*rest, pick))
+            .collect()
+    };
+    let centre = task.object.center();
+    let states = [
+        ("pre-grasp", state(|f| f.pregrasp_joints), false),
+        ("grasped", state(|f| f.contact_joints), true),
+    ];
+    for (name, joints, touching) in states {
+        let event = crate::interference::check_posture(
+            hand,
+            &task.object,
+            centre,
+            &joints,
+            &grasping,
+            touching,
+            check,
+        );
+        if let Some(e) = event {
+            let time = if touching {
+                phases_start(task, 2)
+            } else {
+                phases_start(task, 1)
+            };
+            return Some(InterferenceEvent {
+                phase: format!("{name} state"),
+                t: time,
+                first_t: time,
+                ..e
+            });
+        }
+    }
+    None
+}
+
+/// The start time of phase `index` (0 approach .. 3 return).
+fn phases_start(task: &Task, index: usize) -> f64 {
+    phase_bounds(task)[index].start_s
 }
 
 fn phase_bounds(task: &Task) -> Vec<Phase> {

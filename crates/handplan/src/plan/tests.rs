@@ -1,4 +1,5 @@
 use super::*;
+use crate::interference::CheckOptions;
 use crate::motion::eq10_rotation_matrix;
 use crate::task::BALL_TASK_TOML;
 use glam::{DMat3, DMat4};
@@ -271,9 +272,20 @@ fn infeasible_tasks_say_why() {
     assert_eq!(phase, "grasp_synthesis");
     assert!(reason.contains("reach"), "{reason}");
 
+    // Too small: the fingertips meet at every candidate; the interference check says where.
     let too_small = task_with(|t| t.replace("radius_m = 0.035", "radius_m = 0.004"));
-    let (phase, _) = infeasible_phase(&too_small);
-    assert_eq!(phase, "grasp_synthesis");
+    match plan(&too_small, &HAND) {
+        Err(Error::Interference { events, candidates }) => {
+            assert!(candidates > 1);
+            assert!(
+                events
+                    .iter()
+                    .any(|e| e.a.ends_with(".tip") && e.b.ends_with(".tip")),
+                "{events:?}"
+            );
+        }
+        other => panic!("expected interference, got {:?}", other.map(|p| p.grasp)),
+    }
 
     let pushed_away = task_with(|t| t.replace("[0.0, 0.0, 0.005]", "[0.0, 0.0, 0.06]"));
     let (phase, reason) = infeasible_phase(&pushed_away);
@@ -292,6 +304,68 @@ fn infeasible_tasks_say_why() {
     let (phase, reason) = infeasible_phase(&too_fast);
     assert_eq!(phase, "approach");
     assert!(reason.contains("rad/s"), "{reason}");
+}
+
+#[test]
+fn fingertips_that_would_meet_are_repaired_by_re_planning() {
+    // An 18 mm ball: at the best-margin contact plane the tips of neighbouring fingers collide;
+    // the re-planner lowers the plane until the contact circle is wide enough.
+    let task = task_with(|t| t.replace("radius_m = 0.035", "radius_m = 0.018"));
+    let first =
+        grasp::candidates(&HAND, &task.object, &task.grasp, &[true; 4]).unwrap()[0].elevation_rad;
+    let plan = plan(&task, &HAND).unwrap();
+    let checks = plan.checks.as_ref().unwrap();
+    assert!(checks.interference.clean);
+    assert!(
+        plan.grasp.plane_elevation_rad < first,
+        "the plane was not changed"
+    );
+    let rejected: Vec<&String> = checks
+        .replanning
+        .iter()
+        .filter(|n| n.contains("rejected, interference"))
+        .collect();
+    assert!(!rejected.is_empty(), "{:?}", checks.replanning);
+    assert!(
+        rejected[0].contains(".tip - ") && rejected[0].contains(" m"),
+        "{}",
+        rejected[0]
+    );
+    assert!(checks.replanning.last().unwrap().ends_with("taken, clean"));
+    // And the same task planned without the check keeps the colliding first candidate.
+    let unchecked = plan_with(&task, &HAND, &PlanOptions { check: None }).unwrap();
+    assert_eq!(unchecked.grasp.plane_elevation_rad, first);
+    let report = crate::interference::check_plan(&unchecked, &HAND, &CheckOptions::default());
+    assert!(!report.clean);
+}
+
+#[test]
+fn a_ball_sunk_into_the_palm_cannot_be_repaired() {
+    let task = task_with(|t| {
+        t.replace(
+            "center_m = [0.0, 0.0, 0.075]",
+            "center_m = [0.0, 0.0, 0.03]",
+        )
+    });
+    match plan(&task, &HAND) {
+        Err(Error::Interference { events, .. }) => {
+            let palm = events
+                .iter()
+                .find(|e| e.a == "palm" && e.b == "object")
+                .expect("palm-object");
+            assert!((palm.depth_m - 0.005).abs() < 1e-6, "{palm:?}");
+            let message = Error::Interference {
+                candidates: 1,
+                events: events.clone(),
+            }
+            .to_string();
+            assert!(
+                message.contains("palm - object") && message.contains("t = "),
+                "{message}"
+            );
+        }
+        other => panic!("expected interference, got {:?}", other.map(|p| p.grasp)),
+    }
 }
 
 proptest! {

@@ -1,0 +1,49 @@
+//! The interference check of the whole demo plan at 1 kHz, and the re-planning of a task whose
+//! first candidates interfere (an 18 mm ball: neighbouring fingertips meet at the best-margin
+//! contact plane).
+//!
+//! `cargo bench -p handplan --bench check`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use handplan::interference::{check_plan, CheckOptions};
+use handplan::plan::{plan, plan_with, PlanOptions};
+use handplan::task::{Task, BALL_TASK_TOML};
+use handplan::Hand;
+
+fn checks(c: &mut Criterion) {
+    let hand = Hand::bh4();
+    let mut task = Task::ball();
+    task.timing.rate_hz = 1000.0;
+    let demo = plan_with(&task, &hand, &PlanOptions { check: None }).expect("the demo plans");
+    let options = CheckOptions::default();
+    let report = check_plan(&demo, &hand, &options);
+    println!(
+        "demo at 1 kHz: {} samples, clean {}, {} exact queries, {} refinements",
+        demo.samples.len(),
+        report.clean,
+        report.queries,
+        report.refinements
+    );
+    c.bench_function("check_demo_1khz", |b| {
+        b.iter(|| black_box(check_plan(black_box(&demo), &hand, &options)))
+    });
+
+    let small = Task::from_toml_str(
+        &BALL_TASK_TOML.replace("radius_m = 0.035", "radius_m = 0.018"),
+        "small ball",
+    )
+    .expect("valid task");
+    let repaired = plan(&small, &hand).expect("re-planning repairs it");
+    println!(
+        "re-planning: {} candidates noted",
+        repaired.checks.as_ref().map_or(0, |c| c.replanning.len())
+    );
+    c.bench_function("replan_small_ball", |b| {
+        b.iter(|| black_box(plan(black_box(&small), &hand).expect("plans")))
+    });
+}
+
+criterion_group!(benches, checks);
+criterion_main!(benches);
