@@ -1,11 +1,12 @@
-//! The whole demo plan (the paper's ball task on the BH-4), all four phases, sampled at 1 kHz.
+//! The whole demo plan (the paper's ball task on the BH-4), all four phases, sampled at 1 kHz,
+//! without and with the interference check.
 //!
 //! `cargo bench -p handplan --bench plan`.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use handplan::plan::plan;
+use handplan::plan::{plan, plan_with, PlanOptions};
 use handplan::task::Task;
 use handplan::Hand;
 
@@ -15,7 +16,13 @@ fn demo_plan(c: &mut Criterion) {
     task.timing.rate_hz = 1000.0;
     let samples = plan(&task, &hand).expect("the demo plans").samples.len();
     println!("demo plan at 1 kHz: {samples} samples");
+    // The paper's four sub-processes, sampled and checked against ranges and speed (issue 3's
+    // figure), then the same with the interference check of the whole motion (the default).
+    let kinematic = PlanOptions { check: None };
     c.bench_function("demo_plan_1khz", |b| {
+        b.iter(|| black_box(plan_with(black_box(&task), &hand, &kinematic).expect("plans")))
+    });
+    c.bench_function("demo_plan_1khz_with_check", |b| {
         b.iter(|| black_box(plan(black_box(&task), &hand).expect("plans")))
     });
 }

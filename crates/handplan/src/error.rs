@@ -167,6 +167,9 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Checks that every coordinate is finite, naming the first that is not.
 pub(crate) fn ensure_finite(what: &str, values: &[f64]) -> Result<()> {
+    if values.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
     const AXES: [&str; 4] = ["x", "y", "z", "w"];
     for (i, &value) in values.iter().enumerate() {
         if !value.is_finite() {

@@ -9,8 +9,6 @@
 //! 4. `return`: release (each tip backs off along its contact normal by the pre-grasp clearance,
 //!    so that nothing sweeps through the ball), then joint space back to the initial pose.
 
-use glam::DVec3;
-use glamx::DPose3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -22,7 +20,6 @@ use crate::motion::CompoundMotion;
 use crate::object::Object;
 use crate::task::{GraspSelection, Task};
 use crate::taxonomy::{self, GraspRequest};
-use crate::trajectory::{lerp4, quintic, sample_times};
 
 /// The `format` value of a plan file.
 pub const PLAN_FORMAT: &str = "handplan.plan/1";
@@ -246,7 +243,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     continue;
                 }
             }
-            let (samples, phases) = match sample_plan(task, hand, targets) {
+            let sampled = match sample_plan(task, hand, targets) {
                 Ok(sampled) => sampled,
                 Err(e) => {
                     notes.push(format!("{label}: rejected, {e}"));
@@ -268,7 +265,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 plane_elevation_rad: targets.elevation_rad,
                 plane_height_m: targets.plane_height_m,
             };
-            let mut plan = assemble(task, hand, targets, choice, samples, phases);
+            let mut plan = assemble(task, hand, targets, choice, sampled);
             let Some(check) = &options.check else {
                 return Ok(plan);
             };
@@ -385,211 +382,6 @@ fn phase_bounds(task: &Task) -> Vec<Phase> {
         .collect()
 }
 
-/// What a sample time belongs to, and how far along its segment it is.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Segment {
-    /// Joint space, initial -> pre-grasp.
-    Approach,
-    /// Straight tip lines, pre-grasp -> contact.
-    Grasp,
-    /// Contacts carried by the object's motion.
-    Operate,
-    /// Backing off along the moved contact normals.
-    Release,
-    /// Joint space, released -> initial.
-    Home,
-}
-
-/// Sample times with their segment and path parameter `s` (quintic in the segment's time).
-fn timeline(phases: &[Phase], rate: f64) -> Vec<(f64, Segment, f64)> {
-    let back = &phases[3];
-    let release_end = back.start_s + RELEASE_SHARE * (back.end_s - back.start_s);
-    let segments = [
-        (Segment::Approach, phases[0].start_s, phases[0].end_s, false),
-        (Segment::Grasp, phases[1].start_s, phases[1].end_s, false),
-        (Segment::Operate, phases[2].start_s, phases[2].end_s, false),
-        (Segment::Release, back.start_s, release_end, false),
-        (Segment::Home, release_end, back.end_s, true),
-    ];
-    let mut times = Vec::new();
-    for (segment, start, end, last) in segments {
-        for t in sample_times(start, end, rate, last) {
-            times.push((t, segment, quintic((t - start) / (end - start))));
-        }
-    }
-    times
-}
-
-/// Everything a finger's column needs.
-struct FingerPath<'a> {
-    hand: &'a Hand,
-    index: usize,
-    targets: &'a FingerTargets,
-    /// The object's motion at each sample of the timeline (identity before `operate`).
-    moved_from_held: &'a [DPose3],
-    /// The full operation.
-    operated: DPose3,
-    clearance: f64,
-}
-
-impl FingerPath<'_> {
-    /// The finger's samples along the whole timeline: joint-space segments interpolated, the
-    /// Cartesian ones by exact IK on the finger's branch (the nearest solution to the previous
-    /// sample), so that a branch change would show as a speed spike and fail the check.
-    fn column(&self, times: &[(f64, Segment, f64)]) -> Result<Vec<FingerSample>> {
-        let mounted = &self.hand.fingers[self.index];
-        let finger = &mounted.finger;
-        let f = self.targets;
-        let initial = finger.initial_joints();
-        let mut previous = f.pregrasp_joints;
-        let mut released: Option<FingerJoints> = None;
-        let mut buffer = Vec::with_capacity(4);
-        let mut out = Vec::with_capacity(times.len());
-        let phase_name = |segment: Segment| match segment {
-            Segment::Approach => "approach",
-            Segment::Grasp => "grasp",
-            Segment::Operate => "operate",
-            Segment::Release | Segment::Home => "return",
-        };
-        let backed_off = |s: f64| {
-            self.operated * f.contact
-                + s * self.clearance * self.operated.transform_vector(f.normal)
-        };
-        let mut solve = |target: DVec3, segment: Segment, t: f64, previous: &mut FingerJoints| {
-            let in_base = mounted.palm_from_base.inverse_transform_point(target);
-            finger
-                .inverse_into(in_base, Some(previous), &mut buffer)
-                .map_err(|e| Error::Infeasible {
-                    phase: phase_name(segment).into(),
-                    finger: finger.name().into(),
-                    time_s: t,
-                    reason: format!("the tip path leaves the workspace: {e}"),
-                })?;
-            *previous = buffer[0].joints;
-            Ok::<_, Error>(FingerSample {
-                joints_rad: buffer[0].joints,
-                tip_m: target.to_array(),
-            })
-        };
-        let joint_sample = |joints: FingerJoints| FingerSample {
-            joints_rad: joints,
-            tip_m: self.hand.tip_in_palm(self.index, &joints).to_array(),
-        };
-        for (k, &(t, segment, s)) in times.iter().enumerate() {
-            out.push(match segment {
-                Segment::Approach => joint_sample(lerp4(&initial, &f.pregrasp_joints, s)),
-                Segment::Grasp => solve(f.pregrasp.lerp(f.contact, s), segment, t, &mut previous)?,
-                Segment::Operate => solve(
-                    self.moved_from_held[k] * f.contact,
-                    segment,
-                    t,
-                    &mut previous,
-                )?,
-                Segment::Release => solve(backed_off(s), segment, t, &mut previous)?,
-                Segment::Home => {
-                    let from = match released {
-                        Some(joints) => joints,
-                        // The released posture: exact IK at the end of the back-off.
-                        None => {
-                            let joints =
-                                solve(backed_off(1.0), segment, t, &mut previous)?.joints_rad;
-                            released = Some(joints);
-                            joints
-                        }
-                    };
-                    joint_sample(lerp4(&from, &initial, s))
-                }
-            });
-        }
-        Ok(out)
-    }
-}
-
-type Sampled = (Vec<Sample>, Vec<Phase>);
-
-fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> Result<Sampled> {
-    let phases = phase_bounds(task);
-    let times = timeline(&phases, task.timing.rate_hz);
-    let held_pose = DPose3::from_translation(task.object.center());
-    let operation = task.operation;
-    let operated = operation.transform();
-    let moved_from_held: Vec<DPose3> = times
-        .iter()
-        .map(|&(_, segment, s)| match segment {
-            Segment::Approach | Segment::Grasp => DPose3::IDENTITY,
-            Segment::Operate => operation.transform_at(s),
-            Segment::Release | Segment::Home => operated,
-        })
-        .collect();
-
-    // Fingers are independent: half of them on a second thread.
-    let column = |i: usize| -> Result<Vec<FingerSample>> {
-        match &targets.fingers[i] {
-            None => {
-                let rest = hand.fingers[i].finger.initial_joints();
-                let sample = FingerSample {
-                    joints_rad: rest,
-                    tip_m: hand.tip_in_palm(i, &rest).to_array(),
-                };
-                Ok(vec![sample; times.len()])
-            }
-            Some(f) => FingerPath {
-                hand,
-                index: i,
-                targets: f,
-                moved_from_held: &moved_from_held,
-                operated,
-                clearance: task.grasp.pregrasp_clearance_m,
-            }
-            .column(&times),
-        }
-    };
-    let count = hand.fingers.len();
-    let split = count / 2;
-    let columns: Vec<Result<Vec<FingerSample>>> = std::thread::scope(|scope| {
-        let second = scope.spawn(|| (split..count).map(column).collect::<Vec<_>>());
-        let mut first: Vec<_> = (0..split).map(column).collect();
-        // A panic in the helper thread is a bug; re-raise it here.
-        first.extend(
-            second
-                .join()
-                .unwrap_or_else(|e| std::panic::resume_unwind(e)),
-        );
-        first
-    });
-    // The earliest failure is the one to report.
-    let mut earliest: Option<Error> = None;
-    let mut ok_columns = Vec::with_capacity(count);
-    for c in columns {
-        match c {
-            Ok(c) => ok_columns.push(c),
-            Err(e) => {
-                let time = |e: &Error| match e {
-                    Error::Infeasible { time_s, .. } => *time_s,
-                    _ => f64::INFINITY,
-                };
-                if earliest.as_ref().is_none_or(|best| time(&e) < time(best)) {
-                    earliest = Some(e);
-                }
-            }
-        }
-    }
-    if let Some(e) = earliest {
-        return Err(e);
-    }
-    let samples: Vec<Sample> = times
-        .iter()
-        .enumerate()
-        .map(|(k, &(t, _, _))| Sample {
-            t,
-            fingers: ok_columns.iter().map(|c| c[k]).collect(),
-            object_pose: pose_to_row_major(&(moved_from_held[k] * held_pose)),
-        })
-        .collect();
-    check_speeds(task, hand, &samples, &phases)?;
-    Ok((samples, phases))
-}
-
 /// The fastest joint between two consecutive samples: `(finger, joint, speed in rad/s)`.
 fn fastest_joint(a: &Sample, b: &Sample) -> (usize, usize, f64) {
     let dt = b.t - a.t;
@@ -605,18 +397,53 @@ fn fastest_joint(a: &Sample, b: &Sample) -> (usize, usize, f64) {
     fastest
 }
 
-/// Every sample-to-sample joint speed against the limit: a branch jump or a speed spike fails the
-/// plan here, naming the phase, the finger, the joint and the time.
-fn check_speeds(task: &Task, hand: &Hand, samples: &[Sample], phases: &[Phase]) -> Result<()> {
+/// One pass over the samples: every sample-to-sample joint speed against the limit (a branch
+/// jump or a speed spike fails the plan here, naming the phase, the finger, the joint and the
+/// time), and each phase's fastest joint and smallest margin to the joint limits.
+fn summarise(
+    task: &Task,
+    hand: &Hand,
+    samples: &[Sample],
+    phases: &[Phase],
+) -> Result<Vec<PhaseSummary>> {
     let limit = task.timing.max_joint_speed_rad_s;
-    for pair in samples.windows(2) {
-        let (finger, joint, speed) = fastest_joint(&pair[0], &pair[1]);
+    let mut summary: Vec<PhaseSummary> = phases
+        .iter()
+        .map(|p| PhaseSummary {
+            name: p.name.clone(),
+            duration_s: p.end_s - p.start_s,
+            max_joint_speed_rad_s: 0.0,
+            min_joint_margin_rad: f64::INFINITY,
+        })
+        .collect();
+    // The phases that hold time t (a boundary sample belongs to both of its phases).
+    let holding = |t: f64| {
+        phases
+            .iter()
+            .enumerate()
+            .filter(move |(_, p)| t >= p.start_s - 1e-12 && t <= p.end_s + 1e-12)
+            .map(|(k, _)| k)
+    };
+    for (k, sample) in samples.iter().enumerate() {
+        let margin = sample
+            .fingers
+            .iter()
+            .enumerate()
+            .map(|(i, f)| grasp::joint_margin(hand, i, &f.joints_rad))
+            .fold(f64::INFINITY, f64::min);
+        for p in holding(sample.t) {
+            summary[p].min_joint_margin_rad = summary[p].min_joint_margin_rad.min(margin);
+        }
+        let Some(before) = k.checked_sub(1).map(|j| &samples[j]) else {
+            continue;
+        };
+        let (finger, joint, speed) = fastest_joint(before, sample);
         if speed > limit {
-            let phase = phase_at(phases, pair[1].t);
+            let phase = phase_at(phases, sample.t);
             return Err(Error::Infeasible {
                 phase: phase.to_string(),
                 finger: hand.fingers[finger].finger.name().to_string(),
-                time_s: pair[1].t,
+                time_s: sample.t,
                 reason: format!(
                     "{} moves at {speed:.3} rad/s, above the limit of {limit} rad/s (a branch \
                      jump or a fast phase); lengthen `timing.{phase}_s` or raise \
@@ -625,8 +452,15 @@ fn check_speeds(task: &Task, hand: &Hand, samples: &[Sample], phases: &[Phase]) 
                 ),
             });
         }
+        // The step belongs to the phases holding both of its ends.
+        for p in holding(sample.t) {
+            let phase = &phases[p];
+            if before.t >= phase.start_s - 1e-12 {
+                summary[p].max_joint_speed_rad_s = summary[p].max_joint_speed_rad_s.max(speed);
+            }
+        }
     }
-    Ok(())
+    Ok(summary)
 }
 
 /// The name of the phase holding time `t` (the last phase for its end time).
@@ -643,33 +477,8 @@ fn assemble(
     hand: &Hand,
     targets: &GraspTargets,
     grasp: GraspChoice,
-    samples: Vec<Sample>,
-    phases: Vec<Phase>,
+    (samples, phases, summary): Sampled,
 ) -> Plan {
-    let summary = phases
-        .iter()
-        .map(|phase| {
-            let inside: Vec<&Sample> = samples
-                .iter()
-                .filter(|s| s.t >= phase.start_s - 1e-12 && s.t <= phase.end_s + 1e-12)
-                .collect();
-            let max_speed = inside
-                .windows(2)
-                .map(|pair| fastest_joint(pair[0], pair[1]).2)
-                .fold(0.0, f64::max);
-            let margin = inside
-                .iter()
-                .flat_map(|s| s.fingers.iter().enumerate())
-                .map(|(i, f)| grasp::joint_margin(hand, i, &f.joints_rad))
-                .fold(f64::INFINITY, f64::min);
-            PhaseSummary {
-                name: phase.name.clone(),
-                duration_s: phase.end_s - phase.start_s,
-                max_joint_speed_rad_s: max_speed,
-                min_joint_margin_rad: margin,
-            }
-        })
-        .collect();
     let op: CompoundMotion = task.operation;
     Plan {
         format: PLAN_FORMAT.to_string(),
@@ -699,6 +508,10 @@ fn assemble(
         checks: None,
     }
 }
+
+mod sampling;
+
+use sampling::{sample_plan, Sampled};
 
 #[cfg(test)]
 mod tests;

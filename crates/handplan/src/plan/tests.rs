@@ -2,7 +2,7 @@ use super::*;
 use crate::interference::CheckOptions;
 use crate::motion::eq10_rotation_matrix;
 use crate::task::BALL_TASK_TOML;
-use glam::{DMat3, DMat4};
+use glam::{DMat3, DMat4, DVec3};
 use proptest::prelude::*;
 use std::sync::LazyLock;
 
