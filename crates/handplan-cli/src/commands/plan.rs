@@ -105,6 +105,20 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
         );
     }
     let _ = writeln!(out, "{} samples at {} Hz", plan.samples.len(), plan.rate_hz);
+    match &plan.checks {
+        None => {
+            let _ = writeln!(out, "interference: not checked (--no-check)");
+        }
+        Some(checks) => {
+            out.push_str(&crate::commands::checks::check_table(&checks.interference));
+            if checks.replanning.len() > 1 {
+                let _ = writeln!(out, "re-planning:");
+                for note in &checks.replanning {
+                    let _ = writeln!(out, "  {note}");
+                }
+            }
+        }
+    }
     for path in written {
         let _ = writeln!(out, "wrote {}", path.display());
     }

@@ -132,6 +132,32 @@ fn all_four_branches_on_a_wide_finger() {
 }
 
 #[test]
+fn one_branch_alone_gives_that_branch_solution() {
+    let f = wide_finger();
+    let target = f.forward(&f.coupled([0.4, 1.0, 0.8]));
+    let all = f.inverse(target, None).unwrap();
+    let mut buffer = Vec::new();
+    for s in &all {
+        let alone = f
+            .inverse_on_branch(target, s.branch, None, &mut buffer)
+            .unwrap();
+        assert_eq!(alone.branch, s.branch);
+        assert_eq!(alone.joints, s.joints);
+    }
+    // On the BH-4 the hyperextended piece cannot reach a strongly curled target.
+    let b = bh4_finger();
+    let curled = b.forward(&b.coupled([0.0, 2.2, 1.2]));
+    let flexed = b.inverse(curled, None).unwrap()[0].branch;
+    let hyper = Branch {
+        theta3_piece: 0,
+        ..flexed
+    };
+    assert!(b
+        .inverse_on_branch(curled, hyper, None, &mut buffer)
+        .is_err());
+}
+
+#[test]
 fn reference_orders_solutions() {
     let f = wide_finger();
     let joints = f.coupled([-0.3, 0.7, -0.6]);

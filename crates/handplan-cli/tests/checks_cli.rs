@@ -1,0 +1,180 @@
+//! `check`, `simulate` and `export`, end to end.
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn handplan() -> Command {
+    Command::cargo_bin("handplan").unwrap()
+}
+
+fn ball_task() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tasks/ball.toml"
+    ))
+    .unwrap()
+}
+
+#[test]
+fn plan_carries_checks_and_check_agrees() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("t.toml");
+    std::fs::write(&task, ball_task()).unwrap();
+    let plan = dir.path().join("plan.json");
+    let out = handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&plan)
+        .assert()
+        .success();
+    assert!(
+        String::from_utf8_lossy(&out.get_output().stdout).contains("interference: none (clean)")
+    );
+    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    let checks = &value["checks"];
+    assert_eq!(checks["clean"], true);
+    assert!(checks["min_clearance_m"].as_f64().unwrap() > 0.0);
+    assert!(checks["pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["a"].is_string() && p["phase"].is_string()));
+    assert!(checks["interference"].as_array().unwrap().is_empty());
+
+    let out = handplan()
+        .arg("check")
+        .arg(&plan)
+        .arg("--json")
+        .assert()
+        .success();
+    let report: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(report["clean"], true);
+    assert_eq!(report["min_clearance_m"], checks["min_clearance_m"]);
+    let out = handplan().arg("check").arg(&plan).assert().success();
+    assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("min dist (m)"));
+
+    // --no-check leaves the section out.
+    let bare = dir.path().join("bare.json");
+    handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&bare)
+        .arg("--no-check")
+        .assert()
+        .success();
+    let value: Value = serde_json::from_slice(&std::fs::read(&bare).unwrap()).unwrap();
+    assert!(value.get("checks").is_none());
+}
+
+#[test]
+fn an_interfering_plan_fails_the_check_with_exit_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("t.toml");
+    // Fingertips meet around an 11 mm ball; planned unchecked, then checked.
+    std::fs::write(
+        &task,
+        ball_task().replace("radius_m = 0.035", "radius_m = 0.011"),
+    )
+    .unwrap();
+    let plan = dir.path().join("plan.json");
+    handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&plan)
+        .arg("--no-check")
+        .assert()
+        .success();
+    let out = handplan()
+        .arg("check")
+        .arg(&plan)
+        .arg("--json")
+        .assert()
+        .code(3);
+    let report: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(report["clean"], false);
+    let first = &report["interference"][0];
+    assert!(
+        first["depth_m"].as_f64().unwrap() > 0.0 && first["t"].is_f64(),
+        "{first}"
+    );
+    // With the check on, planning the same task fails and writes nothing.
+    let checked = dir.path().join("checked.json");
+    let out = handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&checked)
+        .assert()
+        .failure();
+    assert!(String::from_utf8_lossy(&out.get_output().stderr).contains("interfere"));
+    assert!(!checked.exists());
+}
+
+#[test]
+fn simulate_reports_a_verdict_and_can_update_the_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    handplan()
+        .arg("demo")
+        .arg("--out")
+        .arg(&demo)
+        .assert()
+        .success();
+    let plan = demo.join("plan.json");
+    // The demo is held through operate but ends about 4 mm from the planned ball position (the
+    // tips roll; see the README), so the verdict is a failing one: exit 3, not an error.
+    let out = handplan()
+        .arg("simulate")
+        .arg("--plan")
+        .arg(&plan)
+        .arg("--json")
+        .arg("--update-plan")
+        .assert();
+    let output = out.get_output();
+    let code = output.status.code().unwrap();
+    assert!(code == 0 || code == 3, "exit {code}");
+    let report: Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(report["held"].as_bool().unwrap(), code == 0);
+    assert!(report["verdict"].as_str().unwrap().len() > 10);
+    assert!(report["interference"].as_array().unwrap().is_empty());
+    let updated: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    assert_eq!(updated["checks"]["physics"]["verdict"], report["verdict"]);
+
+    // Fingers with almost no friction, palm up: the ball is not held.
+    let out = handplan()
+        .args(["simulate", "--palm", "up", "--friction", "0.05", "--plan"])
+        .arg(&plan)
+        .assert()
+        .code(3);
+    assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("NOT HELD"));
+}
+
+#[test]
+fn export_mjcf_writes_a_model_with_the_coupling() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = dir.path().join("t.toml");
+    std::fs::write(&task, ball_task()).unwrap();
+    let model = dir.path().join("model.xml");
+    handplan()
+        .args(["export", "--format", "mjcf", "--task"])
+        .arg(&task)
+        .arg("-o")
+        .arg(&model)
+        .assert()
+        .success();
+    let xml = std::fs::read_to_string(&model).unwrap();
+    assert!(xml.starts_with("<mujoco"));
+    assert_eq!(xml.matches("<equality>").count(), 1);
+    assert_eq!(xml.matches("polycoef=").count(), 4);
+    assert!(xml.contains("cone=\"elliptic\"") && xml.contains("impratio=\"10\""));
+    assert!(xml.contains("freejoint") || xml.contains("<joint type=\"free\""));
+    let bad = handplan()
+        .args(["export", "--format", "urdf", "-o"])
+        .arg(&model)
+        .assert()
+        .failure();
+    assert!(String::from_utf8_lossy(&bad.get_output().stderr).contains("mjcf"));
+}
