@@ -382,12 +382,13 @@ fn phase_bounds(task: &Task) -> Vec<Phase> {
         .collect()
 }
 
-/// The fastest joint between two consecutive samples: `(finger, joint, speed in rad/s)`.
-fn fastest_joint(a: &Sample, b: &Sample) -> (usize, usize, f64) {
-    let dt = b.t - a.t;
+/// The fastest joint between samples `k - 1` and `k` of the finger columns:
+/// `(finger, joint, speed in rad/s)`.
+fn fastest_joint(columns: &[Vec<FingerSample>], k: usize, dt: f64) -> (usize, usize, f64) {
     let mut fastest = (0, 0, 0.0);
-    for (i, (fa, fb)) in a.fingers.iter().zip(&b.fingers).enumerate() {
-        for (j, (qa, qb)) in fa.joints_rad.iter().zip(&fb.joints_rad).enumerate() {
+    for (i, column) in columns.iter().enumerate() {
+        let (a, b) = (&column[k - 1].joints_rad, &column[k].joints_rad);
+        for (j, (qa, qb)) in a.iter().zip(b).enumerate() {
             let speed = (qb - qa).abs() / dt;
             if speed > fastest.2 {
                 fastest = (i, j, speed);
@@ -397,13 +398,15 @@ fn fastest_joint(a: &Sample, b: &Sample) -> (usize, usize, f64) {
     fastest
 }
 
-/// One pass over the samples: every sample-to-sample joint speed against the limit (a branch
-/// jump or a speed spike fails the plan here, naming the phase, the finger, the joint and the
-/// time), and each phase's fastest joint and smallest margin to the joint limits.
+/// One pass over the samples (as the fingers' columns at `times`): every sample-to-sample joint
+/// speed against the limit (a branch jump or a speed spike fails the plan here, naming the phase,
+/// the finger, the joint and the time), and each phase's fastest joint and smallest margin to
+/// the joint limits.
 fn summarise(
     task: &Task,
     hand: &Hand,
-    samples: &[Sample],
+    times: &[f64],
+    columns: &[Vec<FingerSample>],
     phases: &[Phase],
 ) -> Result<Vec<PhaseSummary>> {
     let limit = task.timing.max_joint_speed_rad_s;
@@ -424,26 +427,26 @@ fn summarise(
             .filter(move |(_, p)| t >= p.start_s - 1e-12 && t <= p.end_s + 1e-12)
             .map(|(k, _)| k)
     };
-    for (k, sample) in samples.iter().enumerate() {
-        let margin = sample
-            .fingers
+    for (k, &t) in times.iter().enumerate() {
+        let margin = columns
             .iter()
             .enumerate()
-            .map(|(i, f)| grasp::joint_margin(hand, i, &f.joints_rad))
+            .map(|(i, c)| grasp::joint_margin(hand, i, &c[k].joints_rad))
             .fold(f64::INFINITY, f64::min);
-        for p in holding(sample.t) {
+        for p in holding(t) {
             summary[p].min_joint_margin_rad = summary[p].min_joint_margin_rad.min(margin);
         }
-        let Some(before) = k.checked_sub(1).map(|j| &samples[j]) else {
+        if k == 0 {
             continue;
-        };
-        let (finger, joint, speed) = fastest_joint(before, sample);
+        }
+        let before = times[k - 1];
+        let (finger, joint, speed) = fastest_joint(columns, k, t - before);
         if speed > limit {
-            let phase = phase_at(phases, sample.t);
+            let phase = phase_at(phases, t);
             return Err(Error::Infeasible {
                 phase: phase.to_string(),
                 finger: hand.fingers[finger].finger.name().to_string(),
-                time_s: sample.t,
+                time_s: t,
                 reason: format!(
                     "{} moves at {speed:.3} rad/s, above the limit of {limit} rad/s (a branch \
                      jump or a fast phase); lengthen `timing.{phase}_s` or raise \
@@ -453,9 +456,8 @@ fn summarise(
             });
         }
         // The step belongs to the phases holding both of its ends.
-        for p in holding(sample.t) {
-            let phase = &phases[p];
-            if before.t >= phase.start_s - 1e-12 {
+        for p in holding(t) {
+            if before >= phases[p].start_s - 1e-12 {
                 summary[p].max_joint_speed_rad_s = summary[p].max_joint_speed_rad_s.max(speed);
             }
         }

@@ -72,14 +72,15 @@ impl Deficit {
     /// `v`, `dv/d theta3`, and the sines and cosines of the half angles behind them.
     #[inline]
     fn evaluate(&self, theta3: f64) -> Evaluation {
+        // (1 + k) theta3 / 2 is the sum of the other two half angles: one sin_cos saved.
+        let (s1, c1) = sin_cos(0.5 * theta3);
+        let (sk, ck) = sin_cos(0.5 * self.multiples[1] * theta3);
+        let half = [(s1, c1), (sk, ck), (s1 * ck + c1 * sk, c1 * ck - s1 * sk)];
         let mut value = 0.0;
         let mut slope = 0.0;
-        let mut half = [(0.0, 1.0); 3];
-        for ((w, m), h) in self.weights.iter().zip(&self.multiples).zip(&mut half) {
-            let (s, c) = sin_cos(0.5 * m * theta3);
+        for ((w, m), (s, c)) in self.weights.iter().zip(&self.multiples).zip(&half) {
             value += w * s * s;
             slope += w * m * s * c;
-            *h = (s, c);
         }
         let root = (4.0 * value).sqrt();
         let dv = if root > 0.0 {

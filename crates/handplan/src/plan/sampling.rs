@@ -215,15 +215,27 @@ pub(super) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> R
     if let Some(e) = earliest {
         return Err(e);
     }
-    let samples: Vec<Sample> = times
-        .iter()
-        .enumerate()
-        .map(|(k, &(t, _, _))| Sample {
-            t,
-            fingers: ok_columns.iter().map(|c| c[k]).collect(),
-            object_pose: pose_to_row_major(&(moved_from_held[k] * held_pose)),
-        })
-        .collect();
-    let summary = summarise(task, hand, &samples, &phases)?;
-    Ok((samples, phases, summary))
+    // The object rests before `operate` and after it: two poses, computed once.
+    let held_rows = pose_to_row_major(&held_pose);
+    let operated_rows = pose_to_row_major(&(operated * held_pose));
+    let assemble = || -> Vec<Sample> {
+        times
+            .iter()
+            .enumerate()
+            .map(|(k, &(t, segment, _))| Sample {
+                t,
+                fingers: ok_columns.iter().map(|c| c[k]).collect(),
+                object_pose: match segment {
+                    Segment::Approach | Segment::Grasp => held_rows,
+                    Segment::Operate => pose_to_row_major(&(moved_from_held[k] * held_pose)),
+                    Segment::Release | Segment::Home => operated_rows,
+                },
+            })
+            .collect()
+    };
+    let sample_times: Vec<f64> = times.iter().map(|&(t, _, _)| t).collect();
+    // The samples are assembled while the speeds and margins are checked.
+    let summary = summarise(task, hand, &sample_times, &ok_columns, &phases);
+    let samples = assemble();
+    Ok((samples, phases, summary?))
 }
