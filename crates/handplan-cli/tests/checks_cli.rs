@@ -1,11 +1,9 @@
 //! `check`, `simulate` and `export`, end to end.
 
-use assert_cmd::Command;
-use serde_json::Value;
+mod common;
 
-fn handplan() -> Command {
-    Command::cargo_bin("handplan").unwrap()
-}
+use common::*;
+use serde_json::Value;
 
 fn ball_task() -> String {
     std::fs::read_to_string(concat!(

@@ -1,16 +1,9 @@
 //! The `model`, `fk` and `ik` commands, end to end.
 
-use assert_cmd::Command;
+mod common;
+
+use common::*;
 use serde_json::Value;
-
-fn handplan() -> Command {
-    Command::cargo_bin("handplan").unwrap()
-}
-
-fn json_of(output: &[u8]) -> Value {
-    serde_json::from_slice(output)
-        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(output)))
-}
 
 #[test]
 fn model_json_has_the_documented_fields() {

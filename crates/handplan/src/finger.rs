@@ -137,6 +137,17 @@ pub struct IkSolution {
     pub error_m: f64,
 }
 
+/// The finger's pose in its plane (see [`Finger::chain`]).
+struct Chain {
+    /// `(sin, cos)` of `theta1`.
+    abduction: (f64, f64),
+    /// The tip's distance from `z0` (signed `p_xy`) and its height.
+    radial: f64,
+    height: f64,
+    /// `(sin, cos)` of `theta2 + theta3`, then of `theta2 + theta3 + theta4`.
+    distal: (f64, f64, f64, f64),
+}
+
 /// A finger with validated geometry and its inverse-kinematics tables.
 ///
 /// ```
@@ -249,14 +260,24 @@ impl Finger {
     /// Forward kinematics (eqs. 1-3): the semi-ball centre `O4` in the base frame, for any four
     /// joint angles (the coupling is not imposed here; use [`Finger::coupled`]).
     pub fn forward(&self, joints: &FingerJoints) -> DVec3 {
+        let c = self.chain(joints);
+        DVec3::new(c.radial * c.abduction.1, c.radial * c.abduction.0, c.height)
+    }
+
+    /// Eqs. 1-3 in the finger plane: the trigonometry shared by FK and the Jacobian.
+    #[inline]
+    fn chain(&self, joints: &FingerJoints) -> Chain {
         let [a2, a3, a4] = self.geometry.link_lengths_m;
         let [t1, t2, t3, t4] = *joints;
-        let (s1, c1) = sin_cos(t1);
         let (s2, c2) = sin_cos(t2);
         let (s23, c23) = sin_cos(t2 + t3);
         let (s234, c234) = sin_cos(t2 + t3 + t4);
-        let radial = a4 * c234 + a3 * c23 + a2 * c2;
-        DVec3::new(radial * c1, radial * s1, a4 * s234 + a3 * s23 + a2 * s2)
+        Chain {
+            abduction: sin_cos(t1),
+            radial: a4 * c234 + a3 * c23 + a2 * c2,
+            height: a4 * s234 + a3 * s23 + a2 * s2,
+            distal: (s23, c23, s234, c234),
+        }
     }
 
     /// The joint points `[O1, O2, O3, O4]` in the base frame: the base (the `theta1`/`theta2` axes
@@ -279,15 +300,14 @@ impl Finger {
     /// `theta4 = coupling * theta3` following. Column `j` is the tip velocity per unit rate of
     /// actuated joint `j`.
     pub fn jacobian(&self, joints: &FingerJoints) -> DMat3 {
-        let [a2, a3, a4] = self.geometry.link_lengths_m;
+        let [_, a3, a4] = self.geometry.link_lengths_m;
         let k = self.geometry.coupling;
-        let [t1, t2, t3, t4] = *joints;
-        let (s1, c1) = sin_cos(t1);
-        let (s2, c2) = sin_cos(t2);
-        let (s23, c23) = sin_cos(t2 + t3);
-        let (s234, c234) = sin_cos(t2 + t3 + t4);
-        let radial = a4 * c234 + a3 * c23 + a2 * c2;
-        let height = a4 * s234 + a3 * s23 + a2 * s2;
+        let Chain {
+            abduction: (s1, c1),
+            radial,
+            height,
+            distal: (s23, c23, s234, c234),
+        } = self.chain(joints);
         // d(radial, height)/d theta3 with theta4 = k theta3 moving along.
         let radial_t3 = -(1.0 + k) * a4 * s234 - a3 * s23;
         let height_t3 = (1.0 + k) * a4 * c234 + a3 * c23;
