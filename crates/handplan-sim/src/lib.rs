@@ -14,6 +14,8 @@
 //!
 //! Units are SI everywhere except where a field's name says `_mm` or `_deg`.
 
+#![warn(missing_docs)]
+
 pub mod mjcf;
 mod world;
 

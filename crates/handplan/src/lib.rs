@@ -16,6 +16,8 @@
 //! Units are SI everywhere (m, rad, s). Frames: the palm frame `P` and each finger's base frame
 //! `B_i`; transforms are named `a_from_b` (`palm_from_base * p_base = p_palm`).
 
+#![warn(missing_docs)]
+
 pub mod error;
 pub mod finger;
 pub mod grasp;
