@@ -50,13 +50,17 @@ pub struct FingerSample {
     pub tip_m: [f64; 3],
 }
 
+/// The fingers of one sample, stored inline for hands of up to four fingers (a plan at 1 kHz has
+/// thousands of samples; one heap allocation each would cost more than their IK).
+pub type SampleFingers = smallvec::SmallVec<[FingerSample; 4]>;
+
 /// The hand and the object at one instant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Time (s).
     pub t: f64,
     /// Every finger, in the hand's order.
-    pub fingers: Vec<FingerSample>,
+    pub fingers: SampleFingers,
     /// The object's pose (palm frame), row-major 4x4.
     pub object_pose: RowMajor4,
 }
