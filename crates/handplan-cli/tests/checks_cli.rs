@@ -176,3 +176,25 @@ fn export_mjcf_writes_a_model_with_the_coupling() {
         .failure();
     assert!(String::from_utf8_lossy(&bad.get_output().stderr).contains("mjcf"));
 }
+
+#[test]
+fn inconsistent_plan_files_are_refused_without_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    handplan()
+        .arg("demo")
+        .arg("--out")
+        .arg(&demo)
+        .assert()
+        .success();
+    let mut plan: Value =
+        serde_json::from_slice(&std::fs::read(demo.join("plan.json")).unwrap()).unwrap();
+    plan["samples"][3]["fingers"].as_array_mut().unwrap().pop();
+    let broken = dir.path().join("broken.json");
+    std::fs::write(&broken, plan.to_string()).unwrap();
+    for command in [vec!["check"], vec!["simulate", "--plan"]] {
+        let out = handplan().args(&command).arg(&broken).assert().code(1);
+        let stderr = String::from_utf8_lossy(&out.get_output().stderr);
+        assert!(stderr.contains("samples[3] has 3 fingers"), "{stderr}");
+    }
+}

@@ -25,6 +25,13 @@ pub fn read_typed_plan(path: &Path, json: bool) -> Result<(Plan, Hand), Failure>
             json,
         )
     })?;
+    plan.validate().map_err(|reason| {
+        Failure::new(
+            "invalid_plan",
+            format!("{}: {reason}", path.display()),
+            json,
+        )
+    })?;
     let hand = Hand::from_model(&plan.hand, "from the plan file")
         .map_err(|e| Failure::from_error(&e, json))?;
     Ok((plan, hand))
