@@ -216,6 +216,10 @@ impl Default for PlanOptions {
     }
 }
 
+/// The re-planner's last resort: a pre-grasp clearance wider by this (m), so that the fingers
+/// approach from farther out.
+pub const EXTRA_CLEARANCE_M: f64 = 0.01;
+
 /// Azimuth shifts (deg) the re-planner tries, after the task's own azimuths.
 pub const AZIMUTH_SHIFTS_DEG: [f64; 5] = [0.0, 10.0, -10.0, 20.0, -20.0];
 
@@ -237,7 +241,8 @@ pub fn plan(task: &Task, hand: &Hand) -> Result<Plan> {
 /// [`plan`] with options.
 ///
 /// The re-planner walks the free choices in order: the contact plane's elevation (best joint
-/// margin first), then the finger azimuths shifted together by [`AZIMUTH_SHIFTS_DEG`]. A
+/// margin first), then the finger azimuths shifted together by [`AZIMUTH_SHIFTS_DEG`], then (when
+/// checking) all of that again with a pre-grasp clearance wider by [`EXTRA_CLEARANCE_M`]. A
 /// candidate is taken when it carries the whole motion within the limits and (when checking)
 /// without interference; what was rejected and why is in the plan's `checks.replanning`.
 pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan> {
@@ -265,86 +270,98 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
     let mut first_error = None;
     let mut first_interference: Option<Vec<InterferenceEvent>> = None;
     let mut tried = 0usize;
-    for shift_deg in AZIMUTH_SHIFTS_DEG {
-        let mut spec = task.grasp.clone();
-        let shift = shift_deg.to_radians();
-        spec.finger_azimuths_rad = Some(base_azimuths.iter().map(|a| a + shift).collect());
-        let candidates = match grasp::candidates(hand, &task.object, &spec, &used) {
-            Ok(c) => c,
-            Err(e) => {
-                notes.push(format!(
-                    "azimuths shifted by {shift_deg} deg: no reachable grasp ({e})"
-                ));
-                first_error.get_or_insert(e);
-                continue;
-            }
-        };
-        for targets in &candidates {
-            tried += 1;
-            let label = format!(
-                "contact plane {:.1} deg above the equator, azimuths shifted by {shift_deg} deg",
-                targets.elevation_rad.to_degrees()
-            );
-            if let Some(check) = &options.check {
-                // The key states first: a candidate that interferes there is not sampled at all.
-                if let Some(event) = key_state_interference(task, hand, targets, check) {
-                    notes.push(format!(
-                        "{label}: rejected, interference at the {} state: {} - {} by {:.4} m",
-                        event.phase, event.a, event.b, event.depth_m
-                    ));
-                    first_interference.get_or_insert(vec![event]);
-                    continue;
-                }
-            }
-            let sampled = match sample_plan(task, hand, targets) {
-                Ok(sampled) => sampled,
+    // Only interference makes a wider pre-grasp clearance worth trying.
+    let given = task.grasp.pregrasp_clearance_m;
+    let clearances = if options.check.is_some() {
+        vec![given, (given + EXTRA_CLEARANCE_M).min(0.1)]
+    } else {
+        vec![given]
+    };
+    for clearance in clearances {
+        let mut varied = task.clone();
+        varied.grasp.pregrasp_clearance_m = clearance;
+        for shift_deg in AZIMUTH_SHIFTS_DEG {
+            let mut spec = varied.grasp.clone();
+            let shift = shift_deg.to_radians();
+            spec.finger_azimuths_rad = Some(base_azimuths.iter().map(|a| a + shift).collect());
+            let candidates = match grasp::candidates(hand, &task.object, &spec, &used) {
+                Ok(c) => c,
                 Err(e) => {
-                    notes.push(format!("{label}: rejected, {e}"));
+                    notes.push(format!(
+                        "azimuths shifted by {shift_deg} deg: no reachable grasp ({e})"
+                    ));
                     first_error.get_or_insert(e);
                     continue;
                 }
             };
-            let choice = GraspChoice {
-                id: grasp_type.id,
-                name: grasp_type.name.to_string(),
-                chosen_by: chosen_by.to_string(),
-                fingers: hand
-                    .fingers
+            for targets in &candidates {
+                tried += 1;
+                let label = format!(
+                    "contact plane {:.1} deg above the equator, azimuths shifted by {shift_deg} deg, \
+                     pre-grasp clearance {clearance} m",
+                    targets.elevation_rad.to_degrees()
+                );
+                if let Some(check) = &options.check {
+                    // The key states first: a candidate that interferes there is not sampled at all.
+                    if let Some(event) = key_state_interference(&varied, hand, targets, check) {
+                        notes.push(format!(
+                            "{label}: rejected, interference at the {} state: {} - {} by {:.4} m",
+                            event.phase, event.a, event.b, event.depth_m
+                        ));
+                        first_interference.get_or_insert(vec![event]);
+                        continue;
+                    }
+                }
+                let sampled = match sample_plan(&varied, hand, targets) {
+                    Ok(sampled) => sampled,
+                    Err(e) => {
+                        notes.push(format!("{label}: rejected, {e}"));
+                        first_error.get_or_insert(e);
+                        continue;
+                    }
+                };
+                let choice = GraspChoice {
+                    id: grasp_type.id,
+                    name: grasp_type.name.to_string(),
+                    chosen_by: chosen_by.to_string(),
+                    fingers: hand
+                        .fingers
+                        .iter()
+                        .zip(&used)
+                        .filter(|(_, &u)| u)
+                        .map(|(m, _)| m.finger.name().to_string())
+                        .collect(),
+                    plane_elevation_rad: targets.elevation_rad,
+                    plane_height_m: targets.plane_height_m,
+                };
+                let mut plan = assemble(&varied, hand, targets, choice, sampled);
+                let Some(check) = &options.check else {
+                    return Ok(plan);
+                };
+                let report = check_plan(&plan, hand, check);
+                if report.clean {
+                    notes.push(format!("{label}: taken, clean"));
+                    plan.checks = Some(Checks {
+                        interference: report,
+                        replanning: notes,
+                        physics: None,
+                    });
+                    return Ok(plan);
+                }
+                let worst = report
+                    .interference
                     .iter()
-                    .zip(&used)
-                    .filter(|(_, &u)| u)
-                    .map(|(m, _)| m.finger.name().to_string())
-                    .collect(),
-                plane_elevation_rad: targets.elevation_rad,
-                plane_height_m: targets.plane_height_m,
-            };
-            let mut plan = assemble(task, hand, targets, choice, sampled);
-            let Some(check) = &options.check else {
-                return Ok(plan);
-            };
-            let report = check_plan(&plan, hand, check);
-            if report.clean {
-                notes.push(format!("{label}: taken, clean"));
-                plan.checks = Some(Checks {
-                    interference: report,
-                    replanning: notes,
-                    physics: None,
-                });
-                return Ok(plan);
+                    .max_by(|a, b| a.depth_m.total_cmp(&b.depth_m))
+                    .map(|e| {
+                        format!(
+                            "{} - {} by {:.4} m at t = {:.3} s ({})",
+                            e.a, e.b, e.depth_m, e.t, e.phase
+                        )
+                    })
+                    .unwrap_or_default();
+                notes.push(format!("{label}: rejected, interference {worst}"));
+                first_interference.get_or_insert(report.interference);
             }
-            let worst = report
-                .interference
-                .iter()
-                .max_by(|a, b| a.depth_m.total_cmp(&b.depth_m))
-                .map(|e| {
-                    format!(
-                        "{} - {} by {:.4} m at t = {:.3} s ({})",
-                        e.a, e.b, e.depth_m, e.t, e.phase
-                    )
-                })
-                .unwrap_or_default();
-            notes.push(format!("{label}: rejected, interference {worst}"));
-            first_interference.get_or_insert(report.interference);
         }
     }
     if let Some(events) = first_interference {
