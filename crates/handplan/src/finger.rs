@@ -318,6 +318,28 @@ impl Finger {
         )
     }
 
+    /// The coupled angular Jacobian of link 4: its angular velocity (base frame, rad/s) is
+    /// `angular_jacobian * [theta1', theta2', theta3']`, with `theta4 = coupling * theta3`
+    /// following. `theta1` turns about `z0`; `theta2..theta4` turn about the flexion axis
+    /// `(sin theta1, -cos theta1, 0)`, the one that takes the finger plane's radial direction
+    /// towards `+z0` for positive angles.
+    ///
+    /// Together with [`Finger::jacobian`] it gives the velocity of any point fixed to the
+    /// semi-ball, which rolling contact needs: `v = J v_tip + omega x (point - tip)`.
+    ///
+    /// ```
+    /// use handplan::Hand;
+    /// let finger = &Hand::bh4().fingers[1].finger;
+    /// let w = finger.angular_jacobian(&[0.2, 1.8, 0.6, 0.4]);
+    /// // theta1 turns link 4 about z0.
+    /// assert_eq!(w.x_axis, handplan::glam::DVec3::Z);
+    /// ```
+    pub fn angular_jacobian(&self, joints: &FingerJoints) -> DMat3 {
+        let (s1, c1) = sin_cos(joints[0]);
+        let flexion = DVec3::new(s1, -c1, 0.0);
+        DMat3::from_cols(DVec3::Z, flexion, (1.0 + self.geometry.coupling) * flexion)
+    }
+
     /// The reciprocal condition number of the Jacobian at `joints` (Frobenius estimate, in
     /// `[0, 1]`; 0 at a singular posture).
     pub fn jacobian_rcond(&self, joints: &FingerJoints) -> f64 {
@@ -362,7 +384,7 @@ impl Finger {
 }
 
 /// Reciprocal condition number estimate `1 / (|J|_F |J^-1|_F)` of a 3x3 matrix.
-fn rcond(matrix: &DMat3) -> f64 {
+pub(crate) fn rcond(matrix: &DMat3) -> f64 {
     let frobenius = |m: &DMat3| {
         (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
     };

@@ -428,6 +428,27 @@ proptest! {
         prop_assert!(difference.iter().all(|d| d.abs() < 1e-9), "{analytic} vs {numeric}");
     }
 
+    /// d(link-4 direction)/d theta_j = omega_j x direction, from central differences of FK.
+    #[test]
+    fn angular_jacobian_turns_link_4_as_fk_does(actuated in joint_strategy()) {
+        let f = bh4_finger();
+        let direction = |a: [f64; 3]| {
+            let p = f.joint_points(&f.coupled(a));
+            (p[3] - p[2]).normalize()
+        };
+        let w = f.angular_jacobian(&f.coupled(actuated));
+        let d = direction(actuated);
+        let h = 1e-6;
+        for j in 0..3 {
+            let (mut plus, mut minus) = (actuated, actuated);
+            plus[j] += h;
+            minus[j] -= h;
+            let numeric = (direction(plus) - direction(minus)) / (2.0 * h);
+            let analytic = w.col(j).cross(d);
+            prop_assert!((numeric - analytic).length() < 1e-8, "joint {j}: {numeric} vs {analytic}");
+        }
+    }
+
     #[test]
     fn increment_agrees_with_exact_ik(actuated in joint_strategy(), step in prop::array::uniform3(-1.0f64..1.0)) {
         let f = bh4_finger();
