@@ -26,6 +26,7 @@ pub mod interference;
 pub mod motion;
 pub mod object;
 pub mod plan;
+pub mod rolling;
 pub mod task;
 pub mod taxonomy;
 pub mod trajectory;

@@ -11,6 +11,32 @@ use glam::{DMat3, DQuat, DVec3, EulerRot};
 use glamx::DPose3;
 use serde::{Deserialize, Serialize};
 
+/// How the fingertips follow the object during `operate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ContactModel {
+    /// The semi-balls roll on the object without slipping: each finger's joint rates make the
+    /// semi-ball's material point at the contact move with the object's surface point there. The
+    /// contacts travel over both surfaces, and the object turns as commanded when friction holds
+    /// it, which is what a physics engine (and a real hand) does with round tips.
+    #[default]
+    Rolling,
+    /// The paper's eq. 11: the semi-ball centres move rigidly with the object ("the position of
+    /// the contact point ... is supposed to be unchanged"), valid for small motions only; round
+    /// tips then roll or slip, and the object turns by a different angle.
+    Fixed,
+}
+
+impl ContactModel {
+    /// The name used in task files: `rolling` or `fixed`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactModel::Rolling => "rolling",
+            ContactModel::Fixed => "fixed",
+        }
+    }
+}
+
 /// A compound motion of the held object, in the palm frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CompoundMotion {

@@ -16,7 +16,7 @@ use crate::finger::{FingerJoints, JOINT_NAMES};
 use crate::grasp::{self, FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand, HandModel, RowMajor4};
 use crate::interference::{check_plan, CheckOptions, CheckReport, InterferenceEvent};
-use crate::motion::CompoundMotion;
+use crate::motion::{CompoundMotion, ContactModel};
 use crate::object::Object;
 use crate::task::{GraspSelection, Task};
 use crate::taxonomy::{self, GraspRequest};
@@ -93,6 +93,14 @@ pub struct Operation {
     pub rotation_xyz_rad: [f64; 3],
     /// The base point (m).
     pub base_point_m: [f64; 3],
+    /// How the fingertips followed the object (`rolling` or `fixed`; plans written before this
+    /// field existed were `fixed`).
+    #[serde(default = "fixed_contact")]
+    pub contact: ContactModel,
+}
+
+fn fixed_contact() -> ContactModel {
+    ContactModel::Fixed
 }
 
 /// Per-phase figures for the summary table.
@@ -572,6 +580,7 @@ fn assemble(
             translation_m: op.translation_m,
             rotation_xyz_rad: op.rotation_xyz_rad,
             base_point_m: op.base_point_m,
+            contact: task.contact,
         },
         phases,
         rate_hz: task.timing.rate_hz,

@@ -10,7 +10,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::{Error, Result};
-use crate::motion::CompoundMotion;
+use crate::motion::{CompoundMotion, ContactModel};
 use crate::object::Object;
 use crate::taxonomy::{self, GraspType};
 
@@ -101,6 +101,8 @@ pub struct Task {
     pub grasp: GraspSpec,
     /// The compound motion of the held object (eq. 10).
     pub operation: CompoundMotion,
+    /// How the fingertips follow that motion (`[operation] contact`; default rolling).
+    pub contact: ContactModel,
     /// Timing.
     pub timing: Timing,
 }
@@ -156,6 +158,7 @@ struct OperationFile {
     rotation_xyz_rad: Option<Spanned<[f64; 3]>>,
     rotation_xyz_deg: Option<Spanned<[f64; 3]>>,
     base_point_m: Option<Spanned<[f64; 3]>>,
+    contact: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -269,12 +272,14 @@ impl Task {
         let object = parse_object(&cx, &file.object)?;
         let grasp = parse_grasp(&cx, file.grasp.as_ref())?;
         let operation = parse_operation(&cx, file.operation.as_ref(), &object)?;
+        let contact = parse_contact(&cx, file.operation.as_ref())?;
         let timing = parse_timing(&cx, file.timing.as_ref())?;
         Ok(Task {
             hand,
             object,
             grasp,
             operation,
+            contact,
             timing,
         })
     }
@@ -439,6 +444,27 @@ fn parse_operation(
         motion.base_point_m = cx.vector(b, "operation.base_point_m")?;
     }
     Ok(motion)
+}
+
+fn parse_contact(
+    cx: &Context<'_>,
+    operation: Option<&Spanned<OperationFile>>,
+) -> Result<ContactModel> {
+    let Some(contact) = operation.and_then(|o| o.get_ref().contact.as_ref()) else {
+        return Ok(ContactModel::default());
+    };
+    match contact.get_ref().as_str() {
+        "rolling" => Ok(ContactModel::Rolling),
+        "fixed" => Ok(ContactModel::Fixed),
+        other => Err(cx.error(
+            Some(contact.span()),
+            "operation.contact",
+            format!(
+                "{other:?} is not a contact model; use \"rolling\" (the tips roll on the object, \
+                 the default) or \"fixed\" (the paper's eq. 11)"
+            ),
+        )),
+    }
 }
 
 fn parse_timing(cx: &Context<'_>, timing: Option<&Spanned<TimingFile>>) -> Result<Timing> {

@@ -135,7 +135,7 @@ fn tangent_shapes_touch_without_interfering() {
 #[test]
 fn a_ball_through_the_palm_interferes_with_pair_time_and_depth() {
     let task = Task::from_toml_str(
-        &BALL_TASK_TOML.replace("[0.0, 0.0, 0.075]", "[0.0, 0.0, 0.03]"),
+        &BALL_TASK_TOML.replace("[0.0, 0.0, 0.115]", "[0.0, 0.0, 0.03]"),
         "t",
     )
     .unwrap();

@@ -8,6 +8,8 @@ use crate::error::{Error, Result};
 use crate::finger::FingerJoints;
 use crate::grasp::{FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
+use crate::motion::ContactModel;
+use crate::rolling::RollingFinger;
 use crate::task::Task;
 use crate::trajectory::{lerp4, quintic, sample_times};
 
@@ -56,6 +58,10 @@ struct FingerPath<'a> {
     /// The full operation.
     operated: DPose3,
     clearance: f64,
+    contact: ContactModel,
+    /// The ball at the grasp (palm frame).
+    held_pose: DPose3,
+    ball_radius_m: f64,
 }
 
 impl FingerPath<'_> {
@@ -77,9 +83,41 @@ impl FingerPath<'_> {
             Segment::Operate => "operate",
             Segment::Release | Segment::Home => "return",
         };
-        let backed_off = |s: f64| {
-            self.operated * f.contact
-                + s * self.clearance * self.operated.transform_vector(f.normal)
+        // Where the tip left `operate` and the ball's normal there: the release backs off along
+        // it. Rigidly carried contacts end at `T contact`; rolling ones wherever they rolled to.
+        let mut operated_tip = (
+            self.operated * f.contact,
+            self.operated.transform_vector(f.normal),
+        );
+        let rolling = RollingFinger {
+            hand: self.hand,
+            index: self.index,
+            ball_radius_m: self.ball_radius_m,
+        };
+        // The ball's pose at the previous operate sample (the grasp's until operate starts).
+        let mut rolled_from = self.held_pose;
+        let roll_to = |from: &mut DPose3,
+                       to: DPose3,
+                       joints: &mut FingerJoints,
+                       t: f64|
+         -> Result<FingerJoints> {
+            let rolled = rolling.roll(joints, from, &to).map_err(|e| match e {
+                Error::Infeasible { reason, .. } => Error::Infeasible {
+                    phase: "operate".into(),
+                    finger: finger.name().into(),
+                    time_s: t,
+                    reason,
+                },
+                other => Error::Infeasible {
+                    phase: "operate".into(),
+                    finger: finger.name().into(),
+                    time_s: t,
+                    reason: format!("rolling on the ball: {other}"),
+                },
+            })?;
+            *from = to;
+            *joints = rolled;
+            Ok(rolled)
         };
         let mut branch = f.branch;
         let mut solve = |target: DVec3, segment: Segment, t: f64, previous: &mut FingerJoints| {
@@ -117,20 +155,41 @@ impl FingerPath<'_> {
             out.push(match segment {
                 Segment::Approach => joint_sample(lerp4(&initial, &f.pregrasp_joints, s)),
                 Segment::Grasp => solve(f.pregrasp.lerp(f.contact, s), segment, t, &mut previous)?,
-                Segment::Operate => solve(
+                Segment::Operate if self.contact == ContactModel::Fixed => solve(
                     self.moved_from_held[k] * f.contact,
                     segment,
                     t,
                     &mut previous,
                 )?,
-                Segment::Release => solve(backed_off(s), segment, t, &mut previous)?,
+                Segment::Operate => {
+                    let to = self.moved_from_held[k] * self.held_pose;
+                    let joints = roll_to(&mut rolled_from, to, &mut previous, t)?;
+                    let tip = self.hand.tip_in_palm(self.index, &joints);
+                    operated_tip = (tip, (tip - to.translation).normalize());
+                    FingerSample {
+                        joints_rad: joints,
+                        tip_m: tip.to_array(),
+                    }
+                }
+                Segment::Release => {
+                    // `operate`'s samples stop short of its end: roll the rest of the way.
+                    let to = self.operated * self.held_pose;
+                    if self.contact == ContactModel::Rolling && rolled_from != to {
+                        let joints = roll_to(&mut rolled_from, to, &mut previous, t)?;
+                        let tip = self.hand.tip_in_palm(self.index, &joints);
+                        operated_tip = (tip, (tip - to.translation).normalize());
+                    }
+                    let (tip, normal) = operated_tip;
+                    solve(tip + s * self.clearance * normal, segment, t, &mut previous)?
+                }
                 Segment::Home => {
                     let from = match released {
                         Some(joints) => joints,
                         // The released posture: exact IK at the end of the back-off.
                         None => {
-                            let joints =
-                                solve(backed_off(1.0), segment, t, &mut previous)?.joints_rad;
+                            let (tip, normal) = operated_tip;
+                            let target = tip + self.clearance * normal;
+                            let joints = solve(target, segment, t, &mut previous)?.joints_rad;
                             released = Some(joints);
                             joints
                         }
@@ -178,6 +237,11 @@ pub(super) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> R
                 moved_from_held: &moved_from_held,
                 operated,
                 clearance: task.grasp.pregrasp_clearance_m,
+                contact: task.contact,
+                held_pose,
+                ball_radius_m: match task.object {
+                    crate::object::Object::Sphere { radius_m, .. } => radius_m,
+                },
             }
             .column(&times),
         }

@@ -53,9 +53,20 @@ fn contacts_pregrasps_and_the_grasp_plane() {
     }
 }
 
+fn fixed_contact_plan() -> &'static Plan {
+    static PLAN: LazyLock<Plan> = LazyLock::new(|| {
+        let task = task_with(|t| t.replace("contact = \"rolling\"", "contact = \"fixed\""));
+        assert_eq!(task.contact, ContactModel::Fixed);
+        plan(&task, &HAND).unwrap()
+    });
+    &PLAN
+}
+
+/// The paper's eq. 11 (`contact = "fixed"`): the semi-ball centres move rigidly with the ball.
 #[test]
 fn operated_contacts_are_t_applied_to_the_grasped_ones() {
-    let plan = ball_plan();
+    let plan = fixed_contact_plan();
+    assert_eq!(plan.operation.contact, ContactModel::Fixed);
     let op = &plan.operation;
     let t = DMat4::from_cols_array_2d(&op.matrix).transpose();
     let r = DMat3::from_mat4(t);
@@ -102,6 +113,56 @@ fn operated_contacts_are_t_applied_to_the_grasped_ones() {
             let expected = 0.035 + plan.hand.fingers[i].tip_radius_m;
             assert!(((*tip - centre).length() - expected).abs() < 1e-9);
         }
+    }
+}
+
+/// The default rolling contact: every tip stays on the ball all along `operate`, the contacts
+/// travel over it (unlike the rigid carry), and the release backs off from where they rolled to.
+#[test]
+fn rolling_contacts_stay_on_the_ball_and_travel() {
+    let plan = ball_plan();
+    assert_eq!(plan.operation.contact, ContactModel::Rolling);
+    let operate = samples_in(plan, "operate");
+    let centre_of = |s: &Sample| {
+        DMat4::from_cols_array_2d(&s.object_pose)
+            .transpose()
+            .w_axis
+            .truncate()
+    };
+    for s in &operate {
+        let centre = centre_of(s);
+        for i in 0..4 {
+            let tip = HAND.tip_in_palm(i, &s.fingers[i].joints_rad);
+            assert!((tip - v(s.fingers[i].tip_m)).length() < 1e-12);
+            let expected = 0.035 + plan.hand.fingers[i].tip_radius_m;
+            assert!(
+                ((tip - centre).length() - expected).abs() < 1e-9,
+                "t = {}",
+                s.t
+            );
+        }
+    }
+    let end = operate.last().unwrap();
+    let fixed_end = samples_in(fixed_contact_plan(), "operate")
+        .last()
+        .unwrap()
+        .fingers
+        .clone();
+    let travelled = (0..4)
+        .map(|i| (v(end.fingers[i].tip_m) - v(fixed_end[i].tip_m)).length())
+        .fold(0.0, f64::max);
+    assert!(
+        travelled > 1e-3,
+        "rolling ends {travelled} m from the rigid carry"
+    );
+    // The first release sample leaves from the rolled contact along the ball's normal there.
+    let released = samples_in(plan, "return")[1];
+    let centre = centre_of(end);
+    for i in 0..4 {
+        let from = v(end.fingers[i].tip_m);
+        let step = v(released.fingers[i].tip_m) - from;
+        assert!(step.length() > 0.0);
+        assert!(step.normalize().dot((from - centre).normalize()) > 1.0 - 1e-9);
     }
 }
 
@@ -267,13 +328,18 @@ fn infeasible_tasks_say_why() {
     );
 
     let too_far =
-        task_with(|t| t.replace("center_m = [0.0, 0.0, 0.075]", "center_m = [0.0, 0.0, 0.4]"));
+        task_with(|t| t.replace("center_m = [0.0, 0.0, 0.115]", "center_m = [0.0, 0.0, 0.4]"));
     let (phase, reason) = infeasible_phase(&too_far);
     assert_eq!(phase, "grasp_synthesis");
     assert!(reason.contains("reach"), "{reason}");
 
     // Too small: the fingertips meet at every candidate; the interference check says where.
-    let too_small = task_with(|t| t.replace("radius_m = 0.035", "radius_m = 0.004"));
+    let too_small = task_with(|t| {
+        t.replace("radius_m = 0.035", "radius_m = 0.004").replace(
+            "center_m = [0.0, 0.0, 0.115]",
+            "center_m = [0.0, 0.0, 0.075]",
+        )
+    });
     match plan(&too_small, &HAND) {
         Err(Error::Interference { events, candidates }) => {
             assert!(candidates > 1);
@@ -287,8 +353,20 @@ fn infeasible_tasks_say_why() {
         other => panic!("expected interference, got {:?}", other.map(|p| p.grasp)),
     }
 
+    // Pushed 60 mm out of the hand: rolling fingers run out of joint range, rigidly carried ones
+    // out of reach.
     let pushed_away = task_with(|t| t.replace("[0.0, 0.0, 0.005]", "[0.0, 0.0, 0.06]"));
     let (phase, reason) = infeasible_phase(&pushed_away);
+    assert_eq!(phase, "operate");
+    assert!(
+        reason.contains("outside its range") || reason.contains("cannot stay on the ball"),
+        "{reason}"
+    );
+    let pushed_fixed = Task {
+        contact: ContactModel::Fixed,
+        ..pushed_away
+    };
+    let (phase, reason) = infeasible_phase(&pushed_fixed);
     assert_eq!(phase, "operate");
     assert!(reason.contains("reach"), "{reason}");
 
@@ -310,7 +388,13 @@ fn infeasible_tasks_say_why() {
 fn fingertips_that_would_meet_are_repaired_by_re_planning() {
     // An 18 mm ball: at the best-margin contact plane the tips of neighbouring fingers collide;
     // the re-planner lowers the plane until the contact circle is wide enough.
-    let task = task_with(|t| t.replace("radius_m = 0.035", "radius_m = 0.018"));
+    // (At the demo's height the small ball is out of reach; 75 mm over the palm it is not.)
+    let task = task_with(|t| {
+        t.replace("radius_m = 0.035", "radius_m = 0.018").replace(
+            "center_m = [0.0, 0.0, 0.115]",
+            "center_m = [0.0, 0.0, 0.075]",
+        )
+    });
     let first =
         grasp::candidates(&HAND, &task.object, &task.grasp, &[true; 4]).unwrap()[0].elevation_rad;
     let plan = plan(&task, &HAND).unwrap();
@@ -343,7 +427,7 @@ fn fingertips_that_would_meet_are_repaired_by_re_planning() {
 fn a_ball_sunk_into_the_palm_cannot_be_repaired() {
     let task = task_with(|t| {
         t.replace(
-            "center_m = [0.0, 0.0, 0.075]",
+            "center_m = [0.0, 0.0, 0.115]",
             "center_m = [0.0, 0.0, 0.03]",
         )
     });
