@@ -112,7 +112,36 @@ pub struct FingerGeometry {
     pub joint_ranges_rad: [JointRange; 4],
     /// Radii of the collision capsules of links 2, 3, 4 (m).
     pub link_radii_m: [f64; 3],
+    /// How the joints are driven (for physics; kinematics ignores it).
+    pub drive: JointDrive,
 }
+
+/// The joint drives of one finger: a position servo per joint, `tau = k (q* - q) + b (q*' - q')`
+/// (`theta4`'s target being `coupling * theta3`'s). Used by physics (handplan-sim, the MJCF
+/// export); the kinematics ignores it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointDrive {
+    /// Stiffness `k` of `theta1..theta4` (N m/rad).
+    pub stiffness_nm_per_rad: [f64; 4],
+    /// Damping `b` of `theta1..theta4` (N m s/rad).
+    pub damping_nms_per_rad: [f64; 4],
+}
+
+impl Default for JointDrive {
+    /// 10 N m/rad and 0.1 N m s/rad on every joint: a small servo-driven finger.
+    fn default() -> Self {
+        JointDrive {
+            stiffness_nm_per_rad: [DEFAULT_STIFFNESS_NM_PER_RAD; 4],
+            damping_nms_per_rad: [DEFAULT_DAMPING_NMS_PER_RAD; 4],
+        }
+    }
+}
+
+/// The default joint stiffness (N m/rad).
+pub const DEFAULT_STIFFNESS_NM_PER_RAD: f64 = 10.0;
+
+/// The default joint damping (N m s/rad).
+pub const DEFAULT_DAMPING_NMS_PER_RAD: f64 = 0.1;
 
 /// Which solution of the inverse kinematics a posture is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -163,6 +192,7 @@ struct Chain {
 ///         JointRange { min: -0.23, max: 1.62 },
 ///     ],
 ///     link_radii_m: [0.01, 0.01, 0.01],
+///     drive: Default::default(),
 /// };
 /// let finger = Finger::new("index", geometry).unwrap();
 /// let joints = finger.coupled([0.1, 1.9, 0.6]);
@@ -425,6 +455,22 @@ fn validate_geometry(name: &str, g: &FingerGeometry) -> Result<()> {
             return Err(invalid(
                 "link_radii_m",
                 format!("link {} radius {r} m; must be finite and >= 0", i + 2),
+            ));
+        }
+    }
+    let drive = [
+        ("joint_stiffness_nm_per_rad", &g.drive.stiffness_nm_per_rad),
+        ("joint_damping_nms_per_rad", &g.drive.damping_nms_per_rad),
+    ];
+    for (field, values) in drive {
+        if let Some((j, v)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+        {
+            return Err(invalid(
+                field,
+                format!("{} = {v}; must be finite and >= 0", JOINT_NAMES[j]),
             ));
         }
     }

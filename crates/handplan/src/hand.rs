@@ -9,7 +9,7 @@ use glamx::DPose3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, Result};
-use crate::finger::{Finger, FingerGeometry, FingerJoints, IkSolution};
+use crate::finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointDrive};
 
 mod file;
 
@@ -79,6 +79,21 @@ pub struct FingerModel {
     pub palm_from_base: RowMajor4,
     /// Collision capsule radii of links 2, 3, 4 (m).
     pub link_radii_m: [f64; 3],
+    /// Joint servo stiffness of `theta1..theta4` (N m/rad); the default where a plan file written
+    /// before this field lacks it.
+    #[serde(default = "default_stiffness")]
+    pub joint_stiffness_nm_per_rad: [f64; 4],
+    /// Joint servo damping of `theta1..theta4` (N m s/rad); likewise.
+    #[serde(default = "default_damping")]
+    pub joint_damping_nms_per_rad: [f64; 4],
+}
+
+fn default_stiffness() -> [f64; 4] {
+    JointDrive::default().stiffness_nm_per_rad
+}
+
+fn default_damping() -> [f64; 4] {
+    JointDrive::default().damping_nms_per_rad
 }
 
 /// A hand as plain data: what `handplan model --json` prints and a plan file embeds.
@@ -156,6 +171,10 @@ impl Hand {
                 coupling: f.coupling,
                 joint_ranges_rad: f.joint_ranges_rad.map(Into::into),
                 link_radii_m: f.link_radii_m,
+                drive: JointDrive {
+                    stiffness_nm_per_rad: f.joint_stiffness_nm_per_rad,
+                    damping_nms_per_rad: f.joint_damping_nms_per_rad,
+                },
             };
             let finger = Finger::new(f.name.clone(), geometry).map_err(|e| match e {
                 Error::InvalidHand { field, reason, .. } => {
@@ -204,6 +223,8 @@ impl Hand {
                         joint_ranges_rad: g.joint_ranges_rad.map(Into::into),
                         palm_from_base: pose_to_row_major(&m.palm_from_base),
                         link_radii_m: g.link_radii_m,
+                        joint_stiffness_nm_per_rad: g.drive.stiffness_nm_per_rad,
+                        joint_damping_nms_per_rad: g.drive.damping_nms_per_rad,
                     }
                 })
                 .collect(),

@@ -32,7 +32,7 @@ pub mod taxonomy;
 pub mod trajectory;
 
 pub use error::{Error, Result};
-pub use finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointRange};
+pub use finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointDrive, JointRange};
 pub use glam;
 pub use glamx;
 pub use hand::{Hand, HandModel};

@@ -34,6 +34,7 @@ fn make_bh4_finger() -> Finger {
                 },
             ],
             link_radii_m: [0.0095; 3],
+            drive: Default::default(),
         },
     )
     .unwrap()
@@ -65,6 +66,7 @@ fn make_wide_finger() -> Finger {
                 },
             ],
             link_radii_m: [0.005; 3],
+            drive: Default::default(),
         },
     )
     .unwrap()

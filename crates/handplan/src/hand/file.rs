@@ -9,7 +9,7 @@ use toml::Spanned;
 
 use super::{validate_palm, Hand, MountedFinger, Palm};
 use crate::error::{Error, Result};
-use crate::finger::{Finger, FingerGeometry, JointRange};
+use crate::finger::{Finger, FingerGeometry, JointDrive, JointRange};
 
 /// The `format` value a hand file carries.
 pub const HAND_FORMAT: &str = "handplan.hand/1";
@@ -24,6 +24,8 @@ struct SharedFields {
     joint_ranges_rad: Option<Spanned<[[f64; 2]; 4]>>,
     joint_ranges_deg: Option<Spanned<[[f64; 2]; 4]>>,
     link_radii_m: Option<Spanned<[f64; 3]>>,
+    joint_stiffness_nm_per_rad: Option<Spanned<[f64; 4]>>,
+    joint_damping_nms_per_rad: Option<Spanned<[f64; 4]>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -39,6 +41,8 @@ struct FingerEntry {
     joint_ranges_rad: Option<Spanned<[[f64; 2]; 4]>>,
     joint_ranges_deg: Option<Spanned<[[f64; 2]; 4]>>,
     link_radii_m: Option<Spanned<[f64; 3]>>,
+    joint_stiffness_nm_per_rad: Option<Spanned<[f64; 4]>>,
+    joint_damping_nms_per_rad: Option<Spanned<[f64; 4]>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -165,6 +169,16 @@ fn parse_finger(
     let link_radii =
         pick(&entry.link_radii_m, &defaults.link_radii_m).ok_or_else(|| missing("link_radii_m"))?;
 
+    // Optional: the default drive where neither the finger nor the defaults give one.
+    let stiffness = pick(
+        &entry.joint_stiffness_nm_per_rad,
+        &defaults.joint_stiffness_nm_per_rad,
+    );
+    let damping = pick(
+        &entry.joint_damping_nms_per_rad,
+        &defaults.joint_damping_nms_per_rad,
+    );
+
     // Ranges: in rad or deg, the finger's own first, never both at one level.
     let ranges = match (&entry.joint_ranges_rad, &entry.joint_ranges_deg) {
         (Some(_), Some(deg)) => {
@@ -201,6 +215,12 @@ fn parse_finger(
         coupling: *coupling.get_ref(),
         joint_ranges_rad,
         link_radii_m: *link_radii.get_ref(),
+        drive: JointDrive {
+            stiffness_nm_per_rad: stiffness
+                .map_or(JointDrive::default().stiffness_nm_per_rad, |s| *s.get_ref()),
+            damping_nms_per_rad: damping
+                .map_or(JointDrive::default().damping_nms_per_rad, |s| *s.get_ref()),
+        },
     };
     let finger = Finger::new(entry.name.get_ref().clone(), geometry).map_err(|e| match e {
         Error::InvalidHand {
@@ -211,6 +231,8 @@ fn parse_finger(
                 "tip_radius_m" => tip_radius.span(),
                 "coupling" => coupling.span(),
                 "link_radii_m" => link_radii.span(),
+                "joint_stiffness_nm_per_rad" => stiffness.map_or(name_span.clone(), Spanned::span),
+                "joint_damping_nms_per_rad" => damping.map_or(name_span.clone(), Spanned::span),
                 _ => ranges.span(),
             };
             cx.error(Some(&span), field(&bad), reason)

@@ -255,3 +255,60 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn joint_drives_come_from_the_file_with_defaults() {
+    let hand = Hand::bh4();
+    let drive = hand.fingers[0].finger.geometry().drive;
+    assert_eq!(drive, crate::finger::JointDrive::default());
+    // A finger's own drive wins over [finger_defaults].
+    let text = with_line(
+        BH4_TOML,
+        "name = \"index\"",
+        "name = \"index\"\njoint_stiffness_nm_per_rad = [1.0, 2.0, 3.0, 4.0]",
+    );
+    let hand = Hand::from_toml_str(&text, "test.toml").unwrap();
+    let index = hand.finger_index("index").unwrap();
+    assert_eq!(
+        hand.fingers[index]
+            .finger
+            .geometry()
+            .drive
+            .stiffness_nm_per_rad,
+        [1.0, 2.0, 3.0, 4.0]
+    );
+    assert_eq!(
+        hand.fingers[0].finger.geometry().drive.stiffness_nm_per_rad,
+        [10.0; 4]
+    );
+    // Absent everywhere: the default.
+    let text = BH4_TOML.replace("joint_damping_nms_per_rad = [0.1, 0.1, 0.1, 0.1]\n", "");
+    let hand = Hand::from_toml_str(&text, "test.toml").unwrap();
+    assert_eq!(
+        hand.fingers[2].finger.geometry().drive.damping_nms_per_rad,
+        [0.1; 4]
+    );
+    // Round trip through the plain model (what a plan file embeds).
+    let back = Hand::from_model(&hand.to_model(), "").unwrap();
+    assert_eq!(
+        back.fingers[1].finger.geometry().drive,
+        hand.fingers[1].finger.geometry().drive
+    );
+}
+
+#[test]
+fn a_negative_stiffness_is_named_with_its_line() {
+    let text = with_line(
+        BH4_TOML,
+        "joint_stiffness_nm_per_rad = [10.0, 10.0, 10.0, 10.0]",
+        "joint_stiffness_nm_per_rad = [10.0, -1.0, 10.0, 10.0]",
+    );
+    let err = load_err(&text).to_string();
+    let line = line_of(&text, "joint_stiffness_nm_per_rad");
+    assert!(
+        err.contains("joint_stiffness_nm_per_rad")
+            && err.contains("theta2 = -1")
+            && err.contains(&format!(":{line}")),
+        "{err}"
+    );
+}
