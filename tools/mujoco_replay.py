@@ -11,8 +11,12 @@ samples[].object_pose (row-major 4x4, palm frame), phases[], contacts_m[].
 
 As in handplan-sim: the position actuators of theta1..theta3 follow the plan's joints, linearly
 interpolated between samples, at a 1 ms step (theta4 follows theta3 through the model's equality);
+the damping gets the plan's joint rates as feedforward (as handplan-sim's velocity targets);
 the ball is held at its planned pose by a kinematic support (its free joint reset every step) until
-the end of `grasp`, then released. Prints one JSON report on stdout: held (and why not), the
+the end of `grasp`, then released. The grip: every grasping finger pushes its semi-ball towards the
+planned ball centre with `--grip-force` N (the joint torque J^T f, applied at the tip site), ramped
+in over the last 20% of `grasp`, held through `operate`, ramped out over the first 20% of `return`.
+Prints one JSON report on stdout: held (and why not), the
 final and largest position error (mm), the rotation achieved over `operate`, per-finger grip
 normal / friction force medians over the last 80% of `grasp` and `operate`, and every
 finger-finger or finger-palm contact pair.
@@ -71,7 +75,42 @@ def quat_between(qa, qb):
     return out
 
 
-def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, final_tol_mm=3.0):
+def rates_at(samples, times, t):
+    """The plan's joint rates at t: the slope of the segment holding t (as joint_rates_at)."""
+    k = int(np.searchsorted(times, t, side="right"))
+    if k == 0 or k >= len(samples):
+        return [[0.0] * 4 for _ in samples[0]["fingers"]]
+    a, b = samples[k - 1], samples[k]
+    dt = b["t"] - a["t"]
+    return [
+        [(qb - qa) / dt for qa, qb in zip(fa["joints_rad"], fb["joints_rad"])]
+        for fa, fb in zip(a["fingers"], b["fingers"])
+    ]
+
+
+def grip_share(t, grasp, release):
+    """The grip's share of its full force at t (as handplan-sim's grip_share)."""
+    def ramp(a, b):
+        return min(max((t - a) / max(b - a, 1e-12), 0.0), 1.0)
+    closing = ramp(grasp[1] - 0.2 * (grasp[1] - grasp[0]), grasp[1])
+    opening = ramp(release[0], release[0] + 0.2 * (release[1] - release[0]))
+    return closing * (1.0 - opening)
+
+
+def grip_directions(samples, times, t):
+    """Per finger: the unit vector from the planned tip towards the planned ball centre."""
+    k = min(max(int(np.searchsorted(times, t, side="right")), 1), len(samples)) - 1
+    s = samples[k]
+    centre = np.array(s["object_pose"], dtype=float)[:3, 3]
+    out = []
+    for f in s["fingers"]:
+        d = centre - np.array(f["tip_m"], dtype=float)
+        n = float(np.linalg.norm(d))
+        out.append(d / n if n > 0 else np.zeros(3))
+    return out
+
+
+def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, final_tol_mm=3.0, grip_force=1.0):
     started = time.perf_counter()
     model = mujoco.MjModel.from_xml_path(model_path)
     data = mujoco.MjData(model)
@@ -85,6 +124,7 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
     grasping = [c is not None for c in plan["contacts_m"]]
     grasp_start, grasp_end = phase_span(plan, "grasp")
     operate_start, operate_end = phase_span(plan, "operate")
+    return_span = phase_span(plan, "return")
     end_time = min(phase_span(plan, until)[1], samples[-1]["t"])
 
     jid = {}
@@ -101,6 +141,13 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
     ball_vadr = model.jnt_dofadr[model.body_jntadr[ball_body]]
     tip_site = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{n}_tip") for n in fingers]
     palm_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "palm")
+    tip_body = [int(model.site_bodyid[s]) for s in tip_site]
+    # Velocity feedforward, as handplan-sim's motors: the joint damping b acts on the velocity
+    # error, tau = kp (q* - q) + b (q*' - q'), so b q*' is added to the actuators' kp (q* - q) - b q'.
+    dof = {}
+    for i, n in enumerate(fingers):
+        for j in range(4):
+            dof[(i, j)] = model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{n}_theta{j + 1}")]
 
     def geom_owner(g):
         """('ball'|'palm'|finger index, name) of a geom."""
@@ -146,6 +193,19 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         for i in range(len(fingers)):
             for j in range(3):
                 data.ctrl[act[(i, j)]] = target[i][j]
+        data.qfrc_applied[:] = 0.0
+        rates = rates_at(samples, times, t)
+        for i in range(len(fingers)):
+            for j in range(4):
+                rate = couplings[i] * rates[i][2] if j == 3 else rates[i][j]
+                data.qfrc_applied[dof[(i, j)]] += model.dof_damping[dof[(i, j)]] * rate
+        share = grip_share(t, (grasp_start, grasp_end), return_span)
+        if share > 0.0 and grip_force > 0.0:
+            directions = grip_directions(samples, times, t)
+            for i in range(len(fingers)):
+                if grasping[i]:
+                    force = share * grip_force * directions[i]
+                    mujoco.mj_applyFT(model, data, force, np.zeros(3), data.site_xpos[tip_site[i]].copy(), tip_body[i], data.qfrc_applied)
         supported = t <= grasp_end + 1e-12
         if supported:
             hold_ball()
@@ -289,10 +349,13 @@ def main():
     ap.add_argument("plan", help="plan JSON")
     ap.add_argument("--until", default="operate", choices=PHASES)
     ap.add_argument("--compare", help="rapier SimReport JSON to compare with")
+    ap.add_argument("--grip-force", type=float, default=1.0, help="grip force per grasping finger (N; handplan-sim's grip_force_n)")
     args = ap.parse_args()
     with open(args.plan) as fh:
         plan = json.load(fh)
-    report = replay(args.model, plan, until=args.until)
+    if not (math.isfinite(args.grip_force) and args.grip_force >= 0.0):
+        raise SystemExit(f"--grip-force {args.grip_force}: must be finite and >= 0 (N)")
+    report = replay(args.model, plan, until=args.until, grip_force=args.grip_force)
     if args.compare:
         with open(args.compare) as fh:
             report["comparison"] = compare(report, json.load(fh))

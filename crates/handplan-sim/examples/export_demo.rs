@@ -20,8 +20,7 @@ fn main() {
     let xml = mjcf::export(
         &hand,
         Some((radius_m, center_m, o.ball_mass_kg, o.ball_friction)),
-        o.stiffness_nm_per_rad,
-        o.damping_nms_per_rad,
+        &o.drives(&hand),
     );
     std::fs::write(&args[1], xml).expect("write the model");
     if let Some(path) = args.get(2) {

@@ -25,7 +25,7 @@ use glam::{DMat3, DMat4, DQuat, DVec3};
 use handplan::hand::RowMajor4;
 use handplan::object::Object;
 use handplan::plan::Plan;
-use handplan::Hand;
+use handplan::{Hand, JointDrive};
 use serde::{Deserialize, Serialize};
 
 pub use world::{BodyRole, SimWorld};
@@ -60,10 +60,12 @@ pub enum SimError {
 pub struct SimOptions {
     /// Physics step (s). Default 1 ms.
     pub dt_s: f64,
-    /// Position-motor stiffness of every joint (N m/rad). Default 10.
-    pub stiffness_nm_per_rad: f64,
-    /// Position-motor damping of every joint (N m s/rad). Default 0.1.
-    pub damping_nms_per_rad: f64,
+    /// Position-motor stiffness of every joint (N m/rad), overriding the hand file's
+    /// `joint_stiffness_nm_per_rad`. Default `None`: the hand's (10 on the BH-4).
+    pub stiffness_nm_per_rad: Option<f64>,
+    /// Position-motor damping of every joint (N m s/rad), overriding the hand file's
+    /// `joint_damping_nms_per_rad`. Default `None`: the hand's (0.1 on the BH-4).
+    pub damping_nms_per_rad: Option<f64>,
     /// Largest torque a motor may apply (N m). Default: unbounded.
     pub max_torque_nm: Option<f64>,
     /// Ball mass (kg). Default 0.1.
@@ -112,14 +114,19 @@ pub struct SimOptions {
     /// Give each motor the plan's joint velocity as its velocity target, so that the damping acts
     /// on the velocity error (PD tracking) instead of braking the motion. Default true.
     pub velocity_feedforward: bool,
+    /// The grip: every grasping finger pushes its semi-ball towards the planned ball centre with
+    /// this force (N), the joint torque `J^T f` a grasp controller adds to its position servo. It
+    /// ramps in over the last 20% of `grasp`, holds through `operate` and ramps out over the first
+    /// 20% of `return`. Default 1 N.
+    pub grip_force_n: f64,
 }
 
 impl Default for SimOptions {
     fn default() -> Self {
         SimOptions {
             dt_s: 1e-3,
-            stiffness_nm_per_rad: 10.0,
-            damping_nms_per_rad: 0.1,
+            stiffness_nm_per_rad: None,
+            damping_nms_per_rad: None,
             max_torque_nm: None,
             ball_mass_kg: 0.1,
             ball_friction: 1.0,
@@ -140,7 +147,37 @@ impl Default for SimOptions {
             contact_frequency_hz: 300.0,
             contact_damping_ratio: 1.0,
             velocity_feedforward: true,
+            grip_force_n: 1.0,
         }
+    }
+}
+
+impl SimOptions {
+    /// Every finger's joint drives: the hand file's, with this run's overrides applied.
+    ///
+    /// ```
+    /// use handplan::Hand;
+    /// use handplan_sim::SimOptions;
+    /// let hand = Hand::bh4();
+    /// let stiff = SimOptions { stiffness_nm_per_rad: Some(20.0), ..Default::default() };
+    /// let drives = stiff.drives(&hand);
+    /// assert_eq!(drives[0].stiffness_nm_per_rad, [20.0; 4]);
+    /// assert_eq!(drives[0].damping_nms_per_rad, [0.1; 4]);
+    /// ```
+    pub fn drives(&self, hand: &Hand) -> Vec<JointDrive> {
+        hand.fingers
+            .iter()
+            .map(|m| {
+                let mut d = m.finger.geometry().drive;
+                if let Some(k) = self.stiffness_nm_per_rad {
+                    d.stiffness_nm_per_rad = [k; 4];
+                }
+                if let Some(b) = self.damping_nms_per_rad {
+                    d.damping_nms_per_rad = [b; 4];
+                }
+                d
+            })
+            .collect()
     }
 }
 
@@ -149,6 +186,15 @@ pub const PALM_DOWN: RowMajor4 = [
     [1.0, 0.0, 0.0, 0.0],
     [0.0, -1.0, 0.0, 0.0],
     [0.0, 0.0, -1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
+/// The palm facing sideways: its normal (+z) along world +x, fingers pointing sideways, gravity
+/// along the palm's -x (in the contact plane of a grasp around the palm normal).
+pub const PALM_SIDEWAYS: RowMajor4 = [
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [-1.0, 0.0, 0.0, 0.0],
     [0.0, 0.0, 0.0, 1.0],
 ];
 
@@ -310,12 +356,16 @@ fn check_options(o: &SimOptions) -> Result<(), SimError> {
         }
     }
     let non_negative = [
-        ("stiffness_nm_per_rad", o.stiffness_nm_per_rad),
-        ("damping_nms_per_rad", o.damping_nms_per_rad),
+        (
+            "stiffness_nm_per_rad",
+            o.stiffness_nm_per_rad.unwrap_or(0.0),
+        ),
+        ("damping_nms_per_rad", o.damping_nms_per_rad.unwrap_or(0.0)),
         ("ball_friction", o.ball_friction),
         ("finger_friction", o.finger_friction),
         ("ball_restitution", o.ball_restitution),
         ("gravity_m_s2", o.gravity_m_s2),
+        ("grip_force_n", o.grip_force_n),
     ];
     for (name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
@@ -419,6 +469,37 @@ pub fn joints_at(plan: &Plan, t: f64) -> Vec<[f64; 4]> {
         .collect()
 }
 
+/// The grip's share of its full force at `t`: 0 before the last 20% of `grasp`, ramping to 1 at
+/// its end, 1 through `operate`, ramping to 0 over the first 20% of `return`.
+fn grip_share(t: f64, grasp: (f64, f64), release: (f64, f64)) -> f64 {
+    let ramp = |from: f64, to: f64| ((t - from) / (to - from).max(1e-12)).clamp(0.0, 1.0);
+    let closing = ramp(grasp.1 - 0.2 * (grasp.1 - grasp.0), grasp.1);
+    let opening = ramp(release.0, release.0 + 0.2 * (release.1 - release.0));
+    closing * (1.0 - opening)
+}
+
+/// The grip force of every finger at `t` (palm frame): towards the planned ball centre from the
+/// planned semi-ball centre, for grasping fingers only.
+fn grip_forces_at(plan: &Plan, t: f64, magnitude: f64, grasping: &[bool]) -> Vec<DVec3> {
+    let s = &plan.samples;
+    let k = s.partition_point(|x| x.t <= t).clamp(1, s.len()) - 1;
+    let sample = &s[k];
+    let (_, centre) = split_pose(&sample.object_pose);
+    sample
+        .fingers
+        .iter()
+        .zip(grasping)
+        .map(|(f, &g)| {
+            let inward = (centre - DVec3::from_array(f.tip_m)).normalize_or_zero();
+            if g {
+                inward * magnitude
+            } else {
+                DVec3::ZERO
+            }
+        })
+        .collect()
+}
+
 /// Per-step record of the grip of every finger.
 struct StepForces {
     t: f64,
@@ -470,6 +551,8 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     let mut operate_end_pose: Option<(DQuat, DVec3)> = None;
     let mut released = false;
     let mut steps = 0usize;
+    let return_span = phase_span(plan, "return");
+    let mut grip_was_on = false;
 
     for step in 1..=n_steps {
         let t = t0 + step as f64 * dt;
@@ -481,6 +564,12 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             vec![[0.0; 4]; targets.len()]
         };
         world.set_targets(&targets, &rates);
+        let share = grip_share(t, (grasp_start, grasp_end), return_span);
+        if share > 0.0 || grip_was_on {
+            let forces = grip_forces_at(plan, t, share * options.grip_force_n, &grasping);
+            world.set_grip_forces(&forces);
+            grip_was_on = share > 0.0;
+        }
         if !released && t > support_until + 1e-12 {
             world.release_ball();
             released = true;

@@ -7,21 +7,34 @@
 //! Per finger `F`: bodies `F_base` (the paper's `T_i^P`), `F_link1` (abduction, no geometry),
 //! `F_link2..4` (capsules along local x), the semi-ball as a sphere geom `F_tip` at the end of link 4;
 //! hinge joints `F_theta1` (axis z) and `F_theta2..4` (axis -y: positive angles turn +x towards +z,
-//! as in the paper) with their ranges and the given damping; position actuators `F_theta1..3`
-//! (`kp` = stiffness, control range = the joint range); `theta4` follows `theta3` through
-//! `<equality><joint joint1="F_theta4" joint2="F_theta3" polycoef="0 COUPLING 0 0 0"/>`.
+//! as in the paper) with their ranges, the drives' damping and an armature of [`ARMATURE_KG_M2`];
+//! position actuators `F_theta1..3` (`kp` = the drives' stiffness, control range = the joint
+//! range); `theta4` follows `theta3` through
+//! `<equality><joint joint1="F_theta4" joint2="F_theta3" polycoef="0 COUPLING 0 0 0"
+//! solref="0.005 1"/>` (so `theta4`'s own stiffness is not used: the equality is the coupling).
+//!
+//! Why the armature: MuJoCo's soft constraints are scaled by the effective inertia they act on.
+//! The links alone weigh ~1e-6 kg m^2 about their joints, so the coupling equality was a spring
+//! of ~0.01 N m/rad against 0.1 N m s/rad of joint damping: `theta4` lagged `theta3` by 70% and
+//! the tips trailed the plan by 4-7 mm. A small servo's reflected rotor inertia (1e-4 kg m^2) on
+//! every hinge and a 5 ms equality time constant keep `theta4` within 1% of `coupling * theta3`.
 
 use std::fmt::Write;
 
 use handplan::hand::Palm;
-use handplan::Hand;
+use handplan::{Hand, JointDrive};
+
+/// The armature (reflected rotor inertia, kg m^2) of every hinge in the export; see the module
+/// documentation.
+pub const ARMATURE_KG_M2: f64 = 1e-4;
 
 /// The ball of [`export`]: `(radius_m, center_m (palm frame), mass_kg, friction)`.
 pub type BallSpec = (f64, [f64; 3], f64, f64);
 
-/// The hand (and the ball) as MJCF, gravity along palm +z (palm facing down).
-pub fn export(hand: &Hand, ball: Option<BallSpec>, stiffness: f64, damping: f64) -> String {
-    export_with_gravity(hand, ball, stiffness, damping, [0.0, 0.0, 9.81])
+/// The hand (and the ball) as MJCF, gravity along palm +z (palm facing down). `drives`: one per
+/// finger, as [`crate::SimOptions::drives`] gives them (the hand file's, with overrides).
+pub fn export(hand: &Hand, ball: Option<BallSpec>, drives: &[JointDrive]) -> String {
+    export_with_gravity(hand, ball, drives, [0.0, 0.0, 9.81])
 }
 
 fn f(v: f64) -> String {
@@ -54,8 +67,7 @@ fn xml_name(name: &str) -> String {
 pub fn export_with_gravity(
     hand: &Hand,
     ball: Option<BallSpec>,
-    stiffness: f64,
-    damping: f64,
+    drives: &[JointDrive],
     gravity_in_palm: [f64; 3],
 ) -> String {
     let mut x = String::new();
@@ -89,7 +101,8 @@ pub fn export_with_gravity(
         v3(half_extents_m),
         v3(center_m)
     );
-    for m in &hand.fingers {
+    for (i, m) in hand.fingers.iter().enumerate() {
+        let drive = drives.get(i).copied().unwrap_or_default();
         let n = xml_name(m.finger.name());
         let g = m.finger.geometry();
         let t = m.palm_from_base.translation;
@@ -112,10 +125,11 @@ pub fn export_with_gravity(
         };
         let joint = |j: usize, axis: &str| {
             format!(
-                r#"<joint name="{n}_theta{}" type="hinge" axis="{axis}" range="{}" damping="{}"/>"#,
+                r#"<joint name="{n}_theta{}" type="hinge" axis="{axis}" range="{}" damping="{}" armature="{}"/>"#,
                 j + 1,
                 range(j),
-                f(damping)
+                f(drive.damping_nms_per_rad[j]),
+                f(ARMATURE_KG_M2)
             )
         };
         let _ = writeln!(
@@ -202,13 +216,14 @@ pub fn export_with_gravity(
         let n = xml_name(m.finger.name());
         let _ = writeln!(
             x,
-            r#"    <joint name="{n}_coupling" joint1="{n}_theta4" joint2="{n}_theta3" polycoef="0 {} 0 0 0"/>"#,
+            r#"    <joint name="{n}_coupling" joint1="{n}_theta4" joint2="{n}_theta3" polycoef="0 {} 0 0 0" solref="0.005 1"/>"#,
             f(m.finger.geometry().coupling)
         );
     }
     let _ = writeln!(x, "  </equality>");
     let _ = writeln!(x, "  <actuator>");
-    for m in &hand.fingers {
+    for (i, m) in hand.fingers.iter().enumerate() {
+        let drive = drives.get(i).copied().unwrap_or_default();
         let n = xml_name(m.finger.name());
         let g = m.finger.geometry();
         for j in 0..3 {
@@ -218,7 +233,7 @@ pub fn export_with_gravity(
                 r#"    <position name="{n}_theta{}" joint="{n}_theta{}" kp="{}" ctrlrange="{} {}"/>"#,
                 j + 1,
                 j + 1,
-                f(stiffness),
+                f(drive.stiffness_nm_per_rad[j]),
                 f(r.min),
                 f(r.max)
             );
@@ -232,6 +247,7 @@ pub fn export_with_gravity(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::SimOptions;
 
     /// A minimal well-formedness check: every tag closes in order, attributes are quoted.
     fn check_well_formed(xml: &str) -> Result<Vec<String>, String> {
@@ -277,7 +293,9 @@ mod tests {
     #[test]
     fn export_is_well_formed_with_the_expected_elements() {
         let hand = Hand::bh4();
-        let xml = export(&hand, Some((0.035, [0.0, 0.0, 0.075], 0.1, 1.0)), 10.0, 0.1);
+        let mut drives = SimOptions::default().drives(&hand);
+        drives[1].stiffness_nm_per_rad[1] = 12.5;
+        let xml = export(&hand, Some((0.035, [0.0, 0.0, 0.115], 0.1, 1.0)), &drives);
         let tags = check_well_formed(&xml).unwrap();
         let count = |t: &str| tags.iter().filter(|x| *x == t).count();
         assert_eq!(count("mujoco"), 1);
@@ -289,14 +307,15 @@ mod tests {
         assert!(xml.contains(r#"timestep="0.001" cone="elliptic" impratio="10""#));
         assert!(xml.contains(r#"gravity="0 0 9.81""#));
         assert!(xml.contains(
-            r#"<joint name="thumb_coupling" joint1="thumb_theta4" joint2="thumb_theta3" polycoef="0 0.6666666666666666 0 0 0"/>"#
+            r#"<joint name="thumb_coupling" joint1="thumb_theta4" joint2="thumb_theta3" polycoef="0 0.6666666666666666 0 0 0" solref="0.005 1"/>"#
         ));
-        assert!(xml.contains(r#"<position name="index_theta2" joint="index_theta2" kp="10""#));
-        assert!(xml.contains(r#"damping="0.1""#));
+        assert!(xml.contains(r#"<position name="index_theta2" joint="index_theta2" kp="12.5""#));
+        assert!(xml.contains(r#"<position name="index_theta3" joint="index_theta3" kp="10""#));
+        assert!(xml.contains(r#"damping="0.1" armature="0.0001""#));
         assert!(xml.contains(r#"range="-0.47 0.47""#));
         assert!(xml.contains(r#"<geom name="ring_tip" type="sphere" size="0.012""#));
         // Without a ball: no free body.
-        let xml = export(&hand, None, 10.0, 0.1);
+        let xml = export(&hand, None, &drives);
         assert!(!check_well_formed(&xml)
             .unwrap()
             .contains(&"freejoint".to_string()));

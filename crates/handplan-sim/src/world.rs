@@ -6,7 +6,7 @@ use glam::{DQuat, DVec3};
 use handplan::hand::{pose_from_row_major, Palm};
 use handplan::object::Object;
 use handplan::plan::Plan;
-use handplan::Hand;
+use handplan::{Hand, JointDrive};
 use rapier3d_f64::glamx::DPose3;
 use rapier3d_f64::prelude::*;
 
@@ -91,8 +91,8 @@ pub struct SimWorld {
     names: Vec<String>,
     couplings: Vec<f64>,
     tip_offsets: Vec<f64>,
-    stiffness: f64,
-    damping: f64,
+    /// Per finger, the joint drives.
+    drives: Vec<JointDrive>,
 }
 
 fn body_name(names: &[String], role: BodyRole) -> String {
@@ -179,6 +179,7 @@ impl SimWorld {
         let mut couplings = Vec::with_capacity(finger_count);
         let mut tip_offsets = Vec::with_capacity(finger_count);
         let max_force = o.max_torque_nm.unwrap_or(Real::MAX);
+        let drives = o.drives(hand);
         for (i, mounted) in hand.fingers.iter().enumerate() {
             let g = mounted.finger.geometry();
             couplings.push(g.coupling);
@@ -291,8 +292,8 @@ impl SimWorld {
                     .motor_position(
                         JointAxis::AngX,
                         target,
-                        o.stiffness_nm_per_rad,
-                        o.damping_nms_per_rad,
+                        drives[i].stiffness_nm_per_rad[j],
+                        drives[i].damping_nms_per_rad[j],
                     )
                     .motor_max_force(JointAxis::AngX, max_force)
                     .contacts_enabled(false)
@@ -391,8 +392,7 @@ impl SimWorld {
                 .collect(),
             couplings,
             tip_offsets,
-            stiffness: o.stiffness_nm_per_rad,
-            damping: o.damping_nms_per_rad,
+            drives,
         })
     }
 
@@ -418,10 +418,32 @@ impl SimWorld {
                             JointAxis::AngX,
                             value,
                             rate,
-                            self.stiffness,
-                            self.damping,
+                            self.drives[i].stiffness_nm_per_rad[j],
+                            self.drives[i].damping_nms_per_rad[j],
                         );
                     }
+                }
+            }
+        }
+    }
+
+    /// Sets every finger's grip force (N, palm frame), applied at its semi-ball centre until the
+    /// next call: on the multibody that is the joint torque `J^T f` a grasp controller adds to its
+    /// position servo. A zero vector clears it.
+    pub fn set_grip_forces(&mut self, forces: &[DVec3]) {
+        for (i, f) in forces.iter().enumerate() {
+            let Some(&tip_body) = self.links.get(i).map(|l| &l[3]) else {
+                continue;
+            };
+            let a4 = self.tip_offsets[i];
+            let world_force = self.world_from_palm.rotation * *f;
+            if let Some(body) = self.world.bodies.get_mut(tip_body) {
+                // reset_forces clears only the force; the torque of add_force_at_point stays.
+                body.reset_forces(false);
+                body.reset_torques(false);
+                if *f != DVec3::ZERO {
+                    let point = *body.position() * DVec3::new(a4, 0.0, 0.0);
+                    body.add_force_at_point(world_force, point, true);
                 }
             }
         }

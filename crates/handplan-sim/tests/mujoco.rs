@@ -4,33 +4,35 @@
 //! HANDPLAN_PYTHON to that interpreter). Run: `cargo test --release -p handplan-sim --test mujoco
 //! -- --ignored --nocapture`.
 
+use std::path::Path;
 use std::process::Command;
 
+use handplan::motion::ContactModel;
 use handplan::object::Object;
+use handplan::plan::Plan;
 use handplan::{plan::plan, task::Task, Hand};
-use handplan_sim::{mjcf, simulate, SimOptions};
+use handplan_sim::{mjcf, simulate, SimOptions, SimReport};
+use serde_json::Value;
 
-#[test]
-#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
-fn mujoco_replay_runs_and_agrees_on_the_grip() {
-    let hand = Hand::bh4();
-    let plan = plan(&Task::ball(), &hand).unwrap();
-    let o = SimOptions {
+fn options() -> SimOptions {
+    SimOptions {
         until_phase: "operate".into(),
         keep_series: false,
         ..Default::default()
-    };
+    }
+}
+
+/// MuJoCo's report of `plan` (and rapier's), through files in `dir`.
+fn both_engines(hand: &Hand, plan: &Plan, dir: &Path, name: &str) -> (Value, SimReport) {
+    let o = options();
     let Object::Sphere { radius_m, center_m } = plan.object;
-    let dir = std::env::temp_dir().join(format!("handplan-sim-mujoco-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let plan_path = dir.join("plan.json");
+    let plan_path = dir.join(format!("{name}.json"));
     let model_path = dir.join("model.xml");
-    std::fs::write(&plan_path, serde_json::to_string(&plan).unwrap()).unwrap();
+    std::fs::write(&plan_path, serde_json::to_string(plan).unwrap()).unwrap();
     let xml = mjcf::export(
-        &hand,
+        hand,
         Some((radius_m, center_m, o.ball_mass_kg, o.ball_friction)),
-        o.stiffness_nm_per_rad,
-        o.damping_nms_per_rad,
+        &o.drives(hand),
     );
     std::fs::write(&model_path, xml).unwrap();
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tools/mujoco_replay.py");
@@ -39,6 +41,8 @@ fn mujoco_replay_runs_and_agrees_on_the_grip() {
         .arg(script)
         .arg(&model_path)
         .arg(&plan_path)
+        .arg("--grip-force")
+        .arg(o.grip_force_n.to_string())
         .output()
         .expect("run python3");
     assert!(
@@ -46,11 +50,30 @@ fn mujoco_replay_runs_and_agrees_on_the_grip() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let mj: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let rapier = simulate(&plan, &hand, &o).unwrap();
-    println!("mujoco: {}", serde_json::to_string_pretty(&mj).unwrap());
-    println!("rapier: {}", rapier.verdict);
-    // Grip: per grasping finger, operate normal force within 30% (measured: 1-13%).
+    let mj: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rapier = simulate(plan, hand, &o).unwrap();
+    println!(
+        "[{name}] mujoco: held {} final {:.2} mm rotation {:.2} deg; rapier: {}",
+        mj["held"], mj["final_position_error_mm"], mj["rotation"]["achieved_deg"], rapier.verdict
+    );
+    (mj, rapier)
+}
+
+/// The engines agree on the outcome, the pose (1 mm, 1 deg) and the grip (30% per finger).
+fn assert_agree(name: &str, mj: &Value, rapier: &SimReport) {
+    assert_eq!(mj["held"].as_bool(), Some(rapier.held), "[{name}] held");
+    let position = mj["final_position_error_mm"].as_f64().unwrap();
+    assert!(
+        (position - rapier.final_position_error_mm).abs() <= 1.0,
+        "[{name}] final position error: mujoco {position} mm, rapier {} mm",
+        rapier.final_position_error_mm
+    );
+    let turned = mj["rotation"]["achieved_deg"].as_f64().unwrap();
+    let rapier_turned = rapier.rotation.as_ref().unwrap().achieved_deg;
+    assert!(
+        (turned - rapier_turned).abs() <= 1.0,
+        "[{name}] rotation: mujoco {turned} deg, rapier {rapier_turned} deg"
+    );
     let mj_op = mj["forces"]
         .as_array()
         .unwrap()
@@ -67,14 +90,36 @@ fn mujoco_replay_runs_and_agrees_on_the_grip() {
         let mn = m["normal_n"].as_f64().unwrap();
         let rel = (mn - r.normal_n).abs() / r.normal_n.max(1e-9);
         println!(
-            "{}: mujoco {mn:.3} N, rapier {:.3} N ({:.0}%)",
+            "[{name}] {}: mujoco {mn:.3} N, rapier {:.3} N ({:.0}%)",
             r.finger,
             r.normal_n,
             rel * 100.0
         );
-        assert!(rel <= 0.3, "{}: {rel}", r.finger);
+        assert!(rel <= 0.3, "[{name}] {}: {rel}", r.finger);
     }
-    // Not asserted (they disagree, see the report): the final position error, mujoco ~14 mm vs
-    // rapier ~4 mm.
+}
+
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn mujoco_replay_agrees_with_rapier() {
+    let hand = Hand::bh4();
+    let dir = std::env::temp_dir().join(format!("handplan-sim-mujoco-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+
+    // The demo (rolling contacts): both engines hold the ball and turn it as commanded.
+    let rolling = plan(&Task::ball(), &hand).unwrap();
+    let (mj, rapier) = both_engines(&hand, &rolling, &dir, "rolling");
+    assert!(rapier.held, "{}", rapier.verdict);
+    assert_agree("rolling", &mj, &rapier);
+    let commanded = rapier.rotation.as_ref().unwrap().commanded_deg;
+    assert!((mj["rotation"]["achieved_deg"].as_f64().unwrap() - commanded).abs() < 0.5);
+
+    // The paper's fixed contacts: both engines turn the ball too far, by the same amount.
+    let mut task = Task::ball();
+    task.contact = ContactModel::Fixed;
+    let fixed = plan(&task, &hand).unwrap();
+    let (mj, rapier) = both_engines(&hand, &fixed, &dir, "fixed");
+    assert_agree("fixed", &mj, &rapier);
+    assert!(mj["rotation"]["achieved_deg"].as_f64().unwrap() > commanded + 2.0);
     let _ = std::fs::remove_dir_all(&dir);
 }

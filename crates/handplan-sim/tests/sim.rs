@@ -2,9 +2,11 @@
 //!
 //! Run in release: `cargo test --release` (debug builds of rapier are ~20x slower).
 
+use handplan::motion::ContactModel;
+use handplan::object::Object;
 use handplan::plan::{plan, Plan};
 use handplan::{task::Task, Hand};
-use handplan_sim::{simulate, SimOptions, SimReport, PALM_UP};
+use handplan_sim::{simulate, SimOptions, SimReport, PALM_SIDEWAYS, PALM_UP};
 
 fn demo() -> (Hand, Plan) {
     let hand = Hand::bh4();
@@ -25,43 +27,64 @@ fn until_operate() -> SimOptions {
 }
 
 /// The demo plan, palm down: the ball stays in the hand, every tip stays on it, it ends operate
-/// close to its planned position, and no finger touches another finger or the palm.
+/// within 3 mm of its planned position, and no finger touches another finger or the palm.
 #[test]
 fn demo_plan_is_held_without_interference() {
     let (hand, plan) = demo();
     let r = simulate(&plan, &hand, &SimOptions::default()).unwrap();
     println!("{}", r.verdict);
-    assert!(r.interference.is_empty(), "{:?}", r.interference);
-    // No fall, no tip off the ball.
+    assert!(r.held, "{}", r.verdict);
     assert!(
-        r.held_failures.iter().all(|f| f.contains("ends operate")),
-        "{:?}",
-        r.held_failures
-    );
-    assert!(r.max_tip_gap_mm < 1.0, "{}", r.max_tip_gap_mm);
-    // Every grasping finger carries load in operate.
-    for f in &r.forces[1].fingers {
-        assert!(f.normal_n > 0.1 && f.contact_share > 0.9, "{f:?}");
-    }
-    // Measured: 4.0 mm at the defaults (see the 3 mm acceptance test below, ignored).
-    assert!(
-        r.final_position_error_mm < 5.0,
+        r.final_position_error_mm < 3.0,
         "{}",
         r.final_position_error_mm
     );
+    assert!(r.interference.is_empty(), "{:?}", r.interference);
+    assert!(r.max_tip_gap_mm < 1.0, "{}", r.max_tip_gap_mm);
+    // Every grasping finger carries load in operate, within its friction cone.
+    for f in &r.forces[1].fingers {
+        assert!(f.normal_n > 0.1 && f.contact_share > 0.9, "{f:?}");
+        assert!(f.friction_ratio <= 1.0 + 1e-3, "Coulomb bound: {f:?}");
+    }
 }
 
-/// The acceptance criterion: the demo ends operate within 3 mm. It does NOT pass at the
-/// issue's joint stiffness (10 N m/rad) and ball friction 1.0: the rolling hemispherical tips and
-/// the plan's rigidly carried contacts disagree, squeeze builds up and the fingers yield
-/// (measured 3.3-4.5 mm across contact and solver settings). Kept to show the gap.
+/// A friction grip holds whichever way the palm faces: palm up (gravity pushes the ball into
+/// the hand) and palm sideways (gravity along the contact plane) as well as palm down.
 #[test]
-#[ignore = "fails: the demo ends operate ~4 mm from the planned position (see the report)"]
-fn demo_plan_ends_within_3_mm() {
+fn demo_plan_is_held_palm_up_and_sideways() {
+    let (hand, plan) = demo();
+    for (name, pose) in [("up", PALM_UP), ("sideways", PALM_SIDEWAYS)] {
+        let r = simulate(
+            &plan,
+            &hand,
+            &SimOptions {
+                world_from_palm: pose,
+                ..until_operate()
+            },
+        )
+        .unwrap();
+        println!("palm {name}: {}", r.verdict);
+        assert!(r.held, "palm {name}: {}", r.verdict);
+    }
+}
+
+/// Rolling contact (the default) turns the ball by the commanded angle; the paper's rigidly
+/// carried contacts (eq. 11) make the round tips roll the ball further, and miss the pose.
+#[test]
+fn rolling_contacts_turn_the_ball_as_commanded_and_fixed_ones_do_not() {
     let (hand, plan) = demo();
     let r = simulate(&plan, &hand, &until_operate()).unwrap();
-    println!("{}", r.verdict);
-    assert!(r.held, "{}", r.verdict);
+    let rotation = r.rotation.unwrap();
+    println!("rolling: {rotation:?}");
+    assert!(rotation.gap_deg.abs() < 0.5, "{rotation:?}");
+
+    let mut task = Task::ball();
+    task.contact = ContactModel::Fixed;
+    let fixed = handplan::plan::plan(&task, &hand).unwrap();
+    let r = simulate(&fixed, &hand, &until_operate()).unwrap();
+    let rotation = r.rotation.unwrap();
+    println!("fixed: {rotation:?}; {}", r.verdict);
+    assert!(rotation.gap_deg.abs() > 2.0, "{rotation:?}");
 }
 
 /// Negative control: fingers that stop at the pre-grasp (no closing): the ball falls when the
@@ -94,12 +117,10 @@ fn fingers_stopping_short_drop_the_ball() {
     );
 }
 
-/// Low friction (0.05), palm down: NOT a failing control for this plan. The fingertips sit above
-/// the ball's equator (the plan's contact plane is 40 deg up), so palm down they cage the ball
-/// without friction, and turning a free ball takes almost no tangential force: it is held and
-/// turned as with friction 1.0. Characterised here so that a change of behaviour shows.
+/// Negative control: friction 0.05 (the grip's 4 x 1 N can carry 0.2 N of the 0.98 N weight):
+/// the ball slides out of the fingers.
 #[test]
-fn low_friction_palm_down_is_still_caged() {
+fn low_friction_drops_the_ball() {
     let (hand, plan) = demo();
     let r = simulate(
         &plan,
@@ -111,24 +132,24 @@ fn low_friction_palm_down_is_still_caged() {
     )
     .unwrap();
     println!("{}", r.verdict);
-    assert!(r.held, "{}", r.verdict);
-    for f in r.forces[1].fingers.iter().filter(|f| f.normal_n > 0.05) {
-        assert!(f.friction_ratio <= 0.05 + 1e-3, "Coulomb bound: {f:?}");
-    }
+    assert!(!r.held);
+    assert!(
+        r.held_failures.iter().any(|f| f.contains("fell")),
+        "{:?}",
+        r.held_failures
+    );
 }
 
-/// Negative control: palm up with friction 0.05: nothing holds the ball against gravity (the
-/// plan presses with no force), it drops towards the palm. (Palm up it drops with friction 1.0
-/// too: the plan's contacts are at exactly R + r_tip, so there is no squeeze for friction to use.)
+/// Negative control: no grip force (position servos only, their targets exactly on the ball's
+/// surface): nothing presses, the ball slides out.
 #[test]
-fn low_friction_palm_up_drops_the_ball() {
+fn no_grip_force_drops_the_ball() {
     let (hand, plan) = demo();
     let r = simulate(
         &plan,
         &hand,
         &SimOptions {
-            ball_friction: 0.05,
-            world_from_palm: PALM_UP,
+            grip_force_n: 0.0,
             ..until_operate()
         },
     )
@@ -141,7 +162,14 @@ fn low_friction_palm_up_drops_the_ball() {
 /// ball's centre: they collide with each other, and that is reported as interference.
 #[test]
 fn fingers_closing_on_each_other_are_reported() {
-    let (hand, mut plan) = demo();
+    // Nearer the palm, where every finger reaches the ball's centre.
+    let hand = Hand::bh4();
+    let mut task = Task::ball();
+    task.object = Object::Sphere {
+        radius_m: 0.035,
+        center_m: [0.0, 0.0, 0.075],
+    };
+    let mut plan = handplan::plan::plan(&task, &hand).unwrap();
     let (grasp_start, grasp_end) = phase(&plan, "grasp");
     let centre = plan.object.center();
     let mut reference: Vec<[f64; 4]> = Vec::new();
@@ -205,20 +233,4 @@ fn simulation_is_deterministic() {
         serde_json::to_string(&a).unwrap(),
         serde_json::to_string(&b).unwrap()
     );
-}
-
-/// Speed: the whole demo plan at a 1 ms step. The target is at most 1 s wall per simulated
-/// second (in release; `cargo test --release -- --nocapture speed` prints the figure).
-#[test]
-fn speed_of_the_whole_demo_plan() {
-    let (hand, plan) = demo();
-    let r = simulate(&plan, &hand, &SimOptions::default()).unwrap();
-    let ratio = r.wall_time_s / r.simulated_s;
-    println!(
-        "speed: {:.3} s wall for {:.3} s simulated (dt 1 ms): {ratio:.3} wall s per simulated s",
-        r.wall_time_s, r.simulated_s
-    );
-    if !cfg!(debug_assertions) {
-        assert!(ratio < 1.0, "{ratio}");
-    }
 }

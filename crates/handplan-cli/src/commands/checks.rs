@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use handplan::interference::{check_plan, CheckOptions, CheckReport};
 use handplan::plan::Plan;
 use handplan::Hand;
-use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_UP};
+use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};
 
 use crate::output::{write_file, Failure};
 
@@ -98,6 +98,8 @@ pub enum PalmFacing {
     Down,
     /// Palm normal along world +z: the ball rests towards the palm.
     Up,
+    /// Palm normal along world +x: gravity along the palm's -x, across the grasp.
+    Sideways,
 }
 
 /// Arguments of `handplan simulate`.
@@ -121,9 +123,14 @@ pub struct SimulateArgs {
     /// Ball mass (kg).
     #[arg(long, default_value_t = 0.1, value_name = "KG")]
     ball_mass: f64,
-    /// Joint stiffness of the position motors (N m/rad).
-    #[arg(long, default_value_t = 10.0)]
-    stiffness: f64,
+    /// Joint stiffness of the position motors (N m/rad), for every joint; default: the hand
+    /// file's `joint_stiffness_nm_per_rad` (10 on the BH-4).
+    #[arg(long, value_name = "NM_PER_RAD")]
+    stiffness: Option<f64>,
+    /// Grip force of every grasping finger (N), pushed towards the planned ball centre on top of
+    /// the position servo.
+    #[arg(long, default_value_t = 1.0, value_name = "N")]
+    grip: f64,
     /// Which way the palm faces (gravity is world -z).
     #[arg(long, value_enum, default_value = "down")]
     palm: PalmFacing,
@@ -143,7 +150,7 @@ fn report_text(report: &SimReport) -> String {
     if let Some(r) = &report.rotation {
         let _ = writeln!(
             out,
-            "rotation over operate: commanded {:.2} deg, achieved {:.2} deg (gap {:.2} deg: compliant tips roll)",
+            "rotation over operate: commanded {:.2} deg, achieved {:.2} deg (gap {:.2} deg)",
             r.commanded_deg, r.achieved_deg, r.gap_deg
         );
     }
@@ -191,9 +198,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
         finger_friction: args.friction,
         ball_mass_kg: args.ball_mass,
         stiffness_nm_per_rad: args.stiffness,
+        grip_force_n: args.grip,
         world_from_palm: match args.palm {
             PalmFacing::Down => PALM_DOWN,
             PalmFacing::Up => PALM_UP,
+            PalmFacing::Sideways => PALM_SIDEWAYS,
         },
         ..SimOptions::default()
     };
@@ -255,8 +264,7 @@ pub fn export(
         ExportFormat::Mjcf => handplan_sim::mjcf::export(
             &hand,
             ball.map(|(r, c)| (r, c, defaults.ball_mass_kg, defaults.ball_friction)),
-            defaults.stiffness_nm_per_rad,
-            defaults.damping_nms_per_rad,
+            &defaults.drives(&hand),
         ),
     };
     write_file(output, text.as_bytes(), json)?;
