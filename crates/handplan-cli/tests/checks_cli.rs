@@ -122,32 +122,51 @@ fn simulate_reports_a_verdict_and_can_update_the_plan() {
         .assert()
         .success();
     let plan = demo.join("plan.json");
-    // The demo is held through operate but ends about 4 mm from the planned ball position (the
-    // tips roll; see the README), so the verdict is a failing one: exit 3, not an error.
+    // The demo is held: exit 0.
     let out = handplan()
         .arg("simulate")
         .arg("--plan")
         .arg(&plan)
         .arg("--json")
         .arg("--update-plan")
-        .assert();
+        .assert()
+        .success();
     let output = out.get_output();
-    let code = output.status.code().unwrap();
-    assert!(code == 0 || code == 3, "exit {code}");
     let report: Value = serde_json::from_slice(&output.stdout).unwrap();
-    assert_eq!(report["held"].as_bool().unwrap(), code == 0);
+    assert!(report["held"].as_bool().unwrap());
+    assert!(report["final_position_error_mm"].as_f64().unwrap() < 3.0);
     assert!(report["verdict"].as_str().unwrap().len() > 10);
     assert!(report["interference"].as_array().unwrap().is_empty());
     let updated: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     assert_eq!(updated["checks"]["physics"]["verdict"], report["verdict"]);
 
-    // Fingers with almost no friction, palm up: the ball is not held.
-    let out = handplan()
-        .args(["simulate", "--palm", "up", "--friction", "0.05", "--plan"])
+    // Held with the palm sideways too; not with almost no friction, nor without a grip.
+    handplan()
+        .args(["simulate", "--palm", "sideways", "--plan"])
         .arg(&plan)
         .assert()
-        .code(3);
-    assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("NOT HELD"));
+        .success();
+    for weak in [["--friction", "0.05"], ["--grip", "0"]] {
+        let out = handplan()
+            .arg("simulate")
+            .args(weak)
+            .arg("--plan")
+            .arg(&plan)
+            .assert()
+            .code(3);
+        assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("NOT HELD"));
+    }
+    // A negative grip is refused, naming the option.
+    let out = handplan()
+        .args(["simulate", "--grip", "-1", "--plan"])
+        .arg(&plan)
+        .assert()
+        .failure();
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr);
+    assert!(
+        stderr.contains("--grip") && stderr.contains("-1"),
+        "{stderr}"
+    );
 }
 
 #[test]

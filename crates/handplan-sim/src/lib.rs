@@ -352,7 +352,7 @@ fn check_options(o: &SimOptions) -> Result<(), SimError> {
     ];
     for (name, v) in positive {
         if !(v.is_finite() && v > 0.0) {
-            return bad(name, "must be finite and > 0");
+            return bad(name, &format!("{v} must be finite and > 0"));
         }
     }
     let non_negative = [
@@ -369,7 +369,7 @@ fn check_options(o: &SimOptions) -> Result<(), SimError> {
     ];
     for (name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
-            return bad(name, "must be finite and >= 0");
+            return bad(name, &format!("{v} must be finite and >= 0"));
         }
     }
     if handplan::hand::pose_from_row_major(&o.world_from_palm).is_none() {

@@ -115,21 +115,36 @@ pub struct SimulateArgs {
     #[arg(long, requires = "plan")]
     update_plan: bool,
     /// Physics step (ms).
-    #[arg(long, default_value_t = 1.0, value_name = "MS")]
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_name = "MS",
+        allow_negative_numbers = true
+    )]
     step_ms: f64,
     /// Friction coefficient of the ball and the fingers.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     friction: f64,
     /// Ball mass (kg).
-    #[arg(long, default_value_t = 0.1, value_name = "KG")]
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        value_name = "KG",
+        allow_negative_numbers = true
+    )]
     ball_mass: f64,
     /// Joint stiffness of the position motors (N m/rad), for every joint; default: the hand
     /// file's `joint_stiffness_nm_per_rad` (10 on the BH-4).
-    #[arg(long, value_name = "NM_PER_RAD")]
+    #[arg(long, value_name = "NM_PER_RAD", allow_negative_numbers = true)]
     stiffness: Option<f64>,
     /// Grip force of every grasping finger (N), pushed towards the planned ball centre on top of
     /// the position servo.
-    #[arg(long, default_value_t = 1.0, value_name = "N")]
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_name = "N",
+        allow_negative_numbers = true
+    )]
     grip: f64,
     /// Which way the palm faces (gravity is world -z).
     #[arg(long, value_enum, default_value = "down")]
@@ -206,8 +221,25 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
         },
         ..SimOptions::default()
     };
-    let report = simulate(&plan, &hand, &options)
-        .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
+    let report = simulate(&plan, &hand, &options).map_err(|e| match e {
+        // Name the flag the user typed, not the library's field.
+        handplan_sim::SimError::InvalidOption { field, reason } => {
+            let flag = match field.as_str() {
+                "dt_s" => "--step-ms (converted to s)",
+                "ball_friction" | "finger_friction" => "--friction",
+                "ball_mass_kg" => "--ball-mass",
+                "stiffness_nm_per_rad" => "--stiffness",
+                "grip_force_n" => "--grip",
+                _ => "an option",
+            };
+            Failure::new(
+                "usage",
+                format!("invalid {flag} (`{field}`): {reason}"),
+                json,
+            )
+        }
+        other => Failure::new("simulation", other.to_string(), json),
+    })?;
     let value = serde_json::to_value(&report)
         .map_err(|e| Failure::new("io", format!("cannot encode the report: {e}"), json))?;
     if args.update_plan {
