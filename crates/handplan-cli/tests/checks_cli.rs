@@ -48,7 +48,13 @@ fn plan_carries_checks_and_check_agrees() {
         .success();
     let report: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
     assert_eq!(report["clean"], true);
-    assert_eq!(report["min_clearance_m"], checks["min_clearance_m"]);
+    // The same to rounding: the plan file holds the finger bases as matrices, the built-in hand
+    // as quaternions, and the two differ in the last bit.
+    let (read_back, in_process) = (
+        report["min_clearance_m"].as_f64().unwrap(),
+        checks["min_clearance_m"].as_f64().unwrap(),
+    );
+    assert!((read_back - in_process).abs() < 1e-12, "{read_back} vs {in_process}");
     let out = handplan().arg("check").arg(&plan).assert().success();
     assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("min dist (m)"));
 

@@ -22,6 +22,19 @@ fn demo_plan(c: &mut Criterion) {
     c.bench_function("demo_plan_1khz", |b| {
         b.iter(|| black_box(plan_with(black_box(&task), &hand, &kinematic).expect("plans")))
     });
+    // The paper's eq. 11 (contacts carried rigidly) instead of rolling, for comparison, on the
+    // ball 75 mm over the palm (at the demo's height the first candidate fails in operate there).
+    let fixed = Task {
+        contact: handplan::motion::ContactModel::Fixed,
+        object: handplan::object::Object::Sphere {
+            radius_m: 0.035,
+            center_m: [0.0, 0.0, 0.075],
+        },
+        ..task.clone()
+    };
+    c.bench_function("demo_plan_1khz_fixed_contact", |b| {
+        b.iter(|| black_box(plan_with(black_box(&fixed), &hand, &kinematic).expect("plans")))
+    });
     c.bench_function("demo_plan_1khz_with_check", |b| {
         b.iter(|| black_box(plan(black_box(&task), &hand).expect("plans")))
     });

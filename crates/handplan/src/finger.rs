@@ -326,10 +326,25 @@ impl Finger {
         [DVec3::ZERO, o2, o3, o4]
     }
 
+    /// [`Finger::forward`], [`Finger::jacobian`] and [`Finger::angular_jacobian`] at once, from
+    /// one evaluation of the chain (the rolling contact needs all three at every step).
+    pub(crate) fn tip_and_jacobians(&self, joints: &FingerJoints) -> (DVec3, DMat3, DMat3) {
+        let chain = self.chain(joints);
+        let (s1, c1) = chain.abduction;
+        let tip = DVec3::new(chain.radial * c1, chain.radial * s1, chain.height);
+        let flexion = DVec3::new(s1, -c1, 0.0);
+        let angular = DMat3::from_cols(DVec3::Z, flexion, (1.0 + self.geometry.coupling) * flexion);
+        (tip, self.jacobian_of(&chain), angular)
+    }
+
     /// The coupled Jacobian `d tip / d [theta1, theta2, theta3]` (base frame, m/rad), with
     /// `theta4 = coupling * theta3` following. Column `j` is the tip velocity per unit rate of
     /// actuated joint `j`.
     pub fn jacobian(&self, joints: &FingerJoints) -> DMat3 {
+        self.jacobian_of(&self.chain(joints))
+    }
+
+    fn jacobian_of(&self, chain: &Chain) -> DMat3 {
         let [_, a3, a4] = self.geometry.link_lengths_m;
         let k = self.geometry.coupling;
         let Chain {
@@ -337,7 +352,7 @@ impl Finger {
             radial,
             height,
             distal: (s23, c23, s234, c234),
-        } = self.chain(joints);
+        } = *chain;
         // d(radial, height)/d theta3 with theta4 = k theta3 moving along.
         let radial_t3 = -(1.0 + k) * a4 * s234 - a3 * s23;
         let height_t3 = (1.0 + k) * a4 * c234 + a3 * c23;
@@ -415,15 +430,25 @@ impl Finger {
 
 /// Reciprocal condition number estimate `1 / (|J|_F |J^-1|_F)` of a 3x3 matrix.
 pub(crate) fn rcond(matrix: &DMat3) -> f64 {
+    inverse_with_rcond(matrix).1
+}
+
+/// The inverse of a 3x3 matrix with [`rcond`]'s estimate, computing the inverse once (`None`
+/// and 0 when the matrix is singular).
+pub(crate) fn inverse_with_rcond(matrix: &DMat3) -> (Option<DMat3>, f64) {
     let frobenius = |m: &DMat3| {
         (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
     };
     let det = matrix.determinant();
     if det == 0.0 || !det.is_finite() {
-        return 0.0;
+        return (None, 0.0);
     }
+    let inverse = matrix.inverse();
     // 3 = the condition number of the identity in this norm, so that rcond is 1 at best.
-    3.0 / (frobenius(matrix) * frobenius(&matrix.inverse()))
+    (
+        Some(inverse),
+        3.0 / (frobenius(matrix) * frobenius(&inverse)),
+    )
 }
 
 fn validate_geometry(name: &str, g: &FingerGeometry) -> Result<()> {

@@ -16,7 +16,7 @@ use glam::{DMat3, DVec3};
 use glamx::DPose3;
 
 use crate::error::{Error, Result};
-use crate::finger::{rcond, FingerJoints, SINGULAR_RCOND};
+use crate::finger::{inverse_with_rcond, FingerJoints, SINGULAR_RCOND};
 use crate::hand::Hand;
 
 /// The largest rotation (rad) of one integration sub-step.
@@ -25,8 +25,10 @@ pub const MAX_SUBSTEP_ROTATION_RAD: f64 = 2e-3;
 /// The largest translation (m) of one integration sub-step.
 pub const MAX_SUBSTEP_TRANSLATION_M: f64 = 1e-4;
 
-/// How far (m) a rolled semi-ball may end from the contact sphere before the posture is refused.
-pub const CONTACT_TOLERANCE_M: f64 = 1e-9;
+/// How far (m) the integration may drift off the contact sphere before the posture is refused:
+/// far above the third-order drift of a sub-step (~1e-12 m), reached only where the finger
+/// cannot follow the ball.
+pub const CONTACT_TOLERANCE_M: f64 = 1e-7;
 
 fn skew(v: DVec3) -> DMat3 {
     DMat3::from_cols(
@@ -34,6 +36,28 @@ fn skew(v: DVec3) -> DMat3 {
         DVec3::new(-v.z, 0.0, v.x),
         DVec3::new(v.y, -v.x, 0.0),
     )
+}
+
+/// Where a rolling finger is: its joints, the ball pose they touch, and the last sub-step's
+/// inverse contact Jacobian (the predictor of the next; none at the start).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RollState {
+    /// The finger's joints, in contact with the ball.
+    pub joints: FingerJoints,
+    /// The ball's pose (palm frame) those joints touch.
+    pub ball: DPose3,
+    contact_inverse: Option<DMat3>,
+}
+
+impl RollState {
+    /// A finger at `joints` touching the ball at `ball`.
+    pub fn new(joints: FingerJoints, ball: DPose3) -> RollState {
+        RollState {
+            joints,
+            ball,
+            contact_inverse: None,
+        }
+    }
 }
 
 /// One finger of a hand rolling on a ball.
@@ -48,54 +72,58 @@ pub struct RollingFinger<'a> {
 }
 
 impl RollingFinger<'_> {
-    fn palm_jacobians(&self, joints: &FingerJoints) -> (DMat3, DMat3) {
-        let mounted = &self.hand.fingers[self.index];
-        let to_palm = DMat3::from_quat(mounted.palm_from_base.rotation);
-        (
-            to_palm * mounted.finger.jacobian(joints),
-            to_palm * mounted.finger.angular_jacobian(joints),
-        )
-    }
-
     fn coupled(&self, actuated: [f64; 3]) -> FingerJoints {
         self.hand.fingers[self.index].finger.coupled(actuated)
     }
 
-    fn singular(&self, matrix: &DMat3) -> Option<Error> {
-        let rc = rcond(matrix);
-        (rc.is_nan() || rc < SINGULAR_RCOND).then(|| Error::NearSingular {
-            finger: self.hand.fingers[self.index].finger.name().to_string(),
-            rcond: rc,
-        })
+    /// The inverse of `matrix`, refused as [`Error::NearSingular`] below [`SINGULAR_RCOND`].
+    fn inverse(&self, matrix: &DMat3) -> Result<DMat3> {
+        match inverse_with_rcond(matrix) {
+            (Some(inverse), rc) if rc >= SINGULAR_RCOND => Ok(inverse),
+            (_, rc) => Err(Error::NearSingular {
+                finger: self.hand.fingers[self.index].finger.name().to_string(),
+                rcond: rc,
+            }),
+        }
     }
 
-    /// Joint increments for a small ball motion: centre displacement `dc`, rotation vector `dw`
-    /// (palm frame), with the ball centre at `centre`.
-    fn increment(
+    /// The midpoint sub-step's evaluation at `joints` (base frame): the joint increment for the
+    /// ball motion `dc`, `dw` about `centre`, the inverse contact Jacobian, the semi-ball centre
+    /// and its Jacobian.
+    fn evaluate(
         &self,
         joints: &FingerJoints,
         centre: DVec3,
         dc: DVec3,
         dw: DVec3,
-    ) -> Result<[f64; 3]> {
-        let r_tip = self.hand.fingers[self.index].finger.geometry().tip_radius_m;
-        let tip = self.hand.tip_in_palm(self.index, joints);
+    ) -> Result<(DVec3, DMat3, DVec3, DMat3)> {
+        let finger = &self.hand.fingers[self.index].finger;
+        let r_tip = finger.geometry().tip_radius_m;
+        let (tip, jp, jw) = finger.tip_and_jacobians(joints);
         let normal = (tip - centre).normalize();
-        let (jp, jw) = self.palm_jacobians(joints);
         let contact = jp + r_tip * skew(normal) * jw;
-        if let Some(e) = self.singular(&contact) {
-            return Err(e);
-        }
-        let surface_step = dc + dw.cross(self.ball_radius_m * normal);
-        Ok((contact.inverse() * surface_step).to_array())
+        let inverse = self.inverse(&contact)?;
+        Ok((
+            inverse * self.surface_step(tip, centre, dc, dw),
+            inverse,
+            tip,
+            jp,
+        ))
+    }
+
+    /// The ball surface point's displacement at the contact under the semi-ball at `tip`.
+    fn surface_step(&self, tip: DVec3, centre: DVec3, dc: DVec3, dw: DVec3) -> DVec3 {
+        dc + dw.cross(self.ball_radius_m * (tip - centre).normalize())
     }
 
     /// The joints after the ball moves from the pose `from` to the pose `to` (palm frame; the
     /// ball's centre is each pose's translation), starting in contact at `joints`.
     ///
     /// Integrated with the midpoint rule in sub-steps of at most [`MAX_SUBSTEP_ROTATION_RAD`] and
-    /// [`MAX_SUBSTEP_TRANSLATION_M`], then projected back onto the contact sphere
-    /// `|p - c| = R + r` (the integration's drift from it is of second order in the sub-step).
+    /// [`MAX_SUBSTEP_TRANSLATION_M`], then put back onto the contact sphere `|p - c| = R + r`
+    /// (the integration's drift from it is of third order in the sub-step). Along a path, keep a
+    /// [`RollState`] and call [`RollingFinger::advance`] instead: same result, one evaluation per
+    /// sub-step instead of two.
     ///
     /// Errors: [`Error::NearSingular`] where the contact Jacobian cannot be inverted;
     /// [`Error::Infeasible`] (phase `operate`) where a joint leaves its range or the contact can
@@ -108,40 +136,87 @@ impl RollingFinger<'_> {
     /// let hand = Hand::bh4();
     /// let plan = plan(&Task::ball(), &hand).unwrap();
     /// let centre = plan.object.center();
-    /// let grasped = plan.samples.iter().rfind(|s| s.t <= plan.phases[1].end_s).unwrap();
     /// let finger = RollingFinger { hand: &hand, index: 1, ball_radius_m: 0.035 };
     /// let from = DPose3::from_translation(centre);
     /// let to = DPose3::from_parts(centre, DQuat::from_rotation_z(0.05));
-    /// let joints = finger.roll(&grasped.fingers[1].joints_rad, &from, &to).unwrap();
+    /// let grasped = plan.contacts_m[1].unwrap();
+    /// let start = hand.inverse_in_palm(1, DVec3::from_array(grasped), None).unwrap()[0].joints;
+    /// let joints = finger.roll(&start, &from, &to).unwrap();
     /// let tip = hand.tip_in_palm(1, &joints);
     /// // Still in contact: R + r_tip from the centre.
     /// assert!(((tip - centre).length() - 0.047).abs() < 1e-9);
     /// ```
     pub fn roll(&self, joints: &FingerJoints, from: &DPose3, to: &DPose3) -> Result<FingerJoints> {
-        let (axis, angle) = (to.rotation * from.rotation.inverse()).to_axis_angle();
-        let travel = to.translation - from.translation;
+        let mut state = RollState::new(*joints, *from);
+        self.advance(&mut state, to)?;
+        Ok(state.joints)
+    }
+
+    /// Rolls from `state` (in contact with the ball at `state.ball`) while the ball moves to
+    /// `to`; returns the semi-ball centre (palm frame) at the new joints.
+    ///
+    /// The midpoint's first half-step comes from the previous sub-step's inverse contact Jacobian
+    /// (evaluated half a sub-step back) applied at the current normal: an error of second order
+    /// in the half-step, which keeps the method's local error of third order, with one
+    /// evaluation of the finger per sub-step.
+    ///
+    /// Errors: as [`RollingFinger::roll`].
+    pub fn advance(&self, state: &mut RollState, to: &DPose3) -> Result<DVec3> {
+        let mounted = &self.hand.fingers[self.index];
+        let palm_from_base = mounted.palm_from_base;
+        let base_from_palm = palm_from_base.inverse();
+        // The ball's motion in the finger's base frame.
+        let (axis, angle) = (to.rotation * state.ball.rotation.inverse()).to_axis_angle();
+        let axis = base_from_palm.transform_vector(axis);
+        let start = base_from_palm * state.ball.translation;
+        let end = base_from_palm * to.translation;
+        let travel = end - start;
         let steps = (angle.abs() / MAX_SUBSTEP_ROTATION_RAD)
             .max(travel.length() / MAX_SUBSTEP_TRANSLATION_M)
             .ceil()
             .clamp(1.0, 1e6) as usize;
         let dc = travel / steps as f64;
         let dw = axis * (angle / steps as f64);
-        let mut centre = from.translation;
-        let mut q = *joints;
+        let mut centre = start;
+        let mut q = state.joints;
+        let mut tip = mounted.finger.forward(&q);
+        let (mut contact_inverse, mut tip_jacobian) = (DMat3::IDENTITY, DMat3::IDENTITY);
         for _ in 0..steps {
-            let k1 = self.increment(&q, centre, dc, dw)?;
-            let half = self.coupled(std::array::from_fn(|j| q[j] + 0.5 * k1[j]));
-            let k2 = self.increment(&half, centre + 0.5 * dc, dc, dw)?;
-            q = self.coupled(std::array::from_fn(|j| q[j] + k2[j]));
+            let first_half = match state.contact_inverse {
+                Some(inverse) => inverse * self.surface_step(tip, centre, dc, dw),
+                None => self.evaluate(&q, centre, dc, dw)?.0,
+            };
+            let half = self.coupled(std::array::from_fn(|j| q[j] + 0.5 * first_half[j]));
+            let (k, inverse, tip_half, jp) = self.evaluate(&half, centre + 0.5 * dc, dc, dw)?;
+            let new = self.coupled(std::array::from_fn(|j| q[j] + k[j]));
+            // The tip at the new joints, to first order from the midpoint (for the next normal).
+            let moved = DVec3::from_array(std::array::from_fn(|j| new[j] - half[j]));
+            tip = tip_half + jp * moved;
+            q = new;
+            (contact_inverse, tip_jacobian) = (inverse, jp);
+            state.contact_inverse = Some(inverse);
             centre += dc;
         }
-        let q = self.project(&q, to.translation)?;
-        self.check(&q, to.translation)?;
-        Ok(q)
+        // Back onto the contact sphere along the normal, without slip: the contact Jacobian's
+        // normal row is the tip's, so its inverse (the last midpoint's) turns a normal offset into
+        // the joint step. The drift is of third order in the sub-step, so the step is tiny and
+        // the Jacobian's age (half a sub-step) leaves a second-order error.
+        let r_tip = mounted.finger.geometry().tip_radius_m;
+        let tip = mounted.finger.forward(&q);
+        let normal = (tip - end).normalize();
+        let drift = (tip - end).length() - (self.ball_radius_m + r_tip);
+        let step = contact_inverse * (-drift * normal);
+        let q = self.coupled(std::array::from_fn(|j| q[j] + step[j]));
+        self.check(&q, drift)?;
+        state.joints = q;
+        state.ball = *to;
+        // The step also turns the semi-ball about the contact, so its centre moves by J_p step
+        // (to second order in a step of ~1e-12 m: FK to rounding).
+        Ok(palm_from_base * (tip + tip_jacobian * step))
     }
 
     /// The rolled posture must lie in the joint ranges and keep the contact.
-    fn check(&self, joints: &FingerJoints, centre: DVec3) -> Result<()> {
+    fn check(&self, joints: &FingerJoints, drift: f64) -> Result<()> {
         let finger = &self.hand.fingers[self.index].finger;
         let g = finger.geometry();
         let infeasible = |reason: String| Error::Infeasible {
@@ -160,33 +235,13 @@ impl RollingFinger<'_> {
                 )));
             }
         }
-        let gap = (self.hand.tip_in_palm(self.index, joints) - centre).length()
-            - (self.ball_radius_m + g.tip_radius_m);
-        if gap.abs() > CONTACT_TOLERANCE_M {
+        if drift.is_nan() || drift.abs() > CONTACT_TOLERANCE_M {
             return Err(infeasible(format!(
-                "the semi-ball cannot stay on the ball: {gap:e} m off its surface after rolling \
-                 (the ball leaves the finger's reach)"
+                "the semi-ball cannot stay on the ball: the rolling drifted {drift:e} m off its \
+                 surface (the ball leaves the finger's reach)"
             )));
         }
         Ok(())
-    }
-
-    /// Newton steps that put the semi-ball centre back on the contact sphere around `centre`,
-    /// along the current normal.
-    fn project(&self, joints: &FingerJoints, centre: DVec3) -> Result<FingerJoints> {
-        let r_tip = self.hand.fingers[self.index].finger.geometry().tip_radius_m;
-        let mut q = *joints;
-        for _ in 0..2 {
-            let tip = self.hand.tip_in_palm(self.index, &q);
-            let target = centre + (self.ball_radius_m + r_tip) * (tip - centre).normalize();
-            let (jp, _) = self.palm_jacobians(&q);
-            if let Some(e) = self.singular(&jp) {
-                return Err(e);
-            }
-            let step = jp.inverse() * (target - tip);
-            q = self.coupled(std::array::from_fn(|j| q[j] + step[j]));
-        }
-        Ok(q)
     }
 }
 

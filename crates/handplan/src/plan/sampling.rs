@@ -9,7 +9,7 @@ use crate::finger::FingerJoints;
 use crate::grasp::{FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
 use crate::motion::ContactModel;
-use crate::rolling::RollingFinger;
+use crate::rolling::{RollState, RollingFinger};
 use crate::task::Task;
 use crate::trajectory::{lerp4, quintic, sample_times};
 
@@ -94,14 +94,10 @@ impl FingerPath<'_> {
             index: self.index,
             ball_radius_m: self.ball_radius_m,
         };
-        // The ball's pose at the previous operate sample (the grasp's until operate starts).
-        let mut rolled_from = self.held_pose;
-        let roll_to = |from: &mut DPose3,
-                       to: DPose3,
-                       joints: &mut FingerJoints,
-                       t: f64|
-         -> Result<FingerJoints> {
-            let rolled = rolling.roll(joints, from, &to).map_err(|e| match e {
+        // The rolling finger, from the grasped state (`grasp`'s samples stop short of its end).
+        let mut rolled = RollState::new(f.contact_joints, self.held_pose);
+        let roll_to = |state: &mut RollState, to: DPose3, t: f64| -> Result<DVec3> {
+            rolling.advance(state, &to).map_err(|e| match e {
                 Error::Infeasible { reason, .. } => Error::Infeasible {
                     phase: "operate".into(),
                     finger: finger.name().into(),
@@ -114,10 +110,7 @@ impl FingerPath<'_> {
                     time_s: t,
                     reason: format!("rolling on the ball: {other}"),
                 },
-            })?;
-            *from = to;
-            *joints = rolled;
-            Ok(rolled)
+            })
         };
         let mut branch = f.branch;
         let mut solve = |target: DVec3, segment: Segment, t: f64, previous: &mut FingerJoints| {
@@ -163,20 +156,20 @@ impl FingerPath<'_> {
                 )?,
                 Segment::Operate => {
                     let to = self.moved_from_held[k] * self.held_pose;
-                    let joints = roll_to(&mut rolled_from, to, &mut previous, t)?;
-                    let tip = self.hand.tip_in_palm(self.index, &joints);
+                    let tip = roll_to(&mut rolled, to, t)?;
+                    previous = rolled.joints;
                     operated_tip = (tip, (tip - to.translation).normalize());
                     FingerSample {
-                        joints_rad: joints,
+                        joints_rad: rolled.joints,
                         tip_m: tip.to_array(),
                     }
                 }
                 Segment::Release => {
                     // `operate`'s samples stop short of its end: roll the rest of the way.
                     let to = self.operated * self.held_pose;
-                    if self.contact == ContactModel::Rolling && rolled_from != to {
-                        let joints = roll_to(&mut rolled_from, to, &mut previous, t)?;
-                        let tip = self.hand.tip_in_palm(self.index, &joints);
+                    if self.contact == ContactModel::Rolling && rolled.ball != to {
+                        let tip = roll_to(&mut rolled, to, t)?;
+                        previous = rolled.joints;
                         operated_tip = (tip, (tip - to.translation).normalize());
                     }
                     let (tip, normal) = operated_tip;
