@@ -31,14 +31,26 @@ fn checks(c: &mut Criterion) {
     });
 
     let small = Task::from_toml_str(
-        &BALL_TASK_TOML.replace("radius_m = 0.035", "radius_m = 0.018"),
+        // As the re-planning test: 75 mm over the palm, where the small ball is in reach and
+        // the tips of the first candidates collide.
+        &BALL_TASK_TOML
+            .replace("radius_m = 0.035", "radius_m = 0.018")
+            .replace(
+                "center_m = [0.0, 0.0, 0.115]",
+                "center_m = [0.0, 0.0, 0.075]",
+            ),
         "small ball",
     )
     .expect("valid task");
     let repaired = plan(&small, &hand).expect("re-planning repairs it");
-    println!(
-        "re-planning: {} candidates noted",
-        repaired.checks.as_ref().map_or(0, |c| c.replanning.len())
+    let notes = repaired
+        .checks
+        .as_ref()
+        .map_or(&[][..], |c| &c.replanning[..]);
+    println!("re-planning: {} candidates noted", notes.len());
+    assert!(
+        notes.iter().any(|n| n.contains("rejected, interference")),
+        "the benchmark's task must need re-planning: {notes:?}"
     );
     c.bench_function("replan_small_ball", |b| {
         b.iter(|| black_box(plan(black_box(&small), &hand).expect("plans")))
