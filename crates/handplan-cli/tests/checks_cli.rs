@@ -54,7 +54,10 @@ fn plan_carries_checks_and_check_agrees() {
         report["min_clearance_m"].as_f64().unwrap(),
         checks["min_clearance_m"].as_f64().unwrap(),
     );
-    assert!((read_back - in_process).abs() < 1e-12, "{read_back} vs {in_process}");
+    assert!(
+        (read_back - in_process).abs() < 1e-12,
+        "{read_back} vs {in_process}"
+    );
     let out = handplan().arg("check").arg(&plan).assert().success();
     assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("min dist (m)"));
 
@@ -173,6 +176,34 @@ fn simulate_reports_a_verdict_and_can_update_the_plan() {
         stderr.contains("--grip") && stderr.contains("-1"),
         "{stderr}"
     );
+}
+
+/// The task's physics setup reaches the simulation: with friction 0.2 the grip (4 x 1 N) cannot
+/// carry the weight with the palm down, but holds it with the palm sideways (gravity in the
+/// contact plane, taken by the normal forces); a flag overrides the task.
+#[test]
+fn simulate_uses_the_tasks_material_and_palm_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = ball_task().replacen("friction = 1.0", "friction = 0.2", 1);
+    assert!(text.contains("friction = 0.2"));
+    let down = dir.path().join("down.toml");
+    std::fs::write(&down, &text).unwrap();
+    let out = handplan().arg("simulate").arg(&down).assert().code(3);
+    assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("NOT HELD"));
+    let sideways = dir.path().join("sideways.toml");
+    let turned = text.replace(
+        "palm_rpy_deg = [180.0, 0.0, 0.0]",
+        "palm_rpy_deg = [0.0, 90.0, 0.0]",
+    );
+    assert_ne!(turned, text);
+    std::fs::write(&sideways, turned).unwrap();
+    handplan().arg("simulate").arg(&sideways).assert().success();
+    handplan()
+        .arg("simulate")
+        .arg(&down)
+        .args(["--friction", "1.0"])
+        .assert()
+        .success();
 }
 
 #[test]

@@ -153,6 +153,29 @@ impl Default for SimOptions {
 }
 
 impl SimOptions {
+    /// The defaults with the plan's physics setup (from its task): the object's mass, friction
+    /// and restitution, and the palm's pose in the world.
+    ///
+    /// ```
+    /// use handplan::{plan::plan, task::Task, Hand};
+    /// use handplan_sim::SimOptions;
+    /// let mut task = Task::ball();
+    /// task.physics.object_mass_kg = 0.05;
+    /// let o = SimOptions::for_plan(&plan(&task, &Hand::bh4()).unwrap());
+    /// assert_eq!(o.ball_mass_kg, 0.05);
+    /// assert_eq!(o.world_from_palm, handplan_sim::PALM_DOWN);
+    /// ```
+    pub fn for_plan(plan: &Plan) -> SimOptions {
+        let setup = &plan.physics;
+        SimOptions {
+            ball_mass_kg: setup.object_mass_kg,
+            ball_friction: setup.object_friction,
+            ball_restitution: setup.object_restitution,
+            world_from_palm: setup.world_from_palm,
+            ..SimOptions::default()
+        }
+    }
+
     /// Every finger's joint drives: the hand file's, with this run's overrides applied.
     ///
     /// ```
@@ -181,13 +204,8 @@ impl SimOptions {
     }
 }
 
-/// The palm facing down: 180 deg about world x.
-pub const PALM_DOWN: RowMajor4 = [
-    [1.0, 0.0, 0.0, 0.0],
-    [0.0, -1.0, 0.0, 0.0],
-    [0.0, 0.0, -1.0, 0.0],
-    [0.0, 0.0, 0.0, 1.0],
-];
+/// The palm facing down: 180 deg about world x (the task's default, [`handplan::task::PALM_DOWN`]).
+pub use handplan::task::PALM_DOWN;
 
 /// The palm facing sideways: its normal (+z) along world +x, fingers pointing sideways, gravity
 /// along the palm's -x (in the contact plane of a grasp around the palm normal).

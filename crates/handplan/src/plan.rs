@@ -18,7 +18,7 @@ use crate::hand::{pose_to_row_major, Hand, HandModel, RowMajor4};
 use crate::interference::{check_plan, CheckOptions, CheckReport, InterferenceEvent};
 use crate::motion::{CompoundMotion, ContactModel};
 use crate::object::Object;
-use crate::task::{GraspSelection, Task};
+use crate::task::{GraspSelection, PhysicsSetup, Task};
 use crate::taxonomy::{self, GraspRequest};
 
 /// The `format` value of a plan file.
@@ -133,6 +133,10 @@ pub struct Plan {
     pub pregrasp_m: Vec<Option<[f64; 3]>>,
     /// The operation.
     pub operation: Operation,
+    /// The object's material and the palm's pose in the world the plan is to hold under (plans
+    /// written before this field read as the defaults).
+    #[serde(default)]
+    pub physics: PhysicsSetup,
     /// The four phases.
     pub phases: Vec<Phase>,
     /// The sampling rate (Hz).
@@ -582,6 +586,7 @@ fn assemble(
             base_point_m: op.base_point_m,
             contact: task.contact,
         },
+        physics: task.physics,
         phases,
         rate_hz: task.timing.rate_hz,
         summary,

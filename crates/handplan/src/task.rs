@@ -14,6 +14,10 @@ use crate::motion::{CompoundMotion, ContactModel};
 use crate::object::Object;
 use crate::taxonomy::{self, GraspType};
 
+mod physics;
+
+pub use physics::{PhysicsSetup, PALM_DOWN};
+
 /// The `format` value a task file carries.
 pub const TASK_FORMAT: &str = "handplan.task/1";
 
@@ -103,6 +107,8 @@ pub struct Task {
     pub operation: CompoundMotion,
     /// How the fingertips follow that motion (`[operation] contact`; default rolling).
     pub contact: ContactModel,
+    /// The object's material and the palm's pose in the world, for physics.
+    pub physics: PhysicsSetup,
     /// Timing.
     pub timing: Timing,
 }
@@ -123,6 +129,8 @@ struct TaskFile {
     operation: Option<Spanned<OperationFile>>,
     #[serde(default)]
     timing: Option<Spanned<TimingFile>>,
+    #[serde(default)]
+    world: Option<Spanned<physics::WorldFile>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -131,6 +139,9 @@ struct ObjectFile {
     shape: Spanned<String>,
     radius_m: Option<Spanned<f64>>,
     center_m: Spanned<[f64; 3]>,
+    mass_kg: Option<Spanned<f64>>,
+    friction: Option<Spanned<f64>>,
+    restitution: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -274,12 +285,23 @@ impl Task {
         let operation = parse_operation(&cx, file.operation.as_ref(), &object)?;
         let contact = parse_contact(&cx, file.operation.as_ref())?;
         let timing = parse_timing(&cx, file.timing.as_ref())?;
+        let o = file.object.get_ref();
+        let physics = physics::parse(
+            &cx,
+            physics::Material {
+                mass_kg: o.mass_kg.as_ref(),
+                friction: o.friction.as_ref(),
+                restitution: o.restitution.as_ref(),
+            },
+            file.world.as_ref(),
+        )?;
         Ok(Task {
             hand,
             object,
             grasp,
             operation,
             contact,
+            physics,
             timing,
         })
     }
@@ -561,7 +583,91 @@ mod tests {
         assert!(e.contains("grasp.type") && e.contains("Cutkosky"), "{e}");
     }
 
+    #[test]
+    fn physics_setup_defaults_and_sections() {
+        // The ball task spells out the defaults (right angles in degrees are exact).
+        let defaults = PhysicsSetup::default();
+        assert_eq!(Task::ball().physics, defaults);
+        // Without the sections: exactly the defaults.
+        let bare = "format = \"handplan.task/1\"\n[object]\nshape = \"sphere\"\nradius_m = 0.03\ncenter_m = [0.0, 0.0, 0.1]\n";
+        assert_eq!(
+            Task::from_toml_str(bare, "t.toml").unwrap().physics,
+            defaults
+        );
+        let text = BALL_TASK_TOML
+            .replacen("mass_kg = 0.1", "mass_kg = 0.25", 1)
+            .replacen("friction = 1.0", "friction = 0.6", 1)
+            .replacen("restitution = 0.0", "restitution = 0.1", 1)
+            .replacen(
+                "palm_xyz_m = [0.0, 0.0, 0.0]",
+                "palm_xyz_m = [0.1, 0.2, 0.3]",
+                1,
+            )
+            .replacen(
+                "palm_rpy_deg = [180.0, 0.0, 0.0]",
+                "palm_rpy_deg = [0, 0, 90]",
+                1,
+            );
+        let task = Task::from_toml_str(&text, "t.toml").unwrap();
+        let p = task.physics;
+        assert_eq!(
+            (p.object_mass_kg, p.object_friction, p.object_restitution),
+            (0.25, 0.6, 0.1)
+        );
+        let pose = crate::hand::pose_from_row_major(&p.world_from_palm).unwrap();
+        assert!((pose.translation - glam::DVec3::new(0.1, 0.2, 0.3)).length() < 1e-15);
+        // Yaw 90 deg: the palm's x is the world's y.
+        assert!((pose.transform_vector(glam::DVec3::X) - glam::DVec3::Y).length() < 1e-15);
+    }
+
+    #[test]
+    fn bad_physics_values_name_line_field_and_fix() {
+        let bad = BALL_TASK_TOML.replacen("mass_kg = 0.1", "mass_kg = -1.0", 1);
+        let line = bad.lines().position(|l| l.contains("mass_kg")).unwrap() + 1;
+        let e = err_of(&bad);
+        assert!(
+            e.starts_with(&format!("t.toml:{line}: field `object.mass_kg`")) && e.contains("kg"),
+            "{e}"
+        );
+        let e = err_of(&BALL_TASK_TOML.replacen("restitution = 0.0", "restitution = 2.0", 1));
+        assert!(
+            e.contains("object.restitution") && e.contains("between 0"),
+            "{e}"
+        );
+        let e = err_of(&BALL_TASK_TOML.replacen(
+            "palm_rpy_deg = [180.0, 0.0, 0.0]",
+            "palm_rpy_deg = [0, 0, 0]\npalm_rpy_rad = [0, 0, 0]",
+            1,
+        ));
+        assert!(
+            e.contains("world.palm_rpy_deg") && e.contains("keep one"),
+            "{e}"
+        );
+        let e = err_of(&BALL_TASK_TOML.replacen("[world]", "[world]\npalm_pose = 1", 1));
+        assert!(e.contains("palm_pose"), "{e}");
+    }
+
     proptest! {
+        /// The written-out palm rotation is the product Rz(yaw) Ry(pitch) Rx(roll), a rotation.
+        #[test]
+        fn palm_rpy_is_the_urdf_rotation(rpy in prop::array::uniform3(-4.0f64..4.0)) {
+            let text = BALL_TASK_TOML.replacen(
+                "palm_rpy_deg = [180.0, 0.0, 0.0]",
+                &format!("palm_rpy_rad = [{:?}, {:?}, {:?}]", rpy[0], rpy[1], rpy[2]),
+                1,
+            );
+            let m = Task::from_toml_str(&text, "t.toml").unwrap().physics.world_from_palm;
+            let [roll, pitch, yaw] = rpy;
+            let q = glam::DQuat::from_euler(glam::EulerRot::ZYX, yaw, pitch, roll);
+            let expected = glam::DMat3::from_quat(q);
+            for i in 0..3 {
+                for j in 0..3 {
+                    prop_assert!((m[i][j] - expected.col(j)[i]).abs() < 1e-14, "{m:?}");
+                }
+            }
+            prop_assert!(crate::hand::pose_from_row_major(&m).is_some());
+        }
+
         #[test]
         fn arbitrary_text_never_panics(text in "\\PC*") {
             let _ = Task::from_toml_str(&text, "fuzz.toml");

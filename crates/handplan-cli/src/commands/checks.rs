@@ -122,17 +122,13 @@ pub struct SimulateArgs {
         allow_negative_numbers = true
     )]
     step_ms: f64,
-    /// Friction coefficient of the ball and the fingers.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    friction: f64,
-    /// Ball mass (kg).
-    #[arg(
-        long,
-        default_value_t = 0.1,
-        value_name = "KG",
-        allow_negative_numbers = true
-    )]
-    ball_mass: f64,
+    /// Friction coefficient of the ball and the fingers; default: the task's `object.friction`
+    /// (1.0).
+    #[arg(long, allow_negative_numbers = true)]
+    friction: Option<f64>,
+    /// Ball mass (kg); default: the task's `object.mass_kg` (0.1).
+    #[arg(long, value_name = "KG", allow_negative_numbers = true)]
+    ball_mass: Option<f64>,
     /// Joint stiffness of the position motors (N m/rad), for every joint; default: the hand
     /// file's `joint_stiffness_nm_per_rad` (10 on the BH-4).
     #[arg(long, value_name = "NM_PER_RAD", allow_negative_numbers = true)]
@@ -146,9 +142,10 @@ pub struct SimulateArgs {
         allow_negative_numbers = true
     )]
     grip: f64,
-    /// Which way the palm faces (gravity is world -z).
-    #[arg(long, value_enum, default_value = "down")]
-    palm: PalmFacing,
+    /// Which way the palm faces (gravity is world -z); default: the task's `[world]` pose
+    /// (palm down).
+    #[arg(long, value_enum)]
+    palm: Option<PalmFacing>,
     /// The full report as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -207,20 +204,27 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
         }
         (None, None) => return Err(Failure::new("usage", "give a task file or --plan", json)),
     };
-    let options = SimOptions {
+    // The plan's own conditions (its task's), then what the flags change.
+    let mut options = SimOptions {
         dt_s: args.step_ms * 1e-3,
-        ball_friction: args.friction,
-        finger_friction: args.friction,
-        ball_mass_kg: args.ball_mass,
         stiffness_nm_per_rad: args.stiffness,
         grip_force_n: args.grip,
-        world_from_palm: match args.palm {
+        ..SimOptions::for_plan(&plan)
+    };
+    if let Some(friction) = args.friction {
+        options.ball_friction = friction;
+        options.finger_friction = friction;
+    }
+    if let Some(mass) = args.ball_mass {
+        options.ball_mass_kg = mass;
+    }
+    if let Some(palm) = args.palm {
+        options.world_from_palm = match palm {
             PalmFacing::Down => PALM_DOWN,
             PalmFacing::Up => PALM_UP,
             PalmFacing::Sideways => PALM_SIDEWAYS,
-        },
-        ..SimOptions::default()
-    };
+        };
+    }
     let report = simulate(&plan, &hand, &options).map_err(|e| match e {
         // Name the flag the user typed, not the library's field.
         handplan_sim::SimError::InvalidOption { field, reason } => {
@@ -283,21 +287,35 @@ pub fn export(
     output: &Path,
     json: bool,
 ) -> Result<ExitCode, Failure> {
-    let (hand, ball) = match task_path {
+    let (hand, ball, setup) = match task_path {
         Some(task_path) => {
             let (task, hand) = crate::commands::plan::load_task(task_path, json)?;
             let handplan::object::Object::Sphere { radius_m, center_m } = task.object;
-            (hand, Some((radius_m, center_m)))
+            let setup = task.physics;
+            let ball = (
+                radius_m,
+                center_m,
+                setup.object_mass_kg,
+                setup.object_friction,
+            );
+            (hand, Some(ball), setup)
         }
-        None => (crate::output::load_hand(hand_path, json)?, None),
-    };
-    let defaults = SimOptions::default();
-    let text = match format {
-        ExportFormat::Mjcf => handplan_sim::mjcf::export(
-            &hand,
-            ball.map(|(r, c)| (r, c, defaults.ball_mass_kg, defaults.ball_friction)),
-            &defaults.drives(&hand),
+        None => (
+            crate::output::load_hand(hand_path, json)?,
+            None,
+            handplan::task::PhysicsSetup::default(),
         ),
+    };
+    // MuJoCo's world is the palm frame here: gravity turned into it from the task's palm pose.
+    let palm_from_world = handplan::hand::pose_from_row_major(&setup.world_from_palm)
+        .map(|p| p.inverse())
+        .ok_or_else(|| Failure::new("invalid_task", "world.palm pose is not rigid", json))?;
+    let gravity = palm_from_world.transform_vector(handplan::glam::DVec3::new(0.0, 0.0, -9.81));
+    let drives = SimOptions::default().drives(&hand);
+    let text = match format {
+        ExportFormat::Mjcf => {
+            handplan_sim::mjcf::export_with_gravity(&hand, ball, &drives, gravity.to_array())
+        }
     };
     write_file(output, text.as_bytes(), json)?;
     if json {
