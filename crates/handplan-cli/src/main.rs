@@ -97,8 +97,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// The main job: plan the paper's ball task on the built-in BH-4 and write the plan, the joint
-    /// CSV, the viewer page and the plots into a folder.
+    /// The main job: plan the paper's ball task on the built-in BH-4, check it in physics, and
+    /// write the plan, the joint CSV, the viewer page and the plots into a folder (exit 3 when
+    /// the ball is not held).
     Demo {
         /// The folder to write into.
         #[arg(long, value_name = "DIR", default_value = "handplan-demo")]
@@ -195,7 +196,7 @@ fn main() -> ExitCode {
             !no_check,
             json,
         )),
-        Command::Demo { out, json } => done(commands::plan::demo(&out, json)),
+        Command::Demo { out, json } => commands::plan::demo(&out, json),
         Command::View { plan, output, json } => done(commands::view::run(&plan, &output, json)),
         Command::Plot { plan, output, json } => done(commands::plot::run(&plan, &output, json)),
         Command::Check { plan, json } => commands::checks::check(&plan, json),

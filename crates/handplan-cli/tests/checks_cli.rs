@@ -148,6 +148,17 @@ fn simulate_reports_a_verdict_and_can_update_the_plan() {
     assert!(report["interference"].as_array().unwrap().is_empty());
     let updated: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     assert_eq!(updated["checks"]["physics"]["verdict"], report["verdict"]);
+    // The updated plan plots, with the simulated contact forces as a third figure.
+    let figure = dir.path().join("figure.svg");
+    handplan()
+        .arg("plot")
+        .arg(&plan)
+        .arg("-o")
+        .arg(&figure)
+        .assert()
+        .success();
+    let forces = std::fs::read_to_string(dir.path().join("figure-forces.svg")).unwrap();
+    assert!(forces.contains("thumb") && forces.contains("force"));
 
     // Held with the palm sideways too; not with almost no friction, nor without a grip.
     handplan()

@@ -253,6 +253,20 @@ pub struct FingerForces {
     pub contact_share: f64,
 }
 
+/// One finger's contact force on the ball over time: the mean over the physics steps since the
+/// previous plan sample, at every plan sample simulated (what `handplan plot` draws).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForceSeries {
+    /// Finger name.
+    pub finger: String,
+    /// Plan sample times (s).
+    pub t: Vec<f64>,
+    /// Normal force (N).
+    pub normal_n: Vec<f64>,
+    /// Friction force magnitude (N).
+    pub friction_n: Vec<f64>,
+}
+
 /// The grip in one phase.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PhaseForces {
@@ -327,6 +341,8 @@ pub struct SimReport {
     pub pose_error: Vec<PoseErrorSample>,
     /// Grip forces in `grasp` and `operate`.
     pub forces: Vec<PhaseForces>,
+    /// Every finger's force on the ball at every plan sample (empty without `keep_series`).
+    pub force_series: Vec<ForceSeries>,
     /// Finger-finger and finger-palm contacts.
     pub interference: Vec<Interference>,
     /// Commanded vs achieved rotation over `operate`.
@@ -569,6 +585,19 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     let mut operate_end_pose: Option<(DQuat, DVec3)> = None;
     let mut released = false;
     let mut steps = 0usize;
+    let mut force_series: Vec<ForceSeries> = hand
+        .fingers
+        .iter()
+        .map(|m| ForceSeries {
+            finger: m.finger.name().to_string(),
+            t: Vec::new(),
+            normal_n: Vec::new(),
+            friction_n: Vec::new(),
+        })
+        .collect();
+    // Sums since the previous plan sample, and their step count.
+    let mut force_sums = vec![(0.0f64, 0.0f64); hand.fingers.len()];
+    let mut force_steps = 0usize;
     let return_span = phase_span(plan, "return");
     let mut grip_was_on = false;
 
@@ -597,6 +626,14 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
 
         // Contacts: grip forces and interference.
         let contacts = world.contacts();
+        for (sum, (n, f)) in force_sums
+            .iter_mut()
+            .zip(contacts.ball_normal.iter().zip(&contacts.ball_friction))
+        {
+            sum.0 += n;
+            sum.1 += f;
+        }
+        force_steps += 1;
         if t > grasp_start && t <= operate_end + 1e-9 {
             step_forces.push(StepForces {
                 t,
@@ -648,6 +685,14 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             let rot_err_deg = (2.0 * rot_err.w.abs().min(1.0).acos()).to_degrees();
             let in_held = sample.t >= grasp_start - 1e-9 && sample.t <= operate_end + 1e-9;
             if options.keep_series {
+                let steps_seen = force_steps.max(1) as f64;
+                for (series, sum) in force_series.iter_mut().zip(&force_sums) {
+                    series.t.push(sample.t);
+                    series.normal_n.push(sum.0 / steps_seen);
+                    series.friction_n.push(sum.1 / steps_seen);
+                }
+                force_sums.iter_mut().for_each(|s| *s = (0.0, 0.0));
+                force_steps = 0;
                 pose_error.push(PoseErrorSample {
                     t: sample.t,
                     position_mm: pos_err * 1e3,
@@ -873,6 +918,11 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         final_tip_tracking_mm: final_tracking,
         pose_error,
         forces,
+        force_series: if options.keep_series {
+            force_series
+        } else {
+            Vec::new()
+        },
         interference,
         rotation,
         max_joint_tracking_error_deg: max_track.to_degrees(),

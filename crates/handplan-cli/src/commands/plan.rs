@@ -165,11 +165,24 @@ fn print_summary(plan: &Plan, written: &[PathBuf], json: bool) {
 }
 
 /// `handplan demo`: the paper's ball task on the built-in BH-4, everything into `out`.
-pub fn demo(out: &Path, json: bool) -> CommandResult {
+///
+/// The plan is also simulated (handplan-sim, the task's conditions: palm down, 0.1 kg ball): the
+/// report goes into `checks.physics` (the viewer shows its verdict) and its verdict is printed;
+/// exit 3 when the ball is not held.
+pub fn demo(out: &Path, json: bool) -> Result<std::process::ExitCode, Failure> {
     let task = Task::from_toml_str(BALL_TASK_TOML, "tasks/ball.toml")
         .map_err(|e| Failure::from_error(&e, json))?;
     let hand = Hand::bh4();
-    let plan = make_plan(&task, &hand, json, true)?;
+    let mut plan = make_plan(&task, &hand, json, true)?;
+    let physics = handplan_sim::simulate(&plan, &hand, &handplan_sim::SimOptions::for_plan(&plan))
+        .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
+    let held = physics.held && physics.interference.is_empty();
+    if let Some(checks) = plan.checks.as_mut() {
+        checks.physics = Some(
+            serde_json::to_value(&physics)
+                .map_err(|e| Failure::new("io", format!("cannot encode the report: {e}"), json))?,
+        );
+    }
     std::fs::create_dir_all(out).map_err(|e| {
         Failure::new(
             "io",
@@ -195,10 +208,15 @@ pub fn demo(out: &Path, json: bool) -> CommandResult {
     }
     print_summary(&plan, &written, json);
     if !json {
+        println!("physics: {}", physics.verdict);
         println!(
             "open {} in a browser to watch the plan",
             out.join("plan.html").display()
         );
     }
-    Ok(())
+    Ok(if held {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::from(crate::commands::checks::FAILED_CHECK)
+    })
 }

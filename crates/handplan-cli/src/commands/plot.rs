@@ -4,7 +4,7 @@
 //! - `<out>`: joint angles against time, one panel per finger, the phases shaded and named;
 //! - `<stem>-tips.<ext>`: fingertip paths (`tip_m`) projected on the palm's x-y and x-z planes,
 //!   drawn to equal scale, with the contact and pre-grasp targets as markers;
-//! - `<stem>-forces.<ext>`, only when `checks.physics.forces` has entries: contact forces against
+//! - `<stem>-forces.<ext>`, only when `checks.physics.force_series` has entries: contact forces against
 //!   time, one panel per entry.
 //!
 //! Long plans are decimated per series to at most [`MAX_POINTS`] points, keeping each bucket's
@@ -71,7 +71,7 @@ type DrawResult = Result<(), Box<dyn Error>>;
 /// Plots a plan file: joint angles against time (one panel per finger, the four joints, phase
 /// boundaries as vertical lines with the phase names), fingertip paths (projections of tip_m in the
 /// palm frame: x-y and x-z views, one colour per finger, contact and pre-grasp targets as markers),
-/// and, when `checks.physics.forces` exists, contact forces against time.
+/// and, when `checks.physics.force_series` exists, contact forces against time.
 ///
 /// The format follows the extension of `out` (`.svg` or `.png`). Writes `out` (joint angles),
 /// `<stem>-tips.<ext>` and, when the plan has forces, `<stem>-forces.<ext>` beside it, each
@@ -597,9 +597,9 @@ impl Plan {
         if let Some(list) = v
             .get("checks")
             .and_then(|c| c.get("physics"))
-            .and_then(|p| p.get("forces"))
+            .and_then(|p| p.get("force_series"))
         {
-            let base = "checks.physics.forces";
+            let base = "checks.physics.force_series";
             for (i, f) in array(list, base)?.iter().enumerate() {
                 let at = |k: &str| format!("{base}[{i}].{k}");
                 let finger = string(field(f, "finger", &at("finger"))?, &at("finger"))?;

@@ -17,7 +17,7 @@ fn make_plan(args: &[&str]) -> Value {
     serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
 }
 
-/// Adds `checks.physics.forces`: one entry per finger, a ramp with a one-sample spike.
+/// Adds `checks.physics.force_series`: one entry per finger, a ramp with a one-sample spike.
 fn with_forces(mut plan: Value) -> Value {
     let t: Vec<f64> = plan["samples"]
         .as_array()
@@ -52,7 +52,7 @@ fn with_forces(mut plan: Value) -> Value {
             json!({"finger": name, "t": t, "normal_n": normal, "friction_n": friction})
         })
         .collect();
-    plan["checks"]["physics"]["forces"] = Value::Array(forces);
+    plan["checks"]["physics"]["force_series"] = Value::Array(forces);
     plan
 }
 
@@ -421,16 +421,15 @@ fn bad_inputs_name_the_field_and_the_fix() {
     fails(&p, "o.svg", "field `phases[1]` ends (0 s) before it starts");
 
     let mut p = tiny();
-    p["checks"] =
-        json!({"physics": {"forces": [{"finger": "alpha", "t": [0.0, 0.01], "normal_n": [1.0]}]}});
-    fails(&p, "o.png", "field `checks.physics.forces[0].normal_n` has 1 values but `checks.physics.forces[0].t` has 2");
+    p["checks"] = json!({"physics": {"force_series": [{"finger": "alpha", "t": [0.0, 0.01], "normal_n": [1.0]}]}});
+    fails(&p, "o.png", "field `checks.physics.force_series[0].normal_n` has 1 values but `checks.physics.force_series[0].t` has 2");
 
     let mut p = tiny();
-    p["checks"] = json!({"physics": {"forces": {"alpha": 1}}});
+    p["checks"] = json!({"physics": {"force_series": {"alpha": 1}}});
     fails(
         &p,
         "o.png",
-        "field `checks.physics.forces` must be an array, not an object",
+        "field `checks.physics.force_series` must be an array, not an object",
     );
 
     fails(&tiny(), "no/such/dir/o.svg", "cannot write");
@@ -440,9 +439,9 @@ fn bad_inputs_name_the_field_and_the_fix() {
 fn forces_without_entries_or_friction() {
     let dir = tempfile::tempdir().unwrap();
     let mut p = tiny();
-    p["checks"] = json!({"physics": {"forces": []}});
+    p["checks"] = json!({"physics": {"force_series": []}});
     assert_eq!(plot_plan(&p, &dir.path().join("a.svg")).unwrap().len(), 2);
-    p["checks"] = json!({"physics": {"forces": [{"finger": "beta", "t": [0.0, 0.02], "normal_n": [0.0, 1.5]}]}});
+    p["checks"] = json!({"physics": {"force_series": [{"finger": "beta", "t": [0.0, 0.02], "normal_n": [0.0, 1.5]}]}});
     let written = plot_plan(&p, &dir.path().join("b.svg")).unwrap();
     assert_eq!(written.len(), 3);
     let texts = svg_texts(&std::fs::read_to_string(&written[2]).unwrap());
