@@ -1,4 +1,7 @@
+use super::figures::decimate;
 use super::*;
+// The `png` crate, not the sibling `png` module that `super::*` brings in.
+use ::png;
 use serde_json::json;
 use std::process::Command;
 

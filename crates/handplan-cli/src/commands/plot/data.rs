@@ -1,0 +1,319 @@
+//! The plan, read from its JSON and validated: every error names the field and the fix.
+
+use plotters::style::RGBColor;
+use serde_json::Value;
+
+use super::figures::widen;
+use super::PALETTE;
+
+/// The plan format this module reads.
+const FORMAT: &str = "handplan.plan/1";
+/// The hint given with every plan-file error.
+const FIX: &str = "give a handplan.plan/1 file";
+
+#[derive(Debug)]
+pub(super) struct Phase {
+    pub(super) name: String,
+    pub(super) start: f64,
+    pub(super) end: f64,
+}
+
+#[derive(Debug)]
+pub(super) struct Force {
+    pub(super) finger: String,
+    pub(super) t: Vec<f64>,
+    pub(super) normal: Vec<f64>,
+    pub(super) friction: Option<Vec<f64>>,
+}
+
+#[derive(Debug)]
+pub(super) struct Plan {
+    pub(super) hand: String,
+    pub(super) fingers: Vec<String>,
+    pub(super) phases: Vec<Phase>,
+    pub(super) t: Vec<f64>,
+    /// `[finger][joint][sample]`, rad.
+    pub(super) joints: Vec<Vec<Vec<f64>>>,
+    /// `[finger][axis][sample]`, m, palm frame.
+    pub(super) tips: Vec<[Vec<f64>; 3]>,
+    pub(super) contacts: Option<Vec<[f64; 3]>>,
+    pub(super) pregrasp: Option<Vec<[f64; 3]>>,
+    pub(super) forces: Vec<Force>,
+}
+
+fn missing(path: &str) -> String {
+    format!("plan file: field `{path}` is missing; {FIX}")
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+fn wrong(path: &str, want: &str, got: &Value) -> String {
+    format!(
+        "plan file: field `{path}` must be {want}, not {}; {FIX}",
+        kind(got)
+    )
+}
+
+fn field<'a>(v: &'a Value, key: &str, path: &str) -> Result<&'a Value, String> {
+    v.get(key).ok_or_else(|| missing(path))
+}
+
+fn array<'a>(v: &'a Value, path: &str) -> Result<&'a [Value], String> {
+    v.as_array()
+        .map(Vec::as_slice)
+        .ok_or_else(|| wrong(path, "an array", v))
+}
+
+fn number(v: &Value, path: &str) -> Result<f64, String> {
+    v.as_f64().ok_or_else(|| wrong(path, "a number", v))
+}
+
+fn string(v: &Value, path: &str) -> Result<String, String> {
+    v.as_str()
+        .map(str::to_owned)
+        .ok_or_else(|| wrong(path, "a string", v))
+}
+
+fn numbers(v: &Value, path: &str) -> Result<Vec<f64>, String> {
+    array(v, path)?
+        .iter()
+        .enumerate()
+        .map(|(i, x)| number(x, &format!("{path}[{i}]")))
+        .collect()
+}
+
+fn point(v: &Value, path: &str) -> Result<[f64; 3], String> {
+    let xs = numbers(v, path)?;
+    <[f64; 3]>::try_from(xs.as_slice()).map_err(|_| {
+        format!(
+            "plan file: field `{path}` must be [x, y, z] in m, not {} numbers; {FIX}",
+            xs.len()
+        )
+    })
+}
+
+/// An optional `[[x, y, z], ...]` with one point per finger.
+fn points_per_finger(plan: &Value, key: &str, n: usize) -> Result<Option<Vec<[f64; 3]>>, String> {
+    let Some(v) = plan.get(key) else {
+        return Ok(None);
+    };
+    let items = array(v, key)?;
+    if items.len() != n {
+        return Err(format!(
+            "plan file: field `{key}` has {} points but `hand.fingers` has {n} fingers; give one \
+             point per finger",
+            items.len()
+        ));
+    }
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, p)| point(p, &format!("{key}[{i}]")))
+        .collect::<Result<Vec<_>, _>>()
+        .map(Some)
+}
+
+impl Plan {
+    pub(super) fn parse(v: &Value) -> Result<Plan, String> {
+        if !v.is_object() {
+            return Err(format!(
+                "plan file: must be a JSON object, not {}; {FIX}",
+                kind(v)
+            ));
+        }
+        let format = string(field(v, "format", "format")?, "format")?;
+        if format != FORMAT {
+            return Err(format!(
+                "plan file: field `format` is `{format}`, not `{FORMAT}`; {FIX}"
+            ));
+        }
+
+        let hand = field(v, "hand", "hand")?;
+        let hand_name = hand
+            .get("name")
+            .and_then(Value::as_str)
+            .unwrap_or("hand")
+            .to_owned();
+        let finger_list = array(field(hand, "fingers", "hand.fingers")?, "hand.fingers")?;
+        if finger_list.is_empty() {
+            return Err(format!("plan file: field `hand.fingers` is empty; {FIX}"));
+        }
+        let fingers = finger_list
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                let path = format!("hand.fingers[{i}].name");
+                string(f.get("name").ok_or_else(|| missing(&path))?, &path)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let n = fingers.len();
+
+        let mut phases = Vec::new();
+        if let Some(list) = v.get("phases") {
+            for (i, p) in array(list, "phases")?.iter().enumerate() {
+                let at = |k: &str| format!("phases[{i}].{k}");
+                let name = string(field(p, "name", &at("name"))?, &at("name"))?;
+                let start = number(field(p, "start_s", &at("start_s"))?, &at("start_s"))?;
+                let end = number(field(p, "end_s", &at("end_s"))?, &at("end_s"))?;
+                if end < start {
+                    return Err(format!(
+                        "plan file: field `phases[{i}]` ends ({end} s) before it starts \
+                         ({start} s); give end_s >= start_s"
+                    ));
+                }
+                phases.push(Phase { name, start, end });
+            }
+        }
+
+        let samples = array(field(v, "samples", "samples")?, "samples")?;
+        if samples.is_empty() {
+            return Err(
+                "plan file: field `samples` is empty: there is no motion to plot; give a \
+                 handplan.plan/1 file with at least one sample"
+                    .to_string(),
+            );
+        }
+        let mut t = Vec::with_capacity(samples.len());
+        let mut joints: Vec<Vec<Vec<f64>>> = vec![Vec::new(); n];
+        let mut tips: Vec<[Vec<f64>; 3]> = (0..n).map(|_| Default::default()).collect();
+        for (i, s) in samples.iter().enumerate() {
+            let at = format!("samples[{i}]");
+            let ti = number(field(s, "t", &format!("{at}.t"))?, &format!("{at}.t"))?;
+            if let Some(&prev) = t.last() {
+                if ti < prev {
+                    return Err(format!(
+                        "plan file: field `{at}.t` ({ti} s) is before the previous sample's \
+                         ({prev} s); give samples in time order"
+                    ));
+                }
+            }
+            t.push(ti);
+            let fs = array(
+                field(s, "fingers", &format!("{at}.fingers"))?,
+                &format!("{at}.fingers"),
+            )?;
+            if fs.len() != n {
+                return Err(format!(
+                    "plan file: field `{at}.fingers` has {} entries but `hand.fingers` has {n}; \
+                     give one entry per finger",
+                    fs.len()
+                ));
+            }
+            for (k, f) in fs.iter().enumerate() {
+                let jp = format!("{at}.fingers[{k}].joints_rad");
+                let q = numbers(field(f, "joints_rad", &jp)?, &jp)?;
+                if i == 0 {
+                    if q.is_empty() {
+                        return Err(format!("plan file: field `{jp}` is empty; {FIX}"));
+                    }
+                    joints[k] = vec![Vec::with_capacity(samples.len()); q.len()];
+                } else if q.len() != joints[k].len() {
+                    return Err(format!(
+                        "plan file: field `{jp}` has {} angles but `samples[0]` has {} for this \
+                         finger; give the same joints in every sample",
+                        q.len(),
+                        joints[k].len()
+                    ));
+                }
+                for (j, a) in q.into_iter().enumerate() {
+                    joints[k][j].push(a);
+                }
+                let tp = format!("{at}.fingers[{k}].tip_m");
+                let p = point(field(f, "tip_m", &tp)?, &tp)?;
+                for (axis, c) in p.into_iter().enumerate() {
+                    tips[k][axis].push(c);
+                }
+            }
+        }
+
+        let contacts = points_per_finger(v, "contacts_m", n)?;
+        let pregrasp = points_per_finger(v, "pregrasp_m", n)?;
+
+        let mut forces = Vec::new();
+        if let Some(list) = v
+            .get("checks")
+            .and_then(|c| c.get("physics"))
+            .and_then(|p| p.get("force_series"))
+        {
+            let base = "checks.physics.force_series";
+            for (i, f) in array(list, base)?.iter().enumerate() {
+                let at = |k: &str| format!("{base}[{i}].{k}");
+                let finger = string(field(f, "finger", &at("finger"))?, &at("finger"))?;
+                let ft = numbers(field(f, "t", &at("t"))?, &at("t"))?;
+                let normal = numbers(field(f, "normal_n", &at("normal_n"))?, &at("normal_n"))?;
+                let friction = match f.get("friction_n") {
+                    Some(x) => Some(numbers(x, &at("friction_n"))?),
+                    None => None,
+                };
+                for (name, len) in [
+                    ("normal_n", Some(normal.len())),
+                    ("friction_n", friction.as_ref().map(Vec::len)),
+                ] {
+                    if let Some(len) = len.filter(|&l| l != ft.len()) {
+                        return Err(format!(
+                            "plan file: field `{}` has {len} values but `{}` has {}; give one \
+                             force per time",
+                            at(name),
+                            at("t"),
+                            ft.len()
+                        ));
+                    }
+                }
+                if ft.windows(2).any(|w| w[1] < w[0]) {
+                    return Err(format!(
+                        "plan file: field `{}` goes back in time; give times in order",
+                        at("t")
+                    ));
+                }
+                if !ft.is_empty() {
+                    forces.push(Force {
+                        finger,
+                        t: ft,
+                        normal,
+                        friction,
+                    });
+                }
+            }
+        }
+
+        Ok(Plan {
+            hand: hand_name,
+            fingers,
+            phases,
+            t,
+            joints,
+            tips,
+            contacts,
+            pregrasp,
+            forces,
+        })
+    }
+
+    pub(super) fn time_range(&self) -> (f64, f64) {
+        let mut lo = self.t[0];
+        let mut hi = self.t[self.t.len() - 1];
+        for p in &self.phases {
+            lo = lo.min(p.start);
+            hi = hi.max(p.end);
+        }
+        widen((lo, hi), 0.5)
+    }
+
+    pub(super) fn colour_of(&self, finger: &str, fallback: usize) -> RGBColor {
+        let k = self
+            .fingers
+            .iter()
+            .position(|f| f == finger)
+            .unwrap_or(fallback);
+        PALETTE[k % PALETTE.len()]
+    }
+}
