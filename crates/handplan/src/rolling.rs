@@ -7,8 +7,9 @@
 //!
 //! `J_p q' + r n x (J_w q') = v_c + w x (R n)`
 //!
-//! with `J_p` the tip-centre Jacobian and `J_w` link 4's angular Jacobian (both coupled, palm
-//! frame), `v_c` and `w` the ball's velocity and angular velocity. The normal component keeps
+//! with `J_p` the tip-centre Jacobian and `J_w` link 4's angular Jacobian (both coupled; any one
+//! frame serves, the finger's base frame is used), `v_c` and `w` the ball's velocity and angular
+//! velocity. The normal component keeps
 //! `|p - c| = R + r` (the contact holds), the tangential ones forbid slip. Three equations for
 //! three actuated joints: each finger's rates follow from the ball's motion alone.
 
@@ -38,15 +39,17 @@ fn skew(v: DVec3) -> DMat3 {
     )
 }
 
-/// Where a rolling finger is: its joints, the ball pose they touch, and the last sub-step's
-/// inverse contact Jacobian (the predictor of the next; none at the start).
+/// Where a rolling finger is: its joints, the ball pose they touch, and what the last sub-step
+/// learnt (its inverse contact Jacobian, the predictor of the next, and the semi-ball centre;
+/// nothing at the start).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RollState {
     /// The finger's joints, in contact with the ball.
     pub joints: FingerJoints,
     /// The ball's pose (palm frame) those joints touch.
     pub ball: DPose3,
-    contact_inverse: Option<DMat3>,
+    /// The inverse contact Jacobian and the semi-ball centre (base frame) of the last sub-step.
+    last: Option<(DMat3, DVec3)>,
 }
 
 impl RollState {
@@ -55,7 +58,7 @@ impl RollState {
         RollState {
             joints,
             ball,
-            contact_inverse: None,
+            last: None,
         }
     }
 }
@@ -122,8 +125,8 @@ impl RollingFinger<'_> {
     /// Integrated with the midpoint rule in sub-steps of at most [`MAX_SUBSTEP_ROTATION_RAD`] and
     /// [`MAX_SUBSTEP_TRANSLATION_M`], then put back onto the contact sphere `|p - c| = R + r`
     /// (the integration's drift from it is of third order in the sub-step). Along a path, keep a
-    /// [`RollState`] and call [`RollingFinger::advance`] instead: same result, one evaluation per
-    /// sub-step instead of two.
+    /// [`RollState`] and call [`RollingFinger::advance`] instead: the same method with one
+    /// evaluation of the finger per sub-step instead of two.
     ///
     /// Errors: [`Error::NearSingular`] where the contact Jacobian cannot be inverted;
     /// [`Error::Infeasible`] (phase `operate`) where a joint leaves its range or the contact can
@@ -179,11 +182,10 @@ impl RollingFinger<'_> {
         let dw = axis * (angle / steps as f64);
         let mut centre = start;
         let mut q = state.joints;
-        let mut tip = mounted.finger.forward(&q);
         let (mut contact_inverse, mut tip_jacobian) = (DMat3::IDENTITY, DMat3::IDENTITY);
         for _ in 0..steps {
-            let first_half = match state.contact_inverse {
-                Some(inverse) => inverse * self.surface_step(tip, centre, dc, dw),
+            let first_half = match state.last {
+                Some((inverse, tip)) => inverse * self.surface_step(tip, centre, dc, dw),
                 None => self.evaluate(&q, centre, dc, dw)?.0,
             };
             let half = self.coupled(std::array::from_fn(|j| q[j] + 0.5 * first_half[j]));
@@ -191,10 +193,9 @@ impl RollingFinger<'_> {
             let new = self.coupled(std::array::from_fn(|j| q[j] + k[j]));
             // The tip at the new joints, to first order from the midpoint (for the next normal).
             let moved = DVec3::from_array(std::array::from_fn(|j| new[j] - half[j]));
-            tip = tip_half + jp * moved;
             q = new;
             (contact_inverse, tip_jacobian) = (inverse, jp);
-            state.contact_inverse = Some(inverse);
+            state.last = Some((inverse, tip_half + jp * moved));
             centre += dc;
         }
         // Back onto the contact sphere along the normal, without slip: the contact Jacobian's
@@ -208,11 +209,13 @@ impl RollingFinger<'_> {
         let step = contact_inverse * (-drift * normal);
         let q = self.coupled(std::array::from_fn(|j| q[j] + step[j]));
         self.check(&q, drift)?;
-        state.joints = q;
-        state.ball = *to;
         // The step also turns the semi-ball about the contact, so its centre moves by J_p step
         // (to second order in a step of ~1e-12 m: FK to rounding).
-        Ok(palm_from_base * (tip + tip_jacobian * step))
+        let tip = tip + tip_jacobian * step;
+        state.joints = q;
+        state.ball = *to;
+        state.last = Some((contact_inverse, tip));
+        Ok(palm_from_base * tip)
     }
 
     /// The rolled posture must lie in the joint ranges and keep the contact.

@@ -97,20 +97,29 @@ impl FingerPath<'_> {
         // The rolling finger, from the grasped state (`grasp`'s samples stop short of its end).
         let mut rolled = RollState::new(f.contact_joints, self.held_pose);
         let roll_to = |state: &mut RollState, to: DPose3, t: f64| -> Result<DVec3> {
-            rolling.advance(state, &to).map_err(|e| match e {
-                Error::Infeasible { reason, .. } => Error::Infeasible {
-                    phase: "operate".into(),
-                    finger: finger.name().into(),
-                    time_s: t,
-                    reason,
-                },
-                other => Error::Infeasible {
-                    phase: "operate".into(),
-                    finger: finger.name().into(),
-                    time_s: t,
-                    reason: format!("rolling on the ball: {other}"),
+            rolling.advance(state, &to).map_err(|e| Error::Infeasible {
+                phase: "operate".into(),
+                finger: finger.name().into(),
+                time_s: t,
+                reason: match e {
+                    Error::Infeasible { reason, .. } => reason,
+                    other => format!("rolling on the ball: {other}"),
                 },
             })
+        };
+        // `operate`'s samples stop short of its end: the release starts with the rest of the roll.
+        let finish_operate = |state: &mut RollState,
+                              previous: &mut FingerJoints,
+                              operated_tip: &mut (DVec3, DVec3),
+                              t: f64|
+         -> Result<()> {
+            let to = self.operated * self.held_pose;
+            if self.contact == ContactModel::Rolling && state.ball != to {
+                let tip = roll_to(state, to, t)?;
+                *previous = state.joints;
+                *operated_tip = (tip, (tip - to.translation).normalize());
+            }
+            Ok(())
         };
         let mut branch = f.branch;
         let mut solve = |target: DVec3, segment: Segment, t: f64, previous: &mut FingerJoints| {
@@ -165,13 +174,7 @@ impl FingerPath<'_> {
                     }
                 }
                 Segment::Release => {
-                    // `operate`'s samples stop short of its end: roll the rest of the way.
-                    let to = self.operated * self.held_pose;
-                    if self.contact == ContactModel::Rolling && rolled.ball != to {
-                        let tip = roll_to(&mut rolled, to, t)?;
-                        previous = rolled.joints;
-                        operated_tip = (tip, (tip - to.translation).normalize());
-                    }
+                    finish_operate(&mut rolled, &mut previous, &mut operated_tip, t)?;
                     let (tip, normal) = operated_tip;
                     solve(tip + s * self.clearance * normal, segment, t, &mut previous)?
                 }
@@ -180,6 +183,7 @@ impl FingerPath<'_> {
                         Some(joints) => joints,
                         // The released posture: exact IK at the end of the back-off.
                         None => {
+                            finish_operate(&mut rolled, &mut previous, &mut operated_tip, t)?;
                             let (tip, normal) = operated_tip;
                             let target = tip + self.clearance * normal;
                             let joints = solve(target, segment, t, &mut previous)?.joints_rad;
