@@ -33,7 +33,10 @@ fn plan_writes_a_versioned_plan_and_a_csv() {
         assert!(stdout.contains(phase), "{stdout}");
     }
     assert!(stdout.contains("precision sphere") && stdout.contains("plan.json"));
+    assert!(stdout.contains("(contacts rolling)"), "{stdout}");
     let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    assert_eq!(value["operation"]["contact"], "rolling");
+    assert_eq!(value["physics"]["object_mass_kg"], 0.1);
     assert_eq!(value["format"], "handplan.plan/1");
     assert_eq!(value["rate_hz"], 100.0);
     let samples = value["samples"].as_array().unwrap();

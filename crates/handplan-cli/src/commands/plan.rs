@@ -94,6 +94,16 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
     );
     let _ = writeln!(
         out,
+        "operate: {} (contacts {})",
+        match plan.operation.contact {
+            handplan::motion::ContactModel::Rolling => "the semi-balls roll on the ball",
+            handplan::motion::ContactModel::Fixed =>
+                "the semi-balls move rigidly with the ball (eq. 11)",
+        },
+        plan.operation.contact.name()
+    );
+    let _ = writeln!(
+        out,
         "{:<10} {:>10} {:>22} {:>24}",
         "phase", "duration", "max joint speed", "min margin to limits"
     );
