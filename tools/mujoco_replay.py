@@ -14,7 +14,8 @@ interpolated between samples, at a 1 ms step (theta4 follows theta3 through the 
 the damping gets the plan's joint rates as feedforward (as handplan-sim's velocity targets);
 the ball is held at its planned pose by a kinematic support (its free joint reset every step) until
 the end of `grasp`, then released. The grip: every grasping finger pushes its semi-ball towards the
-planned ball centre with `--grip-force` N (the joint torque J^T f, applied at the tip site), ramped
+planned ball centre, `--grip-force` N on average, shared so that the grip does not push the ball
+sideways (the joint torque J^T f, applied at the tip site), ramped
 in over the last 20% of `grasp`, held through `operate`, ramped out over the first 20% of `return`.
 Prints one JSON report on stdout: held (and why not), the
 final and largest position error (mm), the rotation achieved over `operate`, per-finger grip
@@ -95,6 +96,26 @@ def grip_share(t, grasp, release):
     closing = ramp(grasp[1] - 0.2 * (grasp[1] - grasp[0]), grasp[1])
     opening = ramp(release[0], release[0] + 0.2 * (release[1] - release[0]))
     return closing * (1.0 - opening)
+
+
+def balanced_grip(inward):
+    """Each grasping finger's share of the grip (as handplan-sim's balanced_grip): closest to equal
+    (mean 1) such that the weighted inward normals sum to zero in the palm's x-y plane, never
+    negative. `inward`: unit inward normals, zero for a finger that does not grasp."""
+    u = np.array(inward, dtype=float)
+    w = np.array([0.0 if not np.any(v) else 1.0 for v in u])
+    count = int(w.sum())
+    if count == 0:
+        return [0.0] * len(inward)
+    n = u[:, :2].T * w  # 2 x n
+    nnt = n @ n.T
+    nnt += np.eye(2) * 1e-9 * max(np.trace(nnt), 1e-12)
+    lam = np.linalg.solve(nnt, n @ w)
+    shares = np.maximum((w - u[:, :2] @ lam) * w, 0.0)
+    total = shares.sum()
+    if total > 0:
+        shares *= count / total
+    return [float(x) for x in shares]
 
 
 def grip_directions(samples, times, t):
@@ -201,10 +222,11 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
                 data.qfrc_applied[dof[(i, j)]] += model.dof_damping[dof[(i, j)]] * rate
         share = grip_share(t, (grasp_start, grasp_end), return_span)
         if share > 0.0 and grip_force > 0.0:
-            directions = grip_directions(samples, times, t)
+            directions = [d if grasping[i] else np.zeros(3) for i, d in enumerate(grip_directions(samples, times, t))]
+            shares = balanced_grip(directions)
             for i in range(len(fingers)):
                 if grasping[i]:
-                    force = share * grip_force * directions[i]
+                    force = share * grip_force * shares[i] * directions[i]
                     mujoco.mj_applyFT(model, data, force, np.zeros(3), data.site_xpos[tip_site[i]].copy(), tip_body[i], data.qfrc_applied)
         supported = t <= grasp_end + 1e-12
         if supported:

@@ -512,26 +512,81 @@ fn grip_share(t: f64, grasp: (f64, f64), release: (f64, f64)) -> f64 {
     closing * (1.0 - opening)
 }
 
-/// The grip force of every finger at `t` (palm frame): towards the planned ball centre from the
-/// planned semi-ball centre, for grasping fingers only.
+/// The grip force of every finger at `t` (palm frame): along the inward normal, from the planned
+/// semi-ball centre towards the planned ball centre, for grasping fingers only; `magnitude` is
+/// the mean, the shares from [`balanced_grip`].
 fn grip_forces_at(plan: &Plan, t: f64, magnitude: f64, grasping: &[bool]) -> Vec<DVec3> {
     let s = &plan.samples;
     let k = s.partition_point(|x| x.t <= t).clamp(1, s.len()) - 1;
     let sample = &s[k];
     let (_, centre) = split_pose(&sample.object_pose);
-    sample
+    let inward: Vec<DVec3> = sample
         .fingers
         .iter()
         .zip(grasping)
         .map(|(f, &g)| {
-            let inward = (centre - DVec3::from_array(f.tip_m)).normalize_or_zero();
             if g {
-                inward * magnitude
+                (centre - DVec3::from_array(f.tip_m)).normalize_or_zero()
             } else {
                 DVec3::ZERO
             }
         })
+        .collect();
+    let shares = balanced_grip(&inward);
+    inward
+        .iter()
+        .zip(shares)
+        .map(|(u, a)| *u * (a * magnitude))
         .collect()
+}
+
+/// Each grasping finger's share of the grip (mean 1 over the grasping fingers) so that the grip
+/// squeezes without pushing: the inward normals weighted by the shares sum to zero in the palm's
+/// x-y plane (the contact plane of handplan's planar grasps). Equal shares push the ball
+/// sideways wherever the fingers are not evenly spread (the BH-4's thumb faces three fingers
+/// 60 deg apart, so equal grips add up to one finger's worth towards the ring-middle-index side).
+/// The shares are the closest to equal that balance (least squares), never negative; where no
+/// non-negative balance exists (fingers all on one side) the clamped shares leave the rest to
+/// friction. The normal components along the palm's z cannot balance in a planar grasp off the
+/// equator; friction carries them.
+///
+/// `inward`: per finger, the unit inward normal, or zero for a finger that does not grasp.
+pub fn balanced_grip(inward: &[DVec3]) -> Vec<f64> {
+    let grasping = inward.iter().filter(|u| **u != DVec3::ZERO).count();
+    if grasping == 0 {
+        return vec![0.0; inward.len()];
+    }
+    // Minimise |a - 1|^2 subject to N a = 0, N the 2 x n in-plane components: a = 1 - N^T
+    // (N N^T)^-1 N 1, regularised so that collinear fingers (N N^T singular) still solve.
+    let ones: Vec<f64> = inward
+        .iter()
+        .map(|u| if *u == DVec3::ZERO { 0.0 } else { 1.0 })
+        .collect();
+    let (mut nnt, mut n1) = ([[0.0f64; 2]; 2], [0.0f64; 2]);
+    for (u, w) in inward.iter().zip(&ones) {
+        let c = [u.x, u.y];
+        for r in 0..2 {
+            n1[r] += c[r] * w;
+            for col in 0..2 {
+                nnt[r][col] += c[r] * c[col];
+            }
+        }
+    }
+    let epsilon = 1e-9 * (nnt[0][0] + nnt[1][1]).max(1e-12);
+    let (p, q, r) = (nnt[0][0] + epsilon, nnt[0][1], nnt[1][1] + epsilon);
+    let det = p * r - q * q;
+    let lambda = [(r * n1[0] - q * n1[1]) / det, (p * n1[1] - q * n1[0]) / det];
+    let mut shares: Vec<f64> = inward
+        .iter()
+        .zip(&ones)
+        .map(|(u, w)| (w - (u.x * lambda[0] + u.y * lambda[1]) * w).max(0.0))
+        .collect();
+    let total: f64 = shares.iter().sum();
+    if total > 0.0 {
+        let scale = grasping as f64 / total;
+        shares.iter_mut().for_each(|a| *a *= scale);
+    }
+    shares
 }
 
 /// Per-step record of the grip of every finger.
@@ -936,6 +991,50 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
 #[cfg(test)]
 mod unit_tests {
     use super::*;
+
+    fn inward(azimuths_deg: &[f64], elevation_deg: f64) -> Vec<DVec3> {
+        let e = elevation_deg.to_radians();
+        azimuths_deg
+            .iter()
+            .map(|a| {
+                let a = a.to_radians();
+                -DVec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin())
+            })
+            .collect()
+    }
+
+    fn in_plane_sum(u: &[DVec3], a: &[f64]) -> f64 {
+        let s: DVec3 = u.iter().zip(a).map(|(u, a)| *u * *a).sum();
+        s.truncate().length()
+    }
+
+    /// The BH-4 layout: equal grips push the ball (one finger's worth); the balanced shares do
+    /// not, keep a mean of 1 and give the thumb, which faces three fingers, the most.
+    #[test]
+    fn balanced_grip_squeezes_without_pushing() {
+        let u = inward(&[180.0, 60.0, 0.0, -60.0], 7.5);
+        let equal = vec![1.0; 4];
+        assert!(in_plane_sum(&u, &equal) > 0.9);
+        let a = balanced_grip(&u);
+        assert!(in_plane_sum(&u, &a) < 1e-6, "{a:?}");
+        assert!((a.iter().sum::<f64>() - 4.0).abs() < 1e-12);
+        assert!(a.iter().all(|&x| x > 0.0));
+        assert!(a[0] > a[1] && a[0] > a[2] && a[0] > a[3], "{a:?}");
+        // Evenly spread fingers keep equal shares.
+        let even = balanced_grip(&inward(&[0.0, 120.0, 240.0], 0.0));
+        assert!(even.iter().all(|x| (x - 1.0).abs() < 1e-6), "{even:?}");
+        // A finger that does not grasp gets nothing; two opposed fingers balance equally.
+        let mut pair = inward(&[0.0, 90.0, 180.0], 0.0);
+        pair[1] = DVec3::ZERO;
+        let a = balanced_grip(&pair);
+        assert_eq!(a[1], 0.0);
+        assert!(
+            (a[0] - 1.0).abs() < 1e-6 && (a[2] - 1.0).abs() < 1e-6,
+            "{a:?}"
+        );
+        // No finger grasps: no grip.
+        assert_eq!(balanced_grip(&[DVec3::ZERO; 2]), vec![0.0, 0.0]);
+    }
     use handplan::{plan::plan, task::Task};
 
     /// The multibody's joint frames reproduce the paper's kinematics (finger::joint_points).
