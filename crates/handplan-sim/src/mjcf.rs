@@ -195,7 +195,9 @@ pub fn export_with_gravity(
         let _ = writeln!(x, r#"      <freejoint name="ball"/>"#);
         let _ = writeln!(
             x,
-            r#"      <geom name="ball" type="sphere" size="{}" mass="{}" friction="{} 0.005 0.0001"/>"#,
+            // priority: the ball's friction governs its contacts, as the smaller coefficient does
+            // in handplan-sim (MuJoCo would otherwise mix by the larger).
+            r#"      <geom name="ball" type="sphere" size="{}" mass="{}" friction="{} 0.005 0.0001" priority="1"/>"#,
             f(radius),
             f(mass),
             f(friction)
@@ -314,6 +316,8 @@ mod tests {
         assert!(xml.contains(r#"damping="0.1" armature="0.0001""#));
         assert!(xml.contains(r#"range="-0.47 0.47""#));
         assert!(xml.contains(r#"<geom name="ring_tip" type="sphere" size="0.012""#));
+        // The ball's friction governs its contacts (MuJoCo mixes by the larger otherwise).
+        assert!(xml.contains(r#"friction="1 0.005 0.0001" priority="1"/>"#));
         // Without a ball: no free body.
         let xml = export(&hand, None, &drives);
         assert!(!check_well_formed(&xml)

@@ -14,17 +14,25 @@ use handplan::{plan::plan, task::Task, Hand};
 use handplan_sim::{mjcf, simulate, SimOptions, SimReport};
 use serde_json::Value;
 
-fn options() -> SimOptions {
+fn options(friction: f64) -> SimOptions {
     SimOptions {
         until_phase: "operate".into(),
         keep_series: false,
+        ball_friction: friction,
         ..Default::default()
     }
 }
 
-/// MuJoCo's report of `plan` (and rapier's), through files in `dir`.
-fn both_engines(hand: &Hand, plan: &Plan, dir: &Path, name: &str) -> (Value, SimReport) {
-    let o = options();
+/// MuJoCo's report of `plan` (and rapier's) with the ball's friction `friction`, through files
+/// in `dir`.
+fn both_engines(
+    hand: &Hand,
+    plan: &Plan,
+    friction: f64,
+    dir: &Path,
+    name: &str,
+) -> (Value, SimReport) {
+    let o = options(friction);
     let Object::Sphere { radius_m, center_m } = plan.object;
     let plan_path = dir.join(format!("{name}.json"));
     let model_path = dir.join("model.xml");
@@ -108,7 +116,7 @@ fn mujoco_replay_agrees_with_rapier() {
 
     // The demo (rolling contacts): both engines hold the ball and turn it as commanded.
     let rolling = plan(&Task::ball(), &hand).unwrap();
-    let (mj, rapier) = both_engines(&hand, &rolling, &dir, "rolling");
+    let (mj, rapier) = both_engines(&hand, &rolling, 1.0, &dir, "rolling");
     assert!(rapier.held, "{}", rapier.verdict);
     assert_agree("rolling", &mj, &rapier);
     let commanded = rapier.rotation.as_ref().unwrap().commanded_deg;
@@ -118,8 +126,15 @@ fn mujoco_replay_agrees_with_rapier() {
     let mut task = Task::ball();
     task.contact = ContactModel::Fixed;
     let fixed = plan(&task, &hand).unwrap();
-    let (mj, rapier) = both_engines(&hand, &fixed, &dir, "fixed");
+    let (mj, rapier) = both_engines(&hand, &fixed, 1.0, &dir, "fixed");
     assert_agree("fixed", &mj, &rapier);
     assert!(mj["rotation"]["achieved_deg"].as_f64().unwrap() > commanded + 2.0);
+
+    // The negative control: friction 0.05 drops the ball in both.
+    let (mj, rapier) = both_engines(&hand, &rolling, 0.05, &dir, "slippery");
+    assert!(!rapier.held, "{}", rapier.verdict);
+    assert_eq!(mj["held"].as_bool(), Some(false), "{mj}");
+    let failures = mj["held_failures"].to_string();
+    assert!(failures.contains("fell"), "{failures}");
     let _ = std::fs::remove_dir_all(&dir);
 }
