@@ -182,7 +182,7 @@ impl RollingFinger<'_> {
         let dw = axis * (angle / steps as f64);
         let mut centre = start;
         let mut q = state.joints;
-        let (mut contact_inverse, mut tip_jacobian) = (DMat3::IDENTITY, DMat3::IDENTITY);
+        let mut contact_inverse = DMat3::IDENTITY;
         for _ in 0..steps {
             let first_half = match state.last {
                 Some((inverse, tip)) => inverse * self.surface_step(tip, centre, dc, dw),
@@ -194,7 +194,7 @@ impl RollingFinger<'_> {
             // The tip at the new joints, to first order from the midpoint (for the next normal).
             let moved = DVec3::from_array(std::array::from_fn(|j| new[j] - half[j]));
             q = new;
-            (contact_inverse, tip_jacobian) = (inverse, jp);
+            contact_inverse = inverse;
             state.last = Some((inverse, tip_half + jp * moved));
             centre += dc;
         }
@@ -203,14 +203,14 @@ impl RollingFinger<'_> {
         // the joint step. The drift is of third order in the sub-step, so the step is tiny and
         // the Jacobian's age (half a sub-step) leaves a second-order error.
         let r_tip = mounted.finger.geometry().tip_radius_m;
-        let tip = mounted.finger.forward(&q);
+        let (tip, tip_jacobian, _) = mounted.finger.tip_and_jacobians(&q);
         let normal = (tip - end).normalize();
         let drift = (tip - end).length() - (self.ball_radius_m + r_tip);
         let step = contact_inverse * (-drift * normal);
         let q = self.coupled(std::array::from_fn(|j| q[j] + step[j]));
         self.check(&q, drift)?;
-        // The step also turns the semi-ball about the contact, so its centre moves by J_p step
-        // (to second order in a step of ~1e-12 m: FK to rounding).
+        // The step also turns the semi-ball about the contact, so its centre moves by J_p step,
+        // with J_p at these joints: exact to second order in the step (~1e-15 m).
         let tip = tip + tip_jacobian * step;
         state.joints = q;
         state.ball = *to;

@@ -482,3 +482,99 @@ proptest! {
         }
     }
 }
+
+/// Link 4's orientation in the palm frame (x along the link): `Rz(theta1) R(-y, theta2+3+4)`.
+fn link4_rotation(finger: usize, q: &crate::finger::FingerJoints) -> glam::DQuat {
+    HAND.fingers[finger].palm_from_base.rotation
+        * glam::DQuat::from_rotation_z(q[0])
+        * glam::DQuat::from_axis_angle(-DVec3::Y, q[1] + q[2] + q[3])
+}
+
+/// The largest slip between consecutive `operate` samples: how far the semi-ball's material point
+/// at the contact ends from the ball's surface point it touched (m), and the largest surface
+/// displacement, for scale.
+fn operate_slip(plan: &Plan) -> (f64, f64) {
+    let Object::Sphere { radius_m, .. } = plan.object;
+    // The samples of the rolling itself: the one at the phase's end is the release's first (by IK,
+    // which may take a finger near full extension through it to the other sign of theta3).
+    let end = phase(plan, "operate").end_s;
+    let operate: Vec<&Sample> = samples_in(plan, "operate")
+        .into_iter()
+        .filter(|s| s.t < end - 1e-12)
+        .collect();
+    let pose = |s: &Sample| DMat4::from_cols_array_2d(&s.object_pose).transpose();
+    let (mut slip, mut travel) = (0.0f64, 0.0f64);
+    for w in operate.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (pa, pb) = (pose(a), pose(b));
+        let moved = pb * pa.inverse();
+        let centre = pa.w_axis.truncate();
+        for i in 0..plan.contacts_m.len() {
+            let (qa, qb) = (a.fingers[i].joints_rad, b.fingers[i].joints_rad);
+            let (tip_a, tip_b) = (v(a.fingers[i].tip_m), v(b.fingers[i].tip_m));
+            let contact = centre + radius_m * (tip_a - centre).normalize();
+            let finger_point = tip_b
+                + link4_rotation(i, &qb) * link4_rotation(i, &qa).inverse() * (contact - tip_a);
+            let ball_point = moved.transform_point3(contact);
+            slip = slip.max((finger_point - ball_point).length());
+            travel = travel.max((ball_point - contact).length());
+        }
+    }
+    (slip, travel)
+}
+
+/// Second order in a step that moves the ball's surface by `travel` (m): what rolling without
+/// slip leaves in [`operate_slip`] (the two material points leave the contact along arcs of the
+/// step's rotation), a slipping contact being off by a fraction of `travel` itself.
+fn second_order(travel: f64) -> f64 {
+    2.0 * travel * travel / 0.035
+}
+
+/// Rolling contacts do not slip: between samples the semi-ball's material point at the contact
+/// moves with the ball's surface point, to second order in the step; eq. 11's fixed contacts slip
+/// by a first-order amount.
+#[test]
+fn rolling_contacts_do_not_slip_between_samples() {
+    let (slip, travel) = operate_slip(ball_plan());
+    let (fixed_slip, _) = operate_slip(fixed_contact_plan());
+    println!("rolling slip {slip:e} m, fixed {fixed_slip:e} m, per-sample travel {travel:e} m");
+    assert!(
+        slip < second_order(travel),
+        "rolling slips {slip} m per step of {travel} m"
+    );
+    assert!(
+        fixed_slip > 0.1 * travel,
+        "fixed contacts slip {fixed_slip} m"
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Any compound motion the planner accepts rolls without slip and keeps every tip on the ball.
+    #[test]
+    fn rolling_holds_for_arbitrary_operations(
+        turn in prop::array::uniform3(-12.0f64..12.0),
+        shift in prop::array::uniform3(-0.004f64..0.004),
+    ) {
+        let task = task_with(|t| {
+            t.replace("translation_m = [0.0, 0.0, 0.005]", &format!("translation_m = {shift:?}"))
+                .replace("rotation_xyz_deg = [0.0, 0.0, 10.0]", &format!("rotation_xyz_deg = {turn:?}"))
+        });
+        let Ok(plan) = plan_with(&task, &HAND, &PlanOptions { check: None }) else {
+            return Ok(());
+        };
+        let (slip, travel) = operate_slip(&plan);
+        prop_assert!(slip <= second_order(travel) + 1e-12, "slip {slip} per step {travel}");
+        let Object::Sphere { radius_m, .. } = plan.object;
+        for s in samples_in(&plan, "operate") {
+            let centre = DMat4::from_cols_array_2d(&s.object_pose).transpose().w_axis.truncate();
+            for (i, f) in s.fingers.iter().enumerate() {
+                let r = radius_m + plan.hand.fingers[i].tip_radius_m;
+                prop_assert!(((v(f.tip_m) - centre).length() - r).abs() < 1e-9);
+                let fk = (HAND.tip_in_palm(i, &f.joints_rad) - v(f.tip_m)).length();
+                prop_assert!(fk < 1e-12, "FK {fk:e} at t = {}", s.t);
+            }
+        }
+    }
+}
