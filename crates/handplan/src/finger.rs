@@ -332,9 +332,13 @@ impl Finger {
         let chain = self.chain(joints);
         let (s1, c1) = chain.abduction;
         let tip = DVec3::new(chain.radial * c1, chain.radial * s1, chain.height);
+        (tip, self.jacobian_of(&chain), self.angular_of((s1, c1)))
+    }
+
+    /// The angular Jacobian from `(sin, cos)` of `theta1`.
+    fn angular_of(&self, (s1, c1): (f64, f64)) -> DMat3 {
         let flexion = DVec3::new(s1, -c1, 0.0);
-        let angular = DMat3::from_cols(DVec3::Z, flexion, (1.0 + self.geometry.coupling) * flexion);
-        (tip, self.jacobian_of(&chain), angular)
+        DMat3::from_cols(DVec3::Z, flexion, (1.0 + self.geometry.coupling) * flexion)
     }
 
     /// The coupled Jacobian `d tip / d [theta1, theta2, theta3]` (base frame, m/rad), with
@@ -380,9 +384,7 @@ impl Finger {
     /// assert_eq!(w.x_axis, handplan::glam::DVec3::Z);
     /// ```
     pub fn angular_jacobian(&self, joints: &FingerJoints) -> DMat3 {
-        let (s1, c1) = sin_cos(joints[0]);
-        let flexion = DVec3::new(s1, -c1, 0.0);
-        DMat3::from_cols(DVec3::Z, flexion, (1.0 + self.geometry.coupling) * flexion)
+        self.angular_of(sin_cos(joints[0]))
     }
 
     /// The reciprocal condition number of the Jacobian at `joints` (Frobenius estimate, in
