@@ -29,6 +29,7 @@ pub mod plan;
 pub mod rolling;
 pub mod task;
 pub mod taxonomy;
+mod toml_path;
 pub mod trajectory;
 
 pub use error::{Error, Result};

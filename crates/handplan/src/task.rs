@@ -145,17 +145,12 @@ struct ObjectFile {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(untagged)]
-enum GraspKey {
-    Id(i64),
-    Name(String),
-}
-
-#[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct GraspFile {
     #[serde(rename = "type")]
-    kind: Option<Spanned<GraspKey>>,
+    /// `auto`, a Cutkosky number or a name: read as any value, so that a wrong kind of value gets
+    /// a message saying what to give.
+    kind: Option<Spanned<toml::Value>>,
     pregrasp_clearance_m: Option<Spanned<f64>>,
     plane_height_m: Option<Spanned<f64>>,
     finger_azimuths_deg: Option<Spanned<Vec<f64>>>,
@@ -190,14 +185,7 @@ struct Context<'a> {
 
 impl Context<'_> {
     fn error(&self, span: Option<Range<usize>>, field: &str, reason: String) -> Error {
-        let line = span.map(|s| {
-            let end = s.start.min(self.text.len());
-            self.text.as_bytes()[..end]
-                .iter()
-                .filter(|&&b| b == b'\n')
-                .count()
-                + 1
-        });
+        let line = span.map(|s| crate::toml_path::line_of(self.text, s.start));
         Error::InvalidTask {
             source_name: self.source_name.to_string(),
             line,
@@ -249,14 +237,13 @@ impl Task {
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Task> {
         let cx = Context { text, source_name };
         let file: TaskFile = toml::from_str(text).map_err(|e| {
-            let field = e
-                .message()
-                .split('`')
-                .nth(1)
-                .unwrap_or("(document)")
-                .to_string();
-            let reason = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
-            cx.error(e.span(), &field, reason)
+            let located = crate::toml_path::locate(text, &e);
+            Error::InvalidTask {
+                source_name: source_name.to_string(),
+                line: located.line,
+                field: located.field,
+                reason: located.reason,
+            }
         })?;
         if file.format.get_ref() != TASK_FORMAT {
             return Err(cx.error(
@@ -351,8 +338,19 @@ fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<G
     let g = grasp.get_ref();
     if let Some(kind) = &g.kind {
         let key = match kind.get_ref() {
-            GraspKey::Id(id) => id.to_string(),
-            GraspKey::Name(name) => name.clone(),
+            toml::Value::Integer(id) => id.to_string(),
+            toml::Value::String(name) => name.clone(),
+            other => {
+                return Err(cx.error(
+                    Some(kind.span()),
+                    "grasp.type",
+                    format!(
+                        "is {} ({other}); give `auto`, a whole number 1-16 or a name such as \
+                         \"precision sphere\" or \"tripod\"",
+                        other.type_str()
+                    ),
+                ))
+            }
         };
         spec.selection = if key.trim().eq_ignore_ascii_case("auto") {
             GraspSelection::Auto

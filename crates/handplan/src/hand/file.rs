@@ -65,12 +65,7 @@ struct Context<'a> {
 
 impl Context<'_> {
     fn line_of(&self, span: &Range<usize>) -> usize {
-        let end = span.start.min(self.text.len());
-        self.text.as_bytes()[..end]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1
+        crate::toml_path::line_of(self.text, span.start)
     }
 
     fn error(&self, span: Option<&Range<usize>>, field: String, reason: String) -> Error {
@@ -94,13 +89,13 @@ fn pick<'a, T>(
 pub(super) fn parse(text: &str, source_name: &str) -> Result<Hand> {
     let cx = Context { text, source_name };
     let file: HandFile = toml::from_str(text).map_err(|e| {
-        let field = e
-            .message()
-            .split('`')
-            .nth(1)
-            .map(str::to_string)
-            .unwrap_or_else(|| "(document)".to_string());
-        cx.error(e.span().as_ref(), field, one_line(e.message()))
+        let located = crate::toml_path::locate(text, &e);
+        Error::InvalidHand {
+            source_name: source_name.to_string(),
+            line: located.line,
+            field: located.field,
+            reason: located.reason,
+        }
     })?;
     if file.format.get_ref() != HAND_FORMAT {
         return Err(cx.error(
@@ -279,8 +274,4 @@ fn parse_finger(
         finger,
         palm_from_base: DPose3::from_parts(DVec3::from_array(xyz), rotation),
     })
-}
-
-fn one_line(message: &str) -> String {
-    message.split_whitespace().collect::<Vec<_>>().join(" ")
 }

@@ -168,7 +168,7 @@ fn unknown_keys_and_syntax_errors_give_the_line() {
     let err = load_err(&text);
     let line = line_of(&text, "tip_raduis_m");
     assert!(
-        matches!(&err, Error::InvalidHand { line: Some(l), field, .. } if *l == line && field == "tip_raduis_m"),
+        matches!(&err, Error::InvalidHand { line: Some(l), field, .. } if *l == line && field == "finger_defaults.tip_raduis_m"),
         "{err:?}"
     );
     let err = load_err("format = \"handplan.hand/1\"\nname = [unclosed\n");
