@@ -12,8 +12,48 @@ pub struct PointM(pub [f64; 3]);
 impl fmt::Display for PointM {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let [x, y, z] = self.0;
-        write!(f, "[{x}, {y}, {z}] m")
+        write!(f, "[{}, {}, {}] m", num(x), num(y), num(z))
     }
+}
+
+/// A number for a message: as written (shortest round trip) in the everyday range, in exponent
+/// form beyond it, so that `1e308` is not printed as 309 digits.
+pub fn num(value: f64) -> impl fmt::Display {
+    struct Compact(f64);
+    impl fmt::Display for Compact {
+        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            let v = self.0;
+            if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&v.abs()) {
+                write!(f, "{v}")
+            } else {
+                write!(f, "{v:e}")
+            }
+        }
+    }
+    Compact(value)
+}
+
+/// A text given by the user (a name, a value), fit for a message: control characters escaped
+/// (an ESC from a file must not reach the terminal) and long texts cut to their first 60
+/// characters, with the length said.
+pub fn shown(text: &str) -> String {
+    const LIMIT: usize = 60;
+    let count = text.chars().count();
+    let mut out: String = text
+        .chars()
+        .take(LIMIT)
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect();
+    if count > LIMIT {
+        out.push_str(&format!("... ({} bytes)", text.len()));
+    }
+    out
 }
 
 /// Everything that can go wrong in the core library.
@@ -21,7 +61,8 @@ impl fmt::Display for PointM {
 pub enum Error {
     /// A number given to the library is NaN or infinite.
     #[error(
-        "{what} is {value}, which is not a finite number; give finite values in SI units (m, rad)"
+        "{what} is {}, which is not a finite number; give finite values in SI units (m, rad)",
+        num(*value)
     )]
     NonFinite {
         /// What the number is (e.g. `point.x`, `theta2`).
@@ -33,8 +74,9 @@ pub enum Error {
     /// The point is farther from (or nearer to) the finger base than any posture of the finger
     /// allows, whatever the abduction and flexion of the first joints.
     #[error(
-        "finger `{finger}`: point {point} is {distance_m} m from the finger base, outside its reach \
-         [{reach_min_m}, {reach_max_m}] m; move the target into that shell around the base"
+        "finger `{finger}`: point {point} (in the finger's base frame) is {} m from the finger \
+         base, outside its reach [{}, {}] m; move the target into that shell around the base",
+        num(*distance_m), num(*reach_min_m), num(*reach_max_m)
     )]
     PointOutOfReach {
         /// Finger name.
@@ -52,8 +94,10 @@ pub enum Error {
     /// The point is at a reachable distance, but every posture that reaches it puts a joint
     /// outside its range.
     #[error(
-        "finger `{finger}`: point {point} is reachable only with {joint} = {value} rad, outside its \
-         range [{min}, {max}] rad; move the target or widen the range in the hand file"
+        "finger `{finger}`: point {point} (in the finger's base frame) is reachable only with \
+         {joint} = {} rad, outside its range [{}, {}] rad; move the target or widen the range in \
+         the hand file",
+        num(*value), num(*min), num(*max)
     )]
     JointLimit {
         /// Finger name.
@@ -85,7 +129,8 @@ pub enum Error {
 
     /// A finger was asked for by a name or index that the hand does not have.
     #[error(
-        "unknown finger `{given}`; this hand has {available} (give a name or a 0-based index)"
+        "unknown finger `{}`; this hand has {available} (give a name or a 0-based index)",
+        shown(given)
     )]
     UnknownFinger {
         /// What was asked for.
@@ -102,6 +147,18 @@ pub enum Error {
         /// The 1-based line of the offending field, when known.
         line: Option<usize>,
         /// The field, as a dotted path (`object.radius_m`).
+        field: String,
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
+
+    /// A plan (a plan file read back, or values built in code) is invalid: the checks, the
+    /// simulation and the viewer refuse it before they index it.
+    #[error("{source_name}: field `{field}`: {reason}")]
+    InvalidPlan {
+        /// Where the plan came from (a file name).
+        source_name: String,
+        /// The field, as a path (`samples[3].fingers[0].joints_rad`).
         field: String,
         /// What is wrong and how to fix it.
         reason: String,
@@ -156,6 +213,7 @@ impl Error {
             Error::UnknownFinger { .. } => "unknown_finger",
             Error::NearSingular { .. } => "near_singular",
             Error::InvalidTask { .. } => "invalid_task",
+            Error::InvalidPlan { .. } => "invalid_plan",
             Error::Infeasible { .. } => "infeasible",
             Error::Interference { .. } => "interference",
         }

@@ -18,7 +18,7 @@
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ensure_finite, Error, PointM, Result};
+use crate::error::{ensure_finite, num, Error, PointM, Result};
 
 mod inverse;
 mod reach;
@@ -41,6 +41,24 @@ pub const AXIS_TOLERANCE_M: f64 = 1e-13;
 
 /// Below this reciprocal condition number the Jacobian step is refused as near-singular.
 pub const SINGULAR_RCOND: f64 = 1e-6;
+
+/// The longest link a finger may have (m): far beyond any hand, near enough that the geometry and
+/// the physics stay in range.
+pub const MAX_LINK_LENGTH_M: f64 = 10.0;
+
+/// The largest semi-ball or link radius (m).
+pub const MAX_RADIUS_M: f64 = 1.0;
+
+/// The largest coupling ratio `|theta4 / theta3|`: a human finger's is about 2/3, and eq. 6's
+/// reach function gains a monotone piece per half turn of `theta4`, so a ratio of 1e14 would
+/// build tables without end.
+pub const MAX_COUPLING: f64 = 10.0;
+
+/// The stiffest joint servo (N m/rad) a hand file may give.
+pub const MAX_STIFFNESS_NM_PER_RAD: f64 = 1e6;
+
+/// The most damping (N m s/rad) a hand file may give.
+pub const MAX_DAMPING_NMS_PER_RAD: f64 = 1e4;
 
 /// Joint angles of one finger, `[theta1, theta2, theta3, theta4]`, in radians.
 pub type FingerJoints = [f64; 4];
@@ -461,52 +479,75 @@ fn validate_geometry(name: &str, g: &FingerGeometry) -> Result<()> {
         reason,
     };
     for (i, &a) in g.link_lengths_m.iter().enumerate() {
-        if !(a.is_finite() && a > 0.0) {
+        if !(a.is_finite() && a > 0.0 && a <= MAX_LINK_LENGTH_M) {
             return Err(invalid(
                 "link_lengths_m",
                 format!(
-                    "a{} = {a} m; link lengths must be finite and positive",
-                    i + 2
+                    "a{} = {} m; link lengths must be finite, positive and at most \
+                     {MAX_LINK_LENGTH_M} m",
+                    i + 2,
+                    num(a)
                 ),
             ));
         }
     }
-    if !(g.tip_radius_m.is_finite() && g.tip_radius_m >= 0.0) {
+    if !(g.tip_radius_m.is_finite() && (0.0..=MAX_RADIUS_M).contains(&g.tip_radius_m)) {
         return Err(invalid(
             "tip_radius_m",
-            format!("{} m; must be finite and >= 0", g.tip_radius_m),
+            format!(
+                "{} m; must be finite, >= 0 and at most {MAX_RADIUS_M} m",
+                num(g.tip_radius_m)
+            ),
         ));
     }
     for (i, &r) in g.link_radii_m.iter().enumerate() {
-        if !(r.is_finite() && r >= 0.0) {
+        if !(r.is_finite() && (0.0..=MAX_RADIUS_M).contains(&r)) {
             return Err(invalid(
                 "link_radii_m",
-                format!("link {} radius {r} m; must be finite and >= 0", i + 2),
+                format!(
+                    "link {} radius {} m; must be finite, >= 0 and at most {MAX_RADIUS_M} m",
+                    i + 2,
+                    num(r)
+                ),
             ));
         }
     }
     let drive = [
-        ("joint_stiffness_nm_per_rad", &g.drive.stiffness_nm_per_rad),
-        ("joint_damping_nms_per_rad", &g.drive.damping_nms_per_rad),
+        (
+            "joint_stiffness_nm_per_rad",
+            &g.drive.stiffness_nm_per_rad,
+            MAX_STIFFNESS_NM_PER_RAD,
+        ),
+        (
+            "joint_damping_nms_per_rad",
+            &g.drive.damping_nms_per_rad,
+            MAX_DAMPING_NMS_PER_RAD,
+        ),
     ];
-    for (field, values) in drive {
+    for (field, values, max) in drive {
         if let Some((j, v)) = values
             .iter()
             .enumerate()
-            .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+            .find(|(_, v)| !(v.is_finite() && (0.0..=max).contains(*v)))
         {
             return Err(invalid(
                 field,
-                format!("{} = {v}; must be finite and >= 0", JOINT_NAMES[j]),
+                format!(
+                    "{} = {}; must be finite, >= 0 and at most {}",
+                    JOINT_NAMES[j],
+                    num(*v),
+                    num(max)
+                ),
             ));
         }
     }
-    if !g.coupling.is_finite() {
+    if !(g.coupling.is_finite() && g.coupling.abs() <= MAX_COUPLING) {
         return Err(invalid(
             "coupling",
             format!(
-                "{}; the coupling ratio theta4/theta3 must be a finite number (2/3 on the BH-4)",
-                g.coupling
+                "{}; the coupling ratio theta4/theta3 must be a finite number within \
+                 [-{MAX_COUPLING}, {MAX_COUPLING}] (2/3 on the BH-4)",
+                num(g.coupling)
             ),
         ));
     }

@@ -8,7 +8,7 @@ use glam::{DMat3, DMat4, DQuat, DVec3};
 use glamx::DPose3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ensure_finite, Error, Result};
+use crate::error::{ensure_finite, shown, Error, PointM, Result};
 use crate::finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointDrive};
 
 mod file;
@@ -309,12 +309,59 @@ impl Hand {
             if self.fingers[..i].iter().any(|o| o.finger.name() == name) {
                 return Err((
                     format!("fingers[{i}].name"),
-                    format!("`{name}` is used twice; finger names must be unique"),
+                    format!(
+                        "`{}` is used twice; finger names must be unique",
+                        shown(name)
+                    ),
+                ));
+            }
+            if let Some(reason) = name_fault(name) {
+                return Err((
+                    format!("fingers[{i}].name"),
+                    format!("`{}` {reason}", shown(name)),
+                ));
+            }
+            let translation = m.palm_from_base.translation;
+            if !(translation.is_finite() && translation.abs().max_element() <= MAX_EXTENT_M) {
+                return Err((
+                    format!("fingers[{i}].base_xyz_m"),
+                    format!(
+                        "{} is not within {MAX_EXTENT_M} m of the palm centre on each axis",
+                        PointM(translation.to_array())
+                    ),
                 ));
             }
         }
         Ok(())
     }
+}
+
+/// The farthest (m) a finger base or the palm box may lie from the palm centre, and the largest
+/// palm half extent: any hand fits; numbers like 1e308 do not reach the geometry.
+pub const MAX_EXTENT_M: f64 = 10.0;
+
+/// The longest finger name (characters).
+pub const MAX_NAME_CHARS: usize = 64;
+
+/// Why a finger name cannot be used, if it cannot: a name is printed in tables, used in file
+/// names and model exports, and a number would be read as a finger index on the command line.
+fn name_fault(name: &str) -> Option<String> {
+    if name.chars().count() > MAX_NAME_CHARS {
+        return Some(format!("is longer than {MAX_NAME_CHARS} characters"));
+    }
+    if name.chars().any(char::is_control) {
+        return Some("holds a control character; use printable characters".to_string());
+    }
+    if name.trim() != name {
+        return Some("starts or ends with a space".to_string());
+    }
+    if name.chars().all(|c| c.is_ascii_digit()) {
+        return Some(
+            "is a number, which the command line reads as a finger index; start it with a letter"
+                .to_string(),
+        );
+    }
+    None
 }
 
 fn validate_palm(palm: &Palm) -> std::result::Result<(), (String, String)> {
@@ -323,16 +370,29 @@ fn validate_palm(palm: &Palm) -> std::result::Result<(), (String, String)> {
             half_extents_m,
             center_m,
         } => {
-            if half_extents_m.iter().any(|h| !(h.is_finite() && *h > 0.0)) {
+            if half_extents_m
+                .iter()
+                .any(|h| !(h.is_finite() && *h > 0.0 && *h <= MAX_EXTENT_M))
+            {
                 return Err((
                     "palm.half_extents_m".to_string(),
-                    format!("{half_extents_m:?} m; each half extent must be finite and positive"),
+                    format!(
+                        "{}; each half extent must be finite, positive and at most \
+                         {MAX_EXTENT_M} m",
+                        PointM(*half_extents_m)
+                    ),
                 ));
             }
-            if center_m.iter().any(|c| !c.is_finite()) {
+            if center_m
+                .iter()
+                .any(|c| !(c.is_finite() && c.abs() <= MAX_EXTENT_M))
+            {
                 return Err((
                     "palm.center_m".to_string(),
-                    format!("{center_m:?} m is not finite"),
+                    format!(
+                        "{} is not within {MAX_EXTENT_M} m of the palm frame's origin",
+                        PointM(*center_m)
+                    ),
                 ));
             }
         }
