@@ -150,55 +150,6 @@ pub struct Plan {
     pub checks: Option<Checks>,
 }
 
-impl Plan {
-    /// Checks that a plan read from a file is consistent with itself (every sample has one finger
-    /// per hand finger, finite values, increasing times, one target per finger), so that the
-    /// checks and the simulation can index it safely. The message names the first fault.
-    pub fn validate(&self) -> std::result::Result<(), String> {
-        let fingers = self.hand.fingers.len();
-        if self.samples.is_empty() {
-            return Err("field `samples` is empty".into());
-        }
-        for (name, list) in [
-            ("contacts_m", &self.contacts_m),
-            ("pregrasp_m", &self.pregrasp_m),
-        ] {
-            if list.len() != fingers {
-                return Err(format!(
-                    "field `{name}` has {} entries for a hand of {fingers} fingers",
-                    list.len()
-                ));
-            }
-        }
-        let mut previous = f64::NEG_INFINITY;
-        for (k, s) in self.samples.iter().enumerate() {
-            if !s.t.is_finite() || s.t <= previous {
-                return Err(format!(
-                    "samples[{k}].t = {} does not follow {previous}: times must increase",
-                    s.t
-                ));
-            }
-            previous = s.t;
-            if s.fingers.len() != fingers {
-                return Err(format!(
-                    "samples[{k}] has {} fingers for a hand of {fingers}",
-                    s.fingers.len()
-                ));
-            }
-            let finite = s
-                .fingers
-                .iter()
-                .flat_map(|f| f.joints_rad.iter().chain(&f.tip_m))
-                .chain(s.object_pose.iter().flatten())
-                .all(|v| v.is_finite());
-            if !finite {
-                return Err(format!("samples[{k}] holds a value that is not finite"));
-            }
-        }
-        Ok(())
-    }
-}
-
 /// The checks section of a plan file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Checks {
@@ -596,6 +547,9 @@ fn assemble(
 }
 
 mod sampling;
+mod validate;
+
+pub use validate::{PLAN_JOINT_TOLERANCE_RAD, PLAN_RATE_RANGE_HZ, PLAN_TIP_TOLERANCE_M};
 
 use sampling::{sample_plan, Sampled};
 
