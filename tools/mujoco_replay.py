@@ -138,7 +138,17 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
     dt = model.opt.timestep
     samples = plan["samples"]
     times = np.array([s["t"] for s in samples])
-    fingers = [f["name"] for f in plan["hand"]["fingers"]]
+    # The model's name of each finger (handplan-sim's MJCF export writes XML-safe, unique
+    # names, finger by finger in the hand's order): read off its theta1 joints, in order.
+    fingers = [
+        name[: -len("_theta1")]
+        for name in (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "" for j in range(model.njnt))
+        if name.endswith("_theta1")
+    ]
+    if len(fingers) != len(plan["hand"]["fingers"]):
+        raise SystemExit(
+            f"the model has {len(fingers)} fingers (theta1 joints), the plan {len(plan['hand']['fingers'])}"
+        )
     couplings = [f["coupling"] for f in plan["hand"]["fingers"]]
     tip_r = [f["tip_radius_m"] for f in plan["hand"]["fingers"]]
     radius = plan["object"]["radius_m"]

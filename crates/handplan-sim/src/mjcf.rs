@@ -63,6 +63,21 @@ fn xml_name(name: &str) -> String {
         .collect()
 }
 
+/// Every finger's name in the model: XML-safe, and unique even where two names become one
+/// (`a b` and `a_b`): a later finger whose safe name is taken gets its index appended.
+pub fn finger_names(hand: &Hand) -> Vec<String> {
+    let mut names: Vec<String> = Vec::with_capacity(hand.fingers.len());
+    for (i, m) in hand.fingers.iter().enumerate() {
+        let mut name = xml_name(m.finger.name());
+        // The palm and the ball are bodies too.
+        while name.is_empty() || name == "palm" || name == "ball" || names.contains(&name) {
+            name = format!("{name}_{i}");
+        }
+        names.push(name);
+    }
+    names
+}
+
 /// [`export`] with gravity given in the palm frame (m/s^2).
 pub fn export_with_gravity(
     hand: &Hand,
@@ -72,6 +87,7 @@ pub fn export_with_gravity(
 ) -> String {
     let mut x = String::new();
     let model = xml_name(&hand.name);
+    let names = finger_names(hand);
     let _ = writeln!(x, r#"<mujoco model="{model}">"#);
     let _ = writeln!(
         x,
@@ -103,7 +119,7 @@ pub fn export_with_gravity(
     );
     for (i, m) in hand.fingers.iter().enumerate() {
         let drive = drives.get(i).copied().unwrap_or_default();
-        let n = xml_name(m.finger.name());
+        let n = &names[i];
         let g = m.finger.geometry();
         let t = m.palm_from_base.translation;
         let q = m.palm_from_base.rotation;
@@ -207,15 +223,13 @@ pub fn export_with_gravity(
     let _ = writeln!(x, "  </worldbody>");
     // Same-finger pairs that are not parent and child (MuJoCo already excludes those).
     let _ = writeln!(x, "  <contact>");
-    for m in &hand.fingers {
-        let n = xml_name(m.finger.name());
+    for n in &names {
         let _ = writeln!(x, r#"    <exclude body1="{n}_link2" body2="{n}_link4"/>"#);
         let _ = writeln!(x, r#"    <exclude body1="palm" body2="{n}_link2"/>"#);
     }
     let _ = writeln!(x, "  </contact>");
     let _ = writeln!(x, "  <equality>");
-    for m in &hand.fingers {
-        let n = xml_name(m.finger.name());
+    for (m, n) in hand.fingers.iter().zip(&names) {
         let _ = writeln!(
             x,
             r#"    <joint name="{n}_coupling" joint1="{n}_theta4" joint2="{n}_theta3" polycoef="0 {} 0 0 0" solref="0.005 1"/>"#,
@@ -226,7 +240,7 @@ pub fn export_with_gravity(
     let _ = writeln!(x, "  <actuator>");
     for (i, m) in hand.fingers.iter().enumerate() {
         let drive = drives.get(i).copied().unwrap_or_default();
-        let n = xml_name(m.finger.name());
+        let n = &names[i];
         let g = m.finger.geometry();
         for j in 0..3 {
             let r = g.joint_ranges_rad[j];
