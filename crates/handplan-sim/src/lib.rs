@@ -351,7 +351,9 @@ pub struct SimReport {
     pub max_joint_tracking_error_deg: f64,
     /// One line: held or not, and the main numbers.
     pub verdict: String,
-    /// Wall-clock time of the simulation (s).
+    /// Wall-clock time of the simulation (s). Not written into files (a plan simulated twice
+    /// is the same file); the command line prints it.
+    #[serde(skip_serializing)]
     pub wall_time_s: f64,
     /// Simulated time (s).
     pub simulated_s: f64,
@@ -366,6 +368,14 @@ pub(crate) fn split_pose(rows: &RowMajor4) -> (DQuat, DVec3) {
     (DQuat::from_mat3(&r).normalize(), m.w_axis.truncate())
 }
 
+/// The most physics steps one simulation may take (about an hour of wall time at the demo's
+/// speed): a step size that would need more is refused before anything runs.
+pub const MAX_STEPS: usize = 20_000_000;
+
+/// The physics step sizes (s) a simulation accepts: below 10 us the steps are wasted, above
+/// 10 ms the fingers' servos and contacts are not resolved at all.
+pub const STEP_RANGE_S: (f64, f64) = (1e-5, 1e-2);
+
 fn check_options(o: &SimOptions) -> Result<(), SimError> {
     let bad = |field: &str, reason: &str| {
         Err(SimError::InvalidOption {
@@ -373,37 +383,60 @@ fn check_options(o: &SimOptions) -> Result<(), SimError> {
             reason: reason.into(),
         })
     };
-    let positive = [
-        ("dt_s", o.dt_s),
-        ("ball_mass_kg", o.ball_mass_kg),
-        ("link_density_kg_m3", o.link_density_kg_m3),
-        ("length_unit", o.length_unit),
-        ("contact_tolerance_m", o.contact_tolerance_m),
-        ("final_position_tolerance_m", o.final_position_tolerance_m),
-        ("fall_distance_m", o.fall_distance_m),
-        ("contact_frequency_hz", o.contact_frequency_hz),
-        ("contact_damping_ratio", o.contact_damping_ratio),
-    ];
-    for (name, v) in positive {
-        if !(v.is_finite() && v > 0.0) {
-            return bad(name, &format!("{v} must be finite and > 0"));
-        }
+    let (shortest, longest) = STEP_RANGE_S;
+    if !(o.dt_s >= shortest && o.dt_s <= longest) {
+        return bad(
+            "dt_s",
+            &format!(
+                "{} s is outside [{shortest}, {longest}] s: shorter steps are wasted, longer \
+                 ones do not resolve the servos and contacts",
+                handplan::error::num(o.dt_s)
+            ),
+        );
     }
-    let non_negative = [
+    use handplan::error::num;
+    // (field, value, strictly positive?, largest accepted): far beyond any hand, near enough
+    // that the engine's numbers stay finite.
+    let ranges = [
+        ("ball_mass_kg", o.ball_mass_kg, true, 1e3),
+        ("link_density_kg_m3", o.link_density_kg_m3, true, 1e5),
+        ("length_unit", o.length_unit, true, 1e3),
+        ("contact_tolerance_m", o.contact_tolerance_m, true, 1.0),
+        (
+            "final_position_tolerance_m",
+            o.final_position_tolerance_m,
+            true,
+            1.0,
+        ),
+        ("fall_distance_m", o.fall_distance_m, true, 10.0),
+        ("contact_frequency_hz", o.contact_frequency_hz, true, 1e6),
+        ("contact_damping_ratio", o.contact_damping_ratio, true, 1e3),
         (
             "stiffness_nm_per_rad",
             o.stiffness_nm_per_rad.unwrap_or(0.0),
+            false,
+            handplan::finger::MAX_STIFFNESS_NM_PER_RAD,
         ),
-        ("damping_nms_per_rad", o.damping_nms_per_rad.unwrap_or(0.0)),
-        ("ball_friction", o.ball_friction),
-        ("finger_friction", o.finger_friction),
-        ("ball_restitution", o.ball_restitution),
-        ("gravity_m_s2", o.gravity_m_s2),
-        ("grip_force_n", o.grip_force_n),
+        (
+            "damping_nms_per_rad",
+            o.damping_nms_per_rad.unwrap_or(0.0),
+            false,
+            handplan::finger::MAX_DAMPING_NMS_PER_RAD,
+        ),
+        ("ball_friction", o.ball_friction, false, 10.0),
+        ("finger_friction", o.finger_friction, false, 10.0),
+        ("ball_restitution", o.ball_restitution, false, 1.0),
+        ("gravity_m_s2", o.gravity_m_s2, false, 1e3),
+        ("grip_force_n", o.grip_force_n, false, 1e3),
     ];
-    for (name, v) in non_negative {
-        if !(v.is_finite() && v >= 0.0) {
-            return bad(name, &format!("{v} must be finite and >= 0"));
+    for (name, v, positive, max) in ranges {
+        let low_ok = if positive { v > 0.0 } else { v >= 0.0 };
+        if !(v.is_finite() && low_ok && v <= max) {
+            let low = if positive { "> 0" } else { ">= 0" };
+            return bad(
+                name,
+                &format!("{} must be finite, {low} and at most {}", num(v), num(max)),
+            );
         }
     }
     if handplan::hand::pose_from_row_major(&o.world_from_palm).is_none() {
@@ -618,7 +651,18 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
 
     let mut world = SimWorld::build(plan, hand, options)?;
     let dt = options.dt_s;
-    let n_steps = ((end_time - plan.samples[0].t) / dt).round().max(0.0) as usize;
+    let steps_needed = ((end_time - plan.samples[0].t) / dt).round().max(0.0);
+    if steps_needed > MAX_STEPS as f64 {
+        return Err(SimError::InvalidOption {
+            field: "dt_s".into(),
+            reason: format!(
+                "{dt} s steps over the plan's {:.3} s are {steps_needed:.0} steps, more than the \
+                 {MAX_STEPS} a simulation may take; give a larger step",
+                end_time - plan.samples[0].t
+            ),
+        });
+    }
+    let n_steps = steps_needed as usize;
     let t0 = plan.samples[0].t;
 
     let mut pose_error = Vec::new();
@@ -837,6 +881,13 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             "the ball ends operate {final_error_mm:.2} mm from its planned position (tolerance \
              {:.1} mm)",
             options.final_position_tolerance_m * 1e3
+        ));
+    }
+    if options.with_ball && !final_error_mm.is_finite() {
+        held_failures.push(format!(
+            "no physics step reached the end of operate ({operate_end} s): with steps of {} s \
+             the simulation took {steps} step(s); give a smaller step",
+            options.dt_s
         ));
     }
     if !grasping.iter().any(|&g| g) {
