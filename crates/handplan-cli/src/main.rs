@@ -162,8 +162,44 @@ enum Command {
     },
 }
 
+/// Whether the command line asks for JSON (looked up before parsing, so that a usage error or a
+/// panic can still answer with an error object).
+fn wants_json() -> bool {
+    std::env::args_os().skip(1).any(|a| a == "--json")
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let json = wants_json();
+    // A panic is a bug; with --json the caller still gets an error object on stdout.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if json {
+            let message = format!("internal error (a bug in handplan, please report it): {info}");
+            println!("{}", output::error_json("internal", &message));
+        }
+        default_hook(info);
+    }));
+    output::files::remove_temporaries_on_signals();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                e.exit();
+            }
+            if json {
+                let message = e.render().to_string();
+                let first = message
+                    .lines()
+                    .find(|l| !l.trim().is_empty())
+                    .unwrap_or("usage error")
+                    .trim_start_matches("error: ");
+                println!("{}", output::error_json("usage", first));
+            }
+            let _ = e.print();
+            return ExitCode::from(output::USAGE);
+        }
+    };
     let done = |r: output::CommandResult| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
         Command::Model { hand, json } => done(commands::kinematics::model(hand.as_deref(), json)),

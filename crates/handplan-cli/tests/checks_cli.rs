@@ -262,6 +262,9 @@ fn inconsistent_plan_files_are_refused_without_a_panic() {
     for command in [vec!["check"], vec!["simulate", "--plan"]] {
         let out = handplan().args(&command).arg(&broken).assert().code(1);
         let stderr = String::from_utf8_lossy(&out.get_output().stderr);
-        assert!(stderr.contains("samples[3] has 3 fingers"), "{stderr}");
+        assert!(
+            stderr.contains("`samples[3].fingers`: has 3 fingers for a hand of 4"),
+            "{stderr}"
+        );
     }
 }

@@ -10,31 +10,17 @@ use handplan::plan::Plan;
 use handplan::Hand;
 use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};
 
-use crate::output::{write_file, Failure};
+use crate::output::{Failure, Outputs};
 
 /// The exit code of a check that ran and found the plan failing (interference, ball dropped).
 pub const FAILED_CHECK: u8 = 3;
 
-/// Reads a plan file into the typed plan and the hand it embeds.
+/// Reads a plan file into the typed plan and the hand it embeds, validated once for every
+/// command that reads plans ([`Plan::from_json_str`]).
 pub fn read_typed_plan(path: &Path, json: bool) -> Result<(Plan, Hand), Failure> {
-    let value = crate::commands::view::read_plan(path, json)?;
-    let plan: Plan = serde_json::from_value(value).map_err(|e| {
-        Failure::new(
-            "invalid_plan",
-            format!("{}: not a handplan.plan/1 plan: {e}", path.display()),
-            json,
-        )
-    })?;
-    plan.validate().map_err(|reason| {
-        Failure::new(
-            "invalid_plan",
-            format!("{}: {reason}", path.display()),
-            json,
-        )
-    })?;
-    let hand = Hand::from_model(&plan.hand, "from the plan file")
-        .map_err(|e| Failure::from_error(&e, json))?;
-    Ok((plan, hand))
+    let text = crate::output::read_text(path, "plan file", json)?;
+    Plan::from_json_str(&text, &path.display().to_string())
+        .map_err(|e| Failure::from_error(&e, json))
 }
 
 /// The closest-pairs table of an interference report.
@@ -193,13 +179,21 @@ fn report_text(report: &SimReport) -> String {
 /// `handplan simulate`.
 pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
     let json = args.json;
+    if args.update_plan && args.plan.is_none() {
+        return Err(Failure::new(
+            "usage",
+            "--update-plan writes the report into the plan file given with --plan; give --plan \
+             plan.json (a task file is planned afresh and has no plan file to update)",
+            json,
+        ));
+    }
     let (mut plan, hand) = match (&args.task, &args.plan) {
         (_, Some(path)) => read_typed_plan(path, json)?,
         (Some(task), None) => {
-            let (task, hand) = crate::commands::plan::load_task(task, json)?;
+            let loaded = crate::commands::plan::load_task(task, json)?;
             (
-                crate::commands::plan::make_plan(&task, &hand, json, true)?,
-                hand,
+                crate::commands::plan::make_plan(&loaded.task, &loaded.hand, json, true)?,
+                loaded.hand,
             )
         }
         (None, None) => return Err(Failure::new("usage", "give a task file or --plan", json)),
@@ -225,6 +219,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
             PalmFacing::Sideways => PALM_SIDEWAYS,
         };
     }
+    if args.update_plan && plan.checks.is_none() {
+        return Err(Failure::new(
+            "invalid_plan",
+            "the plan file has no `checks` section to add physics to; plan it with checks on",
+            json,
+        ));
+    }
     let report = simulate(&plan, &hand, &options).map_err(|e| match e {
         // Name the flag the user typed, not the library's field.
         handplan_sim::SimError::InvalidOption { field, reason } => {
@@ -246,21 +247,20 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
     })?;
     let value = serde_json::to_value(&report)
         .map_err(|e| Failure::new("io", format!("cannot encode the report: {e}"), json))?;
-    if args.update_plan {
-        if let (Some(path), Some(checks)) = (&args.plan, plan.checks.as_mut()) {
-            checks.physics = Some(value.clone());
-            let bytes = crate::commands::plan::plan_json(&plan)?;
-            write_file(path, &bytes, json)?;
-        } else {
-            return Err(Failure::new(
-                "invalid_plan",
-                "the plan file has no `checks` section to add physics to; plan it with checks on",
-                json,
-            ));
-        }
+    if let (true, Some(path), Some(checks)) = (args.update_plan, &args.plan, plan.checks.as_mut()) {
+        checks.physics = Some(value.clone());
+        // The one command that rewrites its input, on purpose: not registered as an input.
+        let mut outputs = Outputs::new(json);
+        outputs.stage(path, |w| {
+            crate::commands::plan::write_plan_json(w, &plan, json)
+        })?;
+        outputs.commit()?;
     }
     if json {
-        println!("{value}");
+        // The wall time is this run's, so it is printed but never written into a file.
+        let mut printed = value;
+        printed["wall_time_s"] = serde_json::json!(report.wall_time_s);
+        println!("{printed}");
     } else {
         print!("{}", report_text(&report));
     }
@@ -287,9 +287,14 @@ pub fn export(
     output: &Path,
     json: bool,
 ) -> Result<ExitCode, Failure> {
+    let mut outputs = Outputs::new(json);
     let (hand, ball, setup) = match task_path {
         Some(task_path) => {
-            let (task, hand) = crate::commands::plan::load_task(task_path, json)?;
+            let crate::commands::plan::LoadedTask { task, hand, inputs } =
+                crate::commands::plan::load_task(task_path, json)?;
+            for input in &inputs {
+                outputs.input(input);
+            }
             let handplan::object::Object::Sphere { radius_m, center_m } = task.object;
             let setup = task.physics;
             let ball = (
@@ -317,7 +322,11 @@ pub fn export(
             handplan_sim::mjcf::export_with_gravity(&hand, ball, &drives, gravity.to_array())
         }
     };
-    write_file(output, text.as_bytes(), json)?;
+    if let Some(hand_path) = hand_path {
+        outputs.input(hand_path);
+    }
+    outputs.stage_bytes(output, text.as_bytes())?;
+    outputs.commit()?;
     if json {
         println!("{}", serde_json::json!({ "model": output }));
     } else {

@@ -1,6 +1,6 @@
 //! `model`, `fk` and `ik`.
 
-use std::io::{BufWriter, Write};
+use std::io::{BufRead, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use clap::Args;
@@ -10,8 +10,9 @@ use handplan::Hand;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::output::{load_hand, parse_numbers, write_file, CommandResult, Failure};
+use crate::output::{load_hand, parse_numbers, CommandResult, Failure, Outputs};
 use crate::Frame;
+use handplan::error::shown;
 
 /// Arguments of `handplan ik`.
 #[derive(Debug, Args)]
@@ -33,8 +34,9 @@ pub struct IkArgs {
     /// that line and the batch goes on.
     #[arg(long, value_name = "FILE.csv")]
     points_file: Option<PathBuf>,
-    /// Batch output file (written atomically); stdout when omitted.
-    #[arg(short = 'o', long, value_name = "FILE.jsonl", requires = "points_file")]
+    /// Write the output to this file (all or nothing) instead of stdout: the JSON object of one
+    /// point, or the JSON Lines of a batch.
+    #[arg(short = 'o', long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Order solutions by closeness to this posture T1,T2,T3 (rad, or deg with --deg).
     #[arg(long, value_name = "T1,T2,T3", allow_hyphen_values = true)]
@@ -204,7 +206,7 @@ pub fn ik(args: &IkArgs) -> CommandResult {
         reference,
     };
     if let Some(path) = &args.points_file {
-        return batch(&solver, path, args.output.as_deref());
+        return batch(&solver, path, args.output.as_deref(), json);
     }
     let point = parse_numbers::<3>("--point", args.point.as_deref().unwrap_or_default(), json)?;
     let mut buffer = Vec::new();
@@ -212,16 +214,26 @@ pub fn ik(args: &IkArgs) -> CommandResult {
         .solve(DVec3::from_array(point), &mut buffer)
         .map_err(|e| Failure::from_error(&e, json))?;
     let name = hand.fingers[index].finger.name();
-    if json {
-        println!(
-            "{}",
-            to_json(&IkOutput {
-                finger: name,
-                frame: args.frame.name(),
-                point_m: point,
-                solutions: solutions.iter().map(Into::into).collect(),
-            })
-        );
+    let object = to_json(&IkOutput {
+        finger: name,
+        frame: args.frame.name(),
+        point_m: point,
+        solutions: solutions.iter().map(Into::into).collect(),
+    });
+    if let Some(path) = &args.output {
+        let mut outputs = Outputs::new(json);
+        if let Some(hand) = &args.hand {
+            outputs.input(hand);
+        }
+        outputs.stage_bytes(path, format!("{object}\n").as_bytes())?;
+        outputs.commit()?;
+        if json {
+            println!("{}", serde_json::json!({ "output": path }));
+        } else {
+            println!("wrote {}", path.display());
+        }
+    } else if json {
+        println!("{object}");
     } else {
         println!(
             "finger `{name}`, point {point:?} m ({} frame): {} solution(s)",
@@ -294,9 +306,9 @@ fn parse_csv_point(line: &str) -> Result<[f64; 3], String> {
             .trim();
         let value: f64 = field
             .parse()
-            .map_err(|_| format!("{axis} value `{field}` is not a number"))?;
+            .map_err(|_| format!("{axis} value `{}` is not a number", shown(field)))?;
         if !value.is_finite() {
-            return Err(format!("{axis} value `{field}` is not finite"));
+            return Err(format!("{axis} value `{}` is not finite", shown(field)));
         }
         *slot = value;
     }
@@ -306,38 +318,97 @@ fn parse_csv_point(line: &str) -> Result<[f64; 3], String> {
     Ok(values)
 }
 
-fn batch(solver: &Solver<'_>, path: &Path, output: Option<&Path>) -> CommandResult {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+/// A header is a first line whose first field is not a number at all and starts like a name
+/// (`x,y,z`); `nan,0,0` is a number (not finite), so an error line, not a header.
+fn is_header(line: &str) -> bool {
+    let first = line.split(',').next().unwrap_or("").trim();
+    first.starts_with(|c: char| c.is_ascii_alphabetic() || c == '"')
+        && first.parse::<f64>().is_err()
+}
+
+/// How many lines a batch reads, solves (in parallel) and writes at a time: the memory of a
+/// batch is that of one block, whatever the file's length.
+const BATCH_BLOCK_LINES: usize = 1 << 16;
+
+/// The lines of one block: the bytes, and each line's number and range in them.
+#[derive(Default)]
+struct Block {
+    bytes: Vec<u8>,
+    lines: Vec<(usize, std::ops::Range<usize>)>,
+}
+
+fn batch(solver: &Solver<'_>, path: &Path, output: Option<&Path>, json: bool) -> CommandResult {
+    let file = std::fs::File::open(path).map_err(|e| {
         Failure::new(
             "io",
             format!("cannot read points file {}: {e}", path.display()),
-            false,
+            json,
         )
     })?;
-    // Lines are independent: solve them in parallel chunks, then join the chunks in order.
-    let lines: Vec<(usize, &str)> = text.lines().enumerate().map(|(i, l)| (i + 1, l)).collect();
-    let chunks: Vec<(Vec<u8>, usize, usize)> = lines
-        .par_chunks(16 * 1024)
-        .map(|chunk| batch_chunk(solver, path, chunk))
-        .collect::<Result<_, _>>()?;
-    let mut out: Vec<u8> = Vec::with_capacity(chunks.iter().map(|c| c.0.len()).sum());
-    let (mut solved, mut failed) = (0usize, 0usize);
-    for (bytes, ok, bad) in chunks {
-        out.extend_from_slice(&bytes);
-        solved += ok;
-        failed += bad;
-    }
+    let mut reader = std::io::BufReader::with_capacity(1 << 20, file);
+    let mut counts = (0usize, 0usize);
+    let mut run = |out: &mut dyn Write| -> Result<(), Failure> {
+        let read_error = |e: std::io::Error| {
+            Failure::new(
+                "io",
+                format!("cannot read points file {}: {e}", path.display()),
+                json,
+            )
+        };
+        let write_error =
+            |e: std::io::Error| Failure::new("io", format!("cannot write the output: {e}"), json);
+        let mut block = Block::default();
+        let mut line = 0usize;
+        loop {
+            block.bytes.clear();
+            block.lines.clear();
+            while block.lines.len() < BATCH_BLOCK_LINES {
+                let start = block.bytes.len();
+                let read = reader
+                    .read_until(b'\n', &mut block.bytes)
+                    .map_err(read_error)?;
+                if read == 0 {
+                    break;
+                }
+                line += 1;
+                let mut end = block.bytes.len();
+                while end > start && matches!(block.bytes[end - 1], b'\n' | b'\r') {
+                    end -= 1;
+                }
+                block.lines.push((line, start..end));
+            }
+            if block.lines.is_empty() {
+                return Ok(());
+            }
+            let parts: Vec<(Vec<u8>, usize, usize)> = block
+                .lines
+                .par_chunks(BATCH_BLOCK_LINES / 8)
+                .map(|chunk| batch_chunk(solver, path, &block.bytes, chunk))
+                .collect::<Result<_, _>>()?;
+            for (bytes, ok, bad) in parts {
+                out.write_all(&bytes).map_err(write_error)?;
+                counts.0 += ok;
+                counts.1 += bad;
+            }
+        }
+    };
     match output {
-        Some(path) => write_file(path, &out, false)?,
+        Some(target) => {
+            let mut outputs = Outputs::new(json);
+            outputs.input(path);
+            outputs.stage(target, &mut run)?;
+            outputs.commit()?;
+        }
         None => {
             let stdout = std::io::stdout();
-            let mut writer = BufWriter::new(stdout.lock());
+            let mut writer = BufWriter::with_capacity(1 << 16, stdout.lock());
+            run(&mut writer)?;
             writer
-                .write_all(&out)
-                .and_then(|()| writer.flush())
-                .map_err(|e| Failure::new("io", format!("cannot write to stdout: {e}"), false))?;
+                .flush()
+                .map_err(|e| Failure::new("io", format!("cannot write to stdout: {e}"), json))?;
         }
     }
+    let (solved, failed) = counts;
     eprintln!(
         "{} points: {solved} solved, {failed} with an error object",
         solved + failed
@@ -349,31 +420,41 @@ fn batch(solver: &Solver<'_>, path: &Path, output: Option<&Path>) -> CommandResu
 fn batch_chunk(
     solver: &Solver<'_>,
     path: &Path,
-    lines: &[(usize, &str)],
+    bytes: &[u8],
+    lines: &[(usize, std::ops::Range<usize>)],
 ) -> Result<(Vec<u8>, usize, usize), Failure> {
     let mut buffer = Vec::with_capacity(4);
     let mut solutions_out: Vec<SolutionOutput> = Vec::with_capacity(4);
     let mut out: Vec<u8> = Vec::with_capacity(lines.len() * 200);
     let (mut solved, mut failed) = (0usize, 0usize);
-    for &(line, raw) in lines {
-        let trimmed = raw.trim();
-        // A header is a first line that is not numbers and starts like a name (`x,y,z`).
-        let is_header = line == 1
-            && trimmed.starts_with(|c: char| c.is_ascii_alphabetic() || c == '"')
-            && parse_csv_point(trimmed).is_err();
-        if is_header || trimmed.is_empty() {
-            continue;
-        }
-        let record = match parse_csv_point(trimmed) {
-            Err(reason) => Err(("parse", format!("{}:{line}: {reason}", path.display()))),
-            Ok(point) => match solver.solve(DVec3::from_array(point), &mut buffer) {
-                Err(e) => Err((e.kind(), e.to_string())),
-                Ok(solutions) => {
-                    solutions_out.clear();
-                    solutions_out.extend(solutions.iter().map(SolutionOutput::from));
-                    Ok(point)
+    for (line, range) in lines {
+        let line = *line;
+        let record = match std::str::from_utf8(&bytes[range.clone()]) {
+            Err(e) => Err((
+                "parse",
+                format!(
+                    "{}:{line}: byte {} of the line is not UTF-8 text; give `x,y,z` in metres",
+                    path.display(),
+                    e.valid_up_to() + 1
+                ),
+            )),
+            Ok(raw) => {
+                let trimmed = raw.trim();
+                if trimmed.is_empty() || (line == 1 && is_header(trimmed)) {
+                    continue;
                 }
-            },
+                match parse_csv_point(trimmed) {
+                    Err(reason) => Err(("parse", format!("{}:{line}: {reason}", path.display()))),
+                    Ok(point) => match solver.solve(DVec3::from_array(point), &mut buffer) {
+                        Err(e) => Err((e.kind(), e.to_string())),
+                        Ok(solutions) => {
+                            solutions_out.clear();
+                            solutions_out.extend(solutions.iter().map(SolutionOutput::from));
+                            Ok(point)
+                        }
+                    },
+                }
+            }
         };
         let written = match record {
             Ok(point_m) => {

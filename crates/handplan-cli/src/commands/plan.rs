@@ -1,43 +1,53 @@
 //! `plan` and `demo`: tasks to plan files, joint CSVs and a terminal summary.
 
 use std::fmt::Write as _;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use handplan::plan::{plan_with, Plan, PlanOptions};
 use handplan::task::{HandSource, Task, BALL_TASK_TOML};
 use handplan::Hand;
 
-use crate::output::{write_file, CommandResult, Failure};
+use crate::output::{CommandResult, Failure, Outputs};
+
+/// A task file read, with its hand and the files they came from (the task file, and the hand
+/// file when it names one), which the command must not overwrite.
+pub struct LoadedTask {
+    /// The task.
+    pub task: Task,
+    /// Its hand.
+    pub hand: Hand,
+    /// The files read.
+    pub inputs: Vec<PathBuf>,
+}
 
 /// Reads a task file and the hand it names (a hand path is relative to the task file's folder).
-pub fn load_task(path: &Path, json: bool) -> Result<(Task, Hand), Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Failure::new(
-            "io",
-            format!("cannot read task file {}: {e}", path.display()),
-            json,
-        )
-    })?;
+pub fn load_task(path: &Path, json: bool) -> Result<LoadedTask, Failure> {
+    let text = crate::output::read_text(path, "task file", json)?;
     let task = Task::from_toml_str(&text, &path.display().to_string())
         .map_err(|e| Failure::from_error(&e, json))?;
     let folder = path.parent().unwrap_or(Path::new("."));
-    let hand = hand_for(&task, folder, json)?;
-    Ok((task, hand))
-}
-
-fn hand_for(task: &Task, folder: &Path, json: bool) -> Result<Hand, Failure> {
-    match &task.hand {
-        HandSource::Builtin(name) if name == "bh4" => Ok(Hand::bh4()),
-        HandSource::Builtin(name) => Err(Failure::new(
-            "invalid_task",
-            format!("hand `{name}` is not built in; give `bh4` or a hand file path"),
-            json,
-        )),
-        HandSource::File(file) => {
-            let path = folder.join(file);
-            crate::output::load_hand(Some(&path), json)
+    let mut inputs = vec![path.to_path_buf()];
+    let hand = match &task.hand {
+        HandSource::Builtin(name) if name == "bh4" => Hand::bh4(),
+        HandSource::Builtin(name) => {
+            return Err(Failure::new(
+                "invalid_task",
+                format!(
+                    "hand `{}` is not built in; give `bh4` or a hand file path",
+                    handplan::error::shown(name)
+                ),
+                json,
+            ))
         }
-    }
+        HandSource::File(file) => {
+            let hand_path = folder.join(file);
+            let hand = crate::output::load_hand(Some(&hand_path), json)?;
+            inputs.push(hand_path);
+            hand
+        }
+    };
+    Ok(LoadedTask { task, hand, inputs })
 }
 
 /// Plans (with the interference check and re-planning when `check`); the core's error becomes
@@ -51,31 +61,35 @@ pub fn make_plan(task: &Task, hand: &Hand, json: bool, check: bool) -> Result<Pl
     plan_with(task, hand, &options).map_err(|e| Failure::from_error(&e, json))
 }
 
-/// The plan file's bytes.
-pub fn plan_json(plan: &Plan) -> Result<Vec<u8>, Failure> {
-    serde_json::to_vec(plan)
-        .map_err(|e| Failure::new("io", format!("cannot encode the plan: {e}"), false))
+/// Writes the plan file's JSON to `out`, streamed (a plan of a million samples is never held
+/// as text).
+pub fn write_plan_json(out: &mut dyn Write, plan: &Plan, json: bool) -> Result<(), Failure> {
+    serde_json::to_writer(out, plan)
+        .map_err(|e| Failure::new("io", format!("cannot write the plan: {e}"), json))
 }
 
-/// One row per sample: `t` and one column per joint named `FINGER.thetaK`.
-pub fn joints_csv(plan: &Plan) -> String {
-    let mut out = String::from("t");
-    for f in &plan.hand.fingers {
-        for k in 1..=4 {
-            let _ = write!(out, ",{}.theta{k}", f.name);
-        }
-    }
-    out.push('\n');
-    for s in &plan.samples {
-        let _ = write!(out, "{}", s.t);
-        for f in &s.fingers {
-            for q in f.joints_rad {
-                let _ = write!(out, ",{q}");
+/// Writes one row per sample: `t` and one column per joint named `FINGER.thetaK`.
+pub fn write_joints_csv(out: &mut dyn Write, plan: &Plan, json: bool) -> Result<(), Failure> {
+    let mut rows = || -> std::io::Result<()> {
+        write!(out, "t")?;
+        for f in &plan.hand.fingers {
+            for k in 1..=4 {
+                write!(out, ",{}.theta{k}", f.name)?;
             }
         }
-        out.push('\n');
-    }
-    out
+        writeln!(out)?;
+        for s in &plan.samples {
+            write!(out, "{}", s.t)?;
+            for f in &s.fingers {
+                for q in f.joints_rad {
+                    write!(out, ",{q}")?;
+                }
+            }
+            writeln!(out)?;
+        }
+        Ok(())
+    };
+    rows().map_err(|e| Failure::new("io", format!("cannot write the joint CSV: {e}"), json))
 }
 
 /// The terminal summary: grasp, phases, files.
@@ -143,17 +157,18 @@ pub fn run(
     check: bool,
     json: bool,
 ) -> CommandResult {
-    let (task, hand) = load_task(task_path, json)?;
-    let plan = make_plan(&task, &hand, json, check)?;
-    // Everything is computed before anything is written, so that a failure writes nothing.
-    let bytes = plan_json(&plan)?;
-    let csv_text = csv.map(|_| joints_csv(&plan));
-    write_file(output, &bytes, json)?;
-    let mut written = vec![output.to_path_buf()];
-    if let (Some(path), Some(text)) = (csv, csv_text) {
-        write_file(path, text.as_bytes(), json)?;
-        written.push(path.to_path_buf());
+    let loaded = load_task(task_path, json)?;
+    let mut outputs = Outputs::new(json);
+    for input in &loaded.inputs {
+        outputs.input(input);
     }
+    let plan = make_plan(&loaded.task, &loaded.hand, json, check)?;
+    // Everything is staged before anything is put in place, so that a failure writes nothing.
+    outputs.stage(output, |w| write_plan_json(w, &plan, json))?;
+    if let Some(path) = csv {
+        outputs.stage(path, |w| write_joints_csv(w, &plan, json))?;
+    }
+    let written = outputs.commit()?;
     print_summary(&plan, &written, json);
     Ok(())
 }
@@ -200,22 +215,23 @@ pub fn demo(out: &Path, json: bool) -> Result<std::process::ExitCode, Failure> {
             json,
         )
     })?;
-    let plan_bytes = plan_json(&plan)?;
-    let plan_path = out.join("plan.json");
-    let csv_path = out.join("joints.csv");
-    let html_path = out.join("plan.html");
-    let plan_value: serde_json::Value = serde_json::from_slice(&plan_bytes)
-        .map_err(|e| Failure::new("io", format!("cannot re-read the plan: {e}"), json))?;
+    let plan_value = serde_json::to_value(&plan)
+        .map_err(|e| Failure::new("io", format!("cannot encode the plan: {e}"), json))?;
+    let mut outputs = Outputs::new(json);
+    outputs.stage(&out.join("plan.json"), |w| write_plan_json(w, &plan, json))?;
+    outputs.stage(&out.join("joints.csv"), |w| {
+        write_joints_csv(w, &plan, json)
+    })?;
     let html = crate::commands::view::page(&plan_value);
-    write_file(&plan_path, &plan_bytes, json)?;
-    write_file(&csv_path, joints_csv(&plan).as_bytes(), json)?;
-    write_file(&html_path, html.as_bytes(), json)?;
-    let mut written = vec![plan_path, csv_path, html_path];
+    outputs.stage_bytes(&out.join("plan.html"), html.as_bytes())?;
     for figure in ["joints.svg", "joints.png"] {
-        let plots = crate::commands::plot::plot_plan(&plan_value, &out.join(figure))
+        let plots = crate::commands::plot::render_plan(&plan_value, &out.join(figure))
             .map_err(|reason| Failure::new("io", reason, json))?;
-        written.extend(plots);
+        for (path, bytes) in plots {
+            outputs.stage_bytes(&path, &bytes)?;
+        }
     }
+    let written = outputs.commit()?;
     print_summary(&plan, &written, json);
     if !json {
         println!("physics: {}", physics.verdict);

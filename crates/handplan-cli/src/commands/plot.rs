@@ -56,7 +56,17 @@ const PALETTE: [RGBColor; 7] = [
 /// The format follows the extension of `out` (`.svg` or `.png`). Writes `out` (joint angles),
 /// `<stem>-tips.<ext>` and, when the plan has forces, `<stem>-forces.<ext>` beside it, each
 /// atomically; returns the paths written, in that order. Nothing is written on an error.
+#[cfg(test)]
 pub fn plot_plan(plan: &Value, out: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut outputs = crate::output::Outputs::new(false);
+    for (path, bytes) in render_plan(plan, out)? {
+        outputs.stage_bytes(&path, &bytes).map_err(|f| f.message)?;
+    }
+    outputs.commit().map_err(|f| f.message)
+}
+
+/// The figures of [`plot_plan`], rendered but not written: `(path, bytes)` of each.
+pub fn render_plan(plan: &Value, out: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>, String> {
     let format = Format::of(out)?;
     let plan = Plan::parse(plan)?;
     register_font()?;
@@ -66,20 +76,13 @@ pub fn plot_plan(plan: &Value, out: &Path) -> Result<Vec<PathBuf>, String> {
     if !plan.forces.is_empty() {
         figures.push((sibling(out, "forces"), Figure::Forces));
     }
-
-    // Render everything before writing anything: a drawing error leaves no files at all.
     let mut rendered = Vec::with_capacity(figures.len());
     for (path, figure) in figures {
         let bytes = render(format, figure, &plan)
             .map_err(|e| format!("cannot draw `{}`: {e}", path.display()))?;
         rendered.push((path, bytes));
     }
-    let mut written = Vec::with_capacity(rendered.len());
-    for (path, bytes) in rendered {
-        write_atomic(&path, &bytes)?;
-        written.push(path);
-    }
-    Ok(written)
+    Ok(rendered)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -128,12 +131,6 @@ fn sibling(out: &Path, suffix: &str) -> PathBuf {
     out.with_file_name(format!("{stem}-{suffix}.{ext}"))
 }
 
-/// [`crate::output::write_atomic`] with the error as a message naming the file.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    crate::output::write_atomic(path, bytes)
-        .map_err(|e| format!("cannot write `{}`: {e}", path.display()))
-}
-
 fn render(format: Format, figure: Figure, plan: &Plan) -> Result<Vec<u8>, Box<dyn Error>> {
     let (w, h) = SIZE;
     match format {
@@ -163,9 +160,18 @@ fn render(format: Format, figure: Figure, plan: &Plan) -> Result<Vec<u8>, Box<dy
 
 /// `handplan plot`.
 pub fn run(plan_path: &Path, output: &Path, json: bool) -> crate::output::CommandResult {
-    let plan = crate::commands::view::read_plan(plan_path, json)?;
-    let written = plot_plan(&plan, output)
+    let (plan, _) = crate::commands::checks::read_typed_plan(plan_path, json)?;
+    let value = serde_json::to_value(&plan).map_err(|e| {
+        crate::output::Failure::new("io", format!("cannot encode the plan: {e}"), json)
+    })?;
+    let mut outputs = crate::output::Outputs::new(json);
+    outputs.input(plan_path);
+    let figures = render_plan(&value, output)
         .map_err(|reason| crate::output::Failure::new("invalid_plan", reason, json))?;
+    for (path, bytes) in figures {
+        outputs.stage_bytes(&path, &bytes)?;
+    }
+    let written = outputs.commit()?;
     if json {
         println!("{}", serde_json::json!({ "files": written }));
     } else {

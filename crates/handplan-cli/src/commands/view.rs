@@ -2,61 +2,18 @@
 
 use std::path::Path;
 
-use crate::output::{write_file, CommandResult, Failure};
+use crate::output::{CommandResult, Failure, Outputs};
 
 const TEMPLATE: &str = include_str!("../../viewer/template.html");
 const CSS: &str = include_str!("../../viewer/viewer.css");
 const JS: &str = include_str!("../../viewer/viewer.js");
 
-/// Reads a plan file, checking that it is one.
-pub fn read_plan(path: &Path, json: bool) -> Result<serde_json::Value, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Failure::new(
-            "io",
-            format!("cannot read plan file {}: {e}", path.display()),
-            json,
-        )
-    })?;
-    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-        Failure::new(
-            "invalid_plan",
-            format!(
-                "{}:{}: not JSON ({e}); give a plan file written by `handplan plan`",
-                path.display(),
-                e.line()
-            ),
-            json,
-        )
-    })?;
-    let format = value.get("format").and_then(|f| f.as_str());
-    if format != Some(handplan::plan::PLAN_FORMAT) {
-        return Err(Failure::new(
-            "invalid_plan",
-            format!(
-                "{}: field `format` is {}; give a `{}` file written by `handplan plan`",
-                path.display(),
-                format.map_or("missing".to_string(), |f| format!("`{f}`")),
-                handplan::plan::PLAN_FORMAT
-            ),
-            json,
-        ));
-    }
-    for field in ["hand", "samples", "phases"] {
-        if value.get(field).is_none() {
-            return Err(Failure::new(
-                "invalid_plan",
-                format!("{}: field `{field}` is missing", path.display()),
-                json,
-            ));
-        }
-    }
-    Ok(value)
-}
-
 /// The viewer page for a plan.
 pub fn page(plan: &serde_json::Value) -> String {
-    // `</` inside a <script> element would end it early; `<\/` is the same JSON string.
-    let data = plan.to_string().replace("</", "<\\/");
+    // The plan goes into a <script> element, where `</script>` would end it and `<!--` would
+    // change how the browser reads the rest; JSON has `<` only inside strings, where `\u003c`
+    // is the same character.
+    let data = plan.to_string().replace('<', "\\u003c");
     TEMPLATE
         .replacen("/*HANDPLAN_CSS*/", CSS, 1)
         .replacen("/*HANDPLAN_JS*/", JS, 1)
@@ -65,8 +22,13 @@ pub fn page(plan: &serde_json::Value) -> String {
 
 /// `handplan view`.
 pub fn run(plan_path: &Path, output: &Path, json: bool) -> CommandResult {
-    let plan = read_plan(plan_path, json)?;
-    write_file(output, page(&plan).as_bytes(), json)?;
+    let (plan, _) = crate::commands::checks::read_typed_plan(plan_path, json)?;
+    let value = serde_json::to_value(&plan)
+        .map_err(|e| Failure::new("io", format!("cannot encode the plan: {e}"), json))?;
+    let mut outputs = Outputs::new(json);
+    outputs.input(plan_path);
+    outputs.stage_bytes(output, page(&value).as_bytes())?;
+    outputs.commit()?;
     if json {
         println!("{}", serde_json::json!({ "page": output }));
     } else {

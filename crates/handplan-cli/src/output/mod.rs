@@ -1,11 +1,18 @@
-//! Output plumbing: failures with exit codes and JSON error objects, atomic file writes, and
-//! loading the hand.
+//! Output plumbing: failures with exit codes and JSON error objects, outputs written all or
+//! nothing ([`files`]), and loading the hand.
 
-use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 
+use handplan::error::shown;
 use handplan::Hand;
+
+pub mod files;
+
+pub use files::Outputs;
+
+/// The exit code of bad usage: a flag's value, a missing or conflicting argument.
+pub const USAGE: u8 = 2;
 
 /// A failed command: the message for stderr and, with `--json`, an error object for stdout.
 #[derive(Debug)]
@@ -33,14 +40,39 @@ impl Failure {
         Failure::new(error.kind(), error.to_string(), json)
     }
 
-    /// Prints the failure and gives the process's exit code (1).
+    /// The process's exit code: [`USAGE`] (2) for bad usage, 1 for everything else.
+    pub fn exit_code(&self) -> u8 {
+        // A flag naming a finger the hand lacks is a usage error too.
+        if self.kind == "usage" || self.kind == "unknown_finger" {
+            USAGE
+        } else {
+            1
+        }
+    }
+
+    /// Prints the failure and gives the process's exit code ([`Failure::exit_code`]).
     pub fn report(self) -> ExitCode {
+        let code = self.exit_code();
         if self.json {
             println!("{}", error_json(&self.kind, &self.message));
         }
-        eprintln!("error: {}", self.message);
-        ExitCode::from(1)
+        eprintln!("error: {}", terminal_safe(&self.message));
+        ExitCode::from(code)
     }
+}
+
+/// `text` with control characters other than newlines and tabs escaped, so that bytes from a
+/// file (an ESC) never reach the terminal as commands.
+pub fn terminal_safe(text: &str) -> String {
+    text.chars()
+        .flat_map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
 }
 
 /// The JSON error object `{"error": {"kind", "message"}}`.
@@ -51,50 +83,67 @@ pub fn error_json(kind: &str, message: &str) -> serde_json::Value {
 /// The result of a command.
 pub type CommandResult = Result<(), Failure>;
 
+/// The largest hand or task file read (bytes): such files are a few kB; a larger one is a
+/// mistake (or an attack on memory), refused before it is read whole.
+pub const MAX_MODEL_FILE_BYTES: u64 = 16 << 20;
+
+/// The largest plan file read (bytes): about 3 million samples.
+pub const MAX_PLAN_FILE_BYTES: u64 = 4 << 30;
+
+/// Reads a text file (`what` names it in messages: `hand file`, `task file`, `plan file`),
+/// refusing one larger than its kind's limit and naming the line of a byte that is not UTF-8.
+pub fn read_text(path: &Path, what: &str, json: bool) -> Result<String, Failure> {
+    use std::io::Read;
+    let limit = if what == "plan file" {
+        MAX_PLAN_FILE_BYTES
+    } else {
+        MAX_MODEL_FILE_BYTES
+    };
+    let fail = |reason: String| {
+        Failure::new(
+            "io",
+            format!("cannot read {what} {}: {reason}", path.display()),
+            json,
+        )
+    };
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    if file.metadata().map(|m| m.is_dir()).unwrap_or(false) {
+        return Err(fail("it is a folder; give a file".into()));
+    }
+    let mut bytes = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| fail(e.to_string()))?;
+    if bytes.len() as u64 > limit {
+        return Err(fail(format!(
+            "it is larger than {} MB, the most a {what} may be",
+            limit >> 20
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        Failure::new(
+            "invalid_input",
+            format!(
+                "{}:{line}: byte {at} is not UTF-8 text; a {what} is UTF-8 text",
+                path.display()
+            ),
+            json,
+        )
+    })
+}
+
 /// Loads the hand file at `path`, or the built-in BH-4.
 pub fn load_hand(path: Option<&Path>, json: bool) -> Result<Hand, Failure> {
     match path {
         None => Ok(Hand::bh4()),
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                Failure::new(
-                    "io",
-                    format!("cannot read hand file {}: {e}", path.display()),
-                    json,
-                )
-            })?;
+            let text = read_text(path, "hand file", json)?;
             Hand::from_toml_str(&text, &path.display().to_string())
                 .map_err(|e| Failure::from_error(&e, json))
         }
     }
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename, so
-/// that a reader never sees half a file and a failure leaves any old file as it was.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let mut builder = tempfile::Builder::new();
-    // Temporary files are private (0600); the result is an ordinary file (0666 less the umask),
-    // as `std::fs::write` would make it.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    let mut temp = builder.tempfile_in(folder)?;
-    temp.write_all(bytes)?;
-    temp.as_file().sync_all()?;
-    temp.persist(path).map_err(|e| e.error)?;
-    Ok(())
-}
-
-/// [`write_atomic`] with a failure naming the file.
-pub fn write_file(path: &Path, bytes: &[u8], json: bool) -> CommandResult {
-    write_atomic(path, bytes)
-        .map_err(|e| Failure::new("io", format!("cannot write {}: {e}", path.display()), json))
 }
 
 /// Parses `N,N,N` into exactly `count` finite numbers, naming the flag on error.
@@ -107,7 +156,10 @@ pub fn parse_numbers<const N: usize>(
     let usage = |reason: String| {
         Failure::new(
             "usage",
-            format!("{flag} `{text}`: {reason}; give {N} comma-separated numbers"),
+            format!(
+                "{flag} `{}`: {reason}; give {N} comma-separated numbers",
+                shown(text)
+            ),
             json,
         )
     };
@@ -118,9 +170,9 @@ pub fn parse_numbers<const N: usize>(
     for (slot, part) in values.iter_mut().zip(&parts) {
         let value: f64 = part
             .parse()
-            .map_err(|_| usage(format!("`{part}` is not a number")))?;
+            .map_err(|_| usage(format!("`{}` is not a number", shown(part))))?;
         if !value.is_finite() {
-            return Err(usage(format!("`{part}` is not finite")));
+            return Err(usage(format!("`{}` is not finite", shown(part))));
         }
         *slot = value;
     }
