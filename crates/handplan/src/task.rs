@@ -9,6 +9,10 @@ use std::ops::Range;
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::error::num;
+use crate::hand::MAX_EXTENT_M;
+use crate::toml_path::Triple;
+
 use crate::error::{Error, Result};
 use crate::motion::{CompoundMotion, ContactModel};
 use crate::object::Object;
@@ -113,6 +117,13 @@ pub struct Task {
     pub timing: Timing,
 }
 
+/// The largest translation (m, per axis) of an in-hand operation: a hand moves what it holds by
+/// centimetres; 1e308 would make the rolling integrate without end.
+pub const MAX_TRANSLATION_M: f64 = 1.0;
+
+/// The farthest (m, per axis) the palm may be placed in the world.
+pub const MAX_WORLD_EXTENT_M: f64 = 1000.0;
+
 /// The most samples a plan may have (memory: about 1 KB each in JSON).
 pub const MAX_SAMPLES: f64 = 2.0e6;
 
@@ -138,7 +149,7 @@ struct TaskFile {
 struct ObjectFile {
     shape: Spanned<String>,
     radius_m: Option<Spanned<f64>>,
-    center_m: Spanned<[f64; 3]>,
+    center_m: Spanned<Triple>,
     mass_kg: Option<Spanned<f64>>,
     friction: Option<Spanned<f64>>,
     restitution: Option<Spanned<f64>>,
@@ -160,10 +171,10 @@ struct GraspFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct OperationFile {
-    translation_m: Option<Spanned<[f64; 3]>>,
-    rotation_xyz_rad: Option<Spanned<[f64; 3]>>,
-    rotation_xyz_deg: Option<Spanned<[f64; 3]>>,
-    base_point_m: Option<Spanned<[f64; 3]>>,
+    translation_m: Option<Spanned<Triple>>,
+    rotation_xyz_rad: Option<Spanned<Triple>>,
+    rotation_xyz_deg: Option<Spanned<Triple>>,
+    base_point_m: Option<Spanned<Triple>>,
     contact: Option<Spanned<String>>,
 }
 
@@ -208,18 +219,24 @@ impl Context<'_> {
         };
         let x = *v.get_ref();
         if !x.is_finite() || !ok(x) {
-            return Err(self.error(Some(v.span()), field, format!("is {x}; {rule}")));
+            return Err(self.error(Some(v.span()), field, format!("is {}; {rule}", num(x))));
         }
         Ok(x)
     }
 
-    fn vector(&self, value: &Spanned<[f64; 3]>, field: &str) -> Result<[f64; 3]> {
-        let v = *value.get_ref();
-        if v.iter().any(|x| !x.is_finite()) {
+    /// Three finite numbers, each at most `limit` in size (in the field's unit).
+    fn vector(&self, value: &Spanned<Triple>, field: &str, limit: f64) -> Result<[f64; 3]> {
+        let v = value.get_ref().0;
+        if v.iter().any(|x| !(x.is_finite() && x.abs() <= limit)) {
             return Err(self.error(
                 Some(value.span()),
                 field,
-                format!("is {v:?}; give three finite numbers"),
+                format!(
+                    "is [{}, {}, {}]; give three finite numbers, each within [-{limit}, {limit}]",
+                    num(v[0]),
+                    num(v[1]),
+                    num(v[2])
+                ),
             ));
         }
         Ok(v)
@@ -314,7 +331,7 @@ fn parse_object(cx: &Context<'_>, object: &Spanned<ObjectFile>) -> Result<Object
             )?;
             Ok(Object::Sphere {
                 radius_m,
-                center_m: cx.vector(&o.center_m, "object.center_m")?,
+                center_m: cx.vector(&o.center_m, "object.center_m", MAX_EXTENT_M)?,
             })
         }
         other => Err(cx.error(
@@ -380,8 +397,8 @@ fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<G
             Some(h),
             "grasp.plane_height_m",
             0.0,
-            |_| true,
-            "give the plane's height in metres",
+            |h| h.abs() <= MAX_EXTENT_M,
+            "give the plane's height in metres, within 10 m of the palm",
         )?);
     }
     let azimuths = match (&g.finger_azimuths_rad, &g.finger_azimuths_deg) {
@@ -397,11 +414,19 @@ fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<G
         (None, None) => None,
     };
     if let Some((values, scale, field)) = azimuths {
-        if values.get_ref().iter().any(|a| !a.is_finite()) {
+        let turns = 2.0 * std::f64::consts::TAU;
+        if let Some(a) = values
+            .get_ref()
+            .iter()
+            .find(|a| !(a.is_finite() && (*a * scale).abs() <= turns))
+        {
             return Err(cx.error(
                 Some(values.span()),
                 field,
-                format!("{:?} has a value that is not finite", values.get_ref()),
+                format!(
+                    "holds {}, which is not a finite angle within two turns",
+                    num(*a)
+                ),
             ));
         }
         spec.finger_azimuths_rad = Some(values.get_ref().iter().map(|a| a * scale).collect());
@@ -424,7 +449,7 @@ fn parse_operation(
     };
     let o = operation.get_ref();
     if let Some(t) = &o.translation_m {
-        motion.translation_m = cx.vector(t, "operation.translation_m")?;
+        motion.translation_m = cx.vector(t, "operation.translation_m", MAX_TRANSLATION_M)?;
     }
     match (&o.rotation_xyz_rad, &o.rotation_xyz_deg) {
         (Some(_), Some(deg)) => {
@@ -435,11 +460,12 @@ fn parse_operation(
             ))
         }
         (Some(rad), None) => {
-            motion.rotation_xyz_rad = cx.vector(rad, "operation.rotation_xyz_rad")?
+            motion.rotation_xyz_rad =
+                cx.vector(rad, "operation.rotation_xyz_rad", std::f64::consts::PI)?
         }
         (None, Some(deg)) => {
             motion.rotation_xyz_rad = cx
-                .vector(deg, "operation.rotation_xyz_deg")?
+                .vector(deg, "operation.rotation_xyz_deg", 180.0)?
                 .map(f64::to_radians)
         }
         (None, None) => {}
@@ -461,7 +487,7 @@ fn parse_operation(
         ));
     }
     if let Some(b) = &o.base_point_m {
-        motion.base_point_m = cx.vector(b, "operation.base_point_m")?;
+        motion.base_point_m = cx.vector(b, "operation.base_point_m", MAX_EXTENT_M)?;
     }
     Ok(motion)
 }

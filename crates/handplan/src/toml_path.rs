@@ -7,6 +7,26 @@
 //! of multi-line arrays and inline tables (so that `[-27, 27],` inside an array is not taken for a
 //! header). Strings and comments are skipped.
 
+/// A TOML array of exactly `N` items. The `toml` crate reads `[f64; 3]` from a longer array and
+/// drops the rest without a word (`link_lengths_m = [0.054, 0.0384, 0.0267, 0.01]` would load);
+/// this reads the array whole and refuses any other length, with serde's `invalid length`
+/// message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Exact<T, const N: usize>(pub [T; N]);
+
+impl<'de, T: serde::Deserialize<'de>, const N: usize> serde::Deserialize<'de> for Exact<T, N> {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let items = Vec::<T>::deserialize(deserializer)?;
+        let count = items.len();
+        items.try_into().map(Exact).map_err(|_| {
+            serde::de::Error::invalid_length(count, &format!("an array of length {N}").as_str())
+        })
+    }
+}
+
+/// Three numbers (a point, a vector, angles).
+pub(crate) type Triple = Exact<f64, 3>;
+
 /// What a TOML parse error is about: the 1-based line, the field's dotted path and a one-line
 /// reason.
 #[derive(Debug, Clone, PartialEq)]

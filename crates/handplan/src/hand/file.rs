@@ -7,6 +7,8 @@ use glamx::DPose3;
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::toml_path::{Exact, Triple};
+
 use super::{validate_palm, Hand, MountedFinger, Palm};
 use crate::error::{Error, Result};
 use crate::finger::{Finger, FingerGeometry, JointDrive, JointRange};
@@ -18,31 +20,31 @@ pub const HAND_FORMAT: &str = "handplan.hand/1";
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SharedFields {
-    link_lengths_m: Option<Spanned<[f64; 3]>>,
+    link_lengths_m: Option<Spanned<Triple>>,
     tip_radius_m: Option<Spanned<f64>>,
     coupling: Option<Spanned<f64>>,
-    joint_ranges_rad: Option<Spanned<[[f64; 2]; 4]>>,
-    joint_ranges_deg: Option<Spanned<[[f64; 2]; 4]>>,
-    link_radii_m: Option<Spanned<[f64; 3]>>,
-    joint_stiffness_nm_per_rad: Option<Spanned<[f64; 4]>>,
-    joint_damping_nms_per_rad: Option<Spanned<[f64; 4]>>,
+    joint_ranges_rad: Option<Spanned<Exact<Exact<f64, 2>, 4>>>,
+    joint_ranges_deg: Option<Spanned<Exact<Exact<f64, 2>, 4>>>,
+    link_radii_m: Option<Spanned<Triple>>,
+    joint_stiffness_nm_per_rad: Option<Spanned<Exact<f64, 4>>>,
+    joint_damping_nms_per_rad: Option<Spanned<Exact<f64, 4>>>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FingerEntry {
     name: Spanned<String>,
-    base_xyz_m: Spanned<[f64; 3]>,
-    base_rpy_deg: Option<Spanned<[f64; 3]>>,
-    base_rpy_rad: Option<Spanned<[f64; 3]>>,
-    link_lengths_m: Option<Spanned<[f64; 3]>>,
+    base_xyz_m: Spanned<Triple>,
+    base_rpy_deg: Option<Spanned<Triple>>,
+    base_rpy_rad: Option<Spanned<Triple>>,
+    link_lengths_m: Option<Spanned<Triple>>,
     tip_radius_m: Option<Spanned<f64>>,
     coupling: Option<Spanned<f64>>,
-    joint_ranges_rad: Option<Spanned<[[f64; 2]; 4]>>,
-    joint_ranges_deg: Option<Spanned<[[f64; 2]; 4]>>,
-    link_radii_m: Option<Spanned<[f64; 3]>>,
-    joint_stiffness_nm_per_rad: Option<Spanned<[f64; 4]>>,
-    joint_damping_nms_per_rad: Option<Spanned<[f64; 4]>>,
+    joint_ranges_rad: Option<Spanned<Exact<Exact<f64, 2>, 4>>>,
+    joint_ranges_deg: Option<Spanned<Exact<Exact<f64, 2>, 4>>>,
+    link_radii_m: Option<Spanned<Triple>>,
+    joint_stiffness_nm_per_rad: Option<Spanned<Exact<f64, 4>>>,
+    joint_damping_nms_per_rad: Option<Spanned<Exact<f64, 4>>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -199,22 +201,24 @@ fn parse_finger(
         },
     };
     let (ranges, scale) = ranges.ok_or_else(|| missing("joint_ranges_rad"))?;
-    let joint_ranges_rad = ranges.get_ref().map(|[lo, hi]| JointRange {
+    let joint_ranges_rad = ranges.get_ref().0.map(|Exact([lo, hi])| JointRange {
         min: lo * scale,
         max: hi * scale,
     });
 
     let geometry = FingerGeometry {
-        link_lengths_m: *link_lengths.get_ref(),
+        link_lengths_m: link_lengths.get_ref().0,
         tip_radius_m: *tip_radius.get_ref(),
         coupling: *coupling.get_ref(),
         joint_ranges_rad,
-        link_radii_m: *link_radii.get_ref(),
+        link_radii_m: link_radii.get_ref().0,
         drive: JointDrive {
             stiffness_nm_per_rad: stiffness
-                .map_or(JointDrive::default().stiffness_nm_per_rad, |s| *s.get_ref()),
+                .map_or(JointDrive::default().stiffness_nm_per_rad, |s| {
+                    s.get_ref().0
+                }),
             damping_nms_per_rad: damping
-                .map_or(JointDrive::default().damping_nms_per_rad, |s| *s.get_ref()),
+                .map_or(JointDrive::default().damping_nms_per_rad, |s| s.get_ref().0),
         },
     };
     let finger = Finger::new(entry.name.get_ref().clone(), geometry).map_err(|e| match e {
@@ -235,7 +239,7 @@ fn parse_finger(
         other => other,
     })?;
 
-    let xyz = *entry.base_xyz_m.get_ref();
+    let xyz = entry.base_xyz_m.get_ref().0;
     if xyz.iter().any(|v| !v.is_finite()) {
         return Err(cx.error(
             Some(&entry.base_xyz_m.span()),
@@ -251,8 +255,8 @@ fn parse_finger(
                 "both base_rpy_rad and base_rpy_deg are given; keep one".to_string(),
             ))
         }
-        (Some(rad), None) => Some((*rad.get_ref(), rad.span())),
-        (None, Some(deg)) => Some((deg.get_ref().map(f64::to_radians), deg.span())),
+        (Some(rad), None) => Some((rad.get_ref().0, rad.span())),
+        (None, Some(deg)) => Some((deg.get_ref().0.map(f64::to_radians), deg.span())),
         (None, None) => None,
     };
     let rotation = match rpy {

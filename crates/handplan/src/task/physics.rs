@@ -5,6 +5,8 @@
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
+use crate::toml_path::Triple;
+
 use super::Context;
 use crate::error::Result;
 use crate::hand::RowMajor4;
@@ -49,9 +51,9 @@ impl Default for PhysicsSetup {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct WorldFile {
-    palm_xyz_m: Option<Spanned<[f64; 3]>>,
-    palm_rpy_deg: Option<Spanned<[f64; 3]>>,
-    palm_rpy_rad: Option<Spanned<[f64; 3]>>,
+    palm_xyz_m: Option<Spanned<Triple>>,
+    palm_rpy_deg: Option<Spanned<Triple>>,
+    palm_rpy_rad: Option<Spanned<Triple>>,
 }
 
 /// The material fields of `[object]`.
@@ -102,7 +104,7 @@ pub(super) fn parse(
 
 fn palm_pose(cx: &Context<'_>, w: &WorldFile) -> Result<RowMajor4> {
     let xyz = match &w.palm_xyz_m {
-        Some(v) => cx.vector(v, "world.palm_xyz_m")?,
+        Some(v) => cx.vector(v, "world.palm_xyz_m", super::MAX_WORLD_EXTENT_M)?,
         None => [0.0; 3],
     };
     let sin_cos = match (&w.palm_rpy_rad, &w.palm_rpy_deg) {
@@ -113,8 +115,12 @@ fn palm_pose(cx: &Context<'_>, w: &WorldFile) -> Result<RowMajor4> {
                 "both palm_rpy_rad and palm_rpy_deg are given; keep one".to_string(),
             ))
         }
-        (Some(rad), None) => cx.vector(rad, "world.palm_rpy_rad")?.map(f64::sin_cos),
-        (None, Some(deg)) => cx.vector(deg, "world.palm_rpy_deg")?.map(sin_cos_deg),
+        (Some(rad), None) => cx
+            .vector(rad, "world.palm_rpy_rad", 4.0 * std::f64::consts::PI)?
+            .map(f64::sin_cos),
+        (None, Some(deg)) => cx
+            .vector(deg, "world.palm_rpy_deg", 720.0)?
+            .map(sin_cos_deg),
         // Only a position given: the default orientation (palm down).
         (None, None) => [(0.0, -1.0), (0.0, 1.0), (0.0, 1.0)],
     };
