@@ -58,7 +58,7 @@ enum Command {
     #[command(after_help = FRAMES_AND_UNITS)]
     Fk {
         /// Finger name or 0-based index.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         finger: String,
         /// The actuated joints theta1,theta2,theta3 (theta4 follows by coupling).
         #[arg(long, value_name = "T1,T2,T3", allow_hyphen_values = true)]
@@ -187,13 +187,21 @@ fn main() -> ExitCode {
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
                 e.exit();
             }
+            let missing_command = e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand;
+            if missing_command {
+                eprintln!("error: give a command; they are listed below\n");
+            }
             if json {
                 let message = e.render().to_string();
-                let first = message
-                    .lines()
-                    .find(|l| !l.trim().is_empty())
-                    .unwrap_or("usage error")
-                    .trim_start_matches("error: ");
+                let first = if missing_command {
+                    "give a command: model, fk, ik, plan, demo, check, simulate, export, plot or view"
+                } else {
+                    message
+                        .lines()
+                        .find(|l| !l.trim().is_empty())
+                        .unwrap_or("usage error")
+                        .trim_start_matches("error: ")
+                };
                 println!("{}", output::error_json("usage", first));
             }
             let _ = e.print();

@@ -18,7 +18,7 @@ use handplan::error::shown;
 #[derive(Debug, Args)]
 pub struct IkArgs {
     /// Finger name or 0-based index.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     finger: String,
     /// The semi-ball centre to reach, X,Y,Z in metres.
     #[arg(

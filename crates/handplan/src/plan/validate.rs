@@ -41,6 +41,14 @@ impl Plan {
             field,
             reason,
         };
+        if !text.trim_start().starts_with('{') {
+            return Err(invalid(
+                "(document)".into(),
+                "is not a JSON object; give a plan file written by `handplan plan` (its `format` \
+                 is `handplan.plan/1`)"
+                    .into(),
+            ));
+        }
         // The format first, so that another file gets a message about what it is, not about
         // its first field that a plan lacks.
         #[derive(Deserialize)]
