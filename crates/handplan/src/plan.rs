@@ -415,13 +415,12 @@ fn phase_bounds(task: &Task) -> Vec<Phase> {
         .collect()
 }
 
-/// The fastest joint between samples `k - 1` and `k` of the finger columns:
-/// `(finger, joint, speed in rad/s)`.
-fn fastest_joint(columns: &[Vec<FingerSample>], k: usize, dt: f64) -> (usize, usize, f64) {
+/// The fastest joint between samples `before` and `after`: `(finger, joint, speed in rad/s)`.
+fn fastest_joint(before: &Sample, after: &Sample) -> (usize, usize, f64) {
+    let dt = after.t - before.t;
     let mut fastest = (0, 0, 0.0);
-    for (i, column) in columns.iter().enumerate() {
-        let (a, b) = (&column[k - 1].joints_rad, &column[k].joints_rad);
-        for (j, (qa, qb)) in a.iter().zip(b).enumerate() {
+    for (i, (a, b)) in before.fingers.iter().zip(&after.fingers).enumerate() {
+        for (j, (qa, qb)) in a.joints_rad.iter().zip(&b.joints_rad).enumerate() {
             let speed = (qb - qa).abs() / dt;
             if speed > fastest.2 {
                 fastest = (i, j, speed);
@@ -431,15 +430,13 @@ fn fastest_joint(columns: &[Vec<FingerSample>], k: usize, dt: f64) -> (usize, us
     fastest
 }
 
-/// One pass over the samples (as the fingers' columns at `times`): every sample-to-sample joint
-/// speed against the limit (a branch jump or a speed spike fails the plan here, naming the phase,
-/// the finger, the joint and the time), and each phase's fastest joint and smallest margin to
-/// the joint limits.
+/// One pass over the samples: every sample-to-sample joint speed against the limit (a branch
+/// jump or a speed spike fails the plan here, naming the phase, the finger, the joint and the
+/// time), and each phase's fastest joint and smallest margin to the joint limits.
 fn summarise(
     task: &Task,
     hand: &Hand,
-    times: &[f64],
-    columns: &[Vec<FingerSample>],
+    samples: &[Sample],
     phases: &[Phase],
 ) -> Result<Vec<PhaseSummary>> {
     let limit = task.timing.max_joint_speed_rad_s;
@@ -460,11 +457,13 @@ fn summarise(
             .filter(move |(_, p)| t >= p.start_s - 1e-12 && t <= p.end_s + 1e-12)
             .map(|(k, _)| k)
     };
-    for (k, &t) in times.iter().enumerate() {
-        let margin = columns
+    for (k, sample) in samples.iter().enumerate() {
+        let t = sample.t;
+        let margin = sample
+            .fingers
             .iter()
             .enumerate()
-            .map(|(i, c)| grasp::joint_margin(hand, i, &c[k].joints_rad))
+            .map(|(i, f)| grasp::joint_margin(hand, i, &f.joints_rad))
             .fold(f64::INFINITY, f64::min);
         for p in holding(t) {
             summary[p].min_joint_margin_rad = summary[p].min_joint_margin_rad.min(margin);
@@ -472,8 +471,8 @@ fn summarise(
         if k == 0 {
             continue;
         }
-        let before = times[k - 1];
-        let (finger, joint, speed) = fastest_joint(columns, k, t - before);
+        let before = samples[k - 1].t;
+        let (finger, joint, speed) = fastest_joint(&samples[k - 1], sample);
         if speed > limit {
             let phase = phase_at(phases, t);
             return Err(Error::Infeasible {

@@ -5,7 +5,7 @@ use glamx::DPose3;
 
 use super::{phase_bounds, summarise, FingerSample, Phase, PhaseSummary, Sample, RELEASE_SHARE};
 use crate::error::{Error, Result};
-use crate::finger::FingerJoints;
+use crate::finger::{Branch, FingerJoints, IkSolution};
 use crate::grasp::{FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
 use crate::motion::ContactModel;
@@ -48,13 +48,11 @@ fn timeline(phases: &[Phase], rate: f64) -> Vec<(f64, Segment, f64)> {
     times
 }
 
-/// Everything a finger's column needs.
+/// Everything a finger's samples need that does not change along the plan.
 struct FingerPath<'a> {
     hand: &'a Hand,
     index: usize,
     targets: &'a FingerTargets,
-    /// The object's motion at each sample of the timeline (identity before `operate`).
-    moved_from_held: &'a [DPose3],
     /// The full operation.
     operated: DPose3,
     clearance: f64,
@@ -64,140 +62,214 @@ struct FingerPath<'a> {
     ball_radius_m: f64,
 }
 
-impl FingerPath<'_> {
-    /// The finger's samples along the whole timeline: joint-space segments interpolated, the
-    /// Cartesian ones by exact IK on the finger's branch (the nearest solution to the previous
-    /// sample), so that a branch change would show as a speed spike and fail the check.
-    fn column(&self, times: &[(f64, Segment, f64)]) -> Result<Vec<FingerSample>> {
-        let mounted = &self.hand.fingers[self.index];
-        let finger = &mounted.finger;
-        let f = self.targets;
-        let initial = finger.initial_joints();
-        let mut previous = f.pregrasp_joints;
-        let mut released: Option<FingerJoints> = None;
-        let mut buffer = Vec::with_capacity(4);
-        let mut out = Vec::with_capacity(times.len());
-        let phase_name = |segment: Segment| match segment {
-            Segment::Approach => "approach",
-            Segment::Grasp => "grasp",
-            Segment::Operate => "operate",
-            Segment::Release | Segment::Home => "return",
-        };
-        // Where the tip left `operate` and the ball's normal there: the release backs off along
-        // it. Rigidly carried contacts end at `T contact`; rolling ones wherever they rolled to.
-        let mut operated_tip = (
-            self.operated * f.contact,
-            self.operated.transform_vector(f.normal),
+/// A finger walking the timeline: its path and what the samples so far left it with, so that
+/// the timeline can be sampled a block of samples at a time (the memory of a long plan is its
+/// samples, not its samples twice).
+struct FingerCursor<'a> {
+    path: FingerPath<'a>,
+    initial: FingerJoints,
+    /// The last posture solved (the reference of the next IK).
+    previous: FingerJoints,
+    /// The released posture, once the back-off is done.
+    released: Option<FingerJoints>,
+    buffer: Vec<IkSolution>,
+    /// Where the tip left `operate` and the ball's normal there: the release backs off along it.
+    /// Rigidly carried contacts end at `T contact`; rolling ones wherever they rolled to.
+    operated_tip: (DVec3, DVec3),
+    /// The rolling finger, from the grasped state (`grasp`'s samples stop short of its end).
+    rolled: RollState,
+    /// The IK branch being tracked.
+    branch: Branch,
+}
+
+fn phase_name(segment: Segment) -> &'static str {
+    match segment {
+        Segment::Approach => "approach",
+        Segment::Grasp => "grasp",
+        Segment::Operate => "operate",
+        Segment::Release | Segment::Home => "return",
+    }
+}
+
+impl<'a> FingerCursor<'a> {
+    fn new(path: FingerPath<'a>) -> FingerCursor<'a> {
+        let f = path.targets;
+        let operated_tip = (
+            path.operated * f.contact,
+            path.operated.transform_vector(f.normal),
         );
+        FingerCursor {
+            initial: path.hand.fingers[path.index].finger.initial_joints(),
+            previous: f.pregrasp_joints,
+            released: None,
+            buffer: Vec::with_capacity(4),
+            operated_tip,
+            rolled: RollState::new(f.contact_joints, path.held_pose),
+            branch: f.branch,
+            path,
+        }
+    }
+
+    fn name(&self) -> &str {
+        self.path.hand.fingers[self.path.index].finger.name()
+    }
+
+    /// Rolls on the ball to the pose `to`; the tip (palm frame).
+    fn roll_to(&mut self, to: DPose3, t: f64) -> Result<DVec3> {
         let rolling = RollingFinger {
-            hand: self.hand,
-            index: self.index,
-            ball_radius_m: self.ball_radius_m,
+            hand: self.path.hand,
+            index: self.path.index,
+            ball_radius_m: self.path.ball_radius_m,
         };
-        // The rolling finger, from the grasped state (`grasp`'s samples stop short of its end).
-        let mut rolled = RollState::new(f.contact_joints, self.held_pose);
-        let roll_to = |state: &mut RollState, to: DPose3, t: f64| -> Result<DVec3> {
-            rolling.advance(state, &to).map_err(|e| Error::Infeasible {
+        rolling
+            .advance(&mut self.rolled, &to)
+            .map_err(|e| Error::Infeasible {
                 phase: "operate".into(),
-                finger: finger.name().into(),
+                finger: self.name().into(),
                 time_s: t,
                 reason: match e {
                     Error::Infeasible { reason, .. } => reason,
                     other => format!("rolling on the ball: {other}"),
                 },
             })
-        };
-        // `operate`'s samples stop short of its end: the release starts with the rest of the roll.
-        let finish_operate = |state: &mut RollState,
-                              previous: &mut FingerJoints,
-                              operated_tip: &mut (DVec3, DVec3),
-                              t: f64|
-         -> Result<()> {
-            let to = self.operated * self.held_pose;
-            if self.contact == ContactModel::Rolling && state.ball != to {
-                let tip = roll_to(state, to, t)?;
-                *previous = state.joints;
-                *operated_tip = (tip, (tip - to.translation).normalize());
+    }
+
+    /// `operate`'s samples stop short of its end: the release starts with the rest of the roll.
+    fn finish_operate(&mut self, t: f64) -> Result<()> {
+        let to = self.path.operated * self.path.held_pose;
+        if self.path.contact == ContactModel::Rolling && self.rolled.ball != to {
+            let tip = self.roll_to(to, t)?;
+            self.previous = self.rolled.joints;
+            self.operated_tip = (tip, (tip - to.translation).normalize());
+        }
+        Ok(())
+    }
+
+    /// Exact IK on the finger's branch; where the path leaves that branch's piece (it can cross
+    /// full extension into the neighbouring one) the nearest solution of any branch, and the
+    /// speed check catches a jump.
+    fn solve(&mut self, target: DVec3, segment: Segment, t: f64) -> Result<FingerSample> {
+        let mounted = &self.path.hand.fingers[self.path.index];
+        let finger = &mounted.finger;
+        let in_base = mounted.palm_from_base.inverse_transform_point(target);
+        let solution = match finger.inverse_on_branch(
+            in_base,
+            self.branch,
+            Some(&self.previous),
+            &mut self.buffer,
+        ) {
+            Ok(solution) => solution,
+            Err(_) => {
+                finger
+                    .inverse_into(in_base, Some(&self.previous), &mut self.buffer)
+                    .map_err(|e| Error::Infeasible {
+                        phase: phase_name(segment).into(),
+                        finger: finger.name().into(),
+                        time_s: t,
+                        reason: format!("the tip path leaves the workspace: {e}"),
+                    })?;
+                self.branch = self.buffer[0].branch;
+                self.buffer[0]
             }
-            Ok(())
         };
-        let mut branch = f.branch;
-        let mut solve = |target: DVec3, segment: Segment, t: f64, previous: &mut FingerJoints| {
-            let in_base = mounted.palm_from_base.inverse_transform_point(target);
-            // Exact IK on the finger's branch; where the path leaves that branch's piece (it can
-            // cross full extension into the neighbouring one) the nearest solution of any branch,
-            // and the speed check catches a jump.
-            let solution =
-                match finger.inverse_on_branch(in_base, branch, Some(previous), &mut buffer) {
-                    Ok(solution) => solution,
-                    Err(_) => {
-                        finger
-                            .inverse_into(in_base, Some(previous), &mut buffer)
-                            .map_err(|e| Error::Infeasible {
-                                phase: phase_name(segment).into(),
-                                finger: finger.name().into(),
-                                time_s: t,
-                                reason: format!("the tip path leaves the workspace: {e}"),
-                            })?;
-                        branch = buffer[0].branch;
-                        buffer[0]
+        self.previous = solution.joints;
+        Ok(FingerSample {
+            joints_rad: solution.joints,
+            tip_m: target.to_array(),
+        })
+    }
+
+    fn joint_sample(&self, joints: FingerJoints) -> FingerSample {
+        FingerSample {
+            joints_rad: joints,
+            tip_m: self
+                .path
+                .hand
+                .tip_in_palm(self.path.index, &joints)
+                .to_array(),
+        }
+    }
+
+    /// The finger's sample at time `t` of `segment`, path parameter `s`, with the object moved
+    /// by `moved_from_held` from where it was held. Joint-space segments are interpolated, the
+    /// Cartesian ones solved by exact IK on the finger's branch (the nearest solution to the
+    /// previous sample), so that a branch change shows as a speed spike and fails the check.
+    fn sample(
+        &mut self,
+        t: f64,
+        segment: Segment,
+        s: f64,
+        moved_from_held: &DPose3,
+    ) -> Result<FingerSample> {
+        let f = self.path.targets;
+        match segment {
+            Segment::Approach => Ok(self.joint_sample(lerp4(&self.initial, &f.pregrasp_joints, s))),
+            Segment::Grasp => self.solve(f.pregrasp.lerp(f.contact, s), segment, t),
+            Segment::Operate if self.path.contact == ContactModel::Fixed => {
+                self.solve(*moved_from_held * f.contact, segment, t)
+            }
+            Segment::Operate => {
+                let to = *moved_from_held * self.path.held_pose;
+                let tip = self.roll_to(to, t)?;
+                self.previous = self.rolled.joints;
+                self.operated_tip = (tip, (tip - to.translation).normalize());
+                Ok(FingerSample {
+                    joints_rad: self.rolled.joints,
+                    tip_m: tip.to_array(),
+                })
+            }
+            Segment::Release => {
+                self.finish_operate(t)?;
+                let (tip, normal) = self.operated_tip;
+                self.solve(tip + s * self.path.clearance * normal, segment, t)
+            }
+            Segment::Home => {
+                let from = match self.released {
+                    Some(joints) => joints,
+                    // The released posture: exact IK at the end of the back-off.
+                    None => {
+                        self.finish_operate(t)?;
+                        let (tip, normal) = self.operated_tip;
+                        let target = tip + self.path.clearance * normal;
+                        let joints = self.solve(target, segment, t)?.joints_rad;
+                        self.released = Some(joints);
+                        joints
                     }
                 };
-            *previous = solution.joints;
-            Ok::<_, Error>(FingerSample {
-                joints_rad: solution.joints,
-                tip_m: target.to_array(),
-            })
-        };
-        let joint_sample = |joints: FingerJoints| FingerSample {
-            joints_rad: joints,
-            tip_m: self.hand.tip_in_palm(self.index, &joints).to_array(),
-        };
-        for (k, &(t, segment, s)) in times.iter().enumerate() {
-            out.push(match segment {
-                Segment::Approach => joint_sample(lerp4(&initial, &f.pregrasp_joints, s)),
-                Segment::Grasp => solve(f.pregrasp.lerp(f.contact, s), segment, t, &mut previous)?,
-                Segment::Operate if self.contact == ContactModel::Fixed => solve(
-                    self.moved_from_held[k] * f.contact,
-                    segment,
-                    t,
-                    &mut previous,
-                )?,
-                Segment::Operate => {
-                    let to = self.moved_from_held[k] * self.held_pose;
-                    let tip = roll_to(&mut rolled, to, t)?;
-                    previous = rolled.joints;
-                    operated_tip = (tip, (tip - to.translation).normalize());
-                    FingerSample {
-                        joints_rad: rolled.joints,
-                        tip_m: tip.to_array(),
-                    }
-                }
-                Segment::Release => {
-                    finish_operate(&mut rolled, &mut previous, &mut operated_tip, t)?;
-                    let (tip, normal) = operated_tip;
-                    solve(tip + s * self.clearance * normal, segment, t, &mut previous)?
-                }
-                Segment::Home => {
-                    let from = match released {
-                        Some(joints) => joints,
-                        // The released posture: exact IK at the end of the back-off.
-                        None => {
-                            finish_operate(&mut rolled, &mut previous, &mut operated_tip, t)?;
-                            let (tip, normal) = operated_tip;
-                            let target = tip + self.clearance * normal;
-                            let joints = solve(target, segment, t, &mut previous)?.joints_rad;
-                            released = Some(joints);
-                            joints
-                        }
-                    };
-                    joint_sample(lerp4(&from, &initial, s))
-                }
-            });
+                Ok(self.joint_sample(lerp4(&from, &self.initial, s)))
+            }
         }
-        Ok(out)
     }
 }
+
+/// A finger along the plan: walking it, or resting at its initial pose (a finger that does not
+/// grasp).
+enum FingerTrack<'a> {
+    Moving(Box<FingerCursor<'a>>),
+    Resting(FingerSample),
+}
+
+impl FingerTrack<'_> {
+    /// The samples of one block of the timeline, or the first failure.
+    fn block(
+        &mut self,
+        times: &[(f64, Segment, f64)],
+        moved: &[DPose3],
+    ) -> Result<Vec<FingerSample>> {
+        match self {
+            FingerTrack::Resting(rest) => Ok(vec![*rest; times.len()]),
+            FingerTrack::Moving(cursor) => times
+                .iter()
+                .zip(moved)
+                .map(|(&(t, segment, s), moved)| cursor.sample(t, segment, s, moved))
+                .collect(),
+        }
+    }
+}
+
+/// How many samples are made at a time: the fingers' samples of one block wait for their
+/// assembly into [`Sample`]s, so that a long plan is held once, not twice.
+const BLOCK_SAMPLES: usize = 1 << 16;
 
 pub(super) type Sampled = (Vec<Sample>, Vec<Phase>, Vec<PhaseSummary>);
 
@@ -207,96 +279,95 @@ pub(super) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> R
     let held_pose = DPose3::from_translation(task.object.center());
     let operation = task.operation;
     let operated = operation.transform();
-    let moved_from_held: Vec<DPose3> = times
-        .iter()
-        .map(|&(_, segment, s)| match segment {
-            Segment::Approach | Segment::Grasp => DPose3::IDENTITY,
-            Segment::Operate => operation.transform_at(s),
-            Segment::Release | Segment::Home => operated,
-        })
-        .collect();
-
-    // Fingers are independent: half of them on a second thread.
-    let column = |i: usize| -> Result<Vec<FingerSample>> {
-        match &targets.fingers[i] {
+    let moved_at = |segment: Segment, s: f64| match segment {
+        Segment::Approach | Segment::Grasp => DPose3::IDENTITY,
+        Segment::Operate => operation.transform_at(s),
+        Segment::Release | Segment::Home => operated,
+    };
+    let ball_radius_m = match task.object {
+        crate::object::Object::Sphere { radius_m, .. } => radius_m,
+    };
+    let mut tracks: Vec<FingerTrack> = (0..hand.fingers.len())
+        .map(|i| match &targets.fingers[i] {
             None => {
                 let rest = hand.fingers[i].finger.initial_joints();
-                let sample = FingerSample {
+                FingerTrack::Resting(FingerSample {
                     joints_rad: rest,
                     tip_m: hand.tip_in_palm(i, &rest).to_array(),
-                };
-                Ok(vec![sample; times.len()])
+                })
             }
-            Some(f) => FingerPath {
+            Some(f) => FingerTrack::Moving(Box::new(FingerCursor::new(FingerPath {
                 hand,
                 index: i,
                 targets: f,
-                moved_from_held: &moved_from_held,
                 operated,
                 clearance: task.grasp.pregrasp_clearance_m,
                 contact: task.contact,
                 held_pose,
-                ball_radius_m: match task.object {
-                    crate::object::Object::Sphere { radius_m, .. } => radius_m,
-                },
-            }
-            .column(&times),
-        }
-    };
-    let count = hand.fingers.len();
-    let split = count / 2;
-    let columns: Vec<Result<Vec<FingerSample>>> = std::thread::scope(|scope| {
-        let second = scope.spawn(|| (split..count).map(column).collect::<Vec<_>>());
-        let mut first: Vec<_> = (0..split).map(column).collect();
-        // A panic in the helper thread is a bug; re-raise it here.
-        first.extend(
-            second
-                .join()
-                .unwrap_or_else(|e| std::panic::resume_unwind(e)),
-        );
-        first
-    });
-    // The earliest failure is the one to report.
-    let mut earliest: Option<Error> = None;
-    let mut ok_columns = Vec::with_capacity(count);
-    for c in columns {
-        match c {
-            Ok(c) => ok_columns.push(c),
-            Err(e) => {
-                let time = |e: &Error| match e {
-                    Error::Infeasible { time_s, .. } => *time_s,
-                    _ => f64::INFINITY,
-                };
-                if earliest.as_ref().is_none_or(|best| time(&e) < time(best)) {
-                    earliest = Some(e);
-                }
-            }
-        }
-    }
-    if let Some(e) = earliest {
-        return Err(e);
-    }
+                ball_radius_m,
+            }))),
+        })
+        .collect();
     // The object rests before `operate` and after it: two poses, computed once.
     let held_rows = pose_to_row_major(&held_pose);
     let operated_rows = pose_to_row_major(&(operated * held_pose));
-    let assemble = || -> Vec<Sample> {
-        times
-            .iter()
-            .enumerate()
-            .map(|(k, &(t, segment, _))| Sample {
+    let split = tracks.len() / 2;
+    let mut samples = Vec::with_capacity(times.len());
+    for block in times.chunks(BLOCK_SAMPLES) {
+        let moved: Vec<DPose3> = block.iter().map(|&(_, g, s)| moved_at(g, s)).collect();
+        // Fingers are independent: half of them on a second thread.
+        let (first, second) = tracks.split_at_mut(split);
+        let columns: Vec<Result<Vec<FingerSample>>> = std::thread::scope(|scope| {
+            let helper = scope.spawn(|| {
+                second
+                    .iter_mut()
+                    .map(|track| track.block(block, &moved))
+                    .collect::<Vec<_>>()
+            });
+            let mut columns: Vec<_> = first
+                .iter_mut()
+                .map(|track| track.block(block, &moved))
+                .collect();
+            // A panic in the helper thread is a bug; re-raise it here.
+            columns.extend(
+                helper
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e)),
+            );
+            columns
+        });
+        // Every earlier block succeeded: the earliest failure of this one is the plan's.
+        let mut earliest: Option<Error> = None;
+        let mut ok_columns = Vec::with_capacity(columns.len());
+        for c in columns {
+            match c {
+                Ok(c) => ok_columns.push(c),
+                Err(e) => {
+                    let time = |e: &Error| match e {
+                        Error::Infeasible { time_s, .. } => *time_s,
+                        _ => f64::INFINITY,
+                    };
+                    if earliest.as_ref().is_none_or(|best| time(&e) < time(best)) {
+                        earliest = Some(e);
+                    }
+                }
+            }
+        }
+        if let Some(e) = earliest {
+            return Err(e);
+        }
+        samples.extend(block.iter().zip(&moved).enumerate().map(
+            |(k, (&(t, segment, _), moved))| Sample {
                 t,
                 fingers: ok_columns.iter().map(|c| c[k]).collect(),
                 object_pose: match segment {
                     Segment::Approach | Segment::Grasp => held_rows,
-                    Segment::Operate => pose_to_row_major(&(moved_from_held[k] * held_pose)),
+                    Segment::Operate => pose_to_row_major(&(*moved * held_pose)),
                     Segment::Release | Segment::Home => operated_rows,
                 },
-            })
-            .collect()
-    };
-    let sample_times: Vec<f64> = times.iter().map(|&(t, _, _)| t).collect();
-    // The samples are assembled while the speeds and margins are checked.
-    let summary = summarise(task, hand, &sample_times, &ok_columns, &phases);
-    let samples = assemble();
-    Ok((samples, phases, summary?))
+            },
+        ));
+    }
+    let summary = summarise(task, hand, &samples, &phases)?;
+    Ok((samples, phases, summary))
 }
