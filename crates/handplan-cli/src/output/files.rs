@@ -4,7 +4,8 @@
 //! beside its target, and only when all are written does [`Outputs::commit`] rename them into
 //! place, so that a failure on the third file leaves the first two as they were. What users
 //! expect of an output path holds too:
-//! - a device or a FIFO (`-o /dev/null`, `-o /dev/stdout`) is written to, never replaced;
+//! - a device or a FIFO (`-o /dev/null`, `-o /dev/stdout`) is written to, never replaced (as a
+//!   stream, like stdout: it sees the output as it is made);
 //! - an existing file keeps its mode; a read-only one is refused, not replaced;
 //! - a symbolic link is followed: the file it names is replaced, the link stays;
 //! - an output that is one of the command's inputs (`plan t.toml -o t.toml`) is refused;
@@ -57,11 +58,8 @@ enum Staged {
         target: PathBuf,
         temp: tempfile::TempPath,
     },
-    /// A device or FIFO: the staged bytes are copied into it at commit.
-    Stream {
-        target: PathBuf,
-        temp: tempfile::NamedTempFile,
-    },
+    /// A device or FIFO, already written.
+    Streamed,
 }
 
 /// The files one command writes, staged until all are ready.
@@ -160,16 +158,14 @@ impl Outputs {
                 return Err(self.io(path, "it is a folder; give a file path", ""));
             }
             Some(m) if !m.is_file() => {
-                // A device, FIFO or socket: staged in the temporary folder, streamed at commit.
-                let mut temp = tempfile::NamedTempFile::new()
-                    .map_err(|e| self.io(path, "cannot stage it: ", e))?;
-                track(temp.path());
-                let result = write_through(temp.as_file_mut(), path, self.json, write);
-                if let Err(e) = result {
-                    untrack(temp.path());
-                    return Err(e);
-                }
-                Staged::Stream { target, temp }
+                // A device or FIFO is a stream, like stdout: written as the output is made (a
+                // reader of a FIFO sees it come; /dev/null costs nothing), so not all or nothing.
+                let mut out = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&target)
+                    .map_err(|e| self.io(path, "", e))?;
+                write_through(&mut out, path, self.json, write)?;
+                Staged::Streamed
             }
             _ => {
                 if let Some(m) = &existing {
@@ -252,23 +248,7 @@ impl Outputs {
                         )
                     })?;
                 }
-                Staged::Stream { target, mut temp } => {
-                    let copied = (|| -> std::io::Result<()> {
-                        use std::io::Seek;
-                        let mut out = std::fs::OpenOptions::new().write(true).open(&target)?;
-                        temp.as_file_mut().rewind()?;
-                        std::io::copy(temp.as_file_mut(), &mut out)?;
-                        out.flush()
-                    })();
-                    untrack(temp.path());
-                    copied.map_err(|e| {
-                        Failure::new(
-                            "io",
-                            format!("cannot write {}: {e}", target.display()),
-                            json,
-                        )
-                    })?;
-                }
+                Staged::Streamed => {}
             }
         }
         Ok(self.asked)
