@@ -1,0 +1,150 @@
+//! Every loader of the files users give (hand, task, plan) on mutations of the built-in files:
+//! a typed error or a valid value, never a panic; and what loads is sane.
+//!
+//! Mutations: a byte span deleted or duplicated, a number swapped for a hostile one (`1e308`,
+//! `-0`, `nan`, `inf`, `-1`, a huge integer, a string), a line deleted, a byte overwritten with
+//! a structural character.
+
+use handplan::plan::{plan_with, Plan, PlanOptions};
+use handplan::task::{Task, BALL_TASK_TOML};
+use handplan::{Hand, HandModel};
+use proptest::prelude::*;
+
+const HOSTILE_NUMBERS: [&str; 10] = [
+    "1e308",
+    "-1e308",
+    "-0",
+    "nan",
+    "inf",
+    "-1",
+    "0",
+    "123456789012345678901234567890",
+    "1e-320",
+    "\"1\"",
+];
+
+/// A mutation of `text`: its kind, where, how long, and which replacement.
+fn mutate(text: &str, kind: u8, at: usize, len: usize, pick: usize) -> String {
+    let bytes = text.as_bytes();
+    let at = at % bytes.len().max(1);
+    let end = (at + len).min(bytes.len());
+    let mut out: Vec<u8> = Vec::with_capacity(bytes.len() + 64);
+    match kind % 5 {
+        // Delete a span.
+        0 => {
+            out.extend_from_slice(&bytes[..at]);
+            out.extend_from_slice(&bytes[end..]);
+        }
+        // Duplicate a span.
+        1 => {
+            out.extend_from_slice(&bytes[..end]);
+            out.extend_from_slice(&bytes[at..end]);
+            out.extend_from_slice(&bytes[end..]);
+        }
+        // Replace the number starting at or after `at` with a hostile one.
+        2 => {
+            let start = (at..bytes.len())
+                .find(|&i| {
+                    bytes[i].is_ascii_digit() && (i == 0 || !bytes[i - 1].is_ascii_alphanumeric())
+                })
+                .unwrap_or(at);
+            let stop = (start..bytes.len())
+                .find(|&i| !(bytes[i].is_ascii_digit() || b".eE-+".contains(&bytes[i])))
+                .unwrap_or(bytes.len());
+            out.extend_from_slice(&bytes[..start]);
+            out.extend_from_slice(HOSTILE_NUMBERS[pick % HOSTILE_NUMBERS.len()].as_bytes());
+            out.extend_from_slice(&bytes[stop..]);
+        }
+        // Delete a whole line.
+        3 => {
+            let lines: Vec<&str> = text.lines().collect();
+            let k = pick % lines.len().max(1);
+            let kept: Vec<&str> = lines
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != k)
+                .map(|(_, l)| *l)
+                .collect();
+            out.extend_from_slice(kept.join("\n").as_bytes());
+        }
+        // Overwrite a byte with a structural character.
+        _ => {
+            out.extend_from_slice(bytes);
+            if !out.is_empty() {
+                out[at] = b"[]{}=\",#\n\0"[pick % 10];
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+fn assert_sane_hand(hand: &Hand) {
+    assert!(!hand.fingers.is_empty());
+    for m in &hand.fingers {
+        let g = m.finger.geometry();
+        assert!(g.link_lengths_m.iter().all(|a| a.is_finite() && *a > 0.0));
+        assert!(g.coupling.is_finite());
+        assert!(m.palm_from_base.translation.is_finite());
+        let rest = m.finger.initial_joints();
+        assert!(m.finger.forward(&rest).is_finite());
+    }
+}
+
+fn demo_plan_json() -> String {
+    let mut task = Task::ball();
+    task.timing.rate_hz = 10.0;
+    let plan = plan_with(&task, &Hand::bh4(), &PlanOptions { check: None }).unwrap();
+    serde_json::to_string(&plan).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn mutated_hand_files_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..4000, len in 1usize..40, pick in 0usize..100,
+    ) {
+        let text = mutate(handplan::hand::BH4_TOML, kind, at, len, pick);
+        if let Ok(hand) = Hand::from_toml_str(&text, "mutated.toml") {
+            assert_sane_hand(&hand);
+            // What loads also goes through the plan file's model and back.
+            let model: HandModel = hand.to_model();
+            prop_assert!(Hand::from_model(&model, "round trip").is_ok());
+        }
+    }
+
+    #[test]
+    fn mutated_task_files_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..3000, len in 1usize..40, pick in 0usize..100,
+    ) {
+        let text = mutate(BALL_TASK_TOML, kind, at, len, pick);
+        if let Ok(task) = Task::from_toml_str(&text, "mutated.toml") {
+            prop_assert!(task.timing.rate_hz.is_finite() && task.timing.rate_hz > 0.0);
+            prop_assert!(task.object.size_m() > 0.0 && task.object.center().is_finite());
+            // A loaded task plans or fails with a typed error (kinematically, to stay quick).
+            let mut quick = task.clone();
+            quick.timing.rate_hz = quick.timing.rate_hz.min(20.0);
+            let _ = plan_with(&quick, &Hand::bh4(), &PlanOptions { check: None });
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn mutated_plan_files_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..200_000, len in 1usize..40, pick in 0usize..100,
+    ) {
+        thread_local! {
+            static GOOD: String = demo_plan_json();
+        }
+        let text = GOOD.with(|g| mutate(g, kind, at, len, pick));
+        if let Ok((plan, hand)) = Plan::from_json_str(&text, "mutated.json") {
+            // What loads is consistent: every sample indexes the hand, times increase.
+            prop_assert!(plan.samples.iter().all(|s| s.fingers.len() == hand.fingers.len()));
+            prop_assert!(plan.samples.windows(2).all(|w| w[0].t < w[1].t));
+            assert_sane_hand(&hand);
+        }
+    }
+}
