@@ -204,7 +204,24 @@ fn main() -> ExitCode {
                 };
                 println!("{}", output::error_json("usage", first));
             }
-            let _ = e.print();
+            // clap echoes the value it refused: a 100 kB argument must not come back whole.
+            let rendered: Vec<String> = e
+                .render()
+                .to_string()
+                .lines()
+                .map(|line| {
+                    let count = line.chars().count();
+                    if count > 200 {
+                        // The head and the tail: the flag's name is at the end of the line.
+                        let head: String = line.chars().take(80).collect();
+                        let tail: String = line.chars().skip(count - 80).collect();
+                        format!("{head} ... ({} bytes cut) ... {tail}", line.len() - 160)
+                    } else {
+                        line.to_string()
+                    }
+                })
+                .collect();
+            eprintln!("{}", output::terminal_safe(&rendered.join("\n")));
             return ExitCode::from(output::USAGE);
         }
     };

@@ -34,10 +34,10 @@ pub fn num(value: f64) -> impl fmt::Display {
 }
 
 /// A text given by the user (a name, a value), fit for a message: control characters escaped
-/// (an ESC from a file must not reach the terminal) and long texts cut to their first 60
+/// (an ESC from a file must not reach the terminal) and long texts cut to their first 40
 /// characters, with the length said.
 pub fn shown(text: &str) -> String {
-    const LIMIT: usize = 60;
+    const LIMIT: usize = 40;
     let count = text.chars().count();
     let mut out: String = text
         .chars()

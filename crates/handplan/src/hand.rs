@@ -298,6 +298,26 @@ impl Hand {
                 "a hand needs at least one finger".to_string(),
             ));
         }
+        if self.name.chars().any(char::is_control) {
+            return Err((
+                "name".to_string(),
+                format!(
+                    "`{}` holds a control character; use printable characters",
+                    shown(&self.name)
+                ),
+            ));
+        }
+        if self
+            .description
+            .chars()
+            .any(|c| c.is_control() && c != '\n' && c != '\t')
+        {
+            return Err((
+                "description".to_string(),
+                "holds a control character (other than a newline or a tab); use printable text"
+                    .to_string(),
+            ));
+        }
         for (i, m) in self.fingers.iter().enumerate() {
             let name = m.finger.name();
             if name.trim().is_empty() {

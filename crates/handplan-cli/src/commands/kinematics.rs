@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::output::{load_hand, parse_numbers, CommandResult, Failure, Outputs};
 use crate::Frame;
-use handplan::error::shown;
+use handplan::error::{num, shown};
 
 /// Arguments of `handplan ik`.
 #[derive(Debug, Args)]
@@ -125,8 +125,10 @@ pub fn fk(
         .filter(|((_, &angle), range)| !range.contains(angle))
         .map(|((name, angle), range)| {
             format!(
-                "{name} = {angle} rad is outside [{}, {}]",
-                range.min, range.max
+                "{name} = {} rad is outside [{}, {}]",
+                num(*angle),
+                num(range.min),
+                num(range.max)
             )
         })
         .collect();

@@ -36,3 +36,24 @@ pub fn run(plan_path: &Path, output: &Path, json: bool) -> CommandResult {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::page;
+
+    #[test]
+    fn markup_in_names_cannot_end_or_bend_the_script() {
+        let hostile = "</script><!--<script>x";
+        let plan = serde_json::json!({ "format": "handplan.plan/1", "hand": { "name": hostile } });
+        let html = page(&plan);
+        let open = r#"id="plan-data">"#;
+        let start = html.find(open).expect("the data element") + open.len();
+        let len = html[start..].find("</script>").expect("its end");
+        let data = &html[start..start + len];
+        // No `<` in the data: neither `</script>` nor `<!--` can occur in it, and the browser's
+        // first `</script>` is the element's own; the data reads back as the same plan.
+        assert!(!data.contains('<'), "{data}");
+        let back: serde_json::Value = serde_json::from_str(data).unwrap();
+        assert_eq!(back, plan);
+    }
+}

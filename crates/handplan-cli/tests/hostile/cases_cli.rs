@@ -137,6 +137,8 @@ pub fn flag_cases(dir: &Path) -> Vec<Case> {
         ("--ball-mass", "1e308", "--ball-mass"),
         ("--palm", "diagonal", "palm"),
         ("--step-ms", "abc", "step-ms"),
+        ("--friction", &"a".repeat(100_000), "friction"),
+        ("--grip", &"9".repeat(400), "--grip"),
     ] {
         add(
             &format!("simulate {flag} {value}"),

@@ -167,6 +167,16 @@ fn run(case: &Case) -> Vec<String> {
     if stderr.contains(&0x1b) {
         broken.push("an ESC byte reached the terminal".to_string());
     }
+    let longest_digits = stderr
+        .split(|b| !b.is_ascii_digit())
+        .map(<[u8]>::len)
+        .max()
+        .unwrap_or(0);
+    if longest_digits > 40 {
+        broken.push(format!(
+            "a number of {longest_digits} digits in the message (print it in exponent form)"
+        ));
+    }
     if stderr.len() > 20_000 {
         broken.push(format!("a flood of {} bytes on stderr", stderr.len()));
     }
