@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example export_demo -- PLAN.json MODEL.xml [RAPIER_REPORT.json]`
 use handplan::object::Object;
-use handplan::{plan::plan, task::Task, Hand};
+use handplan::{planner::plan, task::Task, Hand};
 use handplan_sim::{mjcf, simulate, SimOptions};
 
 fn main() {

@@ -2,7 +2,7 @@
 //! (wall seconds per simulated second) and the report's verdict.
 //!
 //! `cargo run --release --example speed [-- --json]`
-use handplan::{plan::plan, task::Task, Hand};
+use handplan::{planner::plan, task::Task, Hand};
 use handplan_sim::{simulate, SimOptions};
 
 fn main() {

@@ -157,7 +157,7 @@ impl SimOptions {
     /// and restitution, and the palm's pose in the world.
     ///
     /// ```
-    /// use handplan::{plan::plan, task::Task, Hand};
+    /// use handplan::{planner::plan, task::Task, Hand};
     /// use handplan_sim::SimOptions;
     /// let mut task = Task::ball();
     /// task.physics.object_mass_kg = 0.05;
@@ -1086,7 +1086,7 @@ mod unit_tests {
         // No finger grasps: no grip.
         assert_eq!(balanced_grip(&[DVec3::ZERO; 2]), vec![0.0, 0.0]);
     }
-    use handplan::{plan::plan, task::Task};
+    use handplan::{planner::plan, task::Task};
 
     /// The multibody's joint frames reproduce the paper's kinematics (finger::joint_points).
     #[test]

@@ -10,7 +10,7 @@ use std::process::Command;
 use handplan::motion::ContactModel;
 use handplan::object::Object;
 use handplan::plan::Plan;
-use handplan::{plan::plan, task::Task, Hand};
+use handplan::{planner::plan, task::Task, Hand};
 use handplan_sim::{mjcf, simulate, SimOptions, SimReport};
 use serde_json::Value;
 

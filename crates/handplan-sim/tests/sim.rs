@@ -4,7 +4,8 @@
 
 use handplan::motion::ContactModel;
 use handplan::object::Object;
-use handplan::plan::{plan, Plan};
+use handplan::plan::Plan;
+use handplan::planner::plan;
 use handplan::{task::Task, Hand};
 use handplan_sim::{simulate, SimOptions, SimReport, PALM_SIDEWAYS, PALM_UP};
 
@@ -80,7 +81,7 @@ fn rolling_contacts_turn_the_ball_as_commanded_and_fixed_ones_do_not() {
 
     let mut task = Task::ball();
     task.contact = ContactModel::Fixed;
-    let fixed = handplan::plan::plan(&task, &hand).unwrap();
+    let fixed = handplan::planner::plan(&task, &hand).unwrap();
     let r = simulate(&fixed, &hand, &until_operate()).unwrap();
     let rotation = r.rotation.unwrap();
     println!("fixed: {rotation:?}; {}", r.verdict);
@@ -169,7 +170,7 @@ fn fingers_closing_on_each_other_are_reported() {
         radius_m: 0.035,
         center_m: [0.0, 0.0, 0.075],
     };
-    let mut plan = handplan::plan::plan(&task, &hand).unwrap();
+    let mut plan = handplan::planner::plan(&task, &hand).unwrap();
     let (grasp_start, grasp_end) = phase(&plan, "grasp");
     let centre = plan.object.center();
     let mut reference: Vec<[f64; 4]> = Vec::new();

@@ -7,8 +7,8 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use handplan::interference::{check_plan, CheckOptions};
-use handplan::plan::{plan, plan_with, PlanOptions};
+use handplan::check::{check_plan, CheckOptions};
+use handplan::planner::{plan, plan_with, PlanOptions};
 use handplan::task::{Task, BALL_TASK_TOML};
 use handplan::Hand;
 

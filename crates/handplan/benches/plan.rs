@@ -6,7 +6,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use handplan::plan::{plan, plan_with, PlanOptions};
+use handplan::planner::{plan, plan_with, PlanOptions};
 use handplan::task::Task;
 use handplan::Hand;
 

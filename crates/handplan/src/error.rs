@@ -186,7 +186,7 @@ pub enum Error {
         /// How many candidates were tried.
         candidates: usize,
         /// The interfering pairs of the first candidate.
-        events: Vec<crate::interference::InterferenceEvent>,
+        events: Vec<crate::plan::report::InterferenceEvent>,
     },
 
     /// The Jacobian is too close to singular for a joint-increment step.

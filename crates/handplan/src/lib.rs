@@ -10,7 +10,9 @@
 //! * [`grasp`]: planar fingertip targets for the pre-grasp and grasped states (paper Fig. 3).
 //! * [`motion`]: the object's compound motion (eqs. 10-11).
 //! * [`trajectory`]: time laws and sampling.
-//! * [`plan`]: the four sub-processes, sampled and checked: a [`plan::Plan`].
+//! * [`planner`]: the four sub-processes, sampled and checked, re-planned until clean.
+//! * [`plan`]: the result, a [`plan::Plan`], as data (and its file format).
+//! * [`check`]: interference along a whole plan.
 //! * [`task`]: the task file.
 //!
 //! Units are SI everywhere (m, rad, s). Frames: the palm frame `P` and each finger's base frame
@@ -18,14 +20,15 @@
 
 #![warn(missing_docs)]
 
+pub mod check;
 pub mod error;
 pub mod finger;
 pub mod grasp;
 pub mod hand;
-pub mod interference;
 pub mod motion;
 pub mod object;
 pub mod plan;
+pub mod planner;
 pub mod rolling;
 pub mod task;
 pub mod taxonomy;

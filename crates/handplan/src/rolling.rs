@@ -133,7 +133,7 @@ impl RollingFinger<'_> {
     /// no longer be kept (the ball moved out of the finger's reach).
     ///
     /// ```
-    /// use handplan::{plan::plan, rolling::RollingFinger, task::Task, Hand};
+    /// use handplan::{planner::plan, rolling::RollingFinger, task::Task, Hand};
     /// use handplan::glam::{DQuat, DVec3};
     /// use handplan::glamx::DPose3;
     /// let hand = Hand::bh4();

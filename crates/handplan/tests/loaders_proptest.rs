@@ -5,7 +5,8 @@
 //! `-0`, `nan`, `inf`, `-1`, a huge integer, a string), a line deleted, a byte overwritten with
 //! a structural character.
 
-use handplan::plan::{plan_with, Plan, PlanOptions};
+use handplan::plan::Plan;
+use handplan::planner::{plan_with, PlanOptions};
 use handplan::task::{Task, BALL_TASK_TOML};
 use handplan::{Hand, HandModel};
 use proptest::prelude::*;

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
-use handplan::interference::{check_plan, CheckOptions, CheckReport};
+use handplan::check::{check_plan, CheckOptions, CheckReport};
 use handplan::plan::Plan;
 use handplan::Hand;
 use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};

@@ -4,7 +4,8 @@ use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use handplan::plan::{plan_with, Plan, PlanOptions};
+use handplan::plan::Plan;
+use handplan::planner::{plan_with, PlanOptions};
 use handplan::task::{HandSource, Task, BALL_TASK_TOML};
 use handplan::Hand;
 

@@ -27,7 +27,7 @@ impl Plan {
     /// hand it embeds.
     ///
     /// ```
-    /// use handplan::{plan::{plan, Plan}, task::Task, Hand};
+    /// use handplan::{plan::Plan, planner::plan, task::Task, Hand};
     /// let written = serde_json::to_string(&plan(&Task::ball(), &Hand::bh4()).unwrap()).unwrap();
     /// let (read, hand) = Plan::from_json_str(&written, "plan.json").unwrap();
     /// assert_eq!(hand.fingers.len(), read.samples[0].fingers.len());

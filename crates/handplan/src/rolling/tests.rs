@@ -5,7 +5,7 @@ use proptest::prelude::*;
 use super::RollingFinger;
 use crate::finger::FingerJoints;
 use crate::hand::Hand;
-use crate::plan::plan;
+use crate::planner::plan;
 use crate::task::Task;
 
 const RADIUS: f64 = 0.035;

@@ -1,6 +1,8 @@
 use super::*;
-use crate::interference::CheckOptions;
+use crate::check::CheckOptions;
 use crate::motion::eq10_rotation_matrix;
+use crate::motion::ContactModel;
+use crate::object::Object;
 use crate::task::BALL_TASK_TOML;
 use glam::{DMat3, DMat4, DVec3};
 use proptest::prelude::*;
@@ -419,7 +421,7 @@ fn fingertips_that_would_meet_are_repaired_by_re_planning() {
     // And the same task planned without the check keeps the colliding first candidate.
     let unchecked = plan_with(&task, &HAND, &PlanOptions { check: None }).unwrap();
     assert_eq!(unchecked.grasp.plane_elevation_rad, first);
-    let report = crate::interference::check_plan(&unchecked, &HAND, &CheckOptions::default());
+    let report = crate::check::check_plan(&unchecked, &HAND, &CheckOptions::default());
     assert!(!report.clean);
 }
 

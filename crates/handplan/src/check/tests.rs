@@ -1,5 +1,5 @@
 use super::*;
-use crate::plan::plan;
+use crate::planner::plan;
 use crate::task::{Task, BALL_TASK_TOML};
 use std::sync::LazyLock;
 
@@ -141,7 +141,7 @@ fn a_ball_through_the_palm_interferes_with_pair_time_and_depth() {
     .unwrap();
     // Plan kinematically (the synthesis may still find a grasp), then check.
     if let Ok(plan) =
-        crate::plan::plan_with(&task, &HAND, &crate::plan::PlanOptions { check: None })
+        crate::planner::plan_with(&task, &HAND, &crate::planner::PlanOptions { check: None })
     {
         let report = check_plan(&plan, &HAND, &CheckOptions::default());
         assert!(!report.clean);

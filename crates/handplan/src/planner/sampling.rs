@@ -3,12 +3,13 @@
 use glam::DVec3;
 use glamx::DPose3;
 
-use super::{phase_bounds, summarise, FingerSample, Phase, PhaseSummary, Sample, RELEASE_SHARE};
+use super::{phase_bounds, summarise};
 use crate::error::{Error, Result};
 use crate::finger::{Branch, FingerJoints, IkSolution};
 use crate::grasp::{FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
 use crate::motion::ContactModel;
+use crate::plan::{FingerSample, Phase, PhaseSummary, Sample, RELEASE_SHARE};
 use crate::rolling::{RollState, RollingFinger};
 use crate::task::Task;
 use crate::trajectory::{lerp4, quintic, sample_times};

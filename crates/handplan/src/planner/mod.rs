@@ -1,5 +1,5 @@
-//! The four sub-processes of the paper, sampled at the control rate: a complete, timed motion of
-//! every joint.
+//! The planner: the four sub-processes of the paper, sampled at the control rate, with the grasp
+//! chosen and re-planned until the checks pass: a [`Plan`].
 //!
 //! 1. `approach`: initial -> pre-grasp, in joint space (quintic).
 //! 2. `grasp`: pre-grasp -> grasped, each semi-ball centre on a straight line to its contact;
@@ -9,159 +9,18 @@
 //! 4. `return`: release (each tip backs off along its contact normal by the pre-grasp clearance,
 //!    so that nothing sweeps through the ball), then joint space back to the initial pose.
 
-use serde::{Deserialize, Serialize};
-
+use crate::check::{check_plan, CheckOptions, InterferenceEvent};
 use crate::error::{Error, Result};
 use crate::finger::{FingerJoints, JOINT_NAMES};
 use crate::grasp::{self, FingerTargets, GraspTargets};
-use crate::hand::{pose_to_row_major, Hand, HandModel, RowMajor4};
-use crate::interference::{check_plan, CheckOptions, CheckReport, InterferenceEvent};
-use crate::motion::{CompoundMotion, ContactModel};
-use crate::object::Object;
-use crate::task::{GraspSelection, PhysicsSetup, Task};
+use crate::hand::{pose_to_row_major, Hand};
+use crate::motion::CompoundMotion;
+use crate::plan::{
+    phase_at, Checks, GraspChoice, Operation, Phase, PhaseSummary, Plan, Sample, PHASE_NAMES,
+    PLAN_FORMAT,
+};
+use crate::task::{GraspSelection, Task};
 use crate::taxonomy::{self, GraspRequest};
-
-/// The `format` value of a plan file.
-pub const PLAN_FORMAT: &str = "handplan.plan/1";
-
-/// The phase names, in order.
-pub const PHASE_NAMES: [&str; 4] = ["approach", "grasp", "operate", "return"];
-
-/// The share of the return phase spent backing off the object before the joint-space return.
-pub const RELEASE_SHARE: f64 = 0.3;
-
-/// One phase's time span.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Phase {
-    /// `approach`, `grasp`, `operate` or `return`.
-    pub name: String,
-    /// Start (s).
-    pub start_s: f64,
-    /// End (s).
-    pub end_s: f64,
-}
-
-/// One finger at one sample.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct FingerSample {
-    /// `[theta1, theta2, theta3, theta4]` (rad).
-    pub joints_rad: FingerJoints,
-    /// The semi-ball centre (palm frame, m).
-    pub tip_m: [f64; 3],
-}
-
-/// The fingers of one sample, stored inline for hands of up to four fingers (a plan at 1 kHz has
-/// thousands of samples; one heap allocation each would cost more than their IK).
-pub type SampleFingers = smallvec::SmallVec<[FingerSample; 4]>;
-
-/// The hand and the object at one instant.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Sample {
-    /// Time (s).
-    pub t: f64,
-    /// Every finger, in the hand's order.
-    pub fingers: SampleFingers,
-    /// The object's pose (palm frame), row-major 4x4.
-    pub object_pose: RowMajor4,
-}
-
-/// The chosen grasp type.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GraspChoice {
-    /// Cutkosky's number.
-    pub id: u8,
-    /// Cutkosky's name.
-    pub name: String,
-    /// Why: `auto` (experience method) or `given` (by the task).
-    pub chosen_by: String,
-    /// Which fingers hold the object.
-    pub fingers: Vec<String>,
-    /// The elevation of the contact plane above the ball's equator (rad).
-    pub plane_elevation_rad: f64,
-    /// The height of the contact plane (palm z, m).
-    pub plane_height_m: f64,
-}
-
-/// The operation as it was planned.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Operation {
-    /// `T` of eq. 10 about the base point, row-major.
-    pub matrix: RowMajor4,
-    /// `[dx, dy, dz]` (m).
-    pub translation_m: [f64; 3],
-    /// `[theta_x, theta_y, theta_z]` (rad).
-    pub rotation_xyz_rad: [f64; 3],
-    /// The base point (m).
-    pub base_point_m: [f64; 3],
-    /// How the fingertips followed the object (`rolling` or `fixed`; plans written before this
-    /// field existed were `fixed`).
-    #[serde(default = "fixed_contact")]
-    pub contact: ContactModel,
-}
-
-fn fixed_contact() -> ContactModel {
-    ContactModel::Fixed
-}
-
-/// Per-phase figures for the summary table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PhaseSummary {
-    /// Phase name.
-    pub name: String,
-    /// Duration (s).
-    pub duration_s: f64,
-    /// The fastest joint speed in the phase (rad/s), from sample differences.
-    pub max_joint_speed_rad_s: f64,
-    /// The smallest distance of any joint from its limits (rad).
-    pub min_joint_margin_rad: f64,
-}
-
-/// A complete plan: what `handplan plan` writes.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Plan {
-    /// `handplan.plan/1`.
-    pub format: String,
-    /// The hand used.
-    pub hand: HandModel,
-    /// The object at its initial pose.
-    pub object: Object,
-    /// The grasp.
-    pub grasp: GraspChoice,
-    /// Contact targets (palm frame, m), one per finger; `null` for a finger that does not grasp.
-    pub contacts_m: Vec<Option<[f64; 3]>>,
-    /// Pre-grasp targets, likewise.
-    pub pregrasp_m: Vec<Option<[f64; 3]>>,
-    /// The operation.
-    pub operation: Operation,
-    /// The object's material and the palm's pose in the world the plan is to hold under (plans
-    /// written before this field read as the defaults).
-    #[serde(default)]
-    pub physics: PhysicsSetup,
-    /// The four phases.
-    pub phases: Vec<Phase>,
-    /// The sampling rate (Hz).
-    pub rate_hz: f64,
-    /// Per-phase summary.
-    pub summary: Vec<PhaseSummary>,
-    /// The samples, in time order.
-    pub samples: Vec<Sample>,
-    /// The checks made on the plan (interference; physics when simulated).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub checks: Option<Checks>,
-}
-
-/// The checks section of a plan file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Checks {
-    /// Interference along the whole motion.
-    #[serde(flatten)]
-    pub interference: CheckReport,
-    /// What the re-planner tried and why it rejected or took each candidate.
-    pub replanning: Vec<String>,
-    /// The physics check's report, when the plan was simulated (`handplan simulate`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub physics: Option<serde_json::Value>,
-}
 
 /// How to plan.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -191,7 +50,7 @@ pub const AZIMUTH_SHIFTS_DEG: [f64; 5] = [0.0, 10.0, -10.0, 20.0, -20.0];
 /// the whole motion, re-planning until clean.
 ///
 /// ```
-/// use handplan::{plan::plan, task::Task, Hand};
+/// use handplan::{planner::plan, task::Task, Hand};
 /// let plan = plan(&Task::ball(), &Hand::bh4()).unwrap();
 /// assert_eq!(plan.phases.len(), 4);
 /// assert!(plan.samples.windows(2).all(|w| w[0].t < w[1].t));
@@ -365,7 +224,7 @@ fn key_state_interference(
         ("grasped", state(|f| f.contact_joints), true),
     ];
     for (name, joints, touching) in states {
-        let event = crate::interference::check_posture(
+        let event = crate::check::check_posture(
             hand,
             &task.object,
             centre,
@@ -497,15 +356,6 @@ fn summarise(
     Ok(summary)
 }
 
-/// The name of the phase holding time `t` (the last phase for its end time).
-pub fn phase_at(phases: &[Phase], t: f64) -> &str {
-    phases
-        .iter()
-        .find(|p| t >= p.start_s && t < p.end_s)
-        .or(phases.last())
-        .map_or("", |p| p.name.as_str())
-}
-
 fn assemble(
     task: &Task,
     hand: &Hand,
@@ -546,9 +396,6 @@ fn assemble(
 }
 
 mod sampling;
-mod validate;
-
-pub use validate::{PLAN_JOINT_TOLERANCE_RAD, PLAN_RATE_RANGE_HZ, PLAN_TIP_TOLERANCE_M};
 
 use sampling::{sample_plan, Sampled};
 
