@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 mod commands;
+mod input;
 mod output;
 
 const FRAMES_AND_UNITS: &str = "\

@@ -5,61 +5,12 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
-use handplan::check::{check_plan, CheckOptions, CheckReport};
-use handplan::plan::Plan;
-use handplan::Hand;
+use handplan::check::{check_plan, CheckOptions};
 use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};
 
-use crate::output::{Failure, Outputs};
-
-/// The exit code of a check that ran and found the plan failing (interference, ball dropped).
-pub const FAILED_CHECK: u8 = 3;
-
-/// Reads a plan file into the typed plan and the hand it embeds, validated once for every
-/// command that reads plans ([`Plan::from_json_str`]).
-pub fn read_typed_plan(path: &Path, json: bool) -> Result<(Plan, Hand), Failure> {
-    let text = crate::output::read_text(path, "plan file", json)?;
-    Plan::from_json_str(&text, &path.display().to_string())
-        .map_err(|e| Failure::from_error(&e, json))
-}
-
-/// The closest-pairs table of an interference report.
-pub fn check_table(report: &CheckReport) -> String {
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "interference: {}; min clearance {:.4} m; deepest expected contact {:.2e} m",
-        if report.clean {
-            "none (clean)"
-        } else {
-            "FOUND"
-        },
-        report.min_clearance_m,
-        report.max_contact_depth_m
-    );
-    if !report.pairs.is_empty() {
-        let _ = writeln!(
-            out,
-            "{:<14} {:<14} {:>12} {:>9}  phase",
-            "a", "b", "min dist (m)", "t (s)"
-        );
-        for p in &report.pairs {
-            let _ = writeln!(
-                out,
-                "{:<14} {:<14} {:>12.5} {:>9.3}  {}",
-                p.a, p.b, p.min_distance_m, p.t, p.phase
-            );
-        }
-    }
-    for e in &report.interference {
-        let _ = writeln!(
-            out,
-            "INTERFERENCE {} - {}: {:.5} m deep at t = {:.3} s ({}), from t = {:.3} s",
-            e.a, e.b, e.depth_m, e.t, e.phase, e.first_t
-        );
-    }
-    out
-}
+use crate::commands::report::check_table;
+use crate::input::read_typed_plan;
+use crate::output::{Failure, Outputs, FAILED_CHECK};
 
 /// `handplan check`.
 pub fn check(plan_path: &Path, json: bool) -> Result<ExitCode, Failure> {
@@ -190,7 +141,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
     let (mut plan, hand) = match (&args.task, &args.plan) {
         (_, Some(path)) => read_typed_plan(path, json)?,
         (Some(task), None) => {
-            let loaded = crate::commands::plan::load_task(task, json)?;
+            let loaded = crate::input::load_task(task, json)?;
             (
                 crate::commands::plan::make_plan(&loaded.task, &loaded.hand, json, true)?,
                 loaded.hand,
@@ -290,8 +241,8 @@ pub fn export(
     let mut outputs = Outputs::new(json);
     let (hand, ball, setup) = match task_path {
         Some(task_path) => {
-            let crate::commands::plan::LoadedTask { task, hand, inputs } =
-                crate::commands::plan::load_task(task_path, json)?;
+            let crate::input::LoadedTask { task, hand, inputs } =
+                crate::input::load_task(task_path, json)?;
             for input in &inputs {
                 outputs.input(input);
             }
@@ -306,7 +257,7 @@ pub fn export(
             (hand, Some(ball), setup)
         }
         None => (
-            crate::output::load_hand(hand_path, json)?,
+            crate::input::load_hand(hand_path, json)?,
             None,
             handplan::task::PhysicsSetup::default(),
         ),

@@ -10,7 +10,8 @@ use handplan::Hand;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::output::{load_hand, parse_numbers, CommandResult, Failure, Outputs};
+use crate::input::load_hand;
+use crate::output::{parse_numbers, CommandResult, Failure, Outputs};
 use crate::Frame;
 use handplan::error::{num, shown};
 

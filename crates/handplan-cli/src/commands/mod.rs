@@ -4,4 +4,5 @@ pub mod checks;
 pub mod kinematics;
 pub mod plan;
 pub mod plot;
+pub mod report;
 pub mod view;

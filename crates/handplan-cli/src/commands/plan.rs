@@ -6,50 +6,12 @@ use std::path::{Path, PathBuf};
 
 use handplan::plan::Plan;
 use handplan::planner::{plan_with, PlanOptions};
-use handplan::task::{HandSource, Task, BALL_TASK_TOML};
+use handplan::task::{Task, BALL_TASK_TOML};
+
+use crate::input::load_task;
 use handplan::Hand;
 
 use crate::output::{CommandResult, Failure, Outputs};
-
-/// A task file read, with its hand and the files they came from (the task file, and the hand
-/// file when it names one), which the command must not overwrite.
-pub struct LoadedTask {
-    /// The task.
-    pub task: Task,
-    /// Its hand.
-    pub hand: Hand,
-    /// The files read.
-    pub inputs: Vec<PathBuf>,
-}
-
-/// Reads a task file and the hand it names (a hand path is relative to the task file's folder).
-pub fn load_task(path: &Path, json: bool) -> Result<LoadedTask, Failure> {
-    let text = crate::output::read_text(path, "task file", json)?;
-    let task = Task::from_toml_str(&text, &path.display().to_string())
-        .map_err(|e| Failure::from_error(&e, json))?;
-    let folder = path.parent().unwrap_or(Path::new("."));
-    let mut inputs = vec![path.to_path_buf()];
-    let hand = match &task.hand {
-        HandSource::Builtin(name) if name == "bh4" => Hand::bh4(),
-        HandSource::Builtin(name) => {
-            return Err(Failure::new(
-                "invalid_task",
-                format!(
-                    "hand `{}` is not built in; give `bh4` or a hand file path",
-                    handplan::error::shown(name)
-                ),
-                json,
-            ))
-        }
-        HandSource::File(file) => {
-            let hand_path = folder.join(file);
-            let hand = crate::output::load_hand(Some(&hand_path), json)?;
-            inputs.push(hand_path);
-            hand
-        }
-    };
-    Ok(LoadedTask { task, hand, inputs })
-}
 
 /// Plans (with the interference check and re-planning when `check`); the core's error becomes
 /// a failure.
@@ -135,7 +97,7 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
             let _ = writeln!(out, "interference: not checked (--no-check)");
         }
         Some(checks) => {
-            out.push_str(&crate::commands::checks::check_table(&checks.interference));
+            out.push_str(&crate::commands::report::check_table(&checks.interference));
             if checks.replanning.len() > 1 {
                 let _ = writeln!(out, "re-planning:");
                 for note in &checks.replanning {
@@ -244,6 +206,6 @@ pub fn demo(out: &Path, json: bool) -> Result<std::process::ExitCode, Failure> {
     Ok(if held {
         std::process::ExitCode::SUCCESS
     } else {
-        std::process::ExitCode::from(crate::commands::checks::FAILED_CHECK)
+        std::process::ExitCode::from(crate::output::FAILED_CHECK)
     })
 }

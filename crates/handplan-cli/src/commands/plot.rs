@@ -160,7 +160,7 @@ fn render(format: Format, figure: Figure, plan: &Plan) -> Result<Vec<u8>, Box<dy
 
 /// `handplan plot`.
 pub fn run(plan_path: &Path, output: &Path, json: bool) -> crate::output::CommandResult {
-    let (plan, _) = crate::commands::checks::read_typed_plan(plan_path, json)?;
+    let (plan, _) = crate::input::read_typed_plan(plan_path, json)?;
     let value = serde_json::to_value(&plan).map_err(|e| {
         crate::output::Failure::new("io", format!("cannot encode the plan: {e}"), json)
     })?;

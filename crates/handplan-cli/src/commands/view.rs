@@ -22,7 +22,7 @@ pub fn page(plan: &serde_json::Value) -> String {
 
 /// `handplan view`.
 pub fn run(plan_path: &Path, output: &Path, json: bool) -> CommandResult {
-    let (plan, _) = crate::commands::checks::read_typed_plan(plan_path, json)?;
+    let (plan, _) = crate::input::read_typed_plan(plan_path, json)?;
     let value = serde_json::to_value(&plan)
         .map_err(|e| Failure::new("io", format!("cannot encode the plan: {e}"), json))?;
     let mut outputs = Outputs::new(json);

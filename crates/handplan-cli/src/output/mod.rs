@@ -1,11 +1,9 @@
 //! Output plumbing: failures with exit codes and JSON error objects, outputs written all or
-//! nothing ([`files`]), and loading the hand.
+//! nothing ([`files`]), flag values parsed.
 
-use std::path::Path;
 use std::process::ExitCode;
 
 use handplan::error::shown;
-use handplan::Hand;
 
 pub mod files;
 
@@ -13,6 +11,9 @@ pub use files::Outputs;
 
 /// The exit code of bad usage: a flag's value, a missing or conflicting argument.
 pub const USAGE: u8 = 2;
+
+/// The exit code of a check that ran and found the plan failing (interference, ball dropped).
+pub const FAILED_CHECK: u8 = 3;
 
 /// A failed command: the message for stderr and, with `--json`, an error object for stdout.
 #[derive(Debug)]
@@ -82,69 +83,6 @@ pub fn error_json(kind: &str, message: &str) -> serde_json::Value {
 
 /// The result of a command.
 pub type CommandResult = Result<(), Failure>;
-
-/// The largest hand or task file read (bytes): such files are a few kB; a larger one is a
-/// mistake (or an attack on memory), refused before it is read whole.
-pub const MAX_MODEL_FILE_BYTES: u64 = 16 << 20;
-
-/// The largest plan file read (bytes): about 3 million samples.
-pub const MAX_PLAN_FILE_BYTES: u64 = 4 << 30;
-
-/// Reads a text file (`what` names it in messages: `hand file`, `task file`, `plan file`),
-/// refusing one larger than its kind's limit and naming the line of a byte that is not UTF-8.
-pub fn read_text(path: &Path, what: &str, json: bool) -> Result<String, Failure> {
-    use std::io::Read;
-    let limit = if what == "plan file" {
-        MAX_PLAN_FILE_BYTES
-    } else {
-        MAX_MODEL_FILE_BYTES
-    };
-    let fail = |reason: String| {
-        Failure::new(
-            "io",
-            format!("cannot read {what} {}: {reason}", path.display()),
-            json,
-        )
-    };
-    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
-    if file.metadata().map(|m| m.is_dir()).unwrap_or(false) {
-        return Err(fail("it is a folder; give a file".into()));
-    }
-    let mut bytes = Vec::new();
-    file.take(limit + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| fail(e.to_string()))?;
-    if bytes.len() as u64 > limit {
-        return Err(fail(format!(
-            "it is larger than {} MB, the most a {what} may be",
-            limit >> 20
-        )));
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
-        Failure::new(
-            "invalid_input",
-            format!(
-                "{}:{line}: byte {at} is not UTF-8 text; a {what} is UTF-8 text",
-                path.display()
-            ),
-            json,
-        )
-    })
-}
-
-/// Loads the hand file at `path`, or the built-in BH-4.
-pub fn load_hand(path: Option<&Path>, json: bool) -> Result<Hand, Failure> {
-    match path {
-        None => Ok(Hand::bh4()),
-        Some(path) => {
-            let text = read_text(path, "hand file", json)?;
-            Hand::from_toml_str(&text, &path.display().to_string())
-                .map_err(|e| Failure::from_error(&e, json))
-        }
-    }
-}
 
 /// Parses `N,N,N` into exactly `count` finite numbers, naming the flag on error.
 pub fn parse_numbers<const N: usize>(

@@ -3,7 +3,6 @@
 use plotters::style::RGBColor;
 use serde_json::Value;
 
-use super::figures::widen;
 use super::PALETTE;
 
 /// The plan format this module reads.
@@ -315,5 +314,14 @@ impl Plan {
             .position(|f| f == finger)
             .unwrap_or(fallback);
         PALETTE[k % PALETTE.len()]
+    }
+}
+
+/// A range widened by `half` on each side when it is empty (a constant series).
+pub(super) fn widen((lo, hi): (f64, f64), half: f64) -> (f64, f64) {
+    if hi - lo <= 1e-12 {
+        (lo - half, hi + half)
+    } else {
+        (lo, hi)
     }
 }

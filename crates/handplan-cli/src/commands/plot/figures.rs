@@ -115,14 +115,6 @@ fn tick(v: &f64) -> String {
     }
 }
 
-pub(super) fn widen((lo, hi): (f64, f64), half: f64) -> (f64, f64) {
-    if hi - lo <= 1e-12 {
-        (lo - half, hi + half)
-    } else {
-        (lo, hi)
-    }
-}
-
 pub(super) fn draw_figure<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     figure: Figure,

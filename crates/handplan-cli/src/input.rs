@@ -1,0 +1,121 @@
+//! Reading the files a command takes: task, hand and plan files, each validated by the library
+//! once for every command that reads it.
+
+use std::path::{Path, PathBuf};
+
+use handplan::plan::Plan;
+use handplan::task::{HandSource, Task};
+use handplan::Hand;
+
+use crate::output::Failure;
+
+/// The largest hand or task file read (bytes): such files are a few kB; a larger one is a
+/// mistake (or an attack on memory), refused before it is read whole.
+pub const MAX_MODEL_FILE_BYTES: u64 = 16 << 20;
+
+/// The largest plan file read (bytes): about 3 million samples.
+pub const MAX_PLAN_FILE_BYTES: u64 = 4 << 30;
+
+/// Reads a text file (`what` names it in messages: `hand file`, `task file`, `plan file`),
+/// refusing one larger than its kind's limit and naming the line of a byte that is not UTF-8.
+pub fn read_text(path: &Path, what: &str, json: bool) -> Result<String, Failure> {
+    use std::io::Read;
+    let limit = if what == "plan file" {
+        MAX_PLAN_FILE_BYTES
+    } else {
+        MAX_MODEL_FILE_BYTES
+    };
+    let fail = |reason: String| {
+        Failure::new(
+            "io",
+            format!("cannot read {what} {}: {reason}", path.display()),
+            json,
+        )
+    };
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    if file.metadata().map(|m| m.is_dir()).unwrap_or(false) {
+        return Err(fail("it is a folder; give a file".into()));
+    }
+    let mut bytes = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| fail(e.to_string()))?;
+    if bytes.len() as u64 > limit {
+        return Err(fail(format!(
+            "it is larger than {} MB, the most a {what} may be",
+            limit >> 20
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        Failure::new(
+            "invalid_input",
+            format!(
+                "{}:{line}: byte {at} is not UTF-8 text; a {what} is UTF-8 text",
+                path.display()
+            ),
+            json,
+        )
+    })
+}
+
+/// Loads the hand file at `path`, or the built-in BH-4.
+pub fn load_hand(path: Option<&Path>, json: bool) -> Result<Hand, Failure> {
+    match path {
+        None => Ok(Hand::bh4()),
+        Some(path) => {
+            let text = read_text(path, "hand file", json)?;
+            Hand::from_toml_str(&text, &path.display().to_string())
+                .map_err(|e| Failure::from_error(&e, json))
+        }
+    }
+}
+
+/// A task file read, with its hand and the files they came from (the task file, and the hand
+/// file when it names one), which the command must not overwrite.
+pub struct LoadedTask {
+    /// The task.
+    pub task: Task,
+    /// Its hand.
+    pub hand: Hand,
+    /// The files read.
+    pub inputs: Vec<PathBuf>,
+}
+
+/// Reads a task file and the hand it names (a hand path is relative to the task file's folder).
+pub fn load_task(path: &Path, json: bool) -> Result<LoadedTask, Failure> {
+    let text = read_text(path, "task file", json)?;
+    let task = Task::from_toml_str(&text, &path.display().to_string())
+        .map_err(|e| Failure::from_error(&e, json))?;
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let mut inputs = vec![path.to_path_buf()];
+    let hand = match &task.hand {
+        HandSource::Builtin(name) if name == "bh4" => Hand::bh4(),
+        HandSource::Builtin(name) => {
+            return Err(Failure::new(
+                "invalid_task",
+                format!(
+                    "hand `{}` is not built in; give `bh4` or a hand file path",
+                    handplan::error::shown(name)
+                ),
+                json,
+            ))
+        }
+        HandSource::File(file) => {
+            let hand_path = folder.join(file);
+            let hand = load_hand(Some(&hand_path), json)?;
+            inputs.push(hand_path);
+            hand
+        }
+    };
+    Ok(LoadedTask { task, hand, inputs })
+}
+
+/// Reads a plan file into the typed plan and the hand it embeds, validated once for every
+/// command that reads plans ([`Plan::from_json_str`]).
+pub fn read_typed_plan(path: &Path, json: bool) -> Result<(Plan, Hand), Failure> {
+    let text = read_text(path, "plan file", json)?;
+    Plan::from_json_str(&text, &path.display().to_string())
+        .map_err(|e| Failure::from_error(&e, json))
+}
