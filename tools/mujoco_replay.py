@@ -33,13 +33,66 @@ import mujoco
 import numpy as np
 
 PHASES = ("approach", "grasp", "operate", "return")
+RELEASE_SHARE = 0.3
+GRIP_RAMP_SHARE = 0.2
 
 
-def phase_span(plan, name):
+def upgrade(plan):
+    """A handplan.plan/1 plan given the phase kinds, holding sets, contact spans and grip
+    schedule that handplan derives for it (handplan::plan::Plan::upgrade)."""
+    if plan.get("format") != "handplan.plan/1":
+        return plan
+    grasping = [c is not None for c in plan["contacts_m"]]
     for p in plan["phases"]:
-        if p["name"] == name:
-            return p["start_s"], p["end_s"]
-    raise SystemExit(f"the plan has no `{name}` phase")
+        p["kind"] = p["name"] if p["name"] in PHASES else "approach"
+        p["holding"] = [False] * len(grasping) if p["kind"] in ("approach", "grasp") else list(grasping)
+    g = next(p for p in plan["phases"] if p["kind"] == "grasp")
+    r = next(p for p in plan["phases"] if p["kind"] == "return")
+    on = [1.0 if x else 0.0 for x in grasping]
+    off = [0.0] * len(grasping)
+    plan["grip"] = {"force_n": plan.get("grip", {}).get("force_n", 1.0), "keys": [
+        {"t": g["end_s"] - GRIP_RAMP_SHARE * (g["end_s"] - g["start_s"]), "weights": off},
+        {"t": g["end_s"], "weights": on},
+        {"t": r["start_s"], "weights": on},
+        {"t": r["start_s"] + GRIP_RAMP_SHARE * (r["end_s"] - r["start_s"]), "weights": off},
+    ]}
+    plan["format"] = "handplan.plan/2"
+    return plan
+
+
+def phase_span(plan, kind):
+    """From the first phase of `kind` to the last; `operate` spans the whole manipulation (every
+    stroke and re-placement of a gait), as in handplan-sim."""
+    kinds = ("operate", "replace") if kind == "operate" else (kind,)
+    spans = [(p["start_s"], p["end_s"]) for p in plan["phases"] if p["kind"] in kinds]
+    if not spans:
+        raise SystemExit(f"the plan has no `{kind}` phase")
+    return spans[0][0], spans[-1][1]
+
+
+def holding_at(plan, t):
+    """Which fingers hold the ball at t, by the phase that holds t."""
+    phases = plan["phases"]
+    for p in phases:
+        if p["start_s"] <= t < p["end_s"]:
+            return p["holding"]
+    return phases[-1]["holding"]
+
+
+def grip_weights_at(plan, t):
+    """The grip schedule's weights at t (linear between keys, held outside)."""
+    keys = plan["grip"]["keys"]
+    n = len(plan["hand"]["fingers"])
+    if not keys:
+        return [0.0] * n
+    k = int(np.searchsorted([key["t"] for key in keys], t, side="right"))
+    if k == 0:
+        return list(keys[0]["weights"])
+    if k >= len(keys):
+        return list(keys[-1]["weights"])
+    a, b = keys[k - 1], keys[k]
+    w = min(max((t - a["t"]) / max(b["t"] - a["t"], 1e-12), 0.0), 1.0)
+    return [x + (y - x) * w for x, y in zip(a["weights"], b["weights"])]
 
 
 def joints_at(samples, times, t):
@@ -89,32 +142,25 @@ def rates_at(samples, times, t):
     ]
 
 
-def grip_share(t, grasp, release):
-    """The grip's share of its full force at t (as handplan-sim's grip_share)."""
-    def ramp(a, b):
-        return min(max((t - a) / max(b - a, 1e-12), 0.0), 1.0)
-    closing = ramp(grasp[1] - 0.2 * (grasp[1] - grasp[0]), grasp[1])
-    opening = ramp(release[0], release[0] + 0.2 * (release[1] - release[0]))
-    return closing * (1.0 - opening)
-
-
-def balanced_grip(inward):
-    """Each grasping finger's share of the grip (as handplan-sim's balanced_grip): closest to equal
-    (mean 1) such that the weighted inward normals sum to zero in the palm's x-y plane, never
-    negative. `inward`: unit inward normals, zero for a finger that does not grasp."""
+def balanced_grip(inward, targets):
+    """Each finger's share of the grip (as handplan::grasp::grip::balanced_grip): the closest to
+    its target such that the weighted inward normals sum to zero in the palm's x-y plane, never
+    negative, summing to the targets' sum. `inward`: unit inward normals, zero for a finger that
+    does not press."""
     u = np.array(inward, dtype=float)
-    w = np.array([0.0 if not np.any(v) else 1.0 for v in u])
-    count = int(w.sum())
-    if count == 0:
+    w = np.array([t if (np.any(v) and t > 0.0) else 0.0 for v, t in zip(u, targets)])
+    wanted = float(w.sum())
+    if wanted <= 0.0:
         return [0.0] * len(inward)
-    n = u[:, :2].T * w  # 2 x n
+    pressing = w > 0.0
+    n = u[pressing, :2].T
     nnt = n @ n.T
     nnt += np.eye(2) * 1e-9 * max(np.trace(nnt), 1e-12)
-    lam = np.linalg.solve(nnt, n @ w)
-    shares = np.maximum((w - u[:, :2] @ lam) * w, 0.0)
+    lam = np.linalg.solve(nnt, n @ w[pressing])
+    shares = np.where(pressing, np.maximum(w - u[:, :2] @ lam, 0.0), 0.0)
     total = shares.sum()
     if total > 0:
-        shares *= count / total
+        shares *= wanted / total
     return [float(x) for x in shares]
 
 
@@ -152,10 +198,10 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
     couplings = [f["coupling"] for f in plan["hand"]["fingers"]]
     tip_r = [f["tip_radius_m"] for f in plan["hand"]["fingers"]]
     radius = plan["object"]["radius_m"]
-    grasping = [c is not None for c in plan["contacts_m"]]
+    plan = upgrade(plan)
+    grasping = [any(p["holding"][i] for p in plan["phases"]) for i in range(len(plan["hand"]["fingers"]))]
     grasp_start, grasp_end = phase_span(plan, "grasp")
     operate_start, operate_end = phase_span(plan, "operate")
-    return_span = phase_span(plan, "return")
     end_time = min(phase_span(plan, until)[1], samples[-1]["t"])
 
     jid = {}
@@ -230,13 +276,13 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
             for j in range(4):
                 rate = couplings[i] * rates[i][2] if j == 3 else rates[i][j]
                 data.qfrc_applied[dof[(i, j)]] += model.dof_damping[dof[(i, j)]] * rate
-        share = grip_share(t, (grasp_start, grasp_end), return_span)
-        if share > 0.0 and grip_force > 0.0:
-            directions = [d if grasping[i] else np.zeros(3) for i, d in enumerate(grip_directions(samples, times, t))]
-            shares = balanced_grip(directions)
+        weights = grip_weights_at(plan, t)
+        if any(w > 0.0 for w in weights) and grip_force > 0.0:
+            directions = [d if weights[i] > 0.0 else np.zeros(3) for i, d in enumerate(grip_directions(samples, times, t))]
+            shares = balanced_grip(directions, weights)
             for i in range(len(fingers)):
-                if grasping[i]:
-                    force = share * grip_force * shares[i] * directions[i]
+                if shares[i] > 0.0:
+                    force = grip_force * shares[i] * directions[i]
                     mujoco.mj_applyFT(model, data, force, np.zeros(3), data.site_xpos[tip_site[i]].copy(), tip_body[i], data.qfrc_applied)
         supported = t <= grasp_end + 1e-12
         if supported:
@@ -284,8 +330,9 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
                 if not supported:
                     if err * 1e3 > fall_mm and fallen_at is None:
                         fallen_at = s["t"]
+                    holding = holding_at(plan, s["t"])
                     for i in range(len(fingers)):
-                        if not grasping[i]:
+                        if not holding[i]:
                             continue
                         gap = float(np.linalg.norm(data.site_xpos[tip_site[i]] - ball_p)) - radius - tip_r[i]
                         max_gap = max(max_gap, gap)
@@ -381,13 +428,14 @@ def main():
     ap.add_argument("plan", help="plan JSON")
     ap.add_argument("--until", default="operate", choices=PHASES)
     ap.add_argument("--compare", help="rapier SimReport JSON to compare with")
-    ap.add_argument("--grip-force", type=float, default=1.0, help="grip force per grasping finger (N; handplan-sim's grip_force_n)")
+    ap.add_argument("--grip-force", type=float, default=None, help="mean grip force of a pressing finger (N); default: the plan's grip.force_n")
     args = ap.parse_args()
     with open(args.plan) as fh:
         plan = json.load(fh)
-    if not (math.isfinite(args.grip_force) and args.grip_force >= 0.0):
-        raise SystemExit(f"--grip-force {args.grip_force}: must be finite and >= 0 (N)")
-    report = replay(args.model, plan, until=args.until, grip_force=args.grip_force)
+    grip = args.grip_force if args.grip_force is not None else upgrade(plan)["grip"]["force_n"]
+    if not (math.isfinite(grip) and grip >= 0.0):
+        raise SystemExit(f"--grip-force {grip}: must be finite and >= 0 (N)")
+    report = replay(args.model, plan, until=args.until, grip_force=grip)
     if args.compare:
         with open(args.compare) as fh:
             report["comparison"] = compare(report, json.load(fh))

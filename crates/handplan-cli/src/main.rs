@@ -85,7 +85,7 @@ enum Command {
     Plan {
         /// The task file (TOML, `format = "handplan.task/1"`; see the README).
         task: PathBuf,
-        /// The plan file to write (JSON, `handplan.plan/1`).
+        /// The plan file to write (JSON, `handplan.plan/2`).
         #[arg(short = 'o', long, value_name = "plan.json")]
         output: PathBuf,
         /// Also write the joint angles, one row per sample, as CSV.

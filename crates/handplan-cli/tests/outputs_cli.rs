@@ -30,7 +30,7 @@ fn an_existing_file_keeps_its_mode_and_a_link_is_followed() {
     assert_eq!(mode, 0o600, "the mode came back {mode:o}");
     assert!(std::fs::read_to_string(&private)
         .unwrap()
-        .contains("handplan.plan/1"));
+        .contains("handplan.plan/2"));
 
     let real = dir.path().join("real.json");
     std::fs::write(&real, "old").unwrap();
@@ -47,7 +47,7 @@ fn an_existing_file_keeps_its_mode_and_a_link_is_followed() {
         .is_symlink());
     assert!(std::fs::read_to_string(&real)
         .unwrap()
-        .contains("handplan.plan/1"));
+        .contains("handplan.plan/2"));
 }
 
 #[test]

@@ -37,7 +37,7 @@ fn plan_writes_a_versioned_plan_and_a_csv() {
     let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     assert_eq!(value["operation"]["contact"], "rolling");
     assert_eq!(value["physics"]["object_mass_kg"], 0.1);
-    assert_eq!(value["format"], "handplan.plan/1");
+    assert_eq!(value["format"], "handplan.plan/2");
     assert_eq!(value["rate_hz"], 100.0);
     let samples = value["samples"].as_array().unwrap();
     let times: Vec<f64> = samples.iter().map(|s| s["t"].as_f64().unwrap()).collect();
@@ -182,7 +182,7 @@ fn view_and_plot_read_a_plan_and_refuse_other_files() {
         .success();
     assert!(std::fs::read_to_string(&page)
         .unwrap()
-        .contains("handplan.plan/1"));
+        .contains("handplan.plan/2"));
     let svg = dir.path().join("j.svg");
     handplan()
         .arg("plot")

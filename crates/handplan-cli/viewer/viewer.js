@@ -1,4 +1,4 @@
-// handplan viewer: draws a handplan.plan/1 grasp plan in a self-contained page.
+// handplan viewer: draws a handplan.plan/2 (or /1) grasp plan in a self-contained page.
 //
 // The Rust side inlines this file into template.html, next to viewer.css and
 // the plan JSON, so the page works from disk with no network. Everything is
@@ -467,9 +467,9 @@ function validatePlan(plan) {
     return { errors: ["the plan is not a JSON object"], warnings };
   }
   if (typeof plan.format !== "string" || !plan.format.startsWith("handplan.plan/")) {
-    errors.push(`unknown format ${JSON.stringify(plan.format)} (expected "handplan.plan/1")`);
-  } else if (plan.format !== "handplan.plan/1") {
-    warnings.push(`format ${plan.format} is newer than this viewer (handplan.plan/1)`);
+    errors.push(`unknown format ${JSON.stringify(plan.format)} (expected "handplan.plan/2")`);
+  } else if (plan.format !== "handplan.plan/2" && plan.format !== "handplan.plan/1") {
+    warnings.push(`format ${plan.format} is newer than this viewer (handplan.plan/2)`);
   }
   const fingers = plan.hand && plan.hand.fingers;
   if (!Array.isArray(fingers) || fingers.length === 0) {

@@ -22,9 +22,11 @@ mod world;
 use std::time::Instant;
 
 use glam::{DMat3, DMat4, DQuat, DVec3};
+use handplan::grasp::grip::balanced_grip;
 use handplan::hand::RowMajor4;
 use handplan::object::Object;
-use handplan::plan::Plan;
+use handplan::plan::schedule::phase_at_time;
+use handplan::plan::{PhaseKind, Plan};
 use handplan::{Hand, JointDrive};
 use serde::{Deserialize, Serialize};
 
@@ -172,6 +174,7 @@ impl SimOptions {
             ball_friction: setup.object_friction,
             ball_restitution: setup.object_restitution,
             world_from_palm: setup.world_from_palm,
+            grip_force_n: plan.grip.force_n,
             ..SimOptions::default()
         }
     }
@@ -468,19 +471,35 @@ fn check_plan(plan: &Plan, hand: &Hand) -> Result<(), SimError> {
             return invalid(format!("sample times are not increasing at sample {i}"));
         }
     }
-    for name in ["grasp", "operate"] {
-        if !plan.phases.iter().any(|p| p.name == name) {
-            return invalid(format!("no `{name}` phase"));
-        }
+    if plan.span_of(PhaseKind::Grasp).is_none() || plan.manipulation_span().is_none() {
+        return invalid("no `grasp` phase or no phase that operates the object".into());
     }
     Ok(())
 }
 
+/// The span of the phases of a kind named as `until_phase` is (`approach`, `grasp`, `operate`,
+/// `return`): from the first such phase's start to the last one's end, `operate` spanning the
+/// whole manipulation (every stroke and re-placement of a gait).
 fn phase_span(plan: &Plan, name: &str) -> (f64, f64) {
-    plan.phases
-        .iter()
-        .find(|p| p.name == name)
-        .map_or((0.0, 0.0), |p| (p.start_s, p.end_s))
+    let kind = match name {
+        "approach" => PhaseKind::Approach,
+        "grasp" => PhaseKind::Grasp,
+        "operate" => return plan.manipulation_span().unwrap_or((0.0, 0.0)),
+        _ => PhaseKind::Return,
+    };
+    let mut of_kind = plan.phases.iter().filter(|p| p.kind == kind);
+    match (
+        of_kind.next(),
+        plan.phases.iter().rev().find(|p| p.kind == kind),
+    ) {
+        (Some(first), Some(last)) => (first.start_s, last.end_s),
+        _ => (0.0, 0.0),
+    }
+}
+
+/// Which fingers hold the object at `t`, by the phase that holds `t`.
+fn holding_at(plan: &Plan, t: f64, fingers: usize) -> Vec<bool> {
+    phase_at_time(&plan.phases, t).map_or_else(|| vec![false; fingers], |p| p.holding.clone())
 }
 
 fn median(values: &mut [f64]) -> f64 {
@@ -536,90 +555,34 @@ pub fn joints_at(plan: &Plan, t: f64) -> Vec<[f64; 4]> {
         .collect()
 }
 
-/// The grip's share of its full force at `t`: 0 before the last 20% of `grasp`, ramping to 1 at
-/// its end, 1 through `operate`, ramping to 0 over the first 20% of `return`.
-fn grip_share(t: f64, grasp: (f64, f64), release: (f64, f64)) -> f64 {
-    let ramp = |from: f64, to: f64| ((t - from) / (to - from).max(1e-12)).clamp(0.0, 1.0);
-    let closing = ramp(grasp.1 - 0.2 * (grasp.1 - grasp.0), grasp.1);
-    let opening = ramp(release.0, release.0 + 0.2 * (release.1 - release.0));
-    closing * (1.0 - opening)
-}
-
 /// The grip force of every finger at `t` (palm frame): along the inward normal, from the planned
-/// semi-ball centre towards the planned ball centre, for grasping fingers only; `magnitude` is
-/// the mean, the shares from [`balanced_grip`].
-fn grip_forces_at(plan: &Plan, t: f64, magnitude: f64, grasping: &[bool]) -> Vec<DVec3> {
+/// semi-ball centre towards the planned ball centre, for the fingers the plan's grip schedule
+/// weighs at `t`; `magnitude` is the mean of a fully pressing finger, the shares from
+/// [`balanced_grip`] (the closest to the weights that squeezes without pushing).
+fn grip_forces_at(plan: &Plan, t: f64, magnitude: f64) -> Vec<DVec3> {
     let s = &plan.samples;
     let k = s.partition_point(|x| x.t <= t).clamp(1, s.len()) - 1;
     let sample = &s[k];
     let (_, centre) = split_pose(&sample.object_pose);
+    let weights = plan.grip.weights_at(t, sample.fingers.len());
     let inward: Vec<DVec3> = sample
         .fingers
         .iter()
-        .zip(grasping)
-        .map(|(f, &g)| {
-            if g {
+        .zip(&weights)
+        .map(|(f, &w)| {
+            if w > 0.0 {
                 (centre - DVec3::from_array(f.tip_m)).normalize_or_zero()
             } else {
                 DVec3::ZERO
             }
         })
         .collect();
-    let shares = balanced_grip(&inward);
+    let shares = balanced_grip(&inward, &weights);
     inward
         .iter()
         .zip(shares)
         .map(|(u, a)| *u * (a * magnitude))
         .collect()
-}
-
-/// Each grasping finger's share of the grip (mean 1 over the grasping fingers) so that the grip
-/// squeezes without pushing: the inward normals weighted by the shares sum to zero in the palm's
-/// x-y plane (the contact plane of handplan's planar grasps). Equal shares push the ball
-/// sideways wherever the fingers are not evenly spread (the BH-4's thumb faces three fingers
-/// 60 deg apart, so equal grips add up to one finger's worth towards the ring-middle-index side).
-/// The shares are the closest to equal that balance (least squares), never negative; where no
-/// non-negative balance exists (fingers all on one side) the clamped shares leave the rest to
-/// friction. The normal components along the palm's z cannot balance in a planar grasp off the
-/// equator; friction carries them.
-///
-/// `inward`: per finger, the unit inward normal, or zero for a finger that does not grasp.
-pub fn balanced_grip(inward: &[DVec3]) -> Vec<f64> {
-    let grasping = inward.iter().filter(|u| **u != DVec3::ZERO).count();
-    if grasping == 0 {
-        return vec![0.0; inward.len()];
-    }
-    // Minimise |a - 1|^2 subject to N a = 0, N the 2 x n in-plane components: a = 1 - N^T
-    // (N N^T)^-1 N 1, regularised so that collinear fingers (N N^T singular) still solve.
-    let ones: Vec<f64> = inward
-        .iter()
-        .map(|u| if *u == DVec3::ZERO { 0.0 } else { 1.0 })
-        .collect();
-    let (mut nnt, mut n1) = ([[0.0f64; 2]; 2], [0.0f64; 2]);
-    for (u, w) in inward.iter().zip(&ones) {
-        let c = [u.x, u.y];
-        for r in 0..2 {
-            n1[r] += c[r] * w;
-            for col in 0..2 {
-                nnt[r][col] += c[r] * c[col];
-            }
-        }
-    }
-    let epsilon = 1e-9 * (nnt[0][0] + nnt[1][1]).max(1e-12);
-    let (p, q, r) = (nnt[0][0] + epsilon, nnt[0][1], nnt[1][1] + epsilon);
-    let det = p * r - q * q;
-    let lambda = [(r * n1[0] - q * n1[1]) / det, (p * n1[1] - q * n1[0]) / det];
-    let mut shares: Vec<f64> = inward
-        .iter()
-        .zip(&ones)
-        .map(|(u, w)| (w - (u.x * lambda[0] + u.y * lambda[1]) * w).max(0.0))
-        .collect();
-    let total: f64 = shares.iter().sum();
-    if total > 0.0 {
-        let scale = grasping as f64 / total;
-        shares.iter_mut().for_each(|a| *a *= scale);
-    }
-    shares
 }
 
 /// Per-step record of the grip of every finger.
@@ -644,9 +607,9 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         .1
         .min(plan.samples.last().map_or(0.0, |s| s.t));
     let support_until = options.support_until_s.unwrap_or(grasp_end);
-    let grasping: Vec<bool> = plan.contacts_m.iter().map(|c| c.is_some()).collect();
+    // The fingers that hold the object at some time: the ones whose grip forces are reported.
     let grasping: Vec<bool> = (0..hand.fingers.len())
-        .map(|i| grasping.get(i).copied().unwrap_or(false))
+        .map(|i| plan.phases.iter().any(|p| p.holding.get(i) == Some(&true)))
         .collect();
 
     let mut world = SimWorld::build(plan, hand, options)?;
@@ -697,7 +660,6 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     // Sums since the previous plan sample, and their step count.
     let mut force_sums = vec![(0.0f64, 0.0f64); hand.fingers.len()];
     let mut force_steps = 0usize;
-    let return_span = phase_span(plan, "return");
     let mut grip_was_on = false;
 
     for step in 1..=n_steps {
@@ -710,11 +672,15 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             vec![[0.0; 4]; targets.len()]
         };
         world.set_targets(&targets, &rates);
-        let share = grip_share(t, (grasp_start, grasp_end), return_span);
-        if share > 0.0 || grip_was_on {
-            let forces = grip_forces_at(plan, t, share * options.grip_force_n, &grasping);
+        let gripping = plan
+            .grip
+            .weights_at(t, hand.fingers.len())
+            .iter()
+            .any(|&w| w > 0.0);
+        if gripping || grip_was_on {
+            let forces = grip_forces_at(plan, t, options.grip_force_n);
             world.set_grip_forces(&forces);
-            grip_was_on = share > 0.0;
+            grip_was_on = gripping;
         }
         if !released && t > support_until + 1e-12 {
             world.release_ball();
@@ -812,8 +778,9 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
                         fallen_at = Some(sample.t);
                     }
                     let tips = world.tip_centres_in_palm();
+                    let holding = holding_at(plan, sample.t, tips.len());
                     for (i, tip) in tips.iter().enumerate() {
-                        if !grasping[i] {
+                        if !holding[i] {
                             continue;
                         }
                         let r_tip = hand.fingers[i].finger.geometry().tip_radius_m;
@@ -1043,49 +1010,6 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
 mod unit_tests {
     use super::*;
 
-    fn inward(azimuths_deg: &[f64], elevation_deg: f64) -> Vec<DVec3> {
-        let e = elevation_deg.to_radians();
-        azimuths_deg
-            .iter()
-            .map(|a| {
-                let a = a.to_radians();
-                -DVec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin())
-            })
-            .collect()
-    }
-
-    fn in_plane_sum(u: &[DVec3], a: &[f64]) -> f64 {
-        let s: DVec3 = u.iter().zip(a).map(|(u, a)| *u * *a).sum();
-        s.truncate().length()
-    }
-
-    /// The BH-4 layout: equal grips push the ball (one finger's worth); the balanced shares do
-    /// not, keep a mean of 1 and give the thumb, which faces three fingers, the most.
-    #[test]
-    fn balanced_grip_squeezes_without_pushing() {
-        let u = inward(&[180.0, 60.0, 0.0, -60.0], 7.5);
-        let equal = vec![1.0; 4];
-        assert!(in_plane_sum(&u, &equal) > 0.9);
-        let a = balanced_grip(&u);
-        assert!(in_plane_sum(&u, &a) < 1e-6, "{a:?}");
-        assert!((a.iter().sum::<f64>() - 4.0).abs() < 1e-12);
-        assert!(a.iter().all(|&x| x > 0.0));
-        assert!(a[0] > a[1] && a[0] > a[2] && a[0] > a[3], "{a:?}");
-        // Evenly spread fingers keep equal shares.
-        let even = balanced_grip(&inward(&[0.0, 120.0, 240.0], 0.0));
-        assert!(even.iter().all(|x| (x - 1.0).abs() < 1e-6), "{even:?}");
-        // A finger that does not grasp gets nothing; two opposed fingers balance equally.
-        let mut pair = inward(&[0.0, 90.0, 180.0], 0.0);
-        pair[1] = DVec3::ZERO;
-        let a = balanced_grip(&pair);
-        assert_eq!(a[1], 0.0);
-        assert!(
-            (a[0] - 1.0).abs() < 1e-6 && (a[2] - 1.0).abs() < 1e-6,
-            "{a:?}"
-        );
-        // No finger grasps: no grip.
-        assert_eq!(balanced_grip(&[DVec3::ZERO; 2]), vec![0.0, 0.0]);
-    }
     use handplan::{planner::plan, task::Task};
 
     /// The multibody's joint frames reproduce the paper's kinematics (finger::joint_points).

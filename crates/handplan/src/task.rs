@@ -59,6 +59,9 @@ pub struct GraspSpec {
     /// Azimuth (rad, about the palm z axis through the object's centre) of each finger's contact,
     /// in the hand's finger order; each finger's base azimuth when `None`.
     pub finger_azimuths_rad: Option<Vec<f64>>,
+    /// The mean grip force of a pressing finger (N): the feed-forward squeeze on top of the
+    /// position servos, in physics and in the holding test.
+    pub grip_force_n: f64,
 }
 
 /// Phase durations, control rate, speed limit.
@@ -166,6 +169,7 @@ struct GraspFile {
     plane_height_m: Option<Spanned<f64>>,
     finger_azimuths_deg: Option<Spanned<Vec<f64>>>,
     finger_azimuths_rad: Option<Spanned<Vec<f64>>>,
+    grip_force_n: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -348,6 +352,7 @@ fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<G
         pregrasp_clearance_m: 0.015,
         plane_height_m: None,
         finger_azimuths_rad: None,
+        grip_force_n: crate::plan::schedule::DEFAULT_GRIP_FORCE_N,
     };
     let Some(grasp) = grasp else {
         return Ok(spec);
@@ -391,6 +396,13 @@ fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<G
         spec.pregrasp_clearance_m,
         |c| (0.0..=0.1).contains(&c),
         "give a clearance between 0 and 0.1 m",
+    )?;
+    spec.grip_force_n = cx.number(
+        g.grip_force_n.as_ref(),
+        "grasp.grip_force_n",
+        spec.grip_force_n,
+        |f| (0.0..=crate::plan::MAX_GRIP_FORCE_N).contains(&f),
+        "give a mean grip force per finger between 0 and 100 N",
     )?;
     if let Some(h) = &g.plane_height_m {
         spec.plane_height_m = Some(cx.number(

@@ -70,15 +70,10 @@ pub struct SimulateArgs {
     /// file's `joint_stiffness_nm_per_rad` (10 on the BH-4).
     #[arg(long, value_name = "NM_PER_RAD", allow_negative_numbers = true)]
     stiffness: Option<f64>,
-    /// Grip force of every grasping finger (N), pushed towards the planned ball centre on top of
-    /// the position servo.
-    #[arg(
-        long,
-        default_value_t = 1.0,
-        value_name = "N",
-        allow_negative_numbers = true
-    )]
-    grip: f64,
+    /// Mean grip force of a pressing finger (N), pushed towards the planned ball centre on top of
+    /// the position servo; default: the plan's (the task's `grasp.grip_force_n`, 1.0).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    grip: Option<f64>,
     /// Which way the palm faces (gravity is world -z); default: the task's `[world]` pose
     /// (palm down).
     #[arg(long, value_enum)]
@@ -153,9 +148,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
     let mut options = SimOptions {
         dt_s: args.step_ms * 1e-3,
         stiffness_nm_per_rad: args.stiffness,
-        grip_force_n: args.grip,
         ..SimOptions::for_plan(&plan)
     };
+    if let Some(grip) = args.grip {
+        options.grip_force_n = grip;
+    }
     if let Some(friction) = args.friction {
         options.ball_friction = friction;
         options.finger_friction = friction;

@@ -1,4 +1,4 @@
-//! `plot`: static figures (SVG or PNG) of a handplan.plan/1 file.
+//! `plot`: static figures (SVG or PNG) of a plan file.
 //!
 //! Three figures, all in SI units and the palm frame:
 //! - `<out>`: joint angles against time, one panel per finger, the phases shaded and named;

@@ -21,7 +21,7 @@ use glam::DVec3;
 use crate::hand::Hand;
 use crate::object::Object;
 pub use crate::plan::report::{CheckOptions, CheckReport, InterferenceEvent, PairClearance};
-use crate::plan::{phase_at, Plan, Sample, RELEASE_SHARE};
+use crate::plan::{phase_at, Plan, Sample};
 use crate::trajectory::lerp4;
 
 mod scene;
@@ -92,15 +92,6 @@ pub fn check_posture(
     worst
 }
 
-/// The window in which grasping tips may touch the object: `grasp` to the end of the release.
-fn contact_window(plan: &Plan) -> (f64, f64) {
-    let find = |name: &str| plan.phases.iter().find(|p| p.name == name);
-    match (find("grasp"), find("return")) {
-        (Some(g), Some(r)) => (g.start_s, r.start_s + RELEASE_SHARE * (r.end_s - r.start_s)),
-        _ => (f64::INFINITY, f64::NEG_INFINITY),
-    }
-}
-
 /// Pairs are followed exactly while they are within this distance (m); farther pairs are culled
 /// by their bounding boxes and reported, if at all, by that lower bound.
 pub const WATCH_RANGE_M: f64 = 0.01;
@@ -127,7 +118,8 @@ struct Instant {
 struct Checker<'a> {
     scene: Scene<'a>,
     pairs: Vec<(usize, usize, bool)>,
-    window: (f64, f64),
+    /// Per pair, the finger whose tip-object contact it is (`None`: the pair must not touch).
+    contact_finger: Vec<Option<usize>>,
     options: CheckOptions,
     plan: &'a Plan,
     states: Vec<PairState>,
@@ -139,7 +131,7 @@ struct Checker<'a> {
 
 impl Checker<'_> {
     fn in_contact(&self, pair: usize, t: f64) -> bool {
-        self.pairs[pair].2 && t >= self.window.0 - 1e-12 && t <= self.window.1 + 1e-12
+        self.contact_finger[pair].is_some_and(|i| self.plan.may_touch(i, t, 1e-12))
     }
 
     /// Measures pair `p` between two placed bodies at time `t`: an exact signed distance near the
@@ -334,8 +326,20 @@ impl Instant {
 /// ```
 pub fn check_plan(plan: &Plan, hand: &Hand, options: &CheckOptions) -> CheckReport {
     let scene = Scene::new(hand, &plan.object);
-    let grasping: Vec<bool> = plan.contacts_m.iter().map(Option::is_some).collect();
+    // A finger with any contact span is one whose tip may meet the object; when, the spans say.
+    let grasping: Vec<bool> = (0..hand.fingers.len())
+        .map(|i| plan.contact_spans.get(i).is_some_and(|s| !s.is_empty()))
+        .collect();
     let pairs = pairs(&scene, &grasping);
+    let contact_finger = pairs
+        .iter()
+        .map(
+            |&(a, b, contact)| match (contact, scene.parts[a], scene.parts[b]) {
+                (true, Part::Tip(i), _) | (true, _, Part::Tip(i)) => Some(i),
+                _ => None,
+            },
+        )
+        .collect();
     let states = pairs
         .iter()
         .map(|_| PairState {
@@ -347,7 +351,7 @@ pub fn check_plan(plan: &Plan, hand: &Hand, options: &CheckOptions) -> CheckRepo
         .collect();
     let mut checker = Checker {
         scene,
-        window: contact_window(plan),
+        contact_finger,
         pairs,
         options: *options,
         plan,

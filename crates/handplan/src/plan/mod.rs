@@ -1,7 +1,7 @@
 //! The plan: a complete, timed motion of every joint, and what was chosen and checked on the
 //! way, as plain data. The planner ([`crate::planner`]) makes it, the checks ([`crate::check`])
-//! and the simulation read it, the plan file is its JSON (`handplan.plan/1`), read back by
-//! [`Plan::from_json_str`].
+//! and the simulation read it, the plan file is its JSON (`handplan.plan/2`; `handplan.plan/1`
+//! files still read), read back by [`Plan::from_json_str`].
 
 use serde::{Deserialize, Serialize};
 
@@ -12,13 +12,20 @@ use crate::object::Object;
 use crate::task::PhysicsSetup;
 
 pub mod report;
+pub mod schedule;
 mod validate;
 
 pub use report::{CheckOptions, CheckReport, InterferenceEvent, PairClearance};
-pub use validate::{PLAN_JOINT_TOLERANCE_RAD, PLAN_RATE_RANGE_HZ, PLAN_TIP_TOLERANCE_M};
+pub use schedule::{GripKey, GripSchedule, PhaseKind};
+pub use validate::{
+    MAX_GRIP_FORCE_N, PLAN_JOINT_TOLERANCE_RAD, PLAN_RATE_RANGE_HZ, PLAN_TIP_TOLERANCE_M,
+};
 
-/// The `format` value of a plan file.
-pub const PLAN_FORMAT: &str = "handplan.plan/1";
+/// The `format` value of a plan file as written now.
+pub const PLAN_FORMAT: &str = "handplan.plan/2";
+
+/// The `format` value of the first plan files (four phases, no grip schedule), still read.
+pub const PLAN_FORMAT_V1: &str = "handplan.plan/1";
 
 /// The phase names, in order.
 pub const PHASE_NAMES: [&str; 4] = ["approach", "grasp", "operate", "return"];
@@ -26,15 +33,27 @@ pub const PHASE_NAMES: [&str; 4] = ["approach", "grasp", "operate", "return"];
 /// The share of the return phase spent backing off the object before the joint-space return.
 pub const RELEASE_SHARE: f64 = 0.3;
 
-/// One phase's time span.
+/// One phase: its time span, what it does and which fingers hold the object in it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Phase {
-    /// `approach`, `grasp`, `operate` or `return`.
+    /// `approach`, `grasp`, `operate`, `return`; in a gait `operate 2`, `re-place index`, ...
     pub name: String,
     /// Start (s).
     pub start_s: f64,
     /// End (s).
     pub end_s: f64,
+    /// What the phase does.
+    #[serde(default)]
+    pub kind: PhaseKind,
+    /// Per finger, whether it holds the object during the phase (in contact and gripping).
+    #[serde(default)]
+    pub holding: Vec<bool>,
+    /// The finger a `replace` phase lifts and puts down.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finger: Option<String>,
+    /// Why the planner made this phase as it is (which finger, where it lands, what holds).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub note: String,
 }
 
 /// One finger at one sample.
@@ -133,8 +152,15 @@ pub struct Plan {
     /// written before this field read as the defaults).
     #[serde(default)]
     pub physics: PhysicsSetup,
-    /// The four phases.
+    /// The phases, in time order (the paper's four, or more in a gait).
     pub phases: Vec<Phase>,
+    /// Per finger, the time spans `[start, end]` (s) in which its tip may touch the object: the
+    /// interference check allows contact there only.
+    #[serde(default)]
+    pub contact_spans: Vec<Vec<[f64; 2]>>,
+    /// How the fingers grip over time (for physics).
+    #[serde(default)]
+    pub grip: GripSchedule,
     /// The sampling rate (Hz).
     pub rate_hz: f64,
     /// Per-phase summary.

@@ -5,7 +5,7 @@
 use glam::DVec3;
 use serde::Deserialize;
 
-use super::{Plan, PLAN_FORMAT};
+use super::{Plan, PLAN_FORMAT, PLAN_FORMAT_V1};
 use crate::error::{num, shown, Error, Result};
 use crate::finger::JOINT_NAMES;
 use crate::hand::{pose_from_row_major, Hand, MAX_EXTENT_M};
@@ -16,6 +16,9 @@ pub const PLAN_JOINT_TOLERANCE_RAD: f64 = 1e-6;
 
 /// How far (m) a sample's `tip_m` may lie from the forward kinematics of its joints.
 pub const PLAN_TIP_TOLERANCE_M: f64 = 1e-6;
+
+/// The largest mean grip force (N) a plan or a task may ask of a finger.
+pub const MAX_GRIP_FORCE_N: f64 = 100.0;
 
 /// The control rates (Hz) a plan may have, as in a task file.
 pub const PLAN_RATE_RANGE_HZ: (f64, f64) = (1.0, 100_000.0);
@@ -65,19 +68,20 @@ impl Plan {
             )
         })?;
         match head.format {
-            Some(serde_json::Value::String(f)) if f == PLAN_FORMAT => {}
+            Some(serde_json::Value::String(f)) if f == PLAN_FORMAT || f == PLAN_FORMAT_V1 => {}
             other => {
                 return Err(invalid(
                     "format".into(),
                     format!(
-                        "is {}; give a `{PLAN_FORMAT}` file written by `handplan plan`",
+                        "is {}; give a `{PLAN_FORMAT}` (or `{PLAN_FORMAT_V1}`) file written by \
+                         `handplan plan`",
                         other.map_or("missing".to_string(), |f| shown(&f.to_string()))
                     ),
                 ))
             }
         }
         let mut deserializer = serde_json::Deserializer::from_str(text);
-        let plan: Plan = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
+        let mut plan: Plan = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner();
             invalid(
@@ -89,6 +93,7 @@ impl Plan {
                 format!("line {}: {inner}", inner.line()),
             )
         })?;
+        plan.upgrade();
         let hand = plan.validate(source_name)?;
         Ok((plan, hand))
     }
@@ -175,6 +180,7 @@ impl Plan {
             ));
         }
         self.validate_physics().map_err(pair)?;
+        self.validate_schedule(fingers).map_err(pair)?;
         self.validate_samples(&hand).map_err(pair)?;
         Ok(hand)
     }
@@ -211,6 +217,80 @@ impl Plan {
                 }
             }
             previous_end = Some(p.end_s);
+        }
+        Ok(())
+    }
+
+    fn validate_schedule(&self, fingers: usize) -> std::result::Result<(), (String, String)> {
+        if self.format != PLAN_FORMAT {
+            return Err((
+                "format".into(),
+                format!(
+                    "is `{}`; a plan in memory is `{PLAN_FORMAT}`",
+                    shown(&self.format)
+                ),
+            ));
+        }
+        for (k, p) in self.phases.iter().enumerate() {
+            if p.holding.len() != fingers {
+                return Err((
+                    format!("phases[{k}].holding"),
+                    format!(
+                        "has {} entries for a hand of {fingers} fingers",
+                        p.holding.len()
+                    ),
+                ));
+            }
+        }
+        if self.contact_spans.len() != fingers {
+            return Err((
+                "contact_spans".into(),
+                format!(
+                    "has {} entries for a hand of {fingers} fingers",
+                    self.contact_spans.len()
+                ),
+            ));
+        }
+        for (i, spans) in self.contact_spans.iter().enumerate() {
+            for (j, [a, b]) in spans.iter().enumerate() {
+                if !(a.is_finite() && b.is_finite() && a <= b) {
+                    return Err((
+                        format!("contact_spans[{i}][{j}]"),
+                        format!("[{}, {}] is not a time span", num(*a), num(*b)),
+                    ));
+                }
+            }
+        }
+        let force = self.grip.force_n;
+        if !(force.is_finite() && (0.0..=MAX_GRIP_FORCE_N).contains(&force)) {
+            return Err((
+                "grip.force_n".into(),
+                format!(
+                    "is {} N; give a grip between 0 and {MAX_GRIP_FORCE_N} N",
+                    num(force)
+                ),
+            ));
+        }
+        let mut previous = f64::NEG_INFINITY;
+        for (k, key) in self.grip.keys.iter().enumerate() {
+            if !(key.t.is_finite() && key.t >= previous) {
+                return Err((
+                    format!("grip.keys[{k}].t"),
+                    format!("is {}; key times must not decrease", num(key.t)),
+                ));
+            }
+            previous = key.t;
+            if key.weights.len() != fingers
+                || key
+                    .weights
+                    .iter()
+                    .any(|w| !(w.is_finite() && (0.0..=1.0).contains(w)))
+            {
+                return Err((
+                    format!("grip.keys[{k}].weights"),
+                    format!("give {fingers} weights, each in [0, 1]"),
+                ));
+            }
         }
         Ok(())
     }

@@ -16,8 +16,8 @@ use crate::grasp::{self, FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
 use crate::motion::CompoundMotion;
 use crate::plan::{
-    phase_at, Checks, GraspChoice, Operation, Phase, PhaseSummary, Plan, Sample, PHASE_NAMES,
-    PLAN_FORMAT,
+    phase_at, Checks, GraspChoice, GripSchedule, Operation, Phase, PhaseKind, PhaseSummary, Plan,
+    Sample, PHASE_NAMES, PLAN_FORMAT,
 };
 use crate::task::{GraspSelection, Task};
 use crate::taxonomy::{self, GraspRequest};
@@ -267,6 +267,10 @@ fn phase_bounds(task: &Task) -> Vec<Phase> {
                 name: name.to_string(),
                 start_s: start,
                 end_s: start + d,
+                kind: PhaseKind::of_v1_name(name),
+                holding: Vec::new(),
+                finger: None,
+                note: String::new(),
             };
             start += d;
             phase
@@ -364,7 +368,7 @@ fn assemble(
     (samples, phases, summary): Sampled,
 ) -> Plan {
     let op: CompoundMotion = task.operation;
-    Plan {
+    let mut plan = Plan {
         format: PLAN_FORMAT.to_string(),
         hand: hand.to_model(),
         object: task.object,
@@ -392,7 +396,11 @@ fn assemble(
         summary,
         samples,
         checks: None,
-    }
+        contact_spans: Vec::new(),
+        grip: GripSchedule::default(),
+    };
+    plan.derive_four_phase_schedule(task.grasp.grip_force_n);
+    plan
 }
 
 mod sampling;

@@ -289,7 +289,7 @@ fn the_plan_round_trips_through_json() {
     let back: Plan = serde_json::from_str(&text).unwrap();
     assert_eq!(&back, plan);
     let value: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert_eq!(value["format"], "handplan.plan/1");
+    assert_eq!(value["format"], "handplan.plan/2");
     let names: Vec<&str> = value["phases"]
         .as_array()
         .unwrap()
@@ -579,4 +579,30 @@ proptest! {
             }
         }
     }
+}
+
+/// A `handplan.plan/1` file (no phase kinds, holding sets, contact spans or grip schedule) reads
+/// back as the same plan the planner makes now: the four-phase schedule is derived as the
+/// planner derives it.
+#[test]
+fn a_version_1_plan_file_reads_as_the_plan_of_today() {
+    let plan = ball_plan();
+    let mut value = serde_json::to_value(plan).unwrap();
+    value["format"] = serde_json::json!("handplan.plan/1");
+    let object = value.as_object_mut().unwrap();
+    object.remove("contact_spans");
+    object.remove("grip");
+    for phase in value["phases"].as_array_mut().unwrap() {
+        let phase = phase.as_object_mut().unwrap();
+        phase.remove("kind");
+        phase.remove("holding");
+    }
+    let (back, _) = Plan::from_json_str(&value.to_string(), "v1.json").unwrap();
+    assert_eq!(&back, plan);
+    // The schedule: contact from the start of grasp to the end of the release, the grip
+    // ramped in over the last fifth of grasp.
+    let grasp = plan.span_of(PhaseKind::Grasp).unwrap();
+    assert_eq!(back.contact_spans[0][0][0], grasp.0);
+    let w = back.grip.weights_at(grasp.1 - 0.1 * (grasp.1 - grasp.0), 4);
+    assert!(w.iter().all(|x| (x - 0.5).abs() < 1e-9), "{w:?}");
 }

@@ -6,9 +6,10 @@ use serde_json::Value;
 use super::PALETTE;
 
 /// The plan format this module reads.
-const FORMAT: &str = "handplan.plan/1";
+/// The plan formats read (the current one and the first).
+const FORMATS: [&str; 2] = [handplan::plan::PLAN_FORMAT, handplan::plan::PLAN_FORMAT_V1];
 /// The hint given with every plan-file error.
-const FIX: &str = "give a handplan.plan/1 file";
+const FIX: &str = "give a plan file written by `handplan plan`";
 
 #[derive(Debug)]
 pub(super) struct Phase {
@@ -130,9 +131,10 @@ impl Plan {
             ));
         }
         let format = string(field(v, "format", "format")?, "format")?;
-        if format != FORMAT {
+        if !FORMATS.contains(&format.as_str()) {
             return Err(format!(
-                "plan file: field `format` is `{format}`, not `{FORMAT}`; {FIX}"
+                "plan file: field `format` is `{format}`, not `{}`; {FIX}",
+                FORMATS.join("` or `")
             ));
         }
 
