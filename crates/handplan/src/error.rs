@@ -189,6 +189,16 @@ pub enum Error {
         events: Vec<crate::plan::report::InterferenceEvent>,
     },
 
+    /// A finger rolling on the object cannot go on: a joint limit, a singular posture, the rim of
+    /// its semi-ball, or a lost contact.
+    #[error("finger `{finger}`: rolling on the object: {stop}")]
+    RollStopped {
+        /// Finger name.
+        finger: String,
+        /// Why it stopped.
+        stop: crate::rolling::RollStop,
+    },
+
     /// The Jacobian is too close to singular for a joint-increment step.
     #[error(
         "finger `{finger}`: the Jacobian is near-singular (reciprocal condition number {rcond:e}); \
@@ -212,6 +222,7 @@ impl Error {
             Error::InvalidHand { .. } => "invalid_hand",
             Error::UnknownFinger { .. } => "unknown_finger",
             Error::NearSingular { .. } => "near_singular",
+            Error::RollStopped { .. } => "roll_stopped",
             Error::InvalidTask { .. } => "invalid_task",
             Error::InvalidPlan { .. } => "invalid_plan",
             Error::Infeasible { .. } => "infeasible",

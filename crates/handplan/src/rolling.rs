@@ -208,7 +208,7 @@ impl RollingFinger<'_> {
         let drift = (tip - end).length() - (self.ball_radius_m + r_tip);
         let step = contact_inverse * (-drift * normal);
         let q = self.coupled(std::array::from_fn(|j| q[j] + step[j]));
-        self.check(&q, drift)?;
+        self.check(&q, end, drift)?;
         // The step also turns the semi-ball about the contact, so its centre moves by J_p step,
         // with J_p at these joints: exact to second order in the step (~1e-15 m).
         let tip = tip + tip_jacobian * step;
@@ -218,34 +218,175 @@ impl RollingFinger<'_> {
         Ok(palm_from_base * tip)
     }
 
-    /// The rolled posture must lie in the joint ranges and keep the contact.
-    fn check(&self, joints: &FingerJoints, drift: f64) -> Result<()> {
+    /// The rolled posture must lie in the joint ranges, stay clear of singular postures, touch
+    /// the ball with the semi-ball's face and keep the contact; `centre` is the ball's centre in
+    /// the base frame.
+    fn check(&self, joints: &FingerJoints, centre: DVec3, drift: f64) -> Result<()> {
         let finger = &self.hand.fingers[self.index].finger;
-        let g = finger.geometry();
-        let infeasible = |reason: String| Error::Infeasible {
-            phase: "operate".into(),
+        let stopped = |stop: RollStop| Error::RollStopped {
             finger: finger.name().to_string(),
-            time_s: 0.0,
-            reason,
+            stop,
         };
-        for (j, (q, range)) in joints.iter().zip(&g.joint_ranges_rad).enumerate() {
-            if !q.is_finite() || !range.contains(*q) {
-                return Err(infeasible(format!(
-                    "rolling on the ball takes {} to {q} rad, outside its range [{}, {}] rad",
-                    crate::finger::JOINT_NAMES[j],
-                    range.min,
-                    range.max
-                )));
-            }
+        if let Some(stop) = roll_stop(finger, joints, centre) {
+            return Err(stopped(stop));
         }
         if drift.is_nan() || drift.abs() > CONTACT_TOLERANCE_M {
-            return Err(infeasible(format!(
-                "the semi-ball cannot stay on the ball: the rolling drifted {drift:e} m off its \
-                 surface (the ball leaves the finger's reach)"
-            )));
+            return Err(stopped(RollStop::ContactLost { drift_m: drift }));
         }
         Ok(())
     }
+}
+
+/// How close (reciprocal condition number of the finger's Jacobian) a rolling finger may come to
+/// a singular posture: at full extension (`theta3 = 0`) or with its tip over the abduction axis
+/// the finger cannot press in every direction, and the rolling's joint rates grow without bound.
+/// On the BH-4 0.05 is `|theta3|` of about 0.06 rad (3.4 deg).
+pub const ROLL_SINGULAR_RCOND: f64 = 0.05;
+
+/// The largest angle between link 4's axis and the inward contact normal while rolling (80 deg):
+/// beyond it the contact leaves the semi-ball's face for its rim (at 90 deg) and the link.
+pub const ROLL_RIM_ANGLE_DEG: f64 = 80.0;
+
+/// Why a finger cannot roll any farther.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum RollStop {
+    /// A joint reaches the end of its range.
+    JointLimit {
+        /// Which joint (0-based: theta1 .. theta4).
+        joint: usize,
+        /// The angle it would take (rad).
+        value_rad: f64,
+        /// The end of the range it passes (rad).
+        limit_rad: f64,
+    },
+    /// The finger straightens to full extension (`theta3` near 0): nearer than
+    /// [`ROLL_SINGULAR_RCOND`] to the singular posture.
+    FullExtension {
+        /// `theta3` there (rad).
+        theta3_rad: f64,
+        /// The Jacobian's reciprocal condition number there.
+        rcond: f64,
+    },
+    /// The tip comes over the abduction axis (`theta1` undefined): nearer than
+    /// [`ROLL_SINGULAR_RCOND`] to that singular posture.
+    TipOverAxis {
+        /// The tip's distance from the abduction axis (m).
+        radial_m: f64,
+        /// The Jacobian's reciprocal condition number there.
+        rcond: f64,
+    },
+    /// The contact leaves the semi-ball's face: link 4 turns more than [`ROLL_RIM_ANGLE_DEG`]
+    /// away from the inward contact normal.
+    Rim {
+        /// The angle between link 4's axis and the inward normal (deg).
+        angle_deg: f64,
+    },
+    /// The semi-ball cannot follow the ball (a singular contact the margins did not catch).
+    ContactLost {
+        /// How far the integration drifted off the contact sphere (m).
+        drift_m: f64,
+    },
+}
+
+impl std::fmt::Display for RollStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::error::num;
+        match *self {
+            RollStop::JointLimit {
+                joint,
+                value_rad,
+                limit_rad,
+            } => write!(
+                f,
+                "{} would reach {} rad, past the end of its range at {} rad",
+                crate::finger::JOINT_NAMES[joint],
+                num(value_rad),
+                num(limit_rad)
+            ),
+            RollStop::FullExtension { theta3_rad, rcond } => write!(
+                f,
+                "the finger reaches full extension (theta3 = {:.3} rad, Jacobian rcond {:.3} < \
+                 {ROLL_SINGULAR_RCOND})",
+                theta3_rad, rcond
+            ),
+            RollStop::TipOverAxis { radial_m, rcond } => write!(
+                f,
+                "the tip comes over the abduction axis ({:.1} mm from it, Jacobian rcond {:.3} < \
+                 {ROLL_SINGULAR_RCOND})",
+                radial_m * 1e3,
+                rcond
+            ),
+            RollStop::Rim { angle_deg } => write!(
+                f,
+                "the contact reaches the rim of the semi-ball (link 4 {angle_deg:.1} deg from the \
+                 contact normal, more than {ROLL_RIM_ANGLE_DEG})"
+            ),
+            RollStop::ContactLost { drift_m } => write!(
+                f,
+                "the semi-ball cannot follow the ball (it drifted {drift_m:.1e} m off the surface)"
+            ),
+        }
+    }
+}
+
+impl RollStop {
+    /// A stable name of the kind of stop (`joint_limit`, `full_extension`, ...).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            RollStop::JointLimit { .. } => "joint_limit",
+            RollStop::FullExtension { .. } => "full_extension",
+            RollStop::TipOverAxis { .. } => "tip_over_axis",
+            RollStop::Rim { .. } => "rim",
+            RollStop::ContactLost { .. } => "contact_lost",
+        }
+    }
+}
+
+/// Why a finger at `joints`, touching a ball centred at `centre` (base frame), cannot roll there,
+/// if it cannot: a joint out of range, too near a singular posture, the contact on the rim.
+pub fn roll_stop(
+    finger: &crate::finger::Finger,
+    joints: &FingerJoints,
+    centre: DVec3,
+) -> Option<RollStop> {
+    let g = finger.geometry();
+    for (j, (q, range)) in joints.iter().zip(&g.joint_ranges_rad).enumerate() {
+        if !q.is_finite() || !range.contains(*q) {
+            let limit_rad = if *q < range.min { range.min } else { range.max };
+            return Some(RollStop::JointLimit {
+                joint: j,
+                value_rad: *q,
+                limit_rad,
+            });
+        }
+    }
+    let rcond = finger.jacobian_rcond(joints);
+    if rcond.is_nan() || rcond < ROLL_SINGULAR_RCOND {
+        let tip = finger.forward(joints);
+        let radial = tip.truncate().length();
+        // Which singular posture: the straight finger, or the tip over the abduction axis.
+        let extended = joints[2].abs() < 0.2 || radial > 0.25 * g.link_lengths_m[0];
+        return Some(if extended {
+            RollStop::FullExtension {
+                theta3_rad: joints[2],
+                rcond,
+            }
+        } else {
+            RollStop::TipOverAxis {
+                radial_m: radial,
+                rcond,
+            }
+        });
+    }
+    let points = finger.joint_points(joints);
+    let axis = (points[3] - points[2]).normalize();
+    let inward = (centre - points[3]).normalize();
+    let angle_deg = axis.dot(inward).clamp(-1.0, 1.0).acos().to_degrees();
+    if angle_deg.is_nan() || angle_deg > ROLL_RIM_ANGLE_DEG {
+        return Some(RollStop::Rim { angle_deg });
+    }
+    None
 }
 
 #[cfg(test)]

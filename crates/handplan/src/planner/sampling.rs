@@ -130,6 +130,7 @@ impl<'a> FingerCursor<'a> {
                 time_s: t,
                 reason: match e {
                     Error::Infeasible { reason, .. } => reason,
+                    Error::RollStopped { stop, .. } => format!("rolling on the ball: {stop}"),
                     other => format!("rolling on the ball: {other}"),
                 },
             })

@@ -360,10 +360,8 @@ fn infeasible_tasks_say_why() {
     let pushed_away = task_with(|t| t.replace("[0.0, 0.0, 0.005]", "[0.0, 0.0, 0.06]"));
     let (phase, reason) = infeasible_phase(&pushed_away);
     assert_eq!(phase, "operate");
-    assert!(
-        reason.contains("outside its range") || reason.contains("cannot stay on the ball"),
-        "{reason}"
-    );
+    // Named: the finger straightens to full extension as the ball moves away.
+    assert!(reason.contains("full extension"), "{reason}");
     let pushed_fixed = Task {
         contact: ContactModel::Fixed,
         ..pushed_away

@@ -114,3 +114,71 @@ fn rolling_differs_from_the_rigid_carry() {
         (rolled - carried).length()
     );
 }
+
+/// Every kind of stop is found where it must be, and only there.
+#[test]
+fn roll_stops_are_named() {
+    use super::{roll_stop, RollStop};
+    let hand = Hand::bh4();
+    let finger = &hand.fingers[1].finger;
+    // A comfortable grasped posture: no stop.
+    let (_, centre_palm, joints) = grasped();
+    let centre = hand.palm_to_base(1, centre_palm);
+    assert_eq!(roll_stop(finger, &joints[1], centre), None);
+    // theta1 past its range.
+    let mut q = joints[1];
+    q[0] = 0.5;
+    assert!(matches!(
+        roll_stop(finger, &q, centre),
+        Some(RollStop::JointLimit { joint: 0, .. })
+    ));
+    // Nearly straight: full extension.
+    let straight = finger.coupled([0.0, 1.9, 0.02]);
+    let tip = finger.forward(&straight);
+    let inward_centre = tip
+        + 0.047
+            * (finger.joint_points(&straight)[3] - finger.joint_points(&straight)[2]).normalize();
+    assert!(matches!(
+        roll_stop(finger, &straight, inward_centre),
+        Some(RollStop::FullExtension { .. })
+    ));
+    // Curled until the tip is over the abduction axis.
+    // The signed radial distance changes sign along theta2 (theta3 = 0.25): bisect to it.
+    let radial = |t2: f64| {
+        let q = finger.coupled([0.0, t2, 0.25]);
+        let tip = finger.forward(&q);
+        tip.x
+    };
+    let (mut lo, mut hi) = (1.38, 2.0);
+    assert!(
+        radial(lo) * radial(hi) < 0.0,
+        "{} {}",
+        radial(lo),
+        radial(hi)
+    );
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if radial(lo) * radial(mid) <= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let over_axis = finger.coupled([0.0, lo, 0.25]);
+    assert!(finger.forward(&over_axis).truncate().length() < 1e-3);
+    let points = finger.joint_points(&over_axis);
+    let ahead = points[3] + 0.047 * (points[3] - points[2]).normalize();
+    assert!(matches!(
+        roll_stop(finger, &over_axis, ahead),
+        Some(RollStop::TipOverAxis { .. })
+    ));
+    // The ball beside the semi-ball, not ahead of it: the rim.
+    let p = finger.joint_points(&joints[1]);
+    let along = (p[3] - p[2]).normalize();
+    let side = along.cross(DVec3::Z).normalize();
+    let beside = p[3] + 0.047 * (0.1 * along + side).normalize();
+    assert!(matches!(
+        roll_stop(finger, &joints[1], beside),
+        Some(RollStop::Rim { angle_deg }) if angle_deg > 80.0
+    ));
+}
