@@ -14,6 +14,7 @@ use crate::task::GraspSpec;
 use crate::taxonomy::GraspType;
 
 pub mod grip;
+pub mod reach;
 
 /// The link-4 axis must point within this angle's cosine of the inward contact normal: the
 /// contact lies on the semi-ball's face, not on its rim.

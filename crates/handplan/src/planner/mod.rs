@@ -403,9 +403,11 @@ fn assemble(
     plan
 }
 
+mod release;
 mod sampling;
 
-use sampling::{sample_plan, Sampled};
+pub(crate) use sampling::sample_plan;
+use sampling::Sampled;
 
 #[cfg(test)]
 mod tests;

@@ -3,6 +3,7 @@
 use glam::DVec3;
 use glamx::DPose3;
 
+use super::release::{self, along, Release};
 use super::{phase_bounds, summarise};
 use crate::error::{Error, Result};
 use crate::finger::{Branch, FingerJoints, IkSolution};
@@ -71,6 +72,8 @@ struct FingerCursor<'a> {
     initial: FingerJoints,
     /// The last posture solved (the reference of the next IK).
     previous: FingerJoints,
+    /// How the finger leaves the ball, once decided (at the first sample of the release).
+    release: Option<Release>,
     /// The released posture, once the back-off is done.
     released: Option<FingerJoints>,
     buffer: Vec<IkSolution>,
@@ -102,6 +105,7 @@ impl<'a> FingerCursor<'a> {
         FingerCursor {
             initial: path.hand.fingers[path.index].finger.initial_joints(),
             previous: f.pregrasp_joints,
+            release: None,
             released: None,
             buffer: Vec::with_capacity(4),
             operated_tip,
@@ -181,6 +185,48 @@ impl<'a> FingerCursor<'a> {
         })
     }
 
+    /// How the finger leaves the ball (decided once, at the end of `operate`): backing off
+    /// along the contact normal where the finger can reach that line on its branch, else
+    /// escaping in joint space ([`release::escape`]).
+    fn release(&mut self, t: f64) -> Result<Release> {
+        if let Some(release) = &self.release {
+            return Ok(release.clone());
+        }
+        self.finish_operate(t)?;
+        let (tip, normal) = self.operated_tip;
+        let end = tip + self.path.clearance * normal;
+        let mounted = &self.path.hand.fingers[self.path.index];
+        let finger = &mounted.finger;
+        let reachable = [0.25, 0.5, 0.75, 1.0].iter().all(|&s| {
+            let in_base = mounted
+                .palm_from_base
+                .inverse_transform_point(tip.lerp(end, s));
+            finger
+                .inverse_on_branch(in_base, self.branch, Some(&self.previous), &mut self.buffer)
+                .is_ok()
+        });
+        let release = if reachable {
+            Release::Line(tip, end)
+        } else {
+            let centre = mounted
+                .palm_from_base
+                .inverse_transform_point((self.path.operated * self.path.held_pose).translation);
+            let path = release::escape(finger, &self.previous, centre, self.path.clearance)
+                .map_err(|e| match e {
+                    Error::Infeasible { reason, .. } => Error::Infeasible {
+                        phase: "return".into(),
+                        finger: finger.name().into(),
+                        time_s: t,
+                        reason,
+                    },
+                    other => other,
+                })?;
+            Release::Path(path)
+        };
+        self.release = Some(release.clone());
+        Ok(release)
+    }
+
     fn joint_sample(&self, joints: FingerJoints) -> FingerSample {
         FingerSample {
             joints_rad: joints,
@@ -220,20 +266,23 @@ impl<'a> FingerCursor<'a> {
                     tip_m: tip.to_array(),
                 })
             }
-            Segment::Release => {
-                self.finish_operate(t)?;
-                let (tip, normal) = self.operated_tip;
-                self.solve(tip + s * self.path.clearance * normal, segment, t)
-            }
+            Segment::Release => match self.release(t)? {
+                Release::Line(from, to) => self.solve(from.lerp(to, s), segment, t),
+                Release::Path(path) => {
+                    let joints = along(&path, s);
+                    self.previous = joints;
+                    Ok(self.joint_sample(joints))
+                }
+            },
             Segment::Home => {
                 let from = match self.released {
                     Some(joints) => joints,
                     // The released posture: exact IK at the end of the back-off.
                     None => {
-                        self.finish_operate(t)?;
-                        let (tip, normal) = self.operated_tip;
-                        let target = tip + self.path.clearance * normal;
-                        let joints = self.solve(target, segment, t)?.joints_rad;
+                        let joints = match self.release(t)? {
+                            Release::Line(_, to) => self.solve(to, segment, t)?.joints_rad,
+                            Release::Path(path) => path[path.len() - 1],
+                        };
                         self.released = Some(joints);
                         joints
                     }
@@ -273,9 +322,9 @@ impl FingerTrack<'_> {
 /// assembly into [`Sample`]s, so that a long plan is held once, not twice.
 const BLOCK_SAMPLES: usize = 1 << 16;
 
-pub(super) type Sampled = (Vec<Sample>, Vec<Phase>, Vec<PhaseSummary>);
+pub(crate) type Sampled = (Vec<Sample>, Vec<Phase>, Vec<PhaseSummary>);
 
-pub(super) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> Result<Sampled> {
+pub(crate) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> Result<Sampled> {
     let phases = phase_bounds(task);
     let times = timeline(&phases, task.timing.rate_hz);
     let held_pose = DPose3::from_translation(task.object.center());
