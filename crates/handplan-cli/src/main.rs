@@ -118,6 +118,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// How far the task's grasp can turn and move the held ball with its fingers rolling: the
+    /// largest rotation about each of a set of axes over the sphere, the largest translation
+    /// along each direction, and what stops each (a joint limit, full extension, a semi-ball's
+    /// rim, interference).
+    Reach(commands::reach::ReachArgs),
     /// Simulate a plan with a physics engine (rapier): is the ball really held? Exit code 3 when
     /// it is dropped or fingers interfere.
     Simulate(commands::checks::SimulateArgs),
@@ -195,7 +200,7 @@ fn main() -> ExitCode {
             if json {
                 let message = e.render().to_string();
                 let first = if missing_command {
-                    "give a command: model, fk, ik, plan, demo, check, simulate, export, plot or view"
+                    "give a command: model, fk, ik, plan, demo, check, reach, simulate, export, plot or view"
                 } else {
                     message
                         .lines()
@@ -263,6 +268,7 @@ fn main() -> ExitCode {
         Command::Plot { plan, output, json } => done(commands::plot::run(&plan, &output, json)),
         Command::Check { plan, json } => commands::checks::check(&plan, json),
         Command::Simulate(args) => commands::checks::run_simulate(&args),
+        Command::Reach(args) => done(commands::reach::run(&args)),
         Command::Export {
             format,
             hand,

@@ -4,5 +4,6 @@ pub mod checks;
 pub mod kinematics;
 pub mod plan;
 pub mod plot;
+pub mod reach;
 pub mod report;
 pub mod view;

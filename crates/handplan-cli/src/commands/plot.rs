@@ -28,7 +28,8 @@ use serde_json::Value;
 
 use data::Plan;
 use figures::draw_figure;
-use png::{encode_png, register_font, PngBackend};
+pub(crate) use png::register_font;
+use png::{encode_png, PngBackend};
 
 /// At most this many points are drawn per series (min/max per bucket beyond it).
 pub const MAX_POINTS: usize = 2000;

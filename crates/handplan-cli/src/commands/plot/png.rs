@@ -11,7 +11,7 @@ use plotters_backend::{BackendColor, BackendCoord, DrawingErrorKind};
 
 use super::FONT;
 
-pub(super) fn register_font() -> Result<(), String> {
+pub(crate) fn register_font() -> Result<(), String> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {
