@@ -77,6 +77,11 @@ impl Default for GripSchedule {
 /// The grip of a task that says none (N per finger, on average).
 pub const DEFAULT_GRIP_FORCE_N: f64 = 1.0;
 
+/// The shares of a re-placement phase: unload (the finger's grip ramps down), lift (its tip
+/// leaves the ball), transfer (joint space to above where it lands), touch (down onto the ball),
+/// load (its grip ramps up).
+pub const REPLACE_PARTS: [f64; 5] = [0.15, 0.2, 0.3, 0.2, 0.15];
+
 /// The share of `grasp` (at its end) over which the grip ramps in, and of the release (at the
 /// start of `return`) over which it ramps out.
 pub const GRIP_RAMP_SHARE: f64 = 0.2;

@@ -1,30 +1,91 @@
-//! Sampling the four sub-processes at the control rate, finger by finger.
+//! Sampling a program of phases at the control rate, finger by finger: the paper's four
+//! sub-processes, or a gait (strokes of the ball with every finger rolling, and between them one
+//! finger at a time lifted and put down elsewhere while the others hold the ball).
 
 use glam::DVec3;
 use glamx::DPose3;
 
 use super::release::{self, along, Release};
-use super::{phase_bounds, summarise};
+use super::summarise;
 use crate::error::{Error, Result};
 use crate::finger::{Branch, FingerJoints, IkSolution};
 use crate::grasp::{FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
-use crate::motion::ContactModel;
-use crate::plan::{FingerSample, Phase, PhaseSummary, Sample, RELEASE_SHARE};
+use crate::motion::{CompoundMotion, ContactModel};
+use crate::plan::schedule::REPLACE_PARTS;
+use crate::plan::{FingerSample, Phase, PhaseKind, PhaseSummary, Sample, RELEASE_SHARE};
 use crate::rolling::{RollState, RollingFinger};
 use crate::task::Task;
 use crate::trajectory::{lerp4, quintic, sample_times};
 
-/// What a sample time belongs to, and how far along its segment it is.
+/// One stroke of the ball: the compound motion (about its pivot, palm frame) that takes the ball
+/// from the pose it has when the stroke starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Stroke {
+    /// The motion, applied to the ball's pose at the start of the stroke.
+    pub motion: CompoundMotion,
+}
+
+/// One finger lifted off the ball and put down elsewhere while the others hold it still.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Replacement {
+    /// The finger.
+    pub finger: usize,
+    /// Its joints in contact where it lands.
+    pub landing: FingerJoints,
+}
+
+/// What the samples follow: the phases in order, the stroke of each operating phase (in order)
+/// and the re-placement of each re-placing phase (in order).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Program {
+    /// Every phase, with its kind and times.
+    pub phases: Vec<Phase>,
+    /// One per `operate` phase, in order.
+    pub strokes: Vec<Stroke>,
+    /// One per `replace` phase, in order.
+    pub replacements: Vec<Replacement>,
+}
+
+/// The part of a re-placement (shares of its phase in [`REPLACE_PARTS`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Part {
+    /// The finger's grip ramps down; nothing moves.
+    Unload,
+    /// Its tip leaves the ball (along the normal, or escaping in joint space).
+    Lift,
+    /// Joint space to above where it lands.
+    Transfer,
+    /// Its tip comes down onto the ball.
+    Touch,
+    /// Its grip ramps up; nothing moves.
+    Load,
+}
+
+const PARTS: [Part; 5] = [
+    Part::Unload,
+    Part::Lift,
+    Part::Transfer,
+    Part::Touch,
+    Part::Load,
+];
+
+/// What a sample time belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Segment {
     /// Joint space, initial -> pre-grasp.
     Approach,
     /// Straight tip lines, pre-grasp -> contact.
     Grasp,
-    /// Contacts carried by the object's motion.
-    Operate,
-    /// Backing off along the moved contact normals.
+    /// Stroke `k` of the ball.
+    Roll(usize),
+    /// Re-placement `r`, one of its parts; `stroke` strokes are done.
+    Replace {
+        r: usize,
+        part: Part,
+        strokes_done: usize,
+    },
+    /// Backing off the ball.
     Release,
     /// Joint space, released -> initial.
     Home,
@@ -32,22 +93,66 @@ enum Segment {
 
 /// Sample times with their segment and path parameter `s` (quintic in the segment's time).
 fn timeline(phases: &[Phase], rate: f64) -> Vec<(f64, Segment, f64)> {
-    let back = &phases[3];
-    let release_end = back.start_s + RELEASE_SHARE * (back.end_s - back.start_s);
-    let segments = [
-        (Segment::Approach, phases[0].start_s, phases[0].end_s, false),
-        (Segment::Grasp, phases[1].start_s, phases[1].end_s, false),
-        (Segment::Operate, phases[2].start_s, phases[2].end_s, false),
-        (Segment::Release, back.start_s, release_end, false),
-        (Segment::Home, release_end, back.end_s, true),
-    ];
+    let mut segments: Vec<(Segment, f64, f64)> = Vec::new();
+    let (mut stroke, mut replacement) = (0, 0);
+    for phase in phases {
+        let (a, b) = (phase.start_s, phase.end_s);
+        match phase.kind {
+            PhaseKind::Approach => segments.push((Segment::Approach, a, b)),
+            PhaseKind::Grasp => segments.push((Segment::Grasp, a, b)),
+            PhaseKind::Operate => {
+                segments.push((Segment::Roll(stroke), a, b));
+                stroke += 1;
+            }
+            PhaseKind::Replace => {
+                let mut start = a;
+                for (part, share) in PARTS.iter().zip(REPLACE_PARTS) {
+                    let end = start + share * (b - a);
+                    let segment = Segment::Replace {
+                        r: replacement,
+                        part: *part,
+                        strokes_done: stroke,
+                    };
+                    segments.push((segment, start, end));
+                    start = end;
+                }
+                replacement += 1;
+            }
+            PhaseKind::Return => {
+                let release_end = a + RELEASE_SHARE * (b - a);
+                segments.push((Segment::Release, a, release_end));
+                segments.push((Segment::Home, release_end, b));
+            }
+        }
+    }
     let mut times = Vec::new();
-    for (segment, start, end, last) in segments {
-        for t in sample_times(start, end, rate, last) {
+    let last = segments.len().saturating_sub(1);
+    for (k, (segment, start, end)) in segments.into_iter().enumerate() {
+        for t in sample_times(start, end, rate, k == last) {
             times.push((t, segment, quintic((t - start) / (end - start))));
         }
     }
     times
+}
+
+fn phase_name(segment: Segment) -> &'static str {
+    match segment {
+        Segment::Approach => "approach",
+        Segment::Grasp => "grasp",
+        Segment::Roll(_) => "operate",
+        Segment::Replace { .. } => "replace",
+        Segment::Release | Segment::Home => "return",
+    }
+}
+
+/// The ball's pose at every stroke boundary: before the first stroke, after each.
+fn stroke_poses(held: DPose3, strokes: &[Stroke]) -> Vec<DPose3> {
+    let mut poses = vec![held];
+    for stroke in strokes {
+        let last = poses[poses.len() - 1];
+        poses.push(stroke.motion.transform() * last);
+    }
+    poses
 }
 
 /// Everything a finger's samples need that does not change along the plan.
@@ -55,12 +160,11 @@ struct FingerPath<'a> {
     hand: &'a Hand,
     index: usize,
     targets: &'a FingerTargets,
-    /// The full operation.
-    operated: DPose3,
+    program: &'a Program,
+    /// The ball's pose before the first stroke and after each.
+    poses: &'a [DPose3],
     clearance: f64,
     contact: ContactModel,
-    /// The ball at the grasp (palm frame).
-    held_pose: DPose3,
     ball_radius_m: f64,
 }
 
@@ -72,45 +176,44 @@ struct FingerCursor<'a> {
     initial: FingerJoints,
     /// The last posture solved (the reference of the next IK).
     previous: FingerJoints,
-    /// How the finger leaves the ball, once decided (at the first sample of the release).
-    release: Option<Release>,
-    /// The released posture, once the back-off is done.
-    released: Option<FingerJoints>,
     buffer: Vec<IkSolution>,
-    /// Where the tip left `operate` and the ball's normal there: the release backs off along it.
-    /// Rigidly carried contacts end at `T contact`; rolling ones wherever they rolled to.
-    operated_tip: (DVec3, DVec3),
+    /// Where the tip left the last stroke and the ball's normal there: a release or a lift backs
+    /// off along it. Rigidly carried contacts end at `T contact`; rolling ones wherever they
+    /// rolled to.
+    last_tip: (DVec3, DVec3),
     /// The rolling finger, from the grasped state (`grasp`'s samples stop short of its end).
     rolled: RollState,
     /// The IK branch being tracked.
     branch: Branch,
+    /// How the finger leaves the ball in the current re-placement or the release, once decided.
+    leave: Option<(usize, Release)>,
+    /// How it comes down in the current re-placement, once decided (walked backwards).
+    land: Option<(usize, Release)>,
+    /// The current re-placement's transfer: its start (lifted) and end (above the landing).
+    transfer: Option<(usize, FingerJoints, FingerJoints)>,
+    /// The released posture, once the back-off is done.
+    released: Option<FingerJoints>,
 }
 
-fn phase_name(segment: Segment) -> &'static str {
-    match segment {
-        Segment::Approach => "approach",
-        Segment::Grasp => "grasp",
-        Segment::Operate => "operate",
-        Segment::Release | Segment::Home => "return",
-    }
-}
+/// Which re-placement (`usize::MAX`: the final release) a decided leave or landing belongs to.
+const FINAL_RELEASE: usize = usize::MAX;
 
 impl<'a> FingerCursor<'a> {
     fn new(path: FingerPath<'a>) -> FingerCursor<'a> {
         let f = path.targets;
-        let operated_tip = (
-            path.operated * f.contact,
-            path.operated.transform_vector(f.normal),
-        );
+        let held = path.poses[0];
+        let last_tip = (f.contact, f.normal);
         FingerCursor {
             initial: path.hand.fingers[path.index].finger.initial_joints(),
             previous: f.pregrasp_joints,
-            release: None,
-            released: None,
             buffer: Vec::with_capacity(4),
-            operated_tip,
-            rolled: RollState::new(f.contact_joints, path.held_pose),
+            last_tip,
+            rolled: RollState::new(f.contact_joints, held),
             branch: f.branch,
+            leave: None,
+            land: None,
+            transfer: None,
+            released: None,
             path,
         }
     }
@@ -140,13 +243,22 @@ impl<'a> FingerCursor<'a> {
             })
     }
 
-    /// `operate`'s samples stop short of its end: the release starts with the rest of the roll.
-    fn finish_operate(&mut self, t: f64) -> Result<()> {
-        let to = self.path.operated * self.path.held_pose;
-        if self.path.contact == ContactModel::Rolling && self.rolled.ball != to {
-            let tip = self.roll_to(to, t)?;
-            self.previous = self.rolled.joints;
-            self.operated_tip = (tip, (tip - to.translation).normalize());
+    /// A stroke's samples stop short of its end: what follows starts with the rest of the roll
+    /// to `to`.
+    fn finish_roll(&mut self, to: DPose3, t: f64) -> Result<()> {
+        match self.path.contact {
+            ContactModel::Rolling if self.rolled.ball != to => {
+                let tip = self.roll_to(to, t)?;
+                self.previous = self.rolled.joints;
+                self.last_tip = (tip, (tip - to.translation).normalize());
+            }
+            ContactModel::Rolling => {}
+            // Carried rigidly: the contact moved with the ball.
+            ContactModel::Fixed => {
+                let f = self.path.targets;
+                let moved = to * self.path.poses[0].inverse();
+                self.last_tip = (moved * f.contact, moved.transform_vector(f.normal));
+            }
         }
         Ok(())
     }
@@ -185,15 +297,19 @@ impl<'a> FingerCursor<'a> {
         })
     }
 
-    /// How the finger leaves the ball (decided once, at the end of `operate`): backing off
-    /// along the contact normal where the finger can reach that line on its branch, else
-    /// escaping in joint space ([`release::escape`]).
-    fn release(&mut self, t: f64) -> Result<Release> {
-        if let Some(release) = &self.release {
-            return Ok(release.clone());
-        }
-        self.finish_operate(t)?;
-        let (tip, normal) = self.operated_tip;
+    /// How the finger at `from` (tip and outward normal, palm frame) gets `clearance` off a ball
+    /// centred at `centre`: backing off along the normal where it reaches that line on
+    /// `branch`, else escaping in joint space ([`release::escape`]).
+    #[allow(clippy::too_many_arguments)]
+    fn way_off(
+        &mut self,
+        joints: FingerJoints,
+        branch: Branch,
+        (tip, normal): (DVec3, DVec3),
+        centre: DVec3,
+        t: f64,
+        phase: &str,
+    ) -> Result<Release> {
         let end = tip + self.path.clearance * normal;
         let mounted = &self.path.hand.fingers[self.path.index];
         let finger = &mounted.finger;
@@ -202,28 +318,86 @@ impl<'a> FingerCursor<'a> {
                 .palm_from_base
                 .inverse_transform_point(tip.lerp(end, s));
             finger
-                .inverse_on_branch(in_base, self.branch, Some(&self.previous), &mut self.buffer)
+                .inverse_on_branch(in_base, branch, Some(&joints), &mut self.buffer)
                 .is_ok()
         });
-        let release = if reachable {
-            Release::Line(tip, end)
+        if reachable {
+            return Ok(Release::Line(tip, end));
+        }
+        let centre = mounted.palm_from_base.inverse_transform_point(centre);
+        let path =
+            release::escape(finger, &joints, centre, self.path.clearance).map_err(|e| match e {
+                Error::Infeasible { reason, .. } => Error::Infeasible {
+                    phase: phase.into(),
+                    finger: finger.name().into(),
+                    time_s: t,
+                    reason,
+                },
+                other => other,
+            })?;
+        Ok(Release::Path(path))
+    }
+
+    /// How the finger leaves the ball at re-placement `r` (or the final release), decided once,
+    /// when the stroke before is done.
+    fn leave(&mut self, r: usize, ball: DPose3, t: f64) -> Result<Release> {
+        if let Some((at, release)) = &self.leave {
+            if *at == r {
+                return Ok(release.clone());
+            }
+        }
+        self.finish_roll(ball, t)?;
+        let phase = if r == FINAL_RELEASE {
+            "return"
         } else {
-            let centre = mounted
-                .palm_from_base
-                .inverse_transform_point((self.path.operated * self.path.held_pose).translation);
-            let path = release::escape(finger, &self.previous, centre, self.path.clearance)
-                .map_err(|e| match e {
-                    Error::Infeasible { reason, .. } => Error::Infeasible {
-                        phase: "return".into(),
-                        finger: finger.name().into(),
-                        time_s: t,
-                        reason,
-                    },
-                    other => other,
-                })?;
-            Release::Path(path)
+            "replace"
         };
-        self.release = Some(release.clone());
+        let release = self.way_off(
+            self.previous,
+            self.branch,
+            self.last_tip,
+            ball.translation,
+            t,
+            phase,
+        )?;
+        self.leave = Some((r, release.clone()));
+        Ok(release)
+    }
+
+    /// How the finger comes down at re-placement `r`: the way off the ball from where it lands,
+    /// walked backwards. Sets the branch to the landing's.
+    fn land(&mut self, r: usize, ball: DPose3, t: f64) -> Result<Release> {
+        if let Some((at, release)) = &self.land {
+            if *at == r {
+                return Ok(release.clone());
+            }
+        }
+        let landing = self.path.program.replacements[r].landing;
+        let mounted = &self.path.hand.fingers[self.path.index];
+        let tip_base = mounted.finger.forward(&landing);
+        // The landing's branch: the IK solution that is the landing posture.
+        mounted
+            .finger
+            .inverse_into(tip_base, Some(&landing), &mut self.buffer)
+            .map_err(|e| Error::Infeasible {
+                phase: "replace".into(),
+                finger: mounted.finger.name().into(),
+                time_s: t,
+                reason: format!("the landing is not reachable: {e}"),
+            })?;
+        let branch = self.buffer[0].branch;
+        let tip = mounted.palm_from_base * tip_base;
+        let normal = (tip - ball.translation).normalize();
+        let release = self.way_off(
+            landing,
+            branch,
+            (tip, normal),
+            ball.translation,
+            t,
+            "replace",
+        )?;
+        self.branch = branch;
+        self.land = Some((r, release.clone()));
         Ok(release)
     }
 
@@ -238,35 +412,54 @@ impl<'a> FingerCursor<'a> {
         }
     }
 
-    /// The finger's sample at time `t` of `segment`, path parameter `s`, with the object moved
-    /// by `moved_from_held` from where it was held. Joint-space segments are interpolated, the
-    /// Cartesian ones solved by exact IK on the finger's branch (the nearest solution to the
-    /// previous sample), so that a branch change shows as a speed spike and fails the check.
-    fn sample(
-        &mut self,
-        t: f64,
-        segment: Segment,
-        s: f64,
-        moved_from_held: &DPose3,
-    ) -> Result<FingerSample> {
+    /// Where a way off the ball ends.
+    fn end_of(&mut self, release: &Release, segment: Segment, t: f64) -> Result<FingerJoints> {
+        Ok(match release {
+            Release::Line(_, to) => self.solve(*to, segment, t)?.joints_rad,
+            Release::Path(path) => path[path.len() - 1],
+        })
+    }
+
+    /// The finger's sample at time `t` of `segment`, path parameter `s`. Joint-space segments
+    /// are interpolated, the Cartesian ones solved by exact IK on the finger's branch (the
+    /// nearest solution to the previous sample), so that a branch change shows as a speed spike
+    /// and fails the check.
+    fn sample(&mut self, t: f64, segment: Segment, s: f64) -> Result<FingerSample> {
         let f = self.path.targets;
+        let poses = self.path.poses;
         match segment {
             Segment::Approach => Ok(self.joint_sample(lerp4(&self.initial, &f.pregrasp_joints, s))),
             Segment::Grasp => self.solve(f.pregrasp.lerp(f.contact, s), segment, t),
-            Segment::Operate if self.path.contact == ContactModel::Fixed => {
-                self.solve(*moved_from_held * f.contact, segment, t)
-            }
-            Segment::Operate => {
-                let to = *moved_from_held * self.path.held_pose;
+            Segment::Roll(k) => {
+                let to = self.path.program.strokes[k].motion.transform_at(s) * poses[k];
+                if self.path.contact == ContactModel::Fixed {
+                    let moved = to * poses[0].inverse();
+                    let target = moved * f.contact;
+                    self.last_tip = (target, moved.transform_vector(f.normal));
+                    return self.solve(target, segment, t);
+                }
                 let tip = self.roll_to(to, t)?;
                 self.previous = self.rolled.joints;
-                self.operated_tip = (tip, (tip - to.translation).normalize());
+                self.last_tip = (tip, (tip - to.translation).normalize());
                 Ok(FingerSample {
                     joints_rad: self.rolled.joints,
                     tip_m: tip.to_array(),
                 })
             }
-            Segment::Release => match self.release(t)? {
+            Segment::Replace {
+                r,
+                part,
+                strokes_done,
+            } => {
+                let ball = poses[strokes_done];
+                if self.path.program.replacements[r].finger != self.path.index {
+                    // Another finger is re-placed: this one holds the ball still.
+                    self.finish_roll(ball, t)?;
+                    return Ok(self.joint_sample(self.rolled.joints));
+                }
+                self.replace(r, part, s, ball, segment, t)
+            }
+            Segment::Release => match self.leave(FINAL_RELEASE, poses[poses.len() - 1], t)? {
                 Release::Line(from, to) => self.solve(from.lerp(to, s), segment, t),
                 Release::Path(path) => {
                     let joints = along(&path, s);
@@ -277,12 +470,10 @@ impl<'a> FingerCursor<'a> {
             Segment::Home => {
                 let from = match self.released {
                     Some(joints) => joints,
-                    // The released posture: exact IK at the end of the back-off.
+                    // The released posture: where the back-off ends.
                     None => {
-                        let joints = match self.release(t)? {
-                            Release::Line(_, to) => self.solve(to, segment, t)?.joints_rad,
-                            Release::Path(path) => path[path.len() - 1],
-                        };
+                        let release = self.leave(FINAL_RELEASE, poses[poses.len() - 1], t)?;
+                        let joints = self.end_of(&release, segment, t)?;
                         self.released = Some(joints);
                         joints
                     }
@@ -290,6 +481,96 @@ impl<'a> FingerCursor<'a> {
                 Ok(self.joint_sample(lerp4(&from, &self.initial, s)))
             }
         }
+    }
+
+    /// This finger's sample in its own re-placement `r`.
+    fn replace(
+        &mut self,
+        r: usize,
+        part: Part,
+        s: f64,
+        ball: DPose3,
+        segment: Segment,
+        t: f64,
+    ) -> Result<FingerSample> {
+        let landing = self.path.program.replacements[r].landing;
+        match part {
+            Part::Unload => {
+                self.finish_roll(ball, t)?;
+                Ok(self.joint_sample(self.rolled.joints))
+            }
+            Part::Lift => match self.leave(r, ball, t)? {
+                Release::Line(from, to) => self.solve(from.lerp(to, s), segment, t),
+                Release::Path(path) => {
+                    let joints = along(&path, s);
+                    self.previous = joints;
+                    Ok(self.joint_sample(joints))
+                }
+            },
+            Part::Transfer => {
+                let (lifted, above) = self.transfer_ends(r, ball, segment, t)?;
+                let joints = lerp4(&lifted, &above, s);
+                self.previous = joints;
+                Ok(self.joint_sample(joints))
+            }
+            Part::Touch => match self.land(r, ball, t)? {
+                Release::Line(contact, above) => self.solve(above.lerp(contact, s), segment, t),
+                Release::Path(path) => {
+                    let joints = along(&path, 1.0 - s);
+                    self.previous = joints;
+                    Ok(self.joint_sample(joints))
+                }
+            },
+            Part::Load => {
+                if self.rolled.joints != landing || self.rolled.ball != ball {
+                    // Down at the landing: from here the finger rolls again.
+                    self.rolled = RollState::new(landing, ball);
+                    self.previous = landing;
+                    let tip = self.path.hand.tip_in_palm(self.path.index, &landing);
+                    self.last_tip = (tip, (tip - ball.translation).normalize());
+                }
+                Ok(self.joint_sample(landing))
+            }
+        }
+    }
+
+    /// The ends of re-placement `r`'s transfer: the lifted posture and the one above the
+    /// landing (decided once).
+    fn transfer_ends(
+        &mut self,
+        r: usize,
+        ball: DPose3,
+        segment: Segment,
+        t: f64,
+    ) -> Result<(FingerJoints, FingerJoints)> {
+        if let Some((at, lifted, above)) = self.transfer {
+            if at == r {
+                return Ok((lifted, above));
+            }
+        }
+        let landing = self.path.program.replacements[r].landing;
+        let leave = self.leave(r, ball, t)?;
+        let lifted = self.end_of(&leave, segment, t)?;
+        let land = self.land(r, ball, t)?;
+        let above = match &land {
+            Release::Line(_, to) => {
+                let mounted = &self.path.hand.fingers[self.path.index];
+                let in_base = mounted.palm_from_base.inverse_transform_point(*to);
+                mounted
+                    .finger
+                    .inverse_on_branch(in_base, self.branch, Some(&landing), &mut self.buffer)
+                    .map_err(|e| Error::Infeasible {
+                        phase: "replace".into(),
+                        finger: mounted.finger.name().into(),
+                        time_s: t,
+                        reason: format!("above the landing: {e}"),
+                    })?
+                    .joints
+            }
+            Release::Path(path) => path[path.len() - 1],
+        };
+        self.transfer = Some((r, lifted, above));
+        Ok((lifted, above))
     }
 }
 
@@ -302,17 +583,12 @@ enum FingerTrack<'a> {
 
 impl FingerTrack<'_> {
     /// The samples of one block of the timeline, or the first failure.
-    fn block(
-        &mut self,
-        times: &[(f64, Segment, f64)],
-        moved: &[DPose3],
-    ) -> Result<Vec<FingerSample>> {
+    fn block(&mut self, times: &[(f64, Segment, f64)]) -> Result<Vec<FingerSample>> {
         match self {
             FingerTrack::Resting(rest) => Ok(vec![*rest; times.len()]),
             FingerTrack::Moving(cursor) => times
                 .iter()
-                .zip(moved)
-                .map(|(&(t, segment, s), moved)| cursor.sample(t, segment, s, moved))
+                .map(|&(t, segment, s)| cursor.sample(t, segment, s))
                 .collect(),
         }
     }
@@ -324,17 +600,33 @@ const BLOCK_SAMPLES: usize = 1 << 16;
 
 pub(crate) type Sampled = (Vec<Sample>, Vec<Phase>, Vec<PhaseSummary>);
 
+/// The program of the paper's four sub-processes: the task's phases and its one operation.
+pub(crate) fn four_phases(task: &Task) -> Program {
+    Program {
+        phases: super::phase_bounds(task),
+        strokes: vec![Stroke {
+            motion: task.operation,
+        }],
+        replacements: Vec::new(),
+    }
+}
+
+/// Samples the paper's four sub-processes for `task` with the grasp `targets`.
 pub(crate) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> Result<Sampled> {
-    let phases = phase_bounds(task);
+    sample_program(task, hand, targets, &four_phases(task))
+}
+
+/// Samples `program` for `task` with the grasp `targets`.
+pub(crate) fn sample_program(
+    task: &Task,
+    hand: &Hand,
+    targets: &GraspTargets,
+    program: &Program,
+) -> Result<Sampled> {
+    let phases = program.phases.clone();
     let times = timeline(&phases, task.timing.rate_hz);
     let held_pose = DPose3::from_translation(task.object.center());
-    let operation = task.operation;
-    let operated = operation.transform();
-    let moved_at = |segment: Segment, s: f64| match segment {
-        Segment::Approach | Segment::Grasp => DPose3::IDENTITY,
-        Segment::Operate => operation.transform_at(s),
-        Segment::Release | Segment::Home => operated,
-    };
+    let poses = stroke_poses(held_pose, &program.strokes);
     let ball_radius_m = match task.object {
         crate::object::Object::Sphere { radius_m, .. } => radius_m,
     };
@@ -351,34 +643,29 @@ pub(crate) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> R
                 hand,
                 index: i,
                 targets: f,
-                operated,
+                program,
+                poses: &poses,
                 clearance: task.grasp.pregrasp_clearance_m,
                 contact: task.contact,
-                held_pose,
                 ball_radius_m,
             }))),
         })
         .collect();
-    // The object rests before `operate` and after it: two poses, computed once.
-    let held_rows = pose_to_row_major(&held_pose);
-    let operated_rows = pose_to_row_major(&(operated * held_pose));
+    // The ball rests between strokes: its pose there computed once.
+    let resting_rows: Vec<_> = poses.iter().map(pose_to_row_major).collect();
     let split = tracks.len() / 2;
     let mut samples = Vec::with_capacity(times.len());
     for block in times.chunks(BLOCK_SAMPLES) {
-        let moved: Vec<DPose3> = block.iter().map(|&(_, g, s)| moved_at(g, s)).collect();
         // Fingers are independent: half of them on a second thread.
         let (first, second) = tracks.split_at_mut(split);
         let columns: Vec<Result<Vec<FingerSample>>> = std::thread::scope(|scope| {
             let helper = scope.spawn(|| {
                 second
                     .iter_mut()
-                    .map(|track| track.block(block, &moved))
+                    .map(|track| track.block(block))
                     .collect::<Vec<_>>()
             });
-            let mut columns: Vec<_> = first
-                .iter_mut()
-                .map(|track| track.block(block, &moved))
-                .collect();
+            let mut columns: Vec<_> = first.iter_mut().map(|track| track.block(block)).collect();
             // A panic in the helper thread is a bug; re-raise it here.
             columns.extend(
                 helper
@@ -407,17 +694,23 @@ pub(crate) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> R
         if let Some(e) = earliest {
             return Err(e);
         }
-        samples.extend(block.iter().zip(&moved).enumerate().map(
-            |(k, (&(t, segment, _), moved))| Sample {
-                t,
-                fingers: ok_columns.iter().map(|c| c[k]).collect(),
-                object_pose: match segment {
-                    Segment::Approach | Segment::Grasp => held_rows,
-                    Segment::Operate => pose_to_row_major(&(*moved * held_pose)),
-                    Segment::Release | Segment::Home => operated_rows,
-                },
-            },
-        ));
+        samples.extend(
+            block
+                .iter()
+                .enumerate()
+                .map(|(k, &(t, segment, s))| Sample {
+                    t,
+                    fingers: ok_columns.iter().map(|c| c[k]).collect(),
+                    object_pose: match segment {
+                        Segment::Approach | Segment::Grasp => resting_rows[0],
+                        Segment::Roll(j) => pose_to_row_major(
+                            &(program.strokes[j].motion.transform_at(s) * poses[j]),
+                        ),
+                        Segment::Replace { strokes_done, .. } => resting_rows[strokes_done],
+                        Segment::Release | Segment::Home => resting_rows[poses.len() - 1],
+                    },
+                }),
+        );
     }
     let summary = summarise(task, hand, &samples, &phases)?;
     Ok((samples, phases, summary))
