@@ -460,6 +460,10 @@ proptest! {
         let tip = f.forward(&joints);
         let Ok(exact) = f.inverse(tip + step, Some(&joints)) else { return Ok(()); };
         let delta = f.increment(&joints, step).unwrap();
+        // At a joint limit the step can leave the range: the nearest in-range exact solution is
+        // then another posture (another branch), not the increment's.
+        let stepped = f.coupled(std::array::from_fn(|j| actuated[j] + delta[j]));
+        prop_assume!(f.within_ranges(&stepped));
         for j in 0..3 {
             let exact_delta = exact[0].joints[j] - joints[j];
             // First-order agreement: the step is 1e-7 m, second-order terms stay below 1e-9 rad.
