@@ -79,6 +79,10 @@ pub struct Timing {
     pub rate_hz: f64,
     /// The largest joint speed allowed anywhere (rad/s).
     pub max_joint_speed_rad_s: f64,
+    /// A gait's stroke: the ball turned by the rolling fingers between re-placements (s).
+    pub stroke_s: f64,
+    /// A gait's re-placement of one finger (unload, lift, transfer, touch down, load) (s).
+    pub replace_s: f64,
 }
 
 impl Default for Timing {
@@ -90,6 +94,8 @@ impl Default for Timing {
             return_s: 1.0,
             rate_hz: 100.0,
             max_joint_speed_rad_s: 4.0,
+            stroke_s: 1.0,
+            replace_s: 1.0,
         }
     }
 }
@@ -191,6 +197,8 @@ struct TimingFile {
     return_s: Option<Spanned<f64>>,
     rate_hz: Option<Spanned<f64>>,
     max_joint_speed_rad_s: Option<Spanned<f64>>,
+    stroke_s: Option<Spanned<f64>>,
+    replace_s: Option<Spanned<f64>>,
 }
 
 struct Context<'a> {
@@ -544,6 +552,8 @@ fn parse_timing(cx: &Context<'_>, timing: Option<&Spanned<TimingFile>>) -> Resul
     t.grasp_s = duration(&f.grasp_s, "timing.grasp_s", t.grasp_s)?;
     t.operate_s = duration(&f.operate_s, "timing.operate_s", t.operate_s)?;
     t.return_s = duration(&f.return_s, "timing.return_s", t.return_s)?;
+    t.stroke_s = duration(&f.stroke_s, "timing.stroke_s", t.stroke_s)?;
+    t.replace_s = duration(&f.replace_s, "timing.replace_s", t.replace_s)?;
     t.rate_hz = cx.number(
         f.rate_hz.as_ref(),
         "timing.rate_hz",

@@ -146,15 +146,45 @@ impl Plan {
     }
 
     /// The schedule of the paper's four phases (`approach`, `grasp`, `operate`, `return`, by
-    /// name), for the fingers that have a contact: see [`Plan::upgrade`]; `grip_force_n` is the
-    /// mean grip of a pressing finger.
+    /// name): their kinds from the names, then [`Plan::derive_schedule`].
     pub fn derive_four_phase_schedule(&mut self, grip_force_n: f64) {
-        let grasping: Vec<bool> = self.contacts_m.iter().map(Option::is_some).collect();
-        let none = vec![false; grasping.len()];
         for phase in &mut self.phases {
             phase.kind = PhaseKind::of_v1_name(&phase.name);
+        }
+        self.derive_schedule(grip_force_n);
+    }
+
+    /// The holding sets, contact spans and grip schedule that the phases imply, for the fingers
+    /// that have a contact (`contacts_m`): nobody holds in `approach` and `grasp`, every
+    /// grasping finger in `operate` and `return`, all but the re-placed one in a `replace`. A tip
+    /// may touch the object from the start of `grasp` to the end of the release, except from
+    /// the end of each of its unloads to the start of its touch-down. The grip ramps in over the
+    /// last fifth of `grasp`, a re-placed finger's down over its unload and up over its load,
+    /// and everything out over the first fifth of `return`. `grip_force_n` is the mean grip of a
+    /// pressing finger.
+    pub fn derive_schedule(&mut self, grip_force_n: f64) {
+        let grasping: Vec<bool> = self.contacts_m.iter().map(Option::is_some).collect();
+        let index_of = |name: &Option<String>| {
+            name.as_ref()
+                .and_then(|n| self.hand.fingers.iter().position(|f| &f.name == n))
+        };
+        let replaced: Vec<Option<usize>> = self
+            .phases
+            .iter()
+            .map(|p| {
+                (p.kind == PhaseKind::Replace)
+                    .then(|| index_of(&p.finger))
+                    .flatten()
+            })
+            .collect();
+        for (phase, lifted) in self.phases.iter_mut().zip(&replaced) {
             phase.holding = match phase.kind {
-                PhaseKind::Approach | PhaseKind::Grasp => none.clone(),
+                PhaseKind::Approach | PhaseKind::Grasp => vec![false; grasping.len()],
+                PhaseKind::Replace => grasping
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &g)| g && Some(i) != *lifted)
+                    .collect(),
                 _ => grasping.clone(),
             };
         }
@@ -168,42 +198,52 @@ impl Plan {
             return;
         };
         let release_end = back.0 + RELEASE_SHARE * (back.1 - back.0);
-        self.contact_spans = grasping
+        let on: Vec<f64> = grasping.iter().map(|&g| f64::from(u8::from(g))).collect();
+        let key = |t: f64, weights: Vec<f64>| GripKey { t, weights };
+        let mut spans: Vec<Vec<[f64; 2]>> = grasping
             .iter()
-            .map(|&g| {
-                if g {
-                    vec![[grasp.0, release_end]]
-                } else {
-                    Vec::new()
-                }
-            })
+            .map(|&g| if g { vec![[grasp.0, 0.0]] } else { Vec::new() })
             .collect();
-        self.grip = v1_grip(&grasping, grasp, back, grip_force_n);
-    }
-}
-
-/// The grip handplan-sim applied to a `handplan.plan/1` plan: ramped in over the last fifth of
-/// `grasp`, full through `operate`, ramped out over the first fifth of `return`.
-pub fn v1_grip(
-    grasping: &[bool],
-    grasp: (f64, f64),
-    back: (f64, f64),
-    force_n: f64,
-) -> GripSchedule {
-    let on: Vec<f64> = grasping.iter().map(|&g| f64::from(u8::from(g))).collect();
-    let off = vec![0.0; grasping.len()];
-    let key = |t: f64, weights: &Vec<f64>| GripKey {
-        t,
-        weights: weights.clone(),
-    };
-    GripSchedule {
-        force_n,
-        keys: vec![
-            key(grasp.1 - GRIP_RAMP_SHARE * (grasp.1 - grasp.0), &off),
-            key(grasp.1, &on),
-            key(back.0, &on),
-            key(back.0 + GRIP_RAMP_SHARE * (back.1 - back.0), &off),
-        ],
+        let mut keys = vec![
+            key(
+                grasp.1 - GRIP_RAMP_SHARE * (grasp.1 - grasp.0),
+                vec![0.0; on.len()],
+            ),
+            key(grasp.1, on.clone()),
+        ];
+        for (phase, lifted) in self.phases.iter().zip(&replaced) {
+            let Some(f) = *lifted else { continue };
+            let at = |share: f64| phase.start_s + share * (phase.end_s - phase.start_s);
+            let [unload, lift, transfer, touch, _] = REPLACE_PARTS;
+            let unloaded = at(unload);
+            let touching = at(unload + lift + transfer);
+            let loading = at(unload + lift + transfer + touch);
+            if let Some(open) = spans[f].last_mut() {
+                open[1] = unloaded;
+            }
+            spans[f].push([touching, 0.0]);
+            let mut off = on.clone();
+            off[f] = 0.0;
+            keys.push(key(phase.start_s, on.clone()));
+            keys.push(key(unloaded, off.clone()));
+            keys.push(key(loading, off));
+            keys.push(key(phase.end_s, on.clone()));
+        }
+        for finger in &mut spans {
+            if let Some(open) = finger.last_mut() {
+                open[1] = release_end;
+            }
+        }
+        keys.push(key(back.0, on));
+        keys.push(key(
+            back.0 + GRIP_RAMP_SHARE * (back.1 - back.0),
+            vec![0.0; grasping.len()],
+        ));
+        self.contact_spans = spans;
+        self.grip = GripSchedule {
+            force_n: grip_force_n,
+            keys,
+        };
     }
 }
 

@@ -338,13 +338,22 @@ fn summarise(
         let (finger, joint, speed) = fastest_joint(&samples[k - 1], sample);
         if speed > limit {
             let phase = phase_at(phases, t);
+            // The timing field that sets the phase's duration.
+            let field = match crate::plan::schedule::phase_at_time(phases, t).map(|p| p.kind) {
+                Some(PhaseKind::Replace) => "replace_s",
+                Some(PhaseKind::Operate) if phase != "operate" => "stroke_s",
+                Some(PhaseKind::Approach) => "approach_s",
+                Some(PhaseKind::Grasp) => "grasp_s",
+                Some(PhaseKind::Operate) => "operate_s",
+                _ => "return_s",
+            };
             return Err(Error::Infeasible {
                 phase: phase.to_string(),
                 finger: hand.fingers[finger].finger.name().to_string(),
                 time_s: t,
                 reason: format!(
                     "{} moves at {speed:.3} rad/s, above the limit of {limit} rad/s (a branch \
-                     jump or a fast phase); lengthen `timing.{phase}_s` or raise \
+                     jump or a fast phase); lengthen `timing.{field}` or raise \
                      `timing.max_joint_speed_rad_s`",
                     JOINT_NAMES[joint]
                 ),
@@ -399,7 +408,7 @@ fn assemble(
         contact_spans: Vec::new(),
         grip: GripSchedule::default(),
     };
-    plan.derive_four_phase_schedule(task.grasp.grip_force_n);
+    plan.derive_schedule(task.grasp.grip_force_n);
     plan
 }
 
