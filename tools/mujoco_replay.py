@@ -177,7 +177,7 @@ def grip_directions(samples, times, t):
     return out
 
 
-def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, final_tol_mm=3.0, grip_force=1.0):
+def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, final_tol_mm=1.0, final_tol_deg=1.0, grip_force=1.0):
     started = time.perf_counter()
     model = mujoco.MjModel.from_xml_path(model_path)
     data = mujoco.MjData(model)
@@ -262,6 +262,7 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
     fallen_at = None
     gap_failure = None
     final_err_mm = float("nan")
+    final_rot_deg = float("nan")
     op_start_pose = op_end_pose = None
     force6 = np.zeros(6)
     for step in range(1, n_steps + 1):
@@ -343,6 +344,7 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
             if abs(s["t"] - operate_end) < 0.5 / plan["rate_hz"]:
                 op_end_pose = (ball_q, ball_p, pq, pp)
                 final_err_mm = err * 1e3
+                final_rot_deg = quat_angle_deg(quat_between(pq, ball_q))
         if not np.all(np.isfinite(ball_p)):
             raise SystemExit(f"diverged at t = {t}")
 
@@ -355,6 +357,10 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         failures.append(f"{gap_failure[1]}'s tip left the ball: {gap_failure[2] * 1e3:.1f} mm at t = {gap_failure[0]:.3f} s")
     if math.isfinite(final_err_mm) and final_err_mm > final_tol_mm:
         failures.append(f"the ball ends operate {final_err_mm:.2f} mm from its planned position")
+    if math.isfinite(final_rot_deg) and final_rot_deg > final_tol_deg:
+        failures.append(f"the ball ends the operation {final_rot_deg:.2f} deg from its planned orientation")
+    if not math.isfinite(final_err_mm):
+        failures.append("no step reached the end of operate")
 
     forces = []
     for name, (a, b) in (("grasp", (grasp_start, grasp_end)), ("operate", (operate_start, operate_end))):
@@ -392,6 +398,7 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         "held": not failures,
         "held_failures": failures,
         "final_position_error_mm": final_err_mm,
+        "final_rotation_error_deg": final_rot_deg,
         "max_position_error_mm": max_pos_err * 1e3,
         "max_tip_gap_mm": max_gap * 1e3 if math.isfinite(max_gap) else None,
         "forces": forces,
@@ -404,7 +411,10 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
 
 def compare(mj, rapier):
     """What agrees and what does not, with the issue's tolerances (pose: 3 mm, grip: 30%)."""
-    out = {"held": {"mujoco": mj["held"], "rapier": rapier["held"]}}
+    out = {"held": {"mujoco": mj["held"], "rapier": rapier["held"], "agree": mj["held"] == rapier["held"]}}
+    a, b = mj.get("final_rotation_error_deg"), rapier.get("final_rotation_error_deg")
+    if a is not None and b is not None:
+        out["final_rotation_error_deg"] = {"mujoco": a, "rapier": b, "difference": abs(a - b), "agree": abs(a - b) <= 2.0}
     a, b = mj["final_position_error_mm"], rapier["final_position_error_mm"]
     out["final_position_error_mm"] = {"mujoco": a, "rapier": b, "difference": abs(a - b), "agree": abs(a - b) <= 3.0}
     grips = []

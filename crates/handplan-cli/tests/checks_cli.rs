@@ -190,8 +190,9 @@ fn simulate_reports_a_verdict_and_can_update_the_plan() {
 }
 
 /// The task's physics setup reaches the simulation: with friction 0.2 the grip (4 x 1 N) cannot
-/// carry the weight with the palm down, but holds it with the palm sideways (gravity in the
-/// contact plane, taken by the normal forces); a flag overrides the task.
+/// carry the weight with the palm down (the ball falls), while with the palm sideways (gravity
+/// in the contact plane, taken by the normal forces) it stays in the hand but slips off its
+/// planned pose (held means done: not held); a flag overrides the task.
 #[test]
 fn simulate_uses_the_tasks_material_and_palm_pose() {
     let dir = tempfile::tempdir().unwrap();
@@ -200,7 +201,11 @@ fn simulate_uses_the_tasks_material_and_palm_pose() {
     let down = dir.path().join("down.toml");
     std::fs::write(&down, &text).unwrap();
     let out = handplan().arg("simulate").arg(&down).assert().code(3);
-    assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("NOT HELD"));
+    let verdict = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
+    assert!(
+        verdict.contains("NOT HELD") && verdict.contains("fell"),
+        "{verdict}"
+    );
     let sideways = dir.path().join("sideways.toml");
     let turned = text.replace(
         "palm_rpy_deg = [180.0, 0.0, 0.0]",
@@ -208,7 +213,12 @@ fn simulate_uses_the_tasks_material_and_palm_pose() {
     );
     assert_ne!(turned, text);
     std::fs::write(&sideways, turned).unwrap();
-    handplan().arg("simulate").arg(&sideways).assert().success();
+    let out = handplan().arg("simulate").arg(&sideways).assert().code(3);
+    let verdict = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
+    assert!(
+        !verdict.contains("fell") && verdict.contains("planned orientation"),
+        "{verdict}"
+    );
     handplan()
         .arg("simulate")
         .arg(&down)

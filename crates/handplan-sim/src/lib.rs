@@ -97,8 +97,12 @@ pub struct SimOptions {
     /// A grasping tip's semi-ball surface may leave the ball's surface by at most this (m) while the
     /// ball is held. Default 4 mm.
     pub contact_tolerance_m: f64,
-    /// The ball must end `operate` within this distance (m) of its planned position. Default 3 mm.
+    /// The ball must end the manipulation within this distance (m) of its planned position:
+    /// held means the operation was done, not only that the ball is still in the hand.
+    /// Default 1 mm.
     pub final_position_tolerance_m: f64,
+    /// ... and within this angle (deg) of its planned orientation. Default 1 deg.
+    pub final_rotation_tolerance_deg: f64,
     /// The ball has fallen when its centre is this far (m) from the planned one. Default 20 mm.
     pub fall_distance_m: f64,
     /// Rapier's `length_unit`. Default 0.1 (objects of about 10 cm).
@@ -141,7 +145,8 @@ impl Default for SimOptions {
             support_until_s: None,
             until_phase: "return".to_string(),
             contact_tolerance_m: 4e-3,
-            final_position_tolerance_m: 3e-3,
+            final_position_tolerance_m: 1e-3,
+            final_rotation_tolerance_deg: 1.0,
             fall_distance_m: 0.02,
             length_unit: 0.1,
             solver_iterations: 4,
@@ -326,6 +331,8 @@ pub struct SimReport {
     pub support_released_s: f64,
     /// |simulated - planned| ball position at the end of `operate` (mm).
     pub final_position_error_mm: f64,
+    /// |simulated - planned| ball orientation at the end of `operate` (deg).
+    pub final_rotation_error_deg: f64,
     /// The largest position error during `grasp` + `operate` (mm).
     pub max_position_error_mm: f64,
     /// The largest rotation error during `grasp` + `operate` (deg).
@@ -641,6 +648,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     let mut max_rot_err = 0.0f64;
     let mut max_track = 0.0f64;
     let mut final_error_mm = f64::NAN;
+    let mut final_rotation_error_deg = f64::NAN;
     let mut step_forces: Vec<StepForces> = Vec::new();
     let mut interference: Vec<Interference> = Vec::new();
     let mut operate_start_pose: Option<(DQuat, DVec3)> = None;
@@ -799,6 +807,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             if (sample.t - operate_end).abs() < 0.5 / plan.rate_hz {
                 operate_end_pose = Some((ball_q, ball_p));
                 final_error_mm = pos_err * 1e3;
+                final_rotation_error_deg = rot_err_deg;
                 let tips = world.tip_centres_in_palm();
                 final_gaps = tips
                     .iter()
@@ -848,6 +857,16 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             "the ball ends operate {final_error_mm:.2} mm from its planned position (tolerance \
              {:.1} mm)",
             options.final_position_tolerance_m * 1e3
+        ));
+    }
+    if options.with_ball
+        && final_rotation_error_deg.is_finite()
+        && final_rotation_error_deg > options.final_rotation_tolerance_deg
+    {
+        held_failures.push(format!(
+            "the ball ends the operation {final_rotation_error_deg:.2} deg from its planned \
+             orientation (tolerance {} deg): the operation was not done",
+            options.final_rotation_tolerance_deg
         ));
     }
     if options.with_ball && !final_error_mm.is_finite() {
@@ -975,6 +994,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         held_failures,
         support_released_s: support_until,
         final_position_error_mm: final_error_mm,
+        final_rotation_error_deg,
         max_position_error_mm: max_pos_err * 1e3,
         max_rotation_error_deg: max_rot_err,
         max_tip_gap_mm: if max_gap.is_finite() {

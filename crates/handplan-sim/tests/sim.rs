@@ -86,6 +86,15 @@ fn rolling_contacts_turn_the_ball_as_commanded_and_fixed_ones_do_not() {
     let rotation = r.rotation.unwrap();
     println!("fixed: {rotation:?}; {}", r.verdict);
     assert!(rotation.gap_deg.abs() > 2.0, "{rotation:?}");
+    // Held means done: the ball is still in the hand, but the operation was not done.
+    assert!(!r.held, "{}", r.verdict);
+    assert!(
+        r.held_failures
+            .iter()
+            .any(|f| f.contains("planned orientation")),
+        "{:?}",
+        r.held_failures
+    );
 }
 
 /// Negative control: fingers that stop at the pre-grasp (no closing): the ball falls when the

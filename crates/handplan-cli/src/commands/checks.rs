@@ -88,8 +88,11 @@ fn report_text(report: &SimReport) -> String {
     let _ = writeln!(out, "{}", report.verdict);
     let _ = writeln!(
         out,
-        "ball: final position error {:.2} mm, max {:.2} mm, max rotation error {:.2} deg",
-        report.final_position_error_mm, report.max_position_error_mm, report.max_rotation_error_deg
+        "ball: final position error {:.2} mm, final rotation error {:.2} deg; max {:.2} mm, {:.2} deg",
+        report.final_position_error_mm,
+        report.final_rotation_error_deg,
+        report.max_position_error_mm,
+        report.max_rotation_error_deg
     );
     if let Some(r) = &report.rotation {
         let _ = writeln!(
