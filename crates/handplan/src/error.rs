@@ -132,6 +132,24 @@ pub enum Error {
         events: Vec<crate::interference::InterferenceEvent>,
     },
 
+    /// A grasp contact given to the grasp-quality computations, or one of their options, is
+    /// invalid (see [`crate::grasp::quality`]).
+    #[error(
+        "grasp quality: {}field `{field}` = {value}: {reason}",
+        index.map(|i| format!("contact {i}: ")).unwrap_or_default()
+    )]
+    InvalidContact {
+        /// The 0-based index of the contact, or `None` for an option of the whole computation
+        /// (the cone edges, the torque reference, the disturbance).
+        index: Option<usize>,
+        /// The field (`normal`, `friction`, `options.torque_scale_m`).
+        field: String,
+        /// The offending value, as given.
+        value: String,
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
+
     /// The Jacobian is too close to singular for a joint-increment step.
     #[error(
         "finger `{finger}`: the Jacobian is near-singular (reciprocal condition number {rcond:e}); \
@@ -158,6 +176,7 @@ impl Error {
             Error::InvalidTask { .. } => "invalid_task",
             Error::Infeasible { .. } => "infeasible",
             Error::Interference { .. } => "interference",
+            Error::InvalidContact { .. } => "invalid_contact",
         }
     }
 }

@@ -13,6 +13,8 @@ use crate::object::Object;
 use crate::task::GraspSpec;
 use crate::taxonomy::GraspType;
 
+pub mod quality;
+
 /// The link-4 axis must point within this angle's cosine of the inward contact normal: the
 /// contact lies on the semi-ball's face, not on its rim.
 pub const MIN_FACING_COS: f64 = 0.5;
