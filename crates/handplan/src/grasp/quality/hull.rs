@@ -36,6 +36,7 @@
 use crate::error::{ensure_finite, Result};
 
 mod builder;
+mod ridges;
 #[cfg(test)]
 mod tests;
 
@@ -207,7 +208,7 @@ pub fn nearest_facet_offset(points: &[Point6]) -> Result<Option<f64>> {
     let Ok(simplex) = initial_simplex(&scaled) else {
         return Ok(None);
     };
-    let mut builder = Builder::new(scaled.len(), 256);
+    let mut builder = Builder::new(scaled.len(), 40 * scaled.len().min(1000) + 64);
     if builder.start(&scaled, &simplex).is_none() {
         return Ok(None);
     }

@@ -7,6 +7,7 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+use super::ridges::{apex_ridges, Paired, RidgeTable};
 use super::{determinant, dot, hyperplane_through, sub, Point6, DIM, DISTANCE_TOLERANCE};
 
 /// The visibility thresholds tried in turn when the facets an apex sees (beyond the threshold)
@@ -73,9 +74,9 @@ impl Builder {
             owner: vec![NONE; points],
             pending: Vec::new(),
             stamp: 0,
-            visible: Vec::new(),
-            horizon: Vec::new(),
-            created: Vec::new(),
+            visible: Vec::with_capacity(256),
+            horizon: Vec::with_capacity(256),
+            created: Vec::with_capacity(256),
             ridges: RidgeTable::default(),
             nearest: BinaryHeap::new(),
         }
@@ -414,6 +415,7 @@ impl Builder {
                 (normal, dot(&normal, p))
             };
             let visible_positive = visible.positive;
+            let visible_normal = visible.normal;
             let mut vertices = visible.vertices;
             vertices[slot] = apex;
             let mut neighbours = [NONE; DIM];
@@ -434,11 +436,16 @@ impl Builder {
                 positive: visible_positive,
             });
             self.created.push(id);
-            if coplanar && self.folded(points, &vertices, visible_positive) {
+            // Only a coplanar pair can fold far enough to matter (elsewhere the apex beyond V is
+            // across the ridge from N), so the determinant is spent there alone.
+            if coplanar
+                && dot(&visible_normal, &normal) > 1.0 - 1e-9
+                && self.folded(points, &vertices, visible_positive)
+            {
                 return false;
             }
-            for (key, i) in apex_ridges(&vertices, slot) {
-                match self.ridges.insert(key, id, i) {
+            for (ridge, i) in apex_ridges(&vertices, slot) {
+                match self.ridges.insert(ridge, id, i) {
                     Some(Paired::First) => {}
                     Some(Paired::With(other, other_slot)) => {
                         self.facets[id as usize].neighbours[i] = other;
@@ -549,102 +556,3 @@ impl PartialEq for ByOffset {
 }
 
 impl Eq for ByOffset {}
-
-/// The five ridges through the apex (at `slot`) of a new facet: for each other slot `i`, the
-/// name of the ridge opposite `vertices[i]` (its four vertices besides the apex, sorted and
-/// packed), and `i`.
-fn apex_ridges(vertices: &[u32; DIM], slot: usize) -> [(u128, usize); DIM - 1] {
-    let mut others = [(0u32, 0usize); DIM - 1];
-    let mut n = 0;
-    for (j, &v) in vertices.iter().enumerate() {
-        if j != slot {
-            // Insertion sort of five: cheaper than a library sort call.
-            let mut k = n;
-            while k > 0 && others[k - 1].0 > v {
-                others[k] = others[k - 1];
-                k -= 1;
-            }
-            others[k] = (v, j);
-            n += 1;
-        }
-    }
-    let [a, b, c, d, e] = others.map(|(v, _)| u128::from(v));
-    [
-        ((b << 96) | (c << 64) | (d << 32) | e, others[0].1),
-        ((a << 96) | (c << 64) | (d << 32) | e, others[1].1),
-        ((a << 96) | (b << 64) | (d << 32) | e, others[2].1),
-        ((a << 96) | (b << 64) | (c << 32) | e, others[3].1),
-        ((a << 96) | (b << 64) | (c << 32) | d, others[4].1),
-    ]
-}
-
-/// What [`RidgeTable::insert`] found.
-enum Paired {
-    /// The ridge is new: stored.
-    First,
-    /// The ridge's other facet, and the slot it is across in that facet.
-    With(u32, usize),
-}
-
-/// A hash table of the ridges of one cone, each met twice (two cone facets share it): the first
-/// time it is stored, the second it is paired. Entries are stamped so that a reset is O(1).
-#[derive(Default)]
-struct RidgeTable {
-    entries: Vec<RidgeEntry>,
-    stamp: u32,
-    /// Ridges met once so far.
-    unpaired: usize,
-}
-
-#[derive(Clone, Copy, Default)]
-struct RidgeEntry {
-    key: u128,
-    /// The facet that met the ridge first (`NONE` once paired), and the slot it is across.
-    facet: u32,
-    slot: u32,
-    stamp: u32,
-}
-
-impl RidgeTable {
-    /// Empties the table and makes room for `ridges` insertions (at most half as many keys).
-    fn reset(&mut self, ridges: usize) {
-        let size = ridges.next_power_of_two().max(16);
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.entries.len() < size || self.stamp == 0 {
-            self.entries = vec![RidgeEntry::default(); size];
-            self.stamp = 1;
-        }
-        self.unpaired = 0;
-    }
-
-    /// Stores the ridge `key` of `facet` (across its `slot`), or pairs it with the facet that
-    /// met it first. `None` when it is met a third time (the cone is not a manifold).
-    fn insert(&mut self, key: u128, facet: u32, slot: usize) -> Option<Paired> {
-        let mask = self.entries.len() - 1;
-        let folded = (key as u64) ^ ((key >> 64) as u64).rotate_left(29);
-        let mut i = (folded.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40) as usize & mask;
-        loop {
-            let entry = &mut self.entries[i];
-            if entry.stamp != self.stamp {
-                *entry = RidgeEntry {
-                    key,
-                    facet,
-                    slot: slot as u32,
-                    stamp: self.stamp,
-                };
-                self.unpaired += 1;
-                return Some(Paired::First);
-            }
-            if entry.key == key {
-                if entry.facet == NONE {
-                    return None;
-                }
-                let first = Paired::With(entry.facet, entry.slot as usize);
-                entry.facet = NONE;
-                self.unpaired -= 1;
-                return Some(first);
-            }
-            i = (i + 1) & mask;
-        }
-    }
-}
