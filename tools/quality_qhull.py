@@ -8,7 +8,7 @@ cases.json is {"cases": [{"points": [[fx, fy, fz, tx, ty, tz], ...], ...}, ...]}
 wrenches of an L1 GWS, or the Minkowski-sum points of an L-infinity one; other keys are ignored).
 Prints {"results": [{"epsilon": e, "volume": v, "degenerate": bool}, ...]}, in case order.
 
-Qhull (scipy.spatial.ConvexHull, default options "Qbb Qc Qz Qx Q12" plus "Qt" in 6-D) writes each
+Qhull (scipy.spatial.ConvexHull with its default options, "Qx" in 6-D, and "Qt") writes each
 facet as `normal . x + offset <= 0` inside, so the signed distance of the origin from a facet is
 -offset and GraspIt!'s / handplan's epsilon is min(-equations[:, -1]). A set Qhull cannot hull
 (a flat initial simplex: fewer than six dimensions) counts as degenerate: epsilon 0, volume 0,

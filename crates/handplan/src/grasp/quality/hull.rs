@@ -7,7 +7,8 @@
 //! merged, so a point on a flat face that was added before the corners around it stays a vertex
 //! (Qhull would drop it); offsets and volume are unaffected.
 //!
-//! How it stays robust without exact arithmetic:
+//! How it stays robust without exact arithmetic (wrench sets are full of exact coplanarities: a
+//! friction polygon lies in a 2-flat, a Minkowski sum in many):
 //!
 //! * The points are scaled by a power of two (exact) so that their largest coordinate is in
 //!   `(0.5, 1]`; every tolerance is relative to that extent, and big or tiny inputs cannot
@@ -18,15 +19,23 @@
 //! * A new facet through a horizon ridge `R` and the apex `p` takes its normal from the two
 //!   facets `V` (visible) and `N` (not) that meet at `R`: `n = (-d_N) n_V + d_V n_N`, normalised,
 //!   with `d` the apex's distances. That is exactly the hyperplane through `R` and `p`, outward by
-//!   construction, and it needs no elimination: a facet coplanar with its neighbour inherits the
-//!   neighbour's hyperplane, so the many coplanar simplices of a wrench set agree to rounding
-//!   and see points alike. Its offset is taken at the apex, a vertex, so offsets do not drift.
-//!   Only the first simplex's facets are solved from their vertices.
+//!   construction, with no elimination; its offset is taken at the apex, a vertex, so offsets
+//!   do not drift from facet to facet. Only the first simplex's facets are solved from their
+//!   vertices.
+//! * An apex within the tolerance beyond `N` is coplanar with it: the new facet takes `N`'s
+//!   hyperplane unchanged, as if merged with it, so the simplices of a flat face agree to
+//!   rounding and see later points alike. If that new facet would fold back over `N` (the
+//!   apex is over `N` itself), the apex is retried with the facets it is coplanar with counted
+//!   as visible, which re-triangulates the flat face around it.
 //! * The new facets are paired along their ridges through the apex by a hash table, which also
 //!   checks that the visible region's boundary is a closed manifold (every ridge met exactly
-//!   twice). Where rounding in nearly coplanar facets breaks that, the apex is retried with a
-//!   larger visibility threshold (up to 1e-10) and, failing all, dropped as on the boundary
-//!   rather than corrupting the hull.
+//!   twice). Where rounding breaks that, the apex is retried with other visibility thresholds
+//!   (up to 1e-10) and, failing all, dropped as on the boundary rather than corrupting the hull.
+//! * An apex barely beyond the facet that holds it (below 1e-9) is looked up in every facet and
+//!   started from the one it is farthest beyond: near-coplanar facets would otherwise cut its
+//!   visible region in two.
+//! * The volume sums signed simplices over a consistently oriented surface, so that any
+//!   rounding-level overlap of coplanar simplices cancels.
 //! * Points spanning fewer than six dimensions (every point within [`FLAT_TOLERANCE`] of a
 //!   5-flat) are reported as [`Hull::Degenerate`], with the dimension found.
 //!

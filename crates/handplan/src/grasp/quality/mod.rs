@@ -2,8 +2,12 @@
 //! and volume metrics (L1 and L-infinity), leave-one-out margins for finger gaiting, and holding
 //! against a disturbance such as gravity.
 //!
-//! Pure math: no I/O, no clock, no global state; every input is checked and errors are
-//! [`Error::InvalidContact`](crate::Error::InvalidContact) (never a panic or a NaN).
+//! Pure math: no I/O, no clock, no global state, no panics. Invalid input is an
+//! [`Error::InvalidContact`] naming the contact (or `None` for an
+//! option or the disturbance), the field, the value and the fix. Two limits are
+//! [`Error::Infeasible`] (phase `grasp_quality`): an L-infinity
+//! space of more than [`MAX_MINKOWSKI_POINTS`] points, and an LP that does not converge in its
+//! pivot bound (not expected: it guards rounding).
 //!
 //! # Conventions
 //!
@@ -11,17 +15,18 @@
 //!   (object frame or palm frame: any one frame, the same for all).
 //! * A [`Contact`]'s normal is unit (within [`wrench::NORMAL_TOLERANCE`] = 1e-6, then
 //!   normalised) and points **into** the object: the direction the finger pushes.
-//! * Friction pyramid: the tangents of GraspIt!'s `Contact` constructor (`t1 = n x X`, or
-//!   `n x Z` when `n` is along `X`; `t2 = n x t1`) and `cone_edges` (default 8, as GraspIt!'s
-//!   `PointContact::setUpFrictionEdges`) edge forces `n + mu (cos phi_k t1 + sin phi_k t2)`,
-//!   `phi_k = 2 pi k / cone_edges`, as GraspIt!'s `Contact::wrenchFromFrictionEdge`. Each has a
-//!   unit normal component (one newton of normal force): the L1 wrench space bounds the **sum of
-//!   the normal forces** by 1, as GraspIt!'s. The edges lie on the cone, so the pyramid is
-//!   inscribed: conservative.
+//! * Friction pyramid, as GraspIt!: the tangents of its `Contact` constructor (`t1 = n x X`, or
+//!   `n x Z` when `n` is along `X`; `t2 = n x t1`), `cone_edges` edges (default 8, as
+//!   `PointContact::setUpFrictionEdges`), edge forces `n + mu (cos phi_k t1 + sin phi_k t2)`
+//!   with `phi_k = 2 pi k / cone_edges` (`Contact::wrenchFromFrictionEdge`). Each has a unit
+//!   normal component (one newton of normal force), so the L1 wrench space bounds the **sum of
+//!   the normal forces** by 1, as GraspIt!'s. The edges lie on the cone: the pyramid is
+//!   inscribed, conservative.
 //! * Primitive wrench `[f, (p - c) x f / torque_scale_m]`, force then torque, with `c` the torque
-//!   reference (the object's centre of mass) and `torque_scale_m` as GraspIt!'s division by the
-//!   object's "max radius" (`GraspableBody::getMaxRadius`; for a sphere its radius), which makes
-//!   torques commensurate with forces.
+//!   reference (the object's centre of mass) and `torque_scale_m` as GraspIt!'s division of the
+//!   torque by the object's `getMaxRadius()` in `wrenchFromFrictionEdge` (for a sphere its
+//!   radius), which makes torques commensurate with forces. Epsilon is then in newtons per newton
+//!   of total normal force.
 //! * Soft fingers (`torsional_friction_m = Some(gamma)`): each pyramid edge twice, with torque
 //!   `+gamma n` and `-gamma n` about the normal: the decoupled linear soft-finger model
 //!   `|f_t| <= mu f_n`, `|tau_n| <= gamma f_n` (Murray, Li and Sastry 1994, sec. 5.2).
@@ -37,15 +42,18 @@
 //!   Positive: the radius of the largest origin-centred ball in the hull, i.e. the largest
 //!   disturbance wrench (any direction) the grasp resists with unit total normal force.
 //!   Zero: the origin is on the boundary (not force closure). Negative: the origin is outside,
-//!   and `-epsilon` is the farthest it lies beyond any facet's hyperplane (a lower bound on its
-//!   distance to the hull). **GraspIt! differs**: it returns -1 for every non-force-closure grasp.
+//!   and `-epsilon` is the farthest it lies beyond any facet's hyperplane, a lower bound on its
+//!   distance to the hull (not a distance: adding contacts can make it more negative).
+//!   **GraspIt! differs**: it returns -1 for every non-force-closure grasp. A force-closure grasp
+//!   builds only the hull near the inscribed ball ([`hull::nearest_facet_offset`]), any other the
+//!   whole hull.
 //! * [`volume_l1`]: the hull's six-dimensional volume (GraspIt!'s `QualVolume`).
 //! * [`epsilon_linf`]: GraspIt!'s L-infinity GWS (`LInfGWS::build`): the hull of the Minkowski
 //!   sum, over contacts, of each contact's primitive wrenches **and the zero wrench** (GraspIt!'s
 //!   `minkowskiSum` recurses with "no contribution from this contact" too), i.e. every normal
-//!   force at most 1 separately. The origin is then always in the hull, so it is never negative.
-//!   It costs `prod (edges_i + 1)` points (9^4 = 6561 for four 8-edge contacts); more than
-//!   [`MAX_MINKOWSKI_POINTS`] is refused.
+//!   force at most 1 separately. The origin is then always in the hull: epsilon is 0 without
+//!   force closure, never negative. It costs `prod (edges_i + 1)` points (9^4 = 6561 for four
+//!   8-edge contacts); more than [`MAX_MINKOWSKI_POINTS`] is refused.
 //! * Degenerate wrench sets (spanning fewer than six dimensions, see [`hull::FLAT_TOLERANCE`]):
 //!   epsilon and volume are 0 (GraspIt!'s Qhull call fails there and it reports no hull).
 //! * [`force_closure`]: origin strictly inside the hull of the primitive wrenches, by rank and an
@@ -53,6 +61,10 @@
 //!   `max t' s.t. W lambda = 0, sum lambda = 1, lambda_i >= t' / m` above
 //!   [`FORCE_CLOSURE_TOLERANCE`]. It agrees with `epsilon_l1 > 0` away from the boundary
 //!   (`|epsilon_l1|` above about 1e-9).
+//!
+//! The hull is exact to rounding (about 1e-12 here; checked against Qhull to 1e-9 on 1,100
+//! grasps). GraspIt! calls Qhull with `Qx C-0.0001`, pre-merging facets whose centrums are
+//! within 1e-4, so its epsilon may differ from this one by up to that much.
 //!
 //! [`holding`](holding()) and [`least_friction`] answer "does it hold against gravity", with
 //! per-finger grip limits.
@@ -237,7 +249,7 @@ pub fn volume_l1(contacts: &[Contact], options: &WrenchSpaceOptions) -> Result<f
 
 /// The epsilon of GraspIt!'s L-infinity grasp wrench space (each normal force at most 1; the
 /// Minkowski sum of every contact's wrenches and zero); 0 for a degenerate set. More than
-/// [`MAX_MINKOWSKI_POINTS`] points is an [`Error::Infeasible`](crate::Error::Infeasible).
+/// [`MAX_MINKOWSKI_POINTS`] points is an [`Error::Infeasible`].
 pub fn epsilon_linf(contacts: &[Contact], options: &WrenchSpaceOptions) -> Result<f64> {
     validate(contacts, options)?;
     let Some(points) = minkowski_points(contacts, options, MAX_MINKOWSKI_POINTS) else {

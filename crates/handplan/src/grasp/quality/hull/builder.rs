@@ -10,9 +10,10 @@ use std::collections::BinaryHeap;
 use super::ridges::{apex_ridges, Paired, RidgeTable};
 use super::{determinant, dot, hyperplane_through, sub, Point6, DIM, DISTANCE_TOLERANCE};
 
-/// The visibility thresholds tried in turn when the facets an apex sees (beyond the threshold)
-/// do not have a closed manifold boundary: the rounding of nearly coplanar facets is below the
-/// larger ones.
+/// The visibility thresholds tried in turn while the cone of an apex cannot be built (a new
+/// facet folds over a coplanar neighbour, or the visible region's boundary is not a closed
+/// manifold): the tolerance; minus the tolerance (the facets the apex is coplanar with count as
+/// visible); then larger ones, above the rounding of nearly coplanar facets.
 const VISIBILITY_TOLERANCES: [f64; 5] =
     [DISTANCE_TOLERANCE, -DISTANCE_TOLERANCE, 1e-12, 1e-11, 1e-10];
 
