@@ -5,7 +5,8 @@
     python3 tools/quality_qhull.py cases.json > qhull.json
 
 cases.json is {"cases": [{"points": [[fx, fy, fz, tx, ty, tz], ...], ...}, ...]} (the primitive
-wrenches of an L1 GWS, or the Minkowski-sum points of an L-infinity one; other keys are ignored).
+wrenches of an L1 GWS, or the Minkowski-sum points of an L-infinity one; other keys, such as
+handplan's own "epsilon" and "volume", are ignored: the Rust test compares).
 Prints {"results": [{"epsilon": e, "volume": v, "degenerate": bool}, ...]}, in case order.
 
 Qhull (scipy.spatial.ConvexHull with its default options, "Qx" in 6-D, and "Qt") writes each

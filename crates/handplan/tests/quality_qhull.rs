@@ -1,5 +1,8 @@
 //! The Qhull cross-check of the grasp-quality hull: 1,000 random L1 grasps and 100 L-infinity
-//! ones, their wrench sets hulled by handplan and by Qhull (scipy), epsilon and volume compared.
+//! ones (their wrench sets and handplan's epsilon and volume written to a JSON file), hulled by
+//! Qhull (scipy, tools/quality_qhull.py), epsilon and volume compared to 1e-9. The L-infinity
+//! cases compare the full hull of the Minkowski-sum points (epsilon and volume) and also
+//! `epsilon_linf`, which builds only the part near the origin.
 //!
 //! Needs `pip install -r tools/requirements-quality.txt` (python3 with scipy, numpy; or set
 //! HANDPLAN_PYTHON to that interpreter). Run: `cargo test --release -p handplan --test
@@ -10,7 +13,7 @@ use std::process::Command;
 use handplan::glam::DVec3;
 use handplan::grasp::quality::hull::{convex_hull, Hull};
 use handplan::grasp::quality::{
-    epsilon_linf, primitive_wrenches, Contact, Wrench, WrenchSpaceOptions,
+    epsilon_l1, epsilon_linf, primitive_wrenches, volume_l1, Contact, Wrench, WrenchSpaceOptions,
 };
 use serde_json::{json, Value};
 
@@ -134,8 +137,16 @@ fn epsilon_and_volume_agree_with_qhull() {
         let edges = if rng.below(2) == 0 { 4 } else { 8 };
         let (contacts, options) = random_grasp(&mut rng, count, edges);
         let wrenches = primitive_wrenches(&contacts, &options).unwrap();
-        let (epsilon, volume, degenerate) = measure(&wrenches);
-        cases.push(json!({ "name": format!("l1 #{i}: {count} x {edges}"), "points": wrenches }));
+        let (_, _, degenerate) = measure(&wrenches);
+        // The public metrics (the epsilon of a force-closure grasp is found lazily).
+        let epsilon = epsilon_l1(&contacts, &options).unwrap();
+        let volume = volume_l1(&contacts, &options).unwrap();
+        cases.push(json!({
+            "name": format!("l1 #{i}: {count} x {edges}"),
+            "points": wrenches,
+            "epsilon": epsilon,
+            "volume": volume,
+        }));
         ours.push((epsilon, volume, degenerate));
     }
     for i in 0..100 {
@@ -148,7 +159,12 @@ fn epsilon_and_volume_agree_with_qhull() {
             (api - epsilon).abs() <= TOLERANCE,
             "linf #{i}: epsilon_linf {api} vs hull {epsilon}"
         );
-        cases.push(json!({ "name": format!("linf #{i}: {count} x 4"), "points": points }));
+        cases.push(json!({
+            "name": format!("linf #{i}: {count} x 4"),
+            "points": points,
+            "epsilon": epsilon,
+            "volume": volume,
+        }));
         ours.push((epsilon, volume, degenerate));
     }
 
