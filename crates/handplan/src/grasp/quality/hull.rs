@@ -217,7 +217,7 @@ pub fn nearest_facet_offset(points: &[Point6]) -> Result<Option<f64>> {
     let Ok(simplex) = initial_simplex(&scaled) else {
         return Ok(None);
     };
-    let mut builder = Builder::new(scaled.len(), 40 * scaled.len().min(1000) + 64);
+    let mut builder = Builder::new(scaled.len(), 1024);
     if builder.start(&scaled, &simplex).is_none() {
         return Ok(None);
     }
