@@ -146,8 +146,8 @@ pub struct WrenchSpaceOptions {
     pub cone_edges: usize,
     /// The torque reference: the object's centre of mass (m).
     pub centre: DVec3,
-    /// Torques are divided by this length (m): GraspIt! uses the object's largest radius from
-    /// its centre of mass; for a sphere, its radius.
+    /// Torques are divided by this length (m): GraspIt! uses the object's `getMaxRadius()`, its
+    /// largest radius; for a sphere, its radius.
     pub torque_scale_m: f64,
 }
 
