@@ -14,6 +14,7 @@ use crate::task::GraspSpec;
 use crate::taxonomy::GraspType;
 
 pub mod grip;
+pub mod holds;
 pub mod quality;
 pub mod reach;
 

@@ -95,6 +95,37 @@ pub struct GraspChoice {
     pub plane_elevation_rad: f64,
     /// The height of the contact plane (palm z, m).
     pub plane_height_m: f64,
+    /// How well the grasp holds (plans written before this field have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quality: Option<GraspQuality>,
+    /// How far the grasp could turn the ball about the operation's axis in one stroke (deg),
+    /// when the task turns it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reach_deg: Option<f64>,
+}
+
+/// How well a grasp holds the ball, at its grasped state: the grasp-quality metrics and the
+/// holding test under the task's gravity, friction and grip ([`crate::grasp::holds`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspQuality {
+    /// Ferrari-Canny epsilon of the L1 grasp wrench space (8-edge pyramids, torques over the
+    /// ball's radius; <= 0: not force closure).
+    pub epsilon_l1: f64,
+    /// The volume of that wrench space.
+    pub volume_l1: f64,
+    /// Whether the contacts are force closure.
+    pub force_closure: bool,
+    /// The largest multiple of the ball's weight (along the task's gravity) the grip holds: the
+    /// grasp holds when it is at least 1.
+    pub holding_alpha: f64,
+    /// The least friction coefficient at which the grip holds the weight (`None`: not even 10).
+    pub least_friction: Option<f64>,
+    /// Per finger, its normal force in the holding optimum (N; 0 for a finger not grasping).
+    pub normal_forces_n: Vec<f64>,
+    /// Per finger, its share of the grip (N): the most it presses in the holding test.
+    pub grip_n: Vec<f64>,
+    /// Gravity in the palm frame (m/s^2), from the task's palm pose.
+    pub gravity_in_palm: [f64; 3],
 }
 
 /// The operation as it was planned.

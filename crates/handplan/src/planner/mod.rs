@@ -12,12 +12,15 @@
 use crate::check::{check_plan, CheckOptions, InterferenceEvent};
 use crate::error::{Error, Result};
 use crate::finger::{FingerJoints, JOINT_NAMES};
+use crate::grasp::holds::{grasp_quality, holding_alpha, HoldSetup};
+use crate::grasp::reach::{rotation_reach, Grasped, ReachOptions};
 use crate::grasp::{self, FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
 use crate::motion::CompoundMotion;
+use crate::motion::ContactModel;
 use crate::plan::{
-    phase_at, Checks, GraspChoice, GripSchedule, Operation, Phase, PhaseKind, PhaseSummary, Plan,
-    Sample, PHASE_NAMES, PLAN_FORMAT,
+    phase_at, Checks, GraspChoice, GraspQuality, GripSchedule, Operation, Phase, PhaseKind,
+    PhaseSummary, Plan, Sample, PHASE_NAMES, PLAN_FORMAT,
 };
 use crate::task::{GraspSelection, Task};
 use crate::taxonomy::{self, GraspRequest};
@@ -88,9 +91,13 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
     };
     let used = grasp::participating_fingers(hand, &grasp_type)?;
     let base_azimuths = grasp::azimuths(hand, task.object.center(), &task.grasp)?;
+    let setup = HoldSetup::of_task(task);
+    let (axis, angle_deg) = gait::rotation_of(task);
+    let turns = angle_deg > 1e-9;
     let mut notes = Vec::new();
     let mut first_error = None;
     let mut first_interference: Option<Vec<InterferenceEvent>> = None;
+    let mut best_refused: Option<(f64, String)> = None;
     let mut tried = 0usize;
     // Only interference makes a wider pre-grasp clearance worth trying.
     let given = task.grasp.pregrasp_clearance_m;
@@ -116,13 +123,60 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     continue;
                 }
             };
-            for targets in &candidates {
+            let mut scored = candidates
+                .into_iter()
+                .map(|targets| score(&varied, hand, &setup, targets, turns.then_some(axis)))
+                .collect::<Result<Vec<_>>>()?;
+            // Holding first, then one stroke over a gait, then holding to spare, then the joint
+            // margin (the candidates came in that order).
+            scored.sort_by(|a, b| {
+                let holds = |c: &Scored| c.alpha >= MIN_GRASP_ALPHA;
+                let single = |c: &Scored| c.reach_deg >= angle_deg + SINGLE_STROKE_MARGIN_DEG;
+                holds(b)
+                    .cmp(&holds(a))
+                    .then(single(b).cmp(&single(a)))
+                    .then(
+                        b.alpha
+                            .min(ALPHA_ENOUGH)
+                            .total_cmp(&a.alpha.min(ALPHA_ENOUGH)),
+                    )
+                    .then(
+                        b.targets
+                            .joint_margin_rad
+                            .total_cmp(&a.targets.joint_margin_rad),
+                    )
+            });
+            for candidate in &scored {
+                let targets = &candidate.targets;
                 tried += 1;
                 let label = format!(
                     "contact plane {:.1} deg above the equator, azimuths shifted by {shift_deg} deg, \
                      pre-grasp clearance {clearance} m",
                     targets.elevation_rad.to_degrees()
                 );
+                if candidate.alpha < MIN_GRASP_ALPHA {
+                    let why = format!(
+                        "holds only {:.2} times the ball's weight under the task's gravity \
+                         (friction {}, grip {} N per finger{})",
+                        candidate.alpha,
+                        setup.friction,
+                        setup.grip_force_n,
+                        candidate
+                            .quality
+                            .least_friction
+                            .map_or(", not even with friction 10".to_string(), |mu| format!(
+                                "; it would hold with friction {mu:.2}"
+                            ))
+                    );
+                    notes.push(format!("{label}: rejected, {why}"));
+                    if best_refused
+                        .as_ref()
+                        .is_none_or(|(a, _)| candidate.alpha > *a)
+                    {
+                        best_refused = Some((candidate.alpha, why));
+                    }
+                    continue;
+                }
                 if let Some(check) = &options.check {
                     // The key states first: a candidate that interferes there is not sampled at all.
                     if let Some(event) = key_state_interference(&varied, hand, targets, check) {
@@ -134,7 +188,39 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         continue;
                     }
                 }
-                let sampled = match sample_plan(&varied, hand, targets) {
+                // One stroke where the grasp reaches; a gait (rolling contacts) beyond.
+                let one_stroke = !turns
+                    || varied.contact == ContactModel::Fixed
+                    || candidate.reach_deg >= angle_deg + SINGLE_STROKE_MARGIN_DEG;
+                let mut gait_notes = Vec::new();
+                let program = if one_stroke {
+                    sampling::four_phases(&varied)
+                } else {
+                    let holds = |joints: &[Option<crate::finger::FingerJoints>]| {
+                        holding_alpha(&setup, hand, joints)
+                    };
+                    match gait::plan_gait(&gait::GaitInput {
+                        task: &varied,
+                        hand,
+                        targets,
+                        holds: &holds,
+                    }) {
+                        Ok(g) => {
+                            gait_notes = g.notes;
+                            g.program
+                        }
+                        Err(e) => {
+                            notes.push(format!(
+                                "{label}: reaches {:.1} deg of {angle_deg:.1} in one stroke; \
+                                 rejected, {e}",
+                                candidate.reach_deg
+                            ));
+                            first_error.get_or_insert(e);
+                            continue;
+                        }
+                    }
+                };
+                let sampled = match sample_program(&varied, hand, targets, &program) {
                     Ok(sampled) => sampled,
                     Err(e) => {
                         notes.push(format!("{label}: rejected, {e}"));
@@ -155,14 +241,29 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         .collect(),
                     plane_elevation_rad: targets.elevation_rad,
                     plane_height_m: targets.plane_height_m,
+                    quality: Some(candidate.quality.clone()),
+                    reach_deg: turns.then_some(candidate.reach_deg),
                 };
                 let mut plan = assemble(&varied, hand, targets, choice, sampled);
+                let taken = format!(
+                    "{label}: holds {:.2} times the ball's weight; {}",
+                    candidate.alpha,
+                    if one_stroke {
+                        "the operation in one stroke".to_string()
+                    } else {
+                        format!(
+                            "reaches {:.1} deg of {angle_deg:.1} in one stroke: a gait",
+                            candidate.reach_deg
+                        )
+                    }
+                );
                 let Some(check) = &options.check else {
                     return Ok(plan);
                 };
                 let report = check_plan(&plan, hand, check);
                 if report.clean {
-                    notes.push(format!("{label}: taken, clean"));
+                    notes.push(format!("{taken}; taken, clean"));
+                    notes.extend(gait_notes);
                     plan.checks = Some(Checks {
                         interference: report,
                         replanning: notes,
@@ -181,7 +282,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         )
                     })
                     .unwrap_or_default();
-                notes.push(format!("{label}: rejected, interference {worst}"));
+                notes.push(format!("{taken}; rejected, interference {worst}"));
                 first_interference.get_or_insert(report.interference);
             }
         }
@@ -192,12 +293,85 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
             events,
         });
     }
+    if let (None, Some((_, why))) = (&first_error, &best_refused) {
+        return Err(Error::Infeasible {
+            phase: "grasp_choice".into(),
+            finger: "all".into(),
+            time_s: 0.0,
+            reason: format!(
+                "no candidate grasp holds the ball where the task puts the palm: the best {why}; \
+                 grip harder (grasp.grip_force_n), raise the friction, or turn the palm"
+            ),
+        });
+    }
     Err(first_error.unwrap_or_else(|| Error::Infeasible {
         phase: "grasp_synthesis".into(),
         finger: "all".into(),
         time_s: 0.0,
         reason: "no candidate grasp".into(),
     }))
+}
+
+/// The least multiple of the ball's weight a grasp must hold under the task's gravity to be
+/// planned at all (the holding test of [`crate::grasp::holds`]).
+pub const MIN_GRASP_ALPHA: f64 = 1.0;
+
+/// Beyond this multiple of its weight, more holding does not rank a grasp higher (the joint
+/// margin decides).
+pub const ALPHA_ENOUGH: f64 = 2.0;
+
+/// A grasp does the operation in one stroke when it can roll this much farther (deg).
+pub const SINGLE_STROKE_MARGIN_DEG: f64 = 0.1;
+
+/// A candidate grasp with what ranks it.
+struct Scored {
+    targets: GraspTargets,
+    /// How many times the ball's weight it holds.
+    alpha: f64,
+    quality: GraspQuality,
+    /// How far it rolls the ball about the operation's axis (deg; infinite when the task does
+    /// not turn it).
+    reach_deg: f64,
+}
+
+fn score(
+    task: &Task,
+    hand: &Hand,
+    setup: &HoldSetup,
+    targets: GraspTargets,
+    axis: Option<glam::DVec3>,
+) -> Result<Scored> {
+    let joints: Vec<Option<crate::finger::FingerJoints>> = targets
+        .fingers
+        .iter()
+        .map(|f| f.map(|f| f.contact_joints))
+        .collect();
+    let quality = grasp_quality(setup, hand, &joints)?;
+    let reach_deg = match axis {
+        None => f64::INFINITY,
+        Some(axis) => {
+            let grasped = Grasped {
+                joints: targets
+                    .fingers
+                    .iter()
+                    .zip(hand.initial_joints())
+                    .map(|(f, rest)| f.map_or(rest, |f| f.contact_joints))
+                    .collect(),
+                holding: targets.fingers.iter().map(Option::is_some).collect(),
+            };
+            let options = ReachOptions {
+                check: None,
+                ..ReachOptions::default()
+            };
+            rotation_reach(hand, &task.object, &grasped, axis, &options).max_angle_deg
+        }
+    };
+    Ok(Scored {
+        alpha: quality.holding_alpha,
+        quality,
+        targets,
+        reach_deg,
+    })
 }
 
 /// The deepest interference at the pre-grasp or the grasped state, if any (its `phase` names the
@@ -412,11 +586,13 @@ fn assemble(
     plan
 }
 
+mod gait;
 mod release;
 mod sampling;
 
+#[cfg(test)]
 pub(crate) use sampling::sample_plan;
-use sampling::Sampled;
+use sampling::{sample_program, Sampled};
 
 #[cfg(test)]
 mod tests;

@@ -189,8 +189,9 @@ struct FingerCursor<'a> {
     leave: Option<(usize, Release)>,
     /// How it comes down in the current re-placement, once decided (walked backwards).
     land: Option<(usize, Release)>,
-    /// The current re-placement's transfer: its start (lifted) and end (above the landing).
-    transfer: Option<(usize, FingerJoints, FingerJoints)>,
+    /// The current re-placement's transfer: its start (lifted), its end (above the landing) and
+    /// the way between.
+    transfer: Option<(usize, FingerJoints, FingerJoints, Transfer)>,
     /// The released posture, once the back-off is done.
     released: Option<FingerJoints>,
 }
@@ -508,8 +509,17 @@ impl<'a> FingerCursor<'a> {
                 }
             },
             Part::Transfer => {
-                let (lifted, above) = self.transfer_ends(r, ball, segment, t)?;
-                let joints = lerp4(&lifted, &above, s);
+                let (lifted, above, way) = self.transfer_ends(r, ball, segment, t)?;
+                let joints = match way {
+                    Transfer::Arc(arc) => match self.arc_sample(&arc, s) {
+                        Some(sample) => return Ok(sample),
+                        None => lerp4(&lifted, &above, s),
+                    },
+                    Transfer::Straight => lerp4(&lifted, &above, s),
+                    // Through the initial posture, which stands clear of the ball.
+                    Transfer::Retract if s < 0.5 => lerp4(&lifted, &self.initial, 2.0 * s),
+                    Transfer::Retract => lerp4(&self.initial, &above, 2.0 * s - 1.0),
+                };
                 self.previous = joints;
                 Ok(self.joint_sample(joints))
             }
@@ -542,10 +552,10 @@ impl<'a> FingerCursor<'a> {
         ball: DPose3,
         segment: Segment,
         t: f64,
-    ) -> Result<(FingerJoints, FingerJoints)> {
-        if let Some((at, lifted, above)) = self.transfer {
+    ) -> Result<(FingerJoints, FingerJoints, Transfer)> {
+        if let Some((at, lifted, above, way)) = self.transfer {
             if at == r {
-                return Ok((lifted, above));
+                return Ok((lifted, above, way));
             }
         }
         let landing = self.path.program.replacements[r].landing;
@@ -569,8 +579,100 @@ impl<'a> FingerCursor<'a> {
             }
             Release::Path(path) => path[path.len() - 1],
         };
-        self.transfer = Some((r, lifted, above));
-        Ok((lifted, above))
+        let hand = self.path.hand;
+        let arc = Arc {
+            centre: ball.translation,
+            from: hand.tip_in_palm(self.path.index, &lifted),
+            to: hand.tip_in_palm(self.path.index, &above),
+        };
+        // The arc around the ball when the finger can follow it (checked at a few points, each
+        // near the joints' straight line), else the joints' straight line.
+        let previous = self.previous;
+        let followed = (1..8).all(|k| {
+            let s = k as f64 / 8.0;
+            self.previous = lerp4(&lifted, &above, s);
+            self.arc_sample(&arc, s).is_some()
+        });
+        self.previous = previous;
+        // Else the joints' straight line if it keeps the tip off the ball, else back through the
+        // initial posture.
+        let keeps_off = |from: &FingerJoints, to: &FingerJoints| {
+            let floor = (arc.from - arc.centre)
+                .length()
+                .min((arc.to - arc.centre).length())
+                - TRANSFER_SLACK_M;
+            (1..16).all(|k| {
+                let q = lerp4(from, to, k as f64 / 16.0);
+                (hand.tip_in_palm(self.path.index, &q) - arc.centre).length() >= floor
+            })
+        };
+        let way = if followed {
+            Transfer::Arc(arc)
+        } else if keeps_off(&lifted, &above) {
+            Transfer::Straight
+        } else {
+            Transfer::Retract
+        };
+        self.transfer = Some((r, lifted, above, way));
+        Ok((lifted, above, way))
+    }
+
+    /// The finger's sample a fraction `s` along a transfer arc: exact IK, the solution nearest
+    /// the previous sample; `None` where the arc leaves the finger's workspace.
+    fn arc_sample(&mut self, arc: &Arc, s: f64) -> Option<FingerSample> {
+        let target = arc.at(s);
+        let mounted = &self.path.hand.fingers[self.path.index];
+        let in_base = mounted.palm_from_base.inverse_transform_point(target);
+        mounted
+            .finger
+            .inverse_into(in_base, Some(&self.previous), &mut self.buffer)
+            .ok()?;
+        let joints = self.buffer[0].joints;
+        self.previous = joints;
+        Some(FingerSample {
+            joints_rad: joints,
+            tip_m: target.to_array(),
+        })
+    }
+}
+
+/// How much farther from the ball (m) a transferred tip passes at the middle of its arc.
+const TRANSFER_BULGE_M: f64 = 0.01;
+
+/// How much nearer the ball (m) than at its ends a transfer along the joints' straight line may
+/// bring the tip.
+const TRANSFER_SLACK_M: f64 = 0.005;
+
+/// The way a lifted finger goes to above where it lands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Transfer {
+    /// Around the ball, its tip on an arc (exact IK).
+    Arc(Arc),
+    /// The joints' straight line, which keeps the tip off the ball.
+    Straight,
+    /// Back through the initial posture (clear of the ball) and on.
+    Retract,
+}
+
+/// A tip's way around the ball from where it lifted to above where it lands: the directions from
+/// the centre turned evenly (the great circle), the distance from the centre between the ends'
+/// plus [`TRANSFER_BULGE_M`] at the middle, so that the tip never comes nearer the ball than at
+/// the ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Arc {
+    centre: DVec3,
+    from: DVec3,
+    to: DVec3,
+}
+
+impl Arc {
+    fn at(&self, s: f64) -> DVec3 {
+        let (a, b) = (self.from - self.centre, self.to - self.centre);
+        let turn = glam::DQuat::from_rotation_arc(a.normalize(), b.normalize());
+        let direction = glam::DQuat::IDENTITY.slerp(turn, s) * a.normalize();
+        let radius =
+            a.length() + (b.length() - a.length()) * s + TRANSFER_BULGE_M * 4.0 * s * (1.0 - s);
+        self.centre + radius * direction
     }
 }
 
@@ -612,6 +714,7 @@ pub(crate) fn four_phases(task: &Task) -> Program {
 }
 
 /// Samples the paper's four sub-processes for `task` with the grasp `targets`.
+#[cfg(test)]
 pub(crate) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> Result<Sampled> {
     sample_program(task, hand, targets, &four_phases(task))
 }

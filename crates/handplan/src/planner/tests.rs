@@ -370,7 +370,11 @@ fn infeasible_tasks_say_why() {
     assert_eq!(phase, "operate");
     assert!(reason.contains("reach"), "{reason}");
 
-    let over_turned = task_with(|t| t.replace("[0.0, 0.0, 10.0]", "[70.0, 0.0, 0.0]"));
+    // Turned beyond one grasp's reach with rigidly carried contacts (gaits need rolling ones).
+    let over_turned = Task {
+        contact: ContactModel::Fixed,
+        ..task_with(|t| t.replace("[0.0, 0.0, 10.0]", "[70.0, 0.0, 0.0]"))
+    };
     let (phase, reason) = infeasible_phase(&over_turned);
     assert_eq!(phase, "operate");
     assert!(

@@ -1,0 +1,116 @@
+//! The dexterity sweep: the demo ball turned 45, 90 and 180 deg about random axes (and 180 about
+//! x, y and z of the palm), planned (with the interference check) and simulated in rapier with
+//! the palm up; a table of what plans, what is held and how far off it ends.
+//!
+//! `cargo run --release -p handplan-sim --example gait_sweep [-- AXES [PALM] [--no-physics]]`
+//! (AXES random axes per angle, default 20; PALM up, down or sideways, default up).
+
+use std::time::Instant;
+
+use handplan::glam::{DQuat, DVec3, EulerRot};
+use handplan::planner::plan;
+use handplan::task::Task;
+use handplan::Hand;
+use handplan_sim::{simulate, SimOptions, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};
+
+/// A reproducible random unit vector (xorshift).
+fn axis(seed: &mut u64) -> DVec3 {
+    let mut next = || {
+        *seed ^= *seed << 13;
+        *seed ^= *seed >> 7;
+        *seed ^= *seed << 17;
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    loop {
+        let v = DVec3::new(2.0 * next() - 1.0, 2.0 * next() - 1.0, 2.0 * next() - 1.0);
+        if v.length() > 0.1 && v.length() <= 1.0 {
+            return v.normalize();
+        }
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let per_angle: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(20);
+    let palm = args.get(1).map(String::as_str).unwrap_or("up");
+    let physics = !args.iter().any(|a| a == "--no-physics");
+    let world = match palm {
+        "down" => PALM_DOWN,
+        "sideways" => PALM_SIDEWAYS,
+        _ => PALM_UP,
+    };
+    let hand = Hand::bh4();
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut cases: Vec<(String, DVec3, f64)> = Vec::new();
+    for angle in [45.0, 90.0, 180.0] {
+        for k in 0..per_angle {
+            cases.push((format!("{angle} deg, axis {k}"), axis(&mut seed), angle));
+        }
+    }
+    for (name, a) in [("x", DVec3::X), ("y", DVec3::Y), ("z", DVec3::Z)] {
+        cases.push((format!("180 deg about {name}"), a, 180.0));
+    }
+    println!("| case | axis | plans | plan ms | strokes | re-placements | held | final mm | final deg | why not |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let (mut planned, mut held_count) = (0, 0);
+    for (name, a, angle) in &cases {
+        let mut task = Task::ball();
+        task.operation.translation_m = [0.0; 3];
+        let (z, y, x) = DQuat::from_axis_angle(*a, angle.to_radians()).to_euler(EulerRot::ZYX);
+        task.operation.rotation_xyz_rad = [x, y, z];
+        task.physics.world_from_palm = world;
+        let started = Instant::now();
+        let result = plan(&task, &hand);
+        let ms = started.elapsed().as_secs_f64() * 1e3;
+        let axis_text = format!("[{:.2}, {:.2}, {:.2}]", a.x, a.y, a.z);
+        match result {
+            Err(e) => {
+                let why = e.to_string();
+                println!(
+                    "| {name} | {axis_text} | no | {ms:.0} | | | | | | {} |",
+                    why.chars().take(160).collect::<String>()
+                );
+            }
+            Ok(p) => {
+                planned += 1;
+                let strokes = p
+                    .phases
+                    .iter()
+                    .filter(|ph| ph.kind == handplan::plan::PhaseKind::Operate)
+                    .count();
+                let replacements = p
+                    .phases
+                    .iter()
+                    .filter(|ph| ph.kind == handplan::plan::PhaseKind::Replace)
+                    .count();
+                if !physics {
+                    println!("| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | | | | |");
+                    continue;
+                }
+                let options = SimOptions {
+                    until_phase: "operate".into(),
+                    keep_series: false,
+                    ..SimOptions::for_plan(&p)
+                };
+                match simulate(&p, &hand, &options) {
+                    Ok(r) => {
+                        let held = r.held && r.interference.is_empty();
+                        held_count += usize::from(held);
+                        println!(
+                            "| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | {} | {:.2} | {:.2} | {} |",
+                            if held { "yes" } else { "NO" },
+                            r.final_position_error_mm,
+                            r.final_rotation_error_deg,
+                            r.held_failures.join("; ").chars().take(160).collect::<String>()
+                        );
+                    }
+                    Err(e) => println!("| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | error | | | {e} |"),
+                }
+            }
+        }
+    }
+    println!(
+        "\n{planned} of {} plan; {held_count} held ({palm})",
+        cases.len()
+    );
+}

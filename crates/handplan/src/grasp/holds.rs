@@ -1,0 +1,211 @@
+//! Does a grasp hold the ball where the task puts the palm? The fingertips on the ball become
+//! point contacts with friction ([`super::quality`]); gravity pulls the ball along the world's
+//! -z, turned into the palm frame by the task's palm pose. The grasp holds when the contacts
+//! balance at least the ball's weight: [`holding_alpha`] `>= 1`.
+//!
+//! How hard a finger can press: its share of the task's grip ([`super::grip::balanced_grip`]
+//! times `grasp.grip_force_n`, the feed-forward a grasp controller applies), plus what its
+//! position servo gives when the ball pushes it back by [`HOLD_DISPLACEMENT_M`]: the finger's
+//! stiffness along the contact normal (`1 / (n^T J K^-1 J^T n)`, `K` the joint servos of the
+//! hand file, the coupled joint's folded into `theta3`'s) times that displacement. A ball that
+//! needs more than that to be held moves farther than the plan allows.
+//!
+//! A contact's friction is the smaller of the ball's (`object.friction`) and the fingers'
+//! ([`FINGER_FRICTION`], the simulation's).
+
+use glam::DVec3;
+
+use super::grip::balanced_grip;
+use super::quality::{holding, least_friction, quality, Contact, WrenchSpaceOptions};
+use crate::error::Result;
+use crate::finger::FingerJoints;
+use crate::hand::pose_from_row_major;
+use crate::hand::Hand;
+use crate::object::Object;
+use crate::plan::GraspQuality;
+use crate::task::Task;
+
+/// The fingertips' Coulomb coefficient (the simulation's finger friction).
+pub const FINGER_FRICTION: f64 = 1.0;
+
+/// How far (m) the held ball may be pushed into a finger for its servo to press harder: half the
+/// millimetre a plan's final pose may be off by in physics.
+pub const HOLD_DISPLACEMENT_M: f64 = 5e-4;
+
+/// Standard gravity (m/s^2).
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// What the holding test needs of a task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldSetup {
+    /// The ball's centre (palm frame, m).
+    pub centre: DVec3,
+    /// Its radius (m).
+    pub radius_m: f64,
+    /// The contacts' Coulomb coefficient.
+    pub friction: f64,
+    /// The mean grip force of a pressing finger (N).
+    pub grip_force_n: f64,
+    /// Gravity in the palm frame (m/s^2).
+    pub gravity_m_s2: DVec3,
+    /// The ball's mass (kg).
+    pub mass_kg: f64,
+}
+
+impl HoldSetup {
+    /// The task's ball, friction, grip and gravity (the palm's pose from `[world]`).
+    pub fn of_task(task: &Task) -> HoldSetup {
+        let Object::Sphere { radius_m, .. } = task.object;
+        let palm_from_world = pose_from_row_major(&task.physics.world_from_palm)
+            .map_or(glamx::DPose3::IDENTITY, |p| p.inverse());
+        let gravity = palm_from_world.transform_vector(DVec3::new(0.0, 0.0, -GRAVITY_M_S2));
+        HoldSetup {
+            centre: task.object.center(),
+            radius_m,
+            friction: task.physics.object_friction.min(FINGER_FRICTION),
+            grip_force_n: task.grasp.grip_force_n,
+            gravity_m_s2: gravity,
+            mass_kg: task.physics.object_mass_kg,
+        }
+    }
+
+    /// The ball's weight in the palm frame (N).
+    pub fn weight_n(&self) -> DVec3 {
+        self.mass_kg * self.gravity_m_s2
+    }
+
+    /// The contacts of the fingers at `joints` (`None`: not touching) and how hard each can
+    /// press (N): its grip share and its servo's give. The third list is the finger of each
+    /// contact; the fourth each finger's grip share alone.
+    fn contacts(
+        &self,
+        hand: &Hand,
+        joints: &[Option<FingerJoints>],
+    ) -> (Vec<Contact>, Vec<f64>, Vec<usize>, Vec<f64>) {
+        let inward: Vec<DVec3> = joints
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                q.map_or(DVec3::ZERO, |q| {
+                    (self.centre - hand.tip_in_palm(i, &q)).normalize_or_zero()
+                })
+            })
+            .collect();
+        let targets: Vec<f64> = inward
+            .iter()
+            .map(|u| if *u == DVec3::ZERO { 0.0 } else { 1.0 })
+            .collect();
+        let shares = balanced_grip(&inward, &targets);
+        let mut contacts = Vec::new();
+        let mut most = Vec::new();
+        let mut fingers = Vec::new();
+        let mut grips = vec![0.0; joints.len()];
+        for (i, (u, share)) in inward.iter().zip(&shares).enumerate() {
+            let Some(q) = joints[i] else { continue };
+            if *u == DVec3::ZERO {
+                continue;
+            }
+            contacts.push(Contact::point(
+                self.centre - self.radius_m * *u,
+                *u,
+                self.friction,
+            ));
+            grips[i] = share * self.grip_force_n;
+            most.push(grips[i] + normal_stiffness(hand, i, &q, *u) * HOLD_DISPLACEMENT_M);
+            fingers.push(i);
+        }
+        (contacts, most, fingers, grips)
+    }
+
+    fn options(&self) -> WrenchSpaceOptions {
+        WrenchSpaceOptions::new(self.centre, self.radius_m)
+    }
+}
+
+/// A finger's stiffness (N/m) along the unit `normal` (palm frame) at `joints`: how much harder
+/// its position servos press when its tip is pushed back along the normal, `1 / (n^T J K^-1 J^T
+/// n)` with `K` the hand file's joint stiffnesses (the coupled `theta4`'s folded into
+/// `theta3`'s: `k3 + c^2 k4`). Zero where the servos give no stiffness.
+pub fn normal_stiffness(hand: &Hand, finger: usize, joints: &FingerJoints, normal: DVec3) -> f64 {
+    let mounted = &hand.fingers[finger];
+    let g = mounted.finger.geometry();
+    let k = g.drive.stiffness_nm_per_rad;
+    let folded = [k[0], k[1], k[2] + g.coupling * g.coupling * k[3]];
+    if folded.iter().any(|&s| s <= 0.0) {
+        return 0.0;
+    }
+    let n = mounted.palm_from_base.inverse_transform_vector(normal);
+    let jt_n = mounted.finger.jacobian(joints).transpose() * n;
+    let compliance: f64 = (0..3).map(|j| jt_n[j] * jt_n[j] / folded[j]).sum();
+    if compliance > 0.0 {
+        1.0 / compliance
+    } else {
+        0.0
+    }
+}
+
+/// The largest multiple of the ball's weight the fingers at `joints` (`None`: not touching)
+/// hold (0 when they cannot hold any of it, or when fewer than two touch).
+///
+/// ```
+/// use handplan::grasp::holds::{holding_alpha, HoldSetup};
+/// use handplan::{planner::plan, task::Task, Hand};
+/// let (task, hand) = (Task::ball(), Hand::bh4());
+/// let plan = plan(&task, &hand).unwrap();
+/// let start = plan.manipulation_span().unwrap().0;
+/// let grasped = plan.samples.iter().find(|s| s.t >= start).unwrap();
+/// let joints: Vec<_> = grasped.fingers.iter().map(|f| Some(f.joints_rad)).collect();
+/// // The demo's friction grip holds the ball several times over, palm down.
+/// assert!(holding_alpha(&HoldSetup::of_task(&task), &hand, &joints).unwrap() > 2.0);
+/// ```
+pub fn holding_alpha(
+    setup: &HoldSetup,
+    hand: &Hand,
+    joints: &[Option<FingerJoints>],
+) -> Result<f64> {
+    let (contacts, most, _, _) = setup.contacts(hand, joints);
+    if contacts.len() < 2 {
+        return Ok(0.0);
+    }
+    Ok(holding(&contacts, &most, setup.weight_n(), &setup.options())?.alpha)
+}
+
+/// The quality of the grasp with the fingers at `joints`: epsilon, volume, force closure, and
+/// the holding test (alpha, the least friction, each finger's force).
+pub fn grasp_quality(
+    setup: &HoldSetup,
+    hand: &Hand,
+    joints: &[Option<FingerJoints>],
+) -> Result<GraspQuality> {
+    let (contacts, most, fingers, grip_n) = setup.contacts(hand, joints);
+    let mut normal_forces_n = vec![0.0; joints.len()];
+    let gravity_in_palm = setup.gravity_m_s2.to_array();
+    if contacts.len() < 2 {
+        return Ok(GraspQuality {
+            epsilon_l1: 0.0,
+            volume_l1: 0.0,
+            force_closure: false,
+            holding_alpha: 0.0,
+            least_friction: None,
+            normal_forces_n,
+            grip_n,
+            gravity_in_palm,
+        });
+    }
+    let options = setup.options();
+    let metrics = quality(&contacts, &options, false)?;
+    let held = holding(&contacts, &most, setup.weight_n(), &options)?;
+    for (k, &i) in fingers.iter().enumerate() {
+        normal_forces_n[i] = held.forces.get(k).map_or(0.0, |f| f.normal_n);
+    }
+    Ok(GraspQuality {
+        epsilon_l1: metrics.epsilon_l1,
+        volume_l1: metrics.volume_l1,
+        force_closure: metrics.force_closure,
+        holding_alpha: held.alpha,
+        least_friction: least_friction(&contacts, &most, setup.weight_n(), &options)?,
+        normal_forces_n,
+        grip_n,
+        gravity_in_palm,
+    })
+}
