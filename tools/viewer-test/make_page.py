@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Assemble the viewer page exactly as the Rust side does: read
 viewer/template.html and replace the literal placeholders with viewer.css,
-viewer.js and the plan JSON, the JSON with every "</" escaped as "<\\/" so it
-cannot close its script element.
+viewer.js and the plan JSON, the JSON with every "<" escaped as "\\u003c" (the
+same character inside a JSON string, the only place JSON has one), so neither
+"</script>" nor "<!--" can end or bend its script element.
 
     python3 make_page.py PLAN.json OUT.html
     python3 make_page.py --no-plan OUT.html      (placeholder left in: error page)
@@ -21,6 +22,11 @@ def read(name):
         return f.read()
 
 
+def escape_json(text):
+    """The plan JSON as the Rust side embeds it: every "<" as "\\u003c"."""
+    return text.replace("<", "\\u003c")
+
+
 def main():
     args = sys.argv[1:]
     if len(args) != 2:
@@ -36,14 +42,17 @@ def main():
                 sys.exit(f"{name} must not contain the placeholder {p}")
     if "</style" in css.lower():
         sys.exit("viewer.css must not contain </style")
-    if "</script" in js.lower():
-        sys.exit("viewer.js must not contain </script")
+    # Inside a script element "<!--" followed by "<script" changes where the
+    # browser ends it, as "</script" does at once.
+    for bad in ("</script", "<!--", "<script"):
+        if bad in js.lower():
+            sys.exit(f"viewer.js must not contain {bad}")
 
     page = template.replace("/*HANDPLAN_CSS*/", css).replace("/*HANDPLAN_JS*/", js)
     if args[0] != "--no-plan":
         with open(args[0], encoding="utf-8") as f:
             plan = f.read()
-        page = page.replace("/*HANDPLAN_PLAN_JSON*/", plan.replace("</", "<\\/"))
+        page = page.replace("/*HANDPLAN_PLAN_JSON*/", escape_json(plan))
     with open(args[1], "w", encoding="utf-8") as f:
         f.write(page)
 
