@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Write a synthetic but plausible handplan.plan/1 JSON, for testing the viewer
-without the Rust tool.
+"""Write a synthetic but plausible handplan.plan/1 JSON (or, with --gait, a
+handplan.plan/2 finger gait), for testing the viewer without the Rust tool.
 
 Four fingers sit on a circle of radius 0.05 m around the palm centre (azimuths
 180, 60, 0, -60 deg; thumb first), each base frame's x axis pointing radially
@@ -11,9 +11,20 @@ The grasp poses come from a small planar IK grid search with the distal
 coupling t4 = coupling * t3, so tips really touch the ball surface.
 
     python3 make_plan.py OUT.json [--duration 4] [--rate 100]
-                         [--no-checks] [--interference]
+                         [--no-checks] [--interference] [--hand-name NAME]
+    python3 make_plan.py OUT.json --gait [--strokes 7] [--duration S] [--rate 100]
 
 --duration 20 --rate 1000 gives the "big" 20,001-sample plan.
+
+--gait writes a handplan.plan/2 finger gait on the same hand and ball:
+approach, grasp, then strokes "operate 1".."operate N" (the ball turns about
+palm z; every finger's abduction follows it) with a round of re-placements
+between two strokes ("re-place thumb", ..., "re-place ring": the finger
+unloads, lifts to its pre-grasp distance, swings back and touches down while
+the others hold). Phases carry kind, holding, finger and note; the plan has
+contact_spans and grip keys derived as the Rust side derives them
+(Plan::derive_schedule), and a grasp.quality object. Its natural length is
+43.5 s for 7 strokes; --duration scales it.
 """
 
 import argparse
@@ -108,16 +119,47 @@ def lerp(a, b, f):
     return [x + (y - x) * f for x, y in zip(a, b)]
 
 
+def r6(x):
+    return round(x, 6)
+
+
+def hand_json(name, mats):
+    return {
+        "name": name,
+        "palm": {"shape": "box", "half_extents_m": [0.07, 0.07, 0.012], "center_m": [0.0, 0.0, -0.012]},
+        "fingers": [{
+            "name": NAMES[k],
+            "link_lengths_m": [A2, A3, A4],
+            "tip_radius_m": TIP_R,
+            "coupling": COUPLING,
+            "joint_ranges_rad": [[-0.6, 0.6], [0.2, 2.8], [0.0, 1.7], [0.0, 1.2]],
+            "palm_from_base": [[r6(x) for x in row] for row in mats[k]],
+            "link_radii_m": [LINK_R, LINK_R, LINK_R],
+        } for k in range(4)],
+    }
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("out")
-    ap.add_argument("--duration", type=float, default=4.0, help="plan length in s (default 4)")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="plan length in s (default 4; a gait's natural length with --gait)")
     ap.add_argument("--rate", type=float, default=100.0, help="sample rate in Hz (default 100)")
     ap.add_argument("--no-checks", action="store_true", help="omit the checks object")
     ap.add_argument("--interference", action="store_true", help="add an interference entry")
+    ap.add_argument("--hand-name", default="bh4", help="hand.name (default bh4)")
+    ap.add_argument("--gait", action="store_true", help="a handplan.plan/2 finger gait (see above)")
+    ap.add_argument("--strokes", type=int, default=7, help="operate strokes of the gait (default 7)")
     args = ap.parse_args()
+    if args.strokes < 1:
+        ap.error("--strokes must be at least 1")
+    plan = gait_plan(args) if args.gait else four_phase_plan(args)
+    with open(args.out, "w") as f:
+        json.dump(plan, f, separators=(",", ":"))
 
-    D = args.duration
+
+def four_phase_plan(args):
+    D = 4.0 if args.duration is None else args.duration
     n = int(round(D * args.rate)) + 1
     phases = [("approach", 0.0, 0.25 * D), ("grasp", 0.25 * D, 0.5 * D),
               ("operate", 0.5 * D, 0.75 * D), ("return", 0.75 * D, D)]
@@ -159,7 +201,6 @@ def main():
             return 0.4 * math.sin(math.pi * s)
         return 0.0
 
-    r6 = lambda x: round(x, 6)
     samples = []
     tips_all = []
     for i in range(n):
@@ -193,19 +234,7 @@ def main():
     plan = {
         "format": "handplan.plan/1",
         "generator": "tools/viewer-test/make_plan.py (synthetic)",
-        "hand": {
-            "name": "bh4",
-            "palm": {"shape": "box", "half_extents_m": [0.07, 0.07, 0.012], "center_m": [0.0, 0.0, -0.012]},
-            "fingers": [{
-                "name": NAMES[k],
-                "link_lengths_m": [A2, A3, A4],
-                "tip_radius_m": TIP_R,
-                "coupling": COUPLING,
-                "joint_ranges_rad": [[-0.6, 0.6], [0.2, 2.8], [0.0, 1.7], [0.0, 1.2]],
-                "palm_from_base": [[r6(x) for x in row] for row in mats[k]],
-                "link_radii_m": [LINK_R, LINK_R, LINK_R],
-            } for k in range(4)],
-        },
+        "hand": hand_json(args.hand_name, mats),
         "object": {"shape": "sphere", "radius_m": BALL_R, "center_m": list(BALL_C)},
         "grasp": {"type": {"id": 13, "name": "precision sphere"}},
         "contacts_m": contacts,
@@ -239,9 +268,220 @@ def main():
             checks["interference"].append({"a": "ring.link4", "b": "object", "depth_m": 0.0012,
                                            "t": r6(0.55 * D), "phase": "operate"})
         plan["checks"] = checks
+    return plan
 
-    with open(args.out, "w") as f:
-        json.dump(plan, f, separators=(",", ":"))
+# --- The gait (--gait) ---------------------------------------------------------
+
+# Natural phase lengths (s) and the shares of a re-placement, as the Rust side
+# has them (plan/schedule.rs: REPLACE_PARTS, GRIP_RAMP_SHARE, RELEASE_SHARE).
+GAIT_TIMES = {"approach": 2.0, "grasp": 1.5, "operate": 2.0, "replace": 1.0, "return": 2.0}
+REPLACE_PARTS = [0.15, 0.2, 0.3, 0.2, 0.15]
+GRIP_RAMP_SHARE = 0.2
+RELEASE_SHARE = 0.3
+STROKE_YAW = 0.12       # rad the ball turns about palm z in one stroke
+STROKE_ABDUCTION = 0.1  # rad every finger's theta1 follows it by
+
+
+def gait_phases(strokes, scale):
+    """[(name, kind, finger or None, start, end)] of a gait with `strokes` strokes."""
+    program = [("approach", "approach", None), ("grasp", "grasp", None)]
+    for i in range(strokes):
+        if i:
+            program += [(f"re-place {n}", "replace", n) for n in NAMES]
+        program.append((f"operate {i + 1}", "operate", None))
+    program.append(("return", "return", None))
+    out, t = [], 0.0
+    for name, kind, finger in program:
+        d = GAIT_TIMES[kind] * scale
+        out.append((name, kind, finger, t, t + d))
+        t += d
+    return out
+
+
+def gait_keyframes(phases, k, poses):
+    """Finger k's joint keyframes [(t, q)]: min-jerk between consecutive ones."""
+    q0, pre, con = poses
+    def at(a, da):
+        q = list(a)
+        q[0] += da
+        return q
+    off = 0.0  # theta1 the strokes have added since the finger last touched down
+    keys = [(0.0, list(q0))]
+    for name, kind, finger, t0, t1 in phases:
+        d = t1 - t0
+        if kind == "approach":
+            keys.append((t1, at(pre, 0.0)))
+        elif kind == "grasp":
+            keys.append((t1, at(con, 0.0)))
+        elif kind == "operate":
+            off += STROKE_ABDUCTION
+            keys.append((t1, at(con, off)))
+        elif kind == "replace" and finger == NAMES[k]:
+            u, l, tr, to, _ = REPLACE_PARTS
+            keys.append((t0 + u * d, at(con, off)))
+            keys.append((t0 + (u + l) * d, at(pre, off)))
+            off = 0.0
+            keys.append((t0 + (u + l + tr) * d, at(pre, off)))
+            keys.append((t0 + (u + l + tr + to) * d, at(con, off)))
+            keys.append((t1, at(con, off)))
+        elif kind == "return":
+            keys.append((t0 + RELEASE_SHARE * d, at(pre, off)))
+            keys.append((t1, list(q0)))
+    return keys
+
+
+def keyframe_at(keys, t):
+    for (ta, a), (tb, b) in zip(keys, keys[1:]):
+        if t < tb:
+            return lerp(a, b, min_jerk((t - ta) / (tb - ta)) if tb > ta else 1.0)
+    return list(keys[-1][1])
+
+
+def gait_schedule(phases):
+    """holding per phase, contact_spans and grip keys, as Plan::derive_schedule."""
+    on = [1.0] * 4
+    grasp = next(p for p in phases if p[1] == "grasp")
+    back = next(p for p in phases if p[1] == "return")
+    holding = []
+    for name, kind, finger, t0, t1 in phases:
+        if kind in ("approach", "grasp"):
+            holding.append([False] * 4)
+        elif kind == "replace":
+            holding.append([n != finger for n in NAMES])
+        else:
+            holding.append([True] * 4)
+    spans = [[[grasp[3], 0.0]] for _ in NAMES]
+    keys = [(grasp[4] - GRIP_RAMP_SHARE * (grasp[4] - grasp[3]), [0.0] * 4), (grasp[4], on)]
+    u, l, tr, to, _ = REPLACE_PARTS
+    for name, kind, finger, t0, t1 in phases:
+        if kind != "replace":
+            continue
+        f = NAMES.index(finger)
+        d = t1 - t0
+        unloaded, touching, loading = t0 + u * d, t0 + (u + l + tr) * d, t0 + (u + l + tr + to) * d
+        spans[f][-1][1] = unloaded
+        spans[f].append([touching, 0.0])
+        off = list(on)
+        off[f] = 0.0
+        keys += [(t0, on), (unloaded, off), (loading, off), (t1, on)]
+    release_end = back[3] + RELEASE_SHARE * (back[4] - back[3])
+    for sp in spans:
+        sp[-1][1] = release_end
+    keys += [(back[3], on), (back[3] + GRIP_RAMP_SHARE * (back[4] - back[3]), [0.0] * 4)]
+    spans = [[[r6(a), r6(b)] for a, b in sp] for sp in spans]
+    return holding, spans, [{"t": r6(t), "weights": list(w)} for t, w in keys]
+
+
+def phase_note(kind, finger, name, strokes):
+    if kind == "replace":
+        k = NAMES.index(finger)
+        return (f"{finger} lifted: its contact rolled {math.degrees(STROKE_ABDUCTION * 1.3):.1f} deg towards "
+                f"the rim; the other three hold the ball (epsilon_l1 without it {0.011 + 0.004 * k:.4f}); "
+                f"it lands back at its grasp contact")
+    if kind == "operate" and name != "operate 1":
+        return f"stroke {name.split()[-1]} of {strokes}: the ball turns {math.degrees(STROKE_YAW):.1f} deg about palm z"
+    return ""
+
+
+def gait_plan(args):
+    natural = gait_phases(args.strokes, 1.0)[-1][4]
+    scale = 1.0 if args.duration is None else args.duration / natural
+    phases = gait_phases(args.strokes, scale)
+    D = phases[-1][4]
+    n = int(round(D * args.rate)) + 1
+    mats = [base_matrix(math.radians(a)) for a in AZIMUTHS_DEG]
+    spread = [0.0, 0.06, 0.0, -0.06]
+    poses = []
+    for k in range(4):
+        pre = list(grasp_pose(0.0, 0.025)); pre[0] = spread[k]
+        con = list(grasp_pose(0.0, 0.0)); con[0] = spread[k]
+        poses.append((list(Q0), pre, con))
+    keys = [gait_keyframes(phases, k, poses[k]) for k in range(4)]
+    yaw_keys = [(0.0, [0.0])]
+    yaw = 0.0
+    for name, kind, finger, t0, t1 in phases:
+        if kind == "operate":
+            yaw_keys.append((t0, [yaw]))
+            yaw += STROKE_YAW
+            yaw_keys.append((t1, [yaw]))
+    yaw_keys.append((D, [yaw]))
+
+    samples = []
+    tips_all = []
+    for i in range(n):
+        t = min(i / args.rate, D)
+        fingers, tips = [], []
+        for k in range(4):
+            q = keyframe_at(keys[k], t)
+            tip = to_palm(mats[k], fk_base(q)[3])
+            tips.append(tip)
+            fingers.append({"joints_rad": [r6(x) for x in q], "tip_m": [r6(x) for x in tip]})
+        tips_all.append(tips)
+        a = keyframe_at(yaw_keys, t)[0]
+        c, s = math.cos(a), math.sin(a)
+        pose = [[r6(c), r6(-s), 0.0, 0.0], [r6(s), r6(c), 0.0, 0.0], [0.0, 0.0, 1.0, BALL_C[2]], [0.0, 0.0, 0.0, 1.0]]
+        samples.append({"t": r6(t), "fingers": fingers, "object_pose": pose})
+
+    holding, spans, grip_keys = gait_schedule(phases)
+    phase_json = []
+    for (name, kind, finger, t0, t1), hold in zip(phases, holding):
+        p = {"name": name, "start_s": r6(t0), "end_s": r6(t1), "kind": kind, "holding": hold}
+        if finger:
+            p["finger"] = finger
+        note = phase_note(kind, finger, name, args.strokes)
+        if note:
+            p["note"] = note
+        phase_json.append(p)
+
+    def contact(k):
+        tip = to_palm(mats[k], fk_base(poses[k][2])[3])
+        d = [tip[i] - BALL_C[i] for i in range(3)]
+        L = math.sqrt(sum(x * x for x in d))
+        return [r6(BALL_C[i] + BALL_R * d[i] / L) for i in range(3)]
+
+    plan = {
+        "format": "handplan.plan/2",
+        "generator": "tools/viewer-test/make_plan.py --gait (synthetic)",
+        "hand": hand_json(args.hand_name, mats),
+        "object": {"shape": "sphere", "radius_m": BALL_R, "center_m": list(BALL_C)},
+        "grasp": {
+            # As the Rust side writes it (GraspChoice: id and name at the top).
+            "id": 13, "name": "precision sphere", "chosen_by": "given", "fingers": list(NAMES),
+            "quality": {
+                "epsilon_l1": 0.0412, "volume_l1": 2.31e-7, "force_closure": True,
+                "holding_alpha": 2.37, "least_friction": 0.31,
+                "normal_forces_n": [1.84, 0.92, 1.07, 0.71], "gravity_in_palm": [0.0, 0.0, -9.81],
+            },
+        },
+        "contacts_m": [contact(k) for k in range(4)],
+        "pregrasp_m": [[r6(x) for x in to_palm(mats[k], fk_base(poses[k][1])[3])] for k in range(4)],
+        "operation": {"matrix": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+                      "rotation_xyz_rad": [0.0, 0.0, r6(yaw)]},
+        "phases": phase_json,
+        "contact_spans": spans,
+        "grip": {"force_n": 1.5, "keys": grip_keys},
+        "rate_hz": args.rate,
+        "samples": samples,
+    }
+    if not args.no_checks:
+        best = min((math.dist(tips[1], tips[2]) - 2 * TIP_R, i) for i, tips in enumerate(tips_all))
+        d, i = best
+        t_best = r6(samples[i]["t"])
+        phase = next((p[0] for p in phases if p[3] <= t_best < p[4]), phases[-1][0])
+        plan["checks"] = {
+            "clean": True,
+            "min_clearance_m": r6(d),
+            "pairs": [{"a": "index.tip", "b": "middle.tip", "min_distance_m": r6(d), "t": t_best, "phase": phase}],
+            "interference": [],
+            "max_contact_depth_m": 0.0,
+            "replanning": [
+                "gait: the grasp turns the ball 12.0 deg per stroke before a finger reaches its rim (reach map)",
+                f"gait: {args.strokes} strokes for {math.degrees(yaw):.1f} deg, re-placing thumb, index, middle, ring",
+                "re-place middle before ring: rejected, ring's lift passes 1.2 mm from middle.link4",
+            ],
+            "physics": {"held": True, "verdict": "held: object stays within 1.0 mm of its planned path (synthetic)"},
+        }
+    return plan
 
 
 if __name__ == "__main__":
