@@ -334,3 +334,345 @@ test("buildModel + stateAt interpolate and fall back to FK tips", () => {
   assert.equal(V.activeEvents(m, 0.5).length, 1);
   assert.equal(V.activeEvents(m, 0).length, 0);
 });
+
+// --- handplan.plan/2: phases, schedule, quality --------------------------------
+
+const NAMES4 = ["thumb", "index", "middle", "ring"];
+
+/** The phase program of a gait: approach, grasp, strokes with rounds of re-placements between. */
+function gaitPhases(strokes, replaceS = 1, strokeS = 2) {
+  const out = [];
+  let t = 0;
+  const add = (name, kind, d, extra = {}) => { out.push({ name, kind, start_s: t, end_s: t + d, ...extra }); t += d; };
+  add("approach", "approach", 2, { holding: [false, false, false, false] });
+  add("grasp", "grasp", 1.5, { holding: [false, false, false, false] });
+  for (let i = 0; i < strokes; i++) {
+    if (i) for (const f of NAMES4) add(`re-place ${f}`, "replace", replaceS, { finger: f, holding: NAMES4.map((n) => n !== f), note: `${f} lifted` });
+    add(`operate ${i + 1}`, "operate", strokeS, { holding: [true, true, true, true] });
+  }
+  add("return", "return", 2, { holding: [true, true, true, true] });
+  return out;
+}
+
+test("phaseKind: the plan/2 kind, else from the name (plan/1)", () => {
+  assert.equal(V.phaseKind({ name: "x", kind: "replace" }), "replace");
+  assert.equal(V.phaseKind({ name: "grasp" }), "grasp");
+  assert.equal(V.phaseKind({ name: "operate" }), "operate");
+  assert.equal(V.phaseKind({ name: "operate 3" }), "operate");
+  assert.equal(V.phaseKind({ name: "return" }), "return");
+  assert.equal(V.phaseKind({ name: "approach" }), "approach");
+  assert.equal(V.phaseKind({ name: "re-place index" }), "replace");
+  // An unknown kind string falls back to the name; an unknown name is an approach (as in Rust).
+  assert.equal(V.phaseKind({ name: "operate 2", kind: "wiggle" }), "operate");
+  assert.equal(V.phaseKind({ name: "graspy" }), "approach");
+  assert.equal(V.phaseKind(null), "approach");
+});
+
+test("normalizePhases keeps holding, the re-placed finger and the note", () => {
+  const raw = [
+    { name: "approach", start_s: 0, end_s: 1 },
+    { name: "re-place index", start_s: 1, end_s: 2, kind: "replace", finger: "index", holding: [true, false, true, true], note: "why" },
+    { name: "re-place pinky", start_s: 2, end_s: 3, kind: "replace", finger: "pinky", holding: [true, true] },
+    { name: "operate 2", start_s: 3, end_s: 4, kind: "operate", finger: "index", holding: [1, true, true, true] },
+    { name: "bad", start_s: "4", end_s: 5 },
+    null,
+  ];
+  const p = V.normalizePhases(raw, NAMES4);
+  assert.equal(p.length, 4);
+  assert.deepEqual(p[0], { name: "approach", start_s: 0, end_s: 1, kind: "approach", holding: null, finger: "", lifted: -1, note: "" });
+  assert.deepEqual(p[1].holding, [true, false, true, true]);
+  assert.equal(p[1].lifted, 1);
+  assert.equal(p[1].note, "why");
+  // An unknown finger keeps its name for the label but marks nothing; a holding
+  // list of the wrong length is ignored.
+  assert.equal(p[2].finger, "pinky");
+  assert.equal(p[2].lifted, -1);
+  assert.equal(p[2].holding, null);
+  // `finger` counts on replace phases only; holding is true only for true.
+  assert.equal(p[3].finger, "");
+  assert.deepEqual(p[3].holding, [false, true, true, true]);
+  assert.deepEqual(V.normalizePhases(undefined, NAMES4), []);
+});
+
+test("phaseTitle names the lifted finger of a re-placement", () => {
+  const [op, rp] = V.normalizePhases([
+    { name: "operate 1", start_s: 0, end_s: 1, kind: "operate" },
+    { name: "re-place index", start_s: 1, end_s: 2, kind: "replace", finger: "index" },
+  ], NAMES4);
+  assert.equal(V.phaseTitle(op), "operate 1");
+  assert.equal(V.phaseTitle(rp), "re-place index (index lifted)");
+  assert.equal(V.phaseTitle({ name: "re-place ?", kind: "replace", finger: "" }), "re-place ?");
+  assert.equal(V.phaseTitle(null), "");
+});
+
+test("phaseIndexAt follows phaseAt's rules", () => {
+  const p = V.normalizePhases(gaitPhases(2), NAMES4);
+  assert.equal(V.phaseIndexAt(p, 0), 0);
+  assert.equal(V.phaseIndexAt(p, 3.5), 2);
+  assert.equal(V.phaseIndexAt(p, 5.5), 3);
+  assert.equal(V.phaseIndexAt(p, 6.49), 3);
+  assert.equal(V.phaseIndexAt(p, 6.5), 4);
+  assert.equal(V.phaseIndexAt(p, 1e9), p.length - 1);
+  assert.equal(V.phaseIndexAt(p, -1), 0);
+  assert.equal(V.phaseIndexAt([], 1), -1);
+  assert.equal(V.phaseAt(p, 6.6), "re-place index");
+});
+
+test("groupPhases: a round of re-placements is one run", () => {
+  const p = V.normalizePhases(gaitPhases(3), NAMES4);
+  const g = V.groupPhases(p);
+  assert.deepEqual(g.map((x) => x.kind),
+    ["approach", "grasp", "operate", "replace", "operate", "replace", "operate", "return"]);
+  assert.deepEqual(g[3], { kind: "replace", first: 3, last: 6 });
+  // The runs cover every phase once, in order.
+  let next = 0;
+  for (const x of g) { assert.equal(x.first, next); next = x.last + 1; }
+  assert.equal(next, p.length);
+  assert.deepEqual(V.groupPhases([]), []);
+});
+
+test("phaseShortNames: fingers, stroke numbers, a cut name", () => {
+  const [rp] = V.normalizePhases([{ name: "re-place middle", kind: "replace", finger: "middle", start_s: 0, end_s: 1 }], NAMES4);
+  assert.deepEqual(V.phaseShortNames(rp), ["re-place middle", "middle", "m"]);
+  assert.deepEqual(V.phaseShortNames({ name: "operate 12", kind: "operate" }), ["operate 12", "op 12", "12"]);
+  assert.deepEqual(V.phaseShortNames({ name: "approach", kind: "approach" }), ["approach", "appr\u2026"]);
+  assert.deepEqual(V.phaseShortNames({ name: "grasp", kind: "grasp" }), ["grasp"]);
+});
+
+/** Invariants of phase band labels: inside their band less the padding, in order, no overlap. */
+function checkLabels(labels, measure, pad = 3) {
+  for (const l of labels) {
+    const w = measure(l.text);
+    assert.ok(l.xm - w / 2 >= l.x0 + pad - 1e-9 && l.xm + w / 2 <= l.x1 - pad + 1e-9, `"${l.text}" leaves [${l.x0}, ${l.x1}]`);
+  }
+  for (let i = 1; i < labels.length; i++) {
+    const a = labels[i - 1];
+    const b = labels[i];
+    assert.ok(a.xm + measure(a.text) / 2 <= b.xm - measure(b.text) / 2, `"${a.text}" overlaps "${b.text}"`);
+  }
+}
+
+test("phaseBandLabels: the four phases of a plan/1 file get their names", () => {
+  const p = V.normalizePhases([
+    { name: "approach", start_s: 0, end_s: 1 }, { name: "grasp", start_s: 1, end_s: 2 },
+    { name: "operate", start_s: 2, end_s: 3 }, { name: "return", start_s: 3, end_s: 4 },
+  ], NAMES4);
+  const measure = (s) => 6 * s.length;
+  const labels = V.phaseBandLabels(p, V.linearScale(0, 4, 52, 1000), measure);
+  assert.deepEqual(labels.map((l) => l.text), ["approach", "grasp", "operate", "return"]);
+  checkLabels(labels, measure);
+});
+
+test("phaseBandLabels with 34 phases: names, short names, group labels or none by width", () => {
+  const p = V.normalizePhases(gaitPhases(7), NAMES4);
+  assert.equal(p.length, 34);
+  const measure = (s) => 6 * s.length;
+  const at = (width) => {
+    const labels = V.phaseBandLabels(p, V.linearScale(0, p[p.length - 1].end_s, 0, width), measure);
+    checkLabels(labels, measure);
+    return labels.map((l) => l.text);
+  };
+  // Wide: every phase has its full name.
+  const wide = at(20000);
+  assert.equal(wide.length, 34);
+  assert.deepEqual(wide.slice(0, 4), ["approach", "grasp", "operate 1", "re-place thumb"]);
+  // About a real chart (1200 px, 27.6 px per re-placement): short names.
+  const mid = at(1200);
+  assert.equal(mid.length, 34);
+  assert.ok(mid.includes("t") || mid.includes("thumb"), mid.join(","));
+  assert.ok(mid.includes("op 1") || mid.includes("operate 1"), mid.join(","));
+  // Narrow (re-placements ~5.5 px): one label per round of re-placements.
+  const narrow = at(240);
+  assert.ok(narrow.filter((s) => /\u00d74$/.test(s)).length === 6, narrow.join(","));
+  assert.ok(!narrow.includes("t"), narrow.join(","));
+  // Tiny: labels only where something fits, maybe none.
+  assert.ok(at(20).length <= 3);
+});
+
+test("phaseBandLabels: a single narrow phase stays unlabelled", () => {
+  const p = V.normalizePhases([
+    { name: "approach", start_s: 0, end_s: 10 }, { name: "grasp", start_s: 10, end_s: 10.05 },
+    { name: "return", start_s: 10.05, end_s: 20 },
+  ], NAMES4);
+  const labels = V.phaseBandLabels(p, V.linearScale(0, 20, 0, 800), (s) => 6 * s.length);
+  assert.deepEqual(labels.map((l) => l.text), ["approach", "return"]);
+});
+
+test("gripWeightsAt is piecewise linear and constant outside the keys", () => {
+  const keys = [{ t: 1, weights: [0, 0] }, { t: 2, weights: [1, 1] }, { t: 3, weights: [1, 0] }];
+  assert.deepEqual(V.gripWeightsAt(keys, 0), [0, 0]);
+  closeVec(V.gripWeightsAt(keys, 1.25), [0.25, 0.25], 1e-12);
+  assert.deepEqual(V.gripWeightsAt(keys, 2), [1, 1]);
+  closeVec(V.gripWeightsAt(keys, 2.5), [1, 0.5], 1e-12);
+  assert.deepEqual(V.gripWeightsAt(keys, 9), [1, 0]);
+  // Two keys at one time: a step.
+  assert.deepEqual(V.gripWeightsAt([{ t: 1, weights: [0] }, { t: 1, weights: [1] }], 1), [1]);
+  assert.equal(V.gripWeightsAt([], 1), null);
+  assert.equal(V.gripWeightsAt(undefined, 1), null);
+});
+
+test("inSpans and holdingAt: the phase's holding set, narrowed by the contact spans", () => {
+  assert.ok(V.inSpans([[0, 1], [2, 3]], 2.5));
+  assert.ok(V.inSpans([[0, 1]], 1));
+  assert.ok(!V.inSpans([[0, 1], [2, 3]], 1.5));
+  assert.ok(!V.inSpans(undefined, 1));
+  const [rp] = V.normalizePhases([{ name: "re-place index", kind: "replace", finger: "index", start_s: 5, end_s: 6, holding: [true, false, true, true] }], NAMES4);
+  const model = { fingers: NAMES4.map((name) => ({ name })), contactSpans: null };
+  assert.deepEqual(V.holdingAt(model, rp, 5.5), [true, false, true, true]);
+  model.contactSpans = [[[2, 10]], [[2, 5.15], [5.65, 10]], [[2, 5.4]], []];
+  assert.deepEqual(V.holdingAt(model, rp, 5.5), [true, false, false, false]);
+  assert.deepEqual(V.holdingAt(model, null, 5.5), [false, false, false, false]);
+  assert.deepEqual(V.holdingAt(model, { holding: null }, 5.5), [false, false, false, false]);
+});
+
+test("fmtNum: three significant digits, exponents for extremes", () => {
+  assert.equal(V.fmtNum(0.041234), "0.0412");
+  assert.equal(V.fmtNum(2.37), "2.37");
+  assert.equal(V.fmtNum(123456), "1.23e+5");
+  assert.equal(V.fmtNum(2.31e-7), "2.31e-7");
+  assert.equal(V.fmtNum(0), "0");
+  assert.equal(V.fmtNum(-0.5), "-0.5");
+  assert.equal(V.fmtNum(NaN), "?");
+  assert.equal(V.fmtNum(null), "?");
+});
+
+const QUALITY = {
+  epsilon_l1: 0.0412, volume_l1: 2.31e-7, force_closure: true, holding_alpha: 2.37, least_friction: 0.31,
+  normal_forces_n: [1.84, 0.92, 1.07, 0.71], gravity_in_palm: [0, 0, -9.81],
+};
+
+test("qualityRows: every field of grasp.quality, the holding margin green", () => {
+  const rows = V.qualityRows(QUALITY, NAMES4);
+  const by = Object.fromEntries(rows.map((r) => [r.key, r]));
+  assert.deepEqual(rows.map((r) => r.key), ["epsilon", "volume", "closure", "holding", "friction", "forces", "gravity"]);
+  assert.equal(by.epsilon.text, "0.0412");
+  assert.equal(by.volume.text, "2.31e-7");
+  assert.deepEqual([by.closure.text, by.closure.cls], ["yes", "good"]);
+  assert.deepEqual([by.holding.text, by.holding.cls], ["2.37 \u00d7 weight", "good"]);
+  assert.equal(by.friction.text, "\u03bc = 0.31");
+  assert.equal(by.forces.text, "thumb 1.84, index 0.92, middle 1.07, ring 0.71");
+  assert.equal(by.gravity.text, "[0, 0, -9.81]");
+});
+
+test("qualityRows: a weak grasp is red, a partial object shows what it has", () => {
+  const weak = V.qualityRows({ ...QUALITY, holding_alpha: 0.62, force_closure: false, epsilon_l1: -0.01, least_friction: null }, NAMES4);
+  const by = Object.fromEntries(weak.map((r) => [r.key, r]));
+  assert.deepEqual([by.holding.text, by.holding.cls], ["0.62 \u00d7 weight (does not hold)", "bad"]);
+  assert.deepEqual([by.closure.text, by.closure.cls], ["no", "bad"]);
+  assert.equal(by.epsilon.cls, "bad");
+  assert.equal(by.friction.cls, "bad");
+  assert.match(by.friction.text, /none/);
+  // Exactly 1 holds.
+  assert.equal(V.qualityRows({ holding_alpha: 1 }, NAMES4)[0].cls, "good");
+  // Partial and broken fields are left out; extra forces get a generic name.
+  const part = V.qualityRows({ holding_alpha: "3", force_closure: true, normal_forces_n: [1, "x", 2, 3, 4] }, NAMES4);
+  assert.deepEqual(part.map((r) => r.key), ["closure", "forces"]);
+  assert.equal(part[1].text, "thumb 1, index ?, middle 2, ring 3, finger4 4");
+  assert.deepEqual(V.qualityRows(undefined, NAMES4), []);
+  assert.deepEqual(V.qualityRows(null, NAMES4), []);
+  assert.deepEqual(V.qualityRows([1, 2], NAMES4), []);
+});
+
+function tinyPlan2() {
+  const p = tinyPlan();
+  p.format = "handplan.plan/2";
+  p.phases = [
+    { name: "grasp", start_s: 0, end_s: 0.4, kind: "grasp", holding: [false, false] },
+    { name: "re-place index", start_s: 0.4, end_s: 0.7, kind: "replace", finger: "index", holding: [true, false], note: "index rolled to its rim" },
+    { name: "operate 2", start_s: 0.7, end_s: 1, kind: "operate", holding: [true, true] },
+  ];
+  p.contact_spans = [[[0, 1]], [[0, 0.45], [0.6, 1]]];
+  p.grip = { force_n: 1.5, keys: [{ t: 0.3, weights: [0, 0] }, { t: 0.4, weights: [1, 1] }, { t: 0.45, weights: [1, 0] }, { t: "x", weights: [1, 1] }] };
+  p.grasp = { id: 13, name: "precision sphere", quality: { holding_alpha: 1.5 } };
+  p.checks.replanning = ["tried A: rejected", 7, "took B"];
+  return p;
+}
+
+test("buildModel reads the plan/2 schedule and quality", () => {
+  const p = tinyPlan2();
+  assert.deepEqual(V.validatePlan(p), { errors: [], warnings: [] });
+  const m = V.buildModel(p);
+  assert.deepEqual(m.phases.map((x) => x.kind), ["grasp", "replace", "operate"]);
+  assert.equal(m.phases[1].lifted, 1);
+  assert.deepEqual(m.contactSpans, [[[0, 1]], [[0, 0.45], [0.6, 1]]]);
+  assert.equal(m.gripKeys.length, 3, "the key with a bad time is dropped");
+  assert.deepEqual(m.quality, { holding_alpha: 1.5 });
+  assert.deepEqual(m.replanning, ["tried A: rejected", "took B"]);
+  assert.equal(m.title, "t \u00b7 precision sphere");
+  assert.deepEqual(V.holdingAt(m, m.phases[1], 0.5), [true, false]);
+});
+
+test("buildModel of a plan/1 file: kinds from names, no schedule", () => {
+  const m = V.buildModel(tinyPlan());
+  assert.deepEqual(m.phases.map((x) => x.kind), ["approach", "grasp"]);
+  assert.ok(m.phases.every((x) => x.holding === null && x.lifted === -1 && x.note === ""));
+  assert.equal(m.contactSpans, null);
+  assert.deepEqual(m.gripKeys, []);
+  assert.equal(m.quality, null);
+  assert.deepEqual(m.replanning, []);
+});
+
+// --- The test tools: make_plan.py --gait and make_page.py ------------------------
+
+const path = require("node:path");
+const fs = require("node:fs");
+const os = require("node:os");
+const { execFileSync } = require("node:child_process");
+
+function tmpDir() { return fs.mkdtempSync(path.join(os.tmpdir(), "viewer-unit-")); }
+
+test("make_plan.py --gait writes a plan/2 gait the viewer reads", () => {
+  const dir = tmpDir();
+  try {
+    const out = path.join(dir, "gait.json");
+    execFileSync("python3", [path.join(__dirname, "make_plan.py"), out, "--gait", "--strokes", "3", "--rate", "20"]);
+    const plan = JSON.parse(fs.readFileSync(out, "utf8"));
+    assert.equal(plan.format, "handplan.plan/2");
+    assert.deepEqual(V.validatePlan(plan).errors, []);
+    const m = V.buildModel(plan);
+    assert.equal(m.phases.length, 2 + 3 + 2 * 4 + 1);
+    for (const p of m.phases) {
+      assert.ok(p.holding, `${p.name} has no holding`);
+      if (p.kind === "replace") {
+        assert.ok(p.lifted >= 0, `${p.name}: lifted ${p.finger}`);
+        assert.equal(p.holding.filter(Boolean).length, 3);
+        assert.equal(p.holding[p.lifted], false);
+        assert.ok(p.note.includes(p.finger));
+      }
+    }
+    // The lifted finger's tip leaves the ball in its phase (no contact span), the others keep theirs.
+    const rp = m.phases.find((p) => p.kind === "replace");
+    const mid = (rp.start_s + rp.end_s) / 2;
+    assert.ok(!V.inSpans(m.contactSpans[rp.lifted], mid));
+    assert.ok(V.gripWeightsAt(m.gripKeys, mid)[rp.lifted] === 0);
+    assert.ok(m.fingers.every((_, k) => k === rp.lifted || V.inSpans(m.contactSpans[k], mid)));
+    assert.equal(V.qualityRows(m.quality, m.fingers.map((f) => f.name)).length, 7);
+    assert.ok(m.replanning.length > 0);
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+});
+
+test("make_page.py escapes every < of the plan JSON as \\u003c", () => {
+  const dir = tmpDir();
+  try {
+    const plan = tinyPlan2();
+    const hostile = "</script><!--<script>x";
+    plan.hand.name = hostile;
+    plan.phases[1].note = "a < b, <!-- c -->";
+    fs.writeFileSync(path.join(dir, "p.json"), JSON.stringify(plan));
+    execFileSync("python3", [path.join(__dirname, "make_page.py"), path.join(dir, "p.json"), path.join(dir, "p.html")]);
+    const html = fs.readFileSync(path.join(dir, "p.html"), "utf8");
+    const open = 'id="plan-data">';
+    const start = html.indexOf(open) + open.length;
+    const data = html.slice(start, html.indexOf("</script>", start));
+    assert.ok(!data.includes("<"), data.slice(0, 200));
+    assert.ok(data.includes("\\u003c/script>\\u003c!--\\u003cscript>x"));
+    // It reads back as the same plan.
+    assert.deepEqual(JSON.parse(data), plan);
+    // The page has exactly its two script elements.
+    assert.equal(html.split("<script").length - 1, 2);
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+});

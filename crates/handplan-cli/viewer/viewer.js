@@ -345,13 +345,169 @@ function sampleBlend(times, t) {
  * its end, and times outside the plan clamp to the first/last phase.
  */
 function phaseAt(phases, t) {
-  if (!Array.isArray(phases) || phases.length === 0) return "";
+  const i = phaseIndexAt(phases, t);
+  return i < 0 ? "" : phases[i].name;
+}
+
+/** Index of the phase containing t (the rules of phaseAt), -1 without phases. */
+function phaseIndexAt(phases, t) {
+  if (!Array.isArray(phases) || phases.length === 0) return -1;
   for (let i = 0; i < phases.length; i++) {
     const p = phases[i];
-    if (t >= p.start_s && t < p.end_s) return p.name;
+    if (t >= p.start_s && t < p.end_s) return i;
   }
-  if (t < phases[0].start_s) return phases[0].name;
-  return phases[phases.length - 1].name;
+  if (t < phases[0].start_s) return 0;
+  return phases.length - 1;
+}
+
+// ---------------------------------------------------------------------------
+// Phases of handplan.plan/2: kinds, holding fingers, the re-placed finger.
+// A gait has many phases (approach, grasp, operate 1, re-place thumb, ...,
+// operate 7, return); a handplan.plan/1 file has the four named ones only.
+// ---------------------------------------------------------------------------
+
+const PHASE_KINDS = ["approach", "grasp", "operate", "replace", "return"];
+
+/**
+ * The kind of a phase: its `kind` (plan/2), else from its name as the Rust
+ * side reads plan/1 files ("grasp", "operate", "return", anything else
+ * "approach"), with "operate N" and "re-place X" understood too.
+ */
+function phaseKind(p) {
+  if (p && PHASE_KINDS.includes(p.kind)) return p.kind;
+  const name = String((p && p.name) || "").trim().toLowerCase();
+  if (/^re-?place\b/.test(name)) return "replace";
+  for (const k of ["grasp", "operate", "return"]) {
+    if (name === k || name.startsWith(`${k} `)) return k;
+  }
+  return "approach";
+}
+
+/**
+ * The plan's phases as the viewer reads them: {name, start_s, end_s, kind,
+ * holding (bool per finger, or null when the plan does not say), finger (the
+ * re-placed finger's name, "" if none), lifted (its index, -1 if none or
+ * unknown), note ("" if none)}. Phases without numeric times are dropped.
+ */
+function normalizePhases(phases, fingerNames) {
+  if (!Array.isArray(phases)) return [];
+  return phases.filter((p) => p && isNum(p.start_s) && isNum(p.end_s)).map((p) => {
+    const kind = phaseKind(p);
+    const finger = kind === "replace" && typeof p.finger === "string" ? p.finger : "";
+    const holding = Array.isArray(p.holding) && p.holding.length === fingerNames.length
+      ? p.holding.map((h) => h === true) : null;
+    return {
+      name: String(p.name), start_s: p.start_s, end_s: p.end_s, kind, holding, finger,
+      lifted: finger ? fingerNames.indexOf(finger) : -1,
+      note: typeof p.note === "string" ? p.note : "",
+    };
+  });
+}
+
+/** What #phase-label says: the name, and for a re-placement the lifted finger. */
+function phaseTitle(p) {
+  if (!p) return "";
+  return p.kind === "replace" && p.finger ? `${p.name} (${p.finger} lifted)` : p.name;
+}
+
+/**
+ * Runs of consecutive phases of one kind, as {kind, first, last} (indices,
+ * inclusive): the re-placements of one gait round form one run.
+ */
+function groupPhases(phases) {
+  const groups = [];
+  phases.forEach((p, i) => {
+    const g = groups[groups.length - 1];
+    if (g && g.kind === p.kind && g.last === i - 1) g.last = i;
+    else groups.push({ kind: p.kind, first: i, last: i });
+  });
+  return groups;
+}
+
+/**
+ * Shorter names for a band too narrow for the full one, longest first:
+ * "re-place index" -> "index", "i"; "operate 3" -> "op 3", "3"; any other
+ * long name cut to four letters ("approach" -> "appr\u2026").
+ */
+function phaseShortNames(p) {
+  const out = [p.name];
+  const m = /^operate\s+(\S+)$/.exec(p.name);
+  if (p.kind === "replace" && p.finger) out.push(p.finger, p.finger.slice(0, 1));
+  else if (m) out.push(`op ${m[1]}`, m[1]);
+  else if (p.name.length > 5) out.push(`${p.name.slice(0, 4)}\u2026`);
+  return out;
+}
+
+/** The text over a run of several phases that have no room for their own. */
+function groupLabels(g) {
+  const n = g.last - g.first + 1;
+  const word = g.kind === "replace" ? "re-place" : g.kind;
+  return [`${word} \u00d7${n}`, `\u00d7${n}`];
+}
+
+/**
+ * Labels of the chart's phase bands: [{text, xm, x0, x1}] centred at xm, each
+ * inside its band [x0, x1] less `pad` px on each side, so labels never overlap
+ * and a band too narrow for any of its names stays unlabelled. A run of
+ * phases of one kind (the re-placements of a round) whose members do not all
+ * fit is labelled once over the run ("re-place x4") when that fits.
+ * `x` maps seconds to px, `measure(text)` gives a text width in px.
+ */
+function phaseBandLabels(phases, x, measure, pad = 3) {
+  const out = [];
+  const fit = (texts, x0, x1) => texts.find((s) => measure(s) <= x1 - x0 - 2 * pad);
+  const label = (text, x0, x1) => ({ text, xm: (x0 + x1) / 2, x0, x1 });
+  for (const g of groupPhases(phases)) {
+    const own = [];
+    for (let i = g.first; i <= g.last; i++) {
+      const x0 = x(phases[i].start_s);
+      const x1 = x(phases[i].end_s);
+      const text = fit(phaseShortNames(phases[i]), x0, x1);
+      if (text) own.push(label(text, x0, x1));
+    }
+    if (own.length === g.last - g.first + 1 || g.first === g.last) {
+      out.push(...own);
+      continue;
+    }
+    const x0 = x(phases[g.first].start_s);
+    const x1 = x(phases[g.last].end_s);
+    const text = fit(groupLabels(g), x0, x1);
+    if (text) out.push(label(text, x0, x1));
+    else out.push(...own);
+  }
+  return out;
+}
+
+/** Whether t lies in one of the [start, end] spans. */
+function inSpans(spans, t) {
+  return Array.isArray(spans) && spans.some((s) => t >= s[0] && t <= s[1]);
+}
+
+/**
+ * The grip weights per finger at t, piecewise linear between the keys and
+ * constant outside them (as the Rust GripSchedule::weights_at); null without
+ * keys.
+ */
+function gripWeightsAt(keys, t) {
+  if (!Array.isArray(keys) || keys.length === 0) return null;
+  let k = 0;
+  while (k < keys.length && keys[k].t <= t) k++;
+  if (k === 0) return keys[0].weights.slice();
+  if (k >= keys.length) return keys[keys.length - 1].weights.slice();
+  const a = keys[k - 1];
+  const b = keys[k];
+  const f = clamp((t - a.t) / Math.max(b.t - a.t, 1e-12), 0, 1);
+  return a.weights.map((w, i) => w + (b.weights[i] - w) * f);
+}
+
+/**
+ * The fingers that hold the ball at t, as a bool per finger: the phase's
+ * holding set, narrowed by the contact spans when the plan has them (a
+ * finger holds only while its tip may touch). All false without a set.
+ */
+function holdingAt(model, phase, t) {
+  return model.fingers.map((_, k) =>
+    !!(phase && phase.holding && phase.holding[k]) && (!model.contactSpans || inSpans(model.contactSpans[k], t)));
 }
 
 // ---------------------------------------------------------------------------
@@ -549,10 +705,8 @@ function buildModel(plan, opts = {}) {
   const traces = tips.map((tp) => traceIdx.map((i) => [tp[i * 3], tp[i * 3 + 1], tp[i * 3 + 2]]));
   const traceTimes = traceIdx.map((i) => times[i]);
 
-  const phases = Array.isArray(plan.phases)
-    ? plan.phases.filter((p) => p && isNum(p.start_s) && isNum(p.end_s))
-        .map((p) => ({ name: String(p.name), start_s: p.start_s, end_s: p.end_s }))
-    : [];
+  const names = fingers.map((f) => f.name);
+  const phases = normalizePhases(plan.phases, names);
   const pointList = (arr) => (Array.isArray(arr) ? arr.filter((p) => isVec(p, 3)) : []);
   const palm = plan.hand.palm && isVec(plan.hand.palm.half_extents_m, 3) ? plan.hand.palm : null;
   const objectRadius = obj && isNum(obj.radius_m) ? obj.radius_m : 0;
@@ -576,7 +730,6 @@ function buildModel(plan, opts = {}) {
   const bounds = boundingSphere(pts);
 
   const checks = plan.checks && typeof plan.checks === "object" ? plan.checks : null;
-  const names = fingers.map((f) => f.name);
   const events = [];
   if (checks) {
     const add = (list, kind) => {
@@ -597,14 +750,28 @@ function buildModel(plan, opts = {}) {
     add(checks.interference, "interference");
   }
 
+  // plan/2 schedule: when each tip may touch, and the grip weights over time.
+  const contactSpans = Array.isArray(plan.contact_spans) && plan.contact_spans.length === nf
+    ? plan.contact_spans.map((l) => (Array.isArray(l) ? l.filter((s) => isVec(s, 2)) : []))
+    : null;
+  const grip = plan.grip && typeof plan.grip === "object" ? plan.grip : null;
+  const gripKeys = grip && Array.isArray(grip.keys)
+    ? grip.keys.filter((k) => k && isNum(k.t) && isVec(k.weights, nf)) : [];
+  const grasp = plan.grasp && typeof plan.grasp === "object" ? plan.grasp : null;
+  const quality = grasp && grasp.quality && typeof grasp.quality === "object" ? grasp.quality : null;
+  const replanning = checks && Array.isArray(checks.replanning)
+    ? checks.replanning.filter((x) => typeof x === "string") : [];
+
   return {
     fingers, n, times, joints, tips, objPos, objRot, traces, traceTimes, phases,
-    palm, objectRadius, bounds, checks, events,
+    palm, objectRadius, bounds, checks, events, contactSpans, gripKeys, quality, replanning,
     contacts: pointList(plan.contacts_m),
     pregrasp: pointList(plan.pregrasp_m),
     t0: times[0], t1: times[n - 1],
     rateHz: isNum(plan.rate_hz) ? plan.rate_hz : null,
-    title: [plan.hand.name, plan.grasp && plan.grasp.type && plan.grasp.type.name]
+    // The grasp's name is grasp.name in the Rust plan, grasp.type.name in
+    // older synthetic ones.
+    title: [plan.hand.name, grasp && (grasp.name || (grasp.type && grasp.type.name))]
       .filter((x) => typeof x === "string" && x).join(" \u00b7 "),
   };
 }
@@ -646,6 +813,48 @@ function activeEvents(model, t) {
 
 function fmtTime(t) { return `${t.toFixed(3)} s`; }
 function fmtMm(m) { return isNum(m) ? `${(m * 1000).toFixed(1)} mm` : "?"; }
+
+/** Three significant digits; exponent form for very large or small values. */
+function fmtNum(x) {
+  if (!isNum(x)) return "?";
+  const a = Math.abs(x);
+  if (a !== 0 && (a >= 1e4 || a < 1e-3)) return x.toExponential(2);
+  return String(Number(x.toPrecision(3)));
+}
+
+/**
+ * Rows of the grasp-quality table from plan.grasp.quality: [{key, label,
+ * text, cls}] with cls "good", "bad" or "". Fields that are missing or not
+ * numbers are left out, so a partial object still shows what it has; null
+ * (or a non-object) gives no rows.
+ */
+function qualityRows(q, fingerNames) {
+  if (!q || typeof q !== "object" || Array.isArray(q)) return [];
+  const rows = [];
+  const row = (key, label, text, cls = "") => rows.push({ key, label, text, cls });
+  if (isNum(q.epsilon_l1)) row("epsilon", "epsilon (L1)", fmtNum(q.epsilon_l1), q.epsilon_l1 > 0 ? "" : "bad");
+  if (isNum(q.volume_l1)) row("volume", "volume (L1)", fmtNum(q.volume_l1));
+  if (typeof q.force_closure === "boolean") {
+    row("closure", "force closure", q.force_closure ? "yes" : "no", q.force_closure ? "good" : "bad");
+  }
+  if (isNum(q.holding_alpha)) {
+    // alpha >= 1: the grasp holds the ball's weight under the task's gravity.
+    const holds = q.holding_alpha >= 1;
+    row("holding", "holding margin", `${fmtNum(q.holding_alpha)} \u00d7 weight${holds ? "" : " (does not hold)"}`,
+      holds ? "good" : "bad");
+  }
+  if (isNum(q.least_friction)) row("friction", "least friction", `\u03bc = ${fmtNum(q.least_friction)}`);
+  else if (q.least_friction === null) row("friction", "least friction", "none holds (up to the search limit)", "bad");
+  if (Array.isArray(q.normal_forces_n) && q.normal_forces_n.some(isNum)) {
+    const parts = q.normal_forces_n.map((f, k) =>
+      `${fingerNames[k] !== undefined ? fingerNames[k] : `finger${k}`} ${isNum(f) ? fmtNum(f) : "?"}`);
+    row("forces", "normal forces (N)", parts.join(", "));
+  }
+  if (isVec(q.gravity_in_palm, 3)) {
+    row("gravity", "gravity in palm", `[${q.gravity_in_palm.map(fmtNum).join(", ")}]`);
+  }
+  return rows;
+}
 
 // ===========================================================================
 // DOM viewer.
@@ -1433,7 +1642,9 @@ if (typeof module !== "undefined") {
     fitCamera, boundingSphere,
     linearScale, niceStep, niceTicks,
     decimateMinMax, strideIndices,
-    indexAtOrBefore, sampleBlend, phaseAt,
+    indexAtOrBefore, sampleBlend, phaseAt, phaseIndexAt,
+    PHASE_KINDS, phaseKind, normalizePhases, phaseTitle, groupPhases, phaseShortNames, phaseBandLabels,
+    inSpans, gripWeightsAt, holdingAt, fmtNum, qualityRows,
     closestSegmentPoints, parsePartName, boxGeometry,
     validatePlan, buildModel, stateAt, activeEvents, checkWindow,
   };
