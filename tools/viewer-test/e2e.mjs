@@ -1,18 +1,21 @@
 // End-to-end test of a generated viewer page in Debian's Chromium, driven by
 // playwright-core (no downloaded browser).
 //
-//   node e2e.mjs PAGE.html [--big] [--screenshot FILE]
+//   node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE]
 //
 // --big additionally requires the page to hold a large plan (>= 20,000
 // samples, e.g. make_plan.py --duration 20 --rate 1000), so the frame-time
-// check really measures the worst case. Prints "viewer-e2e: N passed, M failed"
-// last and exits non-zero on any failure.
+// check really measures the worst case. --gait requires a handplan.plan/2
+// gait (re-place phases, grasp.quality; make_plan.py --gait), so its checks
+// cannot be skipped unseen. Prints "viewer-e2e: N passed, M failed" last and
+// exits non-zero on any failure.
 
 import { chromium } from "playwright-core";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
-import { pathToFileURL } from "node:url";
+import { execFileSync } from "node:child_process";
+import { fileURLToPath, pathToFileURL } from "node:url";
 
 const CHROMIUM = "/usr/bin/chromium";
 const ARGS = [
@@ -21,15 +24,16 @@ const ARGS = [
 ];
 
 function parseArgs(argv) {
-  const out = { page: null, big: false, screenshot: null };
+  const out = { page: null, big: false, gait: false, screenshot: null };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
     if (a === "--big") out.big = true;
+    else if (a === "--gait") out.gait = true;
     else if (a === "--screenshot") out.screenshot = argv[++i];
     else if (!out.page && !a.startsWith("--")) out.page = a;
     else throw new Error(`unknown argument ${a}`);
   }
-  if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--screenshot FILE]");
+  if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE]");
   return out;
 }
 
@@ -98,6 +102,43 @@ async function pixelDiff(page, a, b) {
   }, [a, b]);
 }
 
+/** Scene pixels within `tol` (sum of channel differences) of an #rrggbb colour. */
+async function colorPixels(page, hex, tol = 40) {
+  return page.evaluate(([hex, tol]) => {
+    const n = parseInt(hex.slice(1), 16);
+    const [r, g, b] = [(n >> 16) & 255, (n >> 8) & 255, n & 255];
+    const c = document.getElementById("scene");
+    const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    let count = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (Math.abs(d[i] - r) + Math.abs(d[i + 1] - g) + Math.abs(d[i + 2] - b) < tol) count++;
+    }
+    return count;
+  }, [hex, tol]);
+}
+
+/** What #phase-label should say for a plan phase (the viewer's phaseTitle). */
+function expectedLabel(p) {
+  return p.kind === "replace" && typeof p.finger === "string" ? `${p.name} (${p.finger} lifted)` : p.name;
+}
+
+/** The plan JSON embedded in a page (the escaped form is still JSON). */
+function pagePlan(srcHtml) {
+  const m = /<script type="application\/json" id="plan-data">([\s\S]*?)<\/script>/.exec(srcHtml);
+  assert(m, "page has no plan-data script element");
+  return JSON.parse(m[1]);
+}
+
+/** Build a page from a plan object with make_page.py, as run.sh does. */
+function makePage(plan, dir, name) {
+  const here = path.dirname(fileURLToPath(import.meta.url));
+  const json = path.join(dir, `${name}.json`);
+  const html = path.join(dir, `${name}.html`);
+  fs.writeFileSync(json, JSON.stringify(plan));
+  execFileSync("python3", [path.join(here, "make_page.py"), json, html]);
+  return html;
+}
+
 /** Write a copy of the page with the plan JSON replaced by `json`. */
 function variantPage(srcHtml, json, dir, name) {
   const re = /(<script type="application\/json" id="plan-data">)([\s\S]*?)(<\/script>)/;
@@ -132,6 +173,7 @@ async function main() {
         t0: plan.samples[0].t,
         t1: plan.samples[plan.samples.length - 1].t,
         phases: plan.phases,
+        quality: (plan.grasp && plan.grasp.quality) || null,
         pairs: (plan.checks && plan.checks.pairs) || [],
         hasPhysics: !!(plan.checks && plan.checks.physics),
       };
@@ -180,7 +222,7 @@ async function main() {
       const labels = [];
       for (const p of info.phases) {
         const label = await setSlider(mid(p));
-        assert(label === p.name, `at t=${mid(p)} label is "${label}", expected "${p.name}"`);
+        assert(label === expectedLabel(p), `at t=${mid(p)} label is "${label}", expected "${expectedLabel(p)}"`);
         const viaApi = await page.evaluate((t) => window.handplanViewer.phaseAt(t), mid(p));
         assert(viaApi === p.name, `phaseAt(${mid(p)}) = "${viaApi}"`);
         labels.push(label);
@@ -188,7 +230,7 @@ async function main() {
       assert(new Set(labels).size >= 2, `label never changed: ${labels}`);
       const timeText = await page.locator("#time-label").textContent();
       assert(/\d\.\d{3} s/.test(timeText), `time label "${timeText}"`);
-      return labels.join(" -> ");
+      return labels.length > 6 ? `${labels.length} phases: ${labels.slice(0, 5).join(" -> ")} -> ...` : labels.join(" -> ");
     });
 
     await check("play advances time, pause stops it", async () => {
@@ -258,6 +300,98 @@ async function main() {
       });
     }
 
+    const replace = info.phases.find((p) => p.kind === "replace" && typeof p.finger === "string");
+    if (opts.gait) {
+      await check("--gait: the plan has re-place phases and a grasp.quality", async () => {
+        assert(replace, "no replace phase with a finger");
+        assert(info.quality, "no grasp.quality");
+        return `${info.phases.length} phases`;
+      });
+    }
+    if (replace) {
+      await check("a re-place phase names the lifted finger and marks it in the scene", async () => {
+        // The index finger's re-placement if there is one: it is seen from the
+        // default view (the thumb's is partly behind the ball).
+        const p = info.phases.find((q) => q.kind === "replace" && q.finger === "index") || replace;
+        const i = info.phases.indexOf(p);
+        const op = info.phases.slice(i).find((q) => q.kind === "operate") || info.phases.find((q) => q.kind === "operate");
+        assert(op, "no operate phase to compare with");
+        await page.click("#view-reset");
+        const at = async (q) => {
+          await page.evaluate((t) => window.handplanViewer.seek(t), (q.start_s + q.end_s) / 2);
+          return {
+            label: await page.locator("#phase-label").textContent(),
+            marks: await page.evaluate(() => window.handplanViewer.sceneMarks()),
+            lifted: await colorPixels(page, "#8e24aa"),
+            snap: await snapshot(page),
+          };
+        };
+        const r = await at(p);
+        const o = await at(op);
+        assert(r.label === `${p.name} (${p.finger} lifted)`, `label "${r.label}"`);
+        assert(r.marks.lifted === p.finger, `sceneMarks().lifted = ${r.marks.lifted}`);
+        if (Array.isArray(p.holding)) {
+          assert(!r.marks.holding.includes(p.finger), `the lifted finger holds: ${r.marks.holding}`);
+          assert(r.marks.holding.length >= 1, "no finger holds in the re-placement");
+        }
+        assert(o.label === op.name && o.marks.lifted === null, `at ${op.name}: "${o.label}", lifted ${o.marks.lifted}`);
+        assert(r.lifted > 150, `only ${r.lifted} px in the lifted colour during ${p.name}`);
+        assert(o.lifted < 0.05 * r.lifted, `${o.lifted} px in the lifted colour during ${op.name}`);
+        const diff = await pixelDiff(page, r.snap, o.snap);
+        assert(diff > 500, `only ${diff} px differ between ${p.name} and ${op.name}`);
+        return `${p.name}: ${r.lifted} lifted-colour px, holding ${r.marks.holding.join(", ")}; ${op.name}: ${o.lifted} px`;
+      });
+
+      await check("the panel shows the current phase's note", async () => {
+        const withNote = info.phases.find((q) => typeof q.note === "string" && q.note);
+        const without = info.phases.find((q) => !q.note);
+        assert(withNote, "no phase has a note");
+        await page.evaluate((t) => window.handplanViewer.seek(t), (withNote.start_s + withNote.end_s) / 2);
+        const note = page.locator("#phase-note");
+        assert(await note.isVisible(), "#phase-note is hidden");
+        assert((await note.textContent()) === withNote.note, `note "${await note.textContent()}"`);
+        if (without) {
+          await page.evaluate((t) => window.handplanViewer.seek(t), (without.start_s + without.end_s) / 2);
+          assert(await note.isHidden(), `#phase-note shown in ${without.name}`);
+        }
+        return withNote.note.slice(0, 50);
+      });
+
+      await check("chart phase labels fit their bands at two widths", async () => {
+        const notes = [];
+        for (const width of [1280, 760]) {
+          await page.setViewportSize({ width, height: 900 });
+          await page.waitForTimeout(200);
+          const labels = await page.evaluate(() => window.handplanViewer.chartLabels());
+          assert(labels.length >= 2, `only ${labels.length} labels at ${width} px`);
+          for (const l of labels) assert(l.left >= l.x0 && l.right <= l.x1, `"${l.text}" overflows its band`);
+          for (let k = 1; k < labels.length; k++) {
+            assert(labels[k].left >= labels[k - 1].right, `"${labels[k - 1].text}" overlaps "${labels[k].text}"`);
+          }
+          notes.push(`${width} px: ${labels.length} labels`);
+        }
+        await page.setViewportSize({ width: 1280, height: 900 });
+        await page.waitForTimeout(200);
+        return notes.join(", ");
+      });
+    }
+
+    if (info.quality) {
+      await check("the quality panel shows the holding margin", async () => {
+        const q = info.quality;
+        const cell = page.locator("#quality-holding td");
+        const text = await cell.textContent();
+        const cls = await cell.getAttribute("class");
+        assert(/\u00d7 weight/.test(text), `holding margin "${text}"`);
+        assert(Math.abs(parseFloat(text) - q.holding_alpha) < 0.01 * Math.abs(q.holding_alpha) + 1e-9, `"${text}" vs ${q.holding_alpha}`);
+        assert(cls === (q.holding_alpha >= 1 ? "good" : "bad"), `class "${cls}" for alpha ${q.holding_alpha}`);
+        const closure = await page.locator("#quality-closure td").textContent();
+        assert(closure === (q.force_closure ? "yes" : "no"), `force closure "${closure}"`);
+        const rows = await page.locator("#quality tr").count();
+        return `${text}, ${rows} rows`;
+      });
+    }
+
     await check(`median frame time over 60 seeks < 16 ms${opts.big ? " (big plan)" : ""}`, async () => {
       if (opts.big) assert(info.n >= 20000, `--big needs >= 20000 samples, page has ${info.n}`);
       const times = await page.evaluate(([t0, t1]) => {
@@ -310,6 +444,42 @@ async function main() {
       ["missing plan data shows a message", variantPage(html, "/*HANDPLAN_" + "PLAN_JSON*/", dir, "none.html"), /no plan data/i],
       ["invalid plan shows a message", variantPage(html, '{"format":"handplan.plan/1","hand":{"fingers":[]},"samples":[]}', dir, "invalid.html"), /cannot be shown/i],
     ];
+    if (info.quality) {
+      await check("a holding margin below 1 shows red", async () => {
+        const plan = pagePlan(html);
+        plan.grasp.quality.holding_alpha = 0.62;
+        const { page: p, errors: errs } = await openPage(context, makePage(plan, dir, "weak"));
+        await p.waitForFunction(() => window.handplanViewer && window.handplanViewer.ready, null, { timeout: 60000 });
+        const cell = p.locator("#quality-holding td");
+        const text = await cell.textContent();
+        const color = await cell.evaluate((e) => getComputedStyle(e).color);
+        const cls = await cell.getAttribute("class");
+        await p.close();
+        assert(cls === "bad" && /does not hold/.test(text), `"${text}" class "${cls}"`);
+        assert(color === "rgb(198, 40, 40)", `colour ${color}`);
+        assert(errs.length === 0, errs.join("; "));
+        return `${text} in ${color}`;
+      });
+    }
+    await check("a hand named </script><!--<script>x displays (make_page.py escapes <)", async () => {
+      const hostile = "</script><!--<script>x";
+      const plan = pagePlan(html);
+      plan.hand.name = hostile;
+      const file = makePage(plan, dir, "hostile");
+      const data = /id="plan-data">([\s\S]*?)<\/script>/.exec(fs.readFileSync(file, "utf8"))[1];
+      assert(!data.includes("<"), "the embedded JSON still has a <");
+      const { page: p, errors: errs } = await openPage(context, file);
+      await p.waitForFunction(() => window.handplanViewer && "ready" in window.handplanViewer, null, { timeout: 60000 });
+      const ready = await p.evaluate(() => window.handplanViewer.ready);
+      const title = await p.locator("#plan-title").textContent();
+      const scripts = await p.evaluate(() => document.scripts.length);
+      await p.close();
+      assert(ready === true, "viewer not ready");
+      assert(title.startsWith(hostile), `title "${title}"`);
+      assert(scripts === 2, `${scripts} script elements (expected the data and the viewer)`);
+      assert(errs.length === 0, errs.join("; "));
+      return title;
+    });
     for (const [name, file, re] of cases) {
       await check(name, async () => {
         const { page: p, errors: errs } = await openPage(context, file);

@@ -863,6 +863,16 @@ function qualityRows(q, fingerNames) {
 const FINGER_COLORS = ["#d9822b", "#2a9d8f", "#5b6fd6", "#c2417f", "#7a9a2e", "#8d6e63"];
 const JOINT_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"];
 const HILITE = { pair: "#f4b400", interference: "#e53935" };
+// The finger lifted in a re-placement (a colour no finger or check uses), and
+// the contact markers of the fingers that hold the ball.
+const LIFTED = "#8e24aa";
+const CONTACT = "#1b7f3b";
+// Phase bands of the chart by kind; the re-placements of a round alternate
+// two tones so their boundaries show without a line across the plot.
+const KIND_BAND = {
+  approach: "#eceef2", grasp: "#dfe9f8", operate: "#dcf0e1", replace: ["#efdff5", "#e3c9ee"], return: "#eceef2",
+};
+const KIND_TINT = { replace: "rgba(142,36,170,0.07)" };
 
 /** Mix a #rrggbb colour towards white (f > 0) or black (f < 0). */
 function shade(hex, f) {
@@ -951,6 +961,8 @@ function startViewer() {
   let redrawPending = false;
   let chartLayer = null; // offscreen canvas with the static chart
   let chartGeom = null;
+  let shownPhase = -2; // index of the phase the labels show (-2: none yet)
+  let marks = null; // sceneMarks of the last frame
 
   // --- Legend & checks panel -------------------------------------------------
   const legend = $("legend");
@@ -972,13 +984,94 @@ function startViewer() {
     jointLegend.append(item);
   });
 
+  // The key names the holding and lifted marks only for plans that have them.
+  $("key-gait").hidden = !model.phases.some((p) => p.holding || p.kind === "replace");
+
   const eventEls = [];
   buildChecksPanel();
+
+  /** An element with a class and a text. */
+  function el(tag, cls, text) {
+    const e = document.createElement(tag);
+    if (cls) e.className = cls;
+    if (text !== undefined) e.textContent = text;
+    return e;
+  }
+
+  /**
+   * The current phase at the top of the panel: its name and kind, who holds
+   * the ball, and the planner's note. Filled by showPhase on a phase change.
+   */
+  function buildPhaseBox(panel) {
+    const box = el("section", "phase-box");
+    box.id = "phase-box";
+    box.append(el("h2", "", "Phase"));
+    for (const id of ["phase-kind", "phase-holding", "phase-note"]) {
+      const line = el("p", id);
+      line.id = id;
+      box.append(line);
+    }
+    panel.append(box);
+  }
+
+  function showPhase(i) {
+    const p = model.phases[i];
+    const kindEl = $("phase-kind");
+    const holdEl = $("phase-holding");
+    const noteEl = $("phase-note");
+    if (!p) {
+      kindEl.textContent = "this plan has no phases";
+      holdEl.hidden = noteEl.hidden = true;
+      return;
+    }
+    // The kind only when the name does not say it already.
+    const kind = phaseKind({ name: p.name }) === p.kind ? "" : ` \u00b7 ${p.kind}`;
+    kindEl.textContent = `${p.name}${kind} \u00b7 ${fmtTime(p.start_s)} \u2013 ${fmtTime(p.end_s)}`;
+    if (p.holding) {
+      const who = model.fingers.filter((_, k) => p.holding[k]).map((f) => f.name);
+      holdEl.textContent = `held by: ${who.length ? who.join(", ") : "none"}` +
+        (p.finger ? ` \u00b7 lifted: ${p.finger}` : "");
+    }
+    holdEl.hidden = !p.holding;
+    noteEl.textContent = p.note;
+    noteEl.hidden = !p.note;
+  }
+
+  /** The grasp quality (plan.grasp.quality) as a two-column table. */
+  function buildQualityBox(panel) {
+    const rows = qualityRows(model.quality, model.fingers.map((f) => f.name));
+    if (!rows.length) return;
+    const box = el("section", "quality");
+    box.id = "quality";
+    const table = el("table", "kv");
+    for (const r of rows) {
+      const tr = el("tr");
+      tr.id = `quality-${r.key}`;
+      tr.append(el("th", "", r.label), el("td", r.cls, r.text));
+      table.append(tr);
+    }
+    box.append(el("h2", "", "Grasp quality"), table);
+    panel.append(box);
+  }
+
+  /** What the re-planner tried (checks.replanning), folded away. */
+  function buildReplanning(panel) {
+    if (!model.replanning.length) return;
+    const d = el("details", "replanning");
+    d.id = "replanning";
+    d.append(el("summary", "", `re-planning (${model.replanning.length})`));
+    const list = el("ul");
+    for (const line of model.replanning) list.append(el("li", "", line));
+    d.append(list);
+    panel.append(d);
+  }
 
   function buildChecksPanel() {
     const panel = $("checks");
     const c = model.checks;
     panel.textContent = "";
+    buildPhaseBox(panel);
+    buildQualityBox(panel);
     const h = document.createElement("h2");
     h.textContent = "Checks";
     panel.append(h);
@@ -1031,6 +1124,7 @@ function startViewer() {
       p.textContent = `physics: ${verdict}`;
       panel.append(p);
     }
+    buildReplanning(panel);
   }
 
   // --- Sizing -----------------------------------------------------------------
@@ -1057,7 +1151,20 @@ function startViewer() {
   }
 
   // --- Scene drawing ------------------------------------------------------------
-  function drawScene(state) {
+  /**
+   * What the phase marks in the scene at t: the lifted finger of a
+   * re-placement (-1 if none), the fingers holding the ball and their grip
+   * weights (null without a grip schedule).
+   */
+  function sceneMarks(phase, t) {
+    return {
+      lifted: phase && phase.kind === "replace" ? phase.lifted : -1,
+      holding: holdingAt(model, phase, t),
+      weights: gripWeightsAt(model.gripKeys, t),
+    };
+  }
+
+  function drawScene(state, marks) {
     const ctx = sceneCtx;
     const W = cam.width;
     const H = cam.height;
@@ -1089,18 +1196,19 @@ function startViewer() {
     model.fingers.forEach((f, k) => {
       const pts = fingerPts[k];
       const color = FINGER_COLORS[k % FINGER_COLORS.length];
+      const lifted = k === marks.lifted;
       for (let l = 0; l < 3; l++) {
         const a = P(pts[l]);
         const b = P(pts[l + 1]);
         items.push({
           kind: "capsule", a, b, r: f.link_radii_m[l] * s, depth: (a[2] + b[2]) / 2,
-          color, hilite: hiliteOf.get(`${k}:${l + 2}`),
+          color, hilite: hiliteOf.get(`${k}:${l + 2}`), lifted,
         });
       }
       const c = P(pts[3]);
       items.push({
         kind: "sphere", c, r: f.tip_radius_m * s, depth: c[2], color,
-        hilite: hiliteOf.get(`${k}:tip`) || hiliteOf.get(`${k}:4`),
+        hilite: hiliteOf.get(`${k}:tip`) || hiliteOf.get(`${k}:4`), lifted,
       });
     });
     if (model.objectRadius > 0) {
@@ -1120,7 +1228,7 @@ function startViewer() {
     if (model.palm && palmFirst) drawPalm(ctx, P, basis, hiliteOf.get("palm"));
     for (const it of items) {
       if (it.kind === "capsule") drawCapsule(ctx, it);
-      else if (it.kind === "sphere") drawSphere(ctx, it.c, it.r, it.color, it.hilite, 1);
+      else if (it.kind === "sphere") drawTip(ctx, it);
       else drawBall(ctx, it, P, basis);
     }
     if (model.palm && !palmFirst) drawPalm(ctx, P, basis, hiliteOf.get("palm"));
@@ -1130,6 +1238,42 @@ function startViewer() {
     drawTargets(ctx, P);
     drawAxes(ctx, P);
     drawCheckOverlay(ctx, P, active, fingerPts, state);
+    drawContactMarks(ctx, P, marks, fingerPts, state);
+    if (marks.lifted >= 0) drawLiftedLabel(ctx, P(fingerPts[marks.lifted][3]), model.fingers[marks.lifted].tip_radius_m * s);
+  }
+
+  /**
+   * A small dot where each holding finger's tip meets the ball (the tip
+   * surface point towards the ball centre), larger the more it grips.
+   */
+  function drawContactMarks(ctx, P, marks, fingerPts, state) {
+    if (!(model.objectRadius > 0)) return;
+    marks.holding.forEach((on, k) => {
+      if (!on) return;
+      const tip = fingerPts[k][3];
+      const d = vSub(state.objCenter, tip);
+      const len = vLen(d) || 1;
+      const c = P(vAdd(tip, vScale(d, model.fingers[k].tip_radius_m / len)));
+      const w = marks.weights ? clamp(marks.weights[k], 0, 1) : 1;
+      ctx.beginPath();
+      ctx.arc(c[0], c[1], 2.5 + 2 * w, 0, 2 * Math.PI);
+      ctx.fillStyle = CONTACT;
+      ctx.fill();
+      ctx.lineWidth = 1.5;
+      ctx.strokeStyle = "#fff";
+      ctx.stroke();
+    });
+  }
+
+  function drawLiftedLabel(ctx, c, r) {
+    const x = c[0] + r + 4;
+    const y = c[1] - r - 4;
+    ctx.font = "bold 12px system-ui, sans-serif";
+    ctx.lineWidth = 3;
+    ctx.strokeStyle = "rgba(255,255,255,0.9)";
+    ctx.strokeText("lifted", x, y);
+    ctx.fillStyle = LIFTED;
+    ctx.fillText("lifted", x, y);
   }
 
   function drawPalm(ctx, P, basis, hilite) {
@@ -1167,12 +1311,18 @@ function startViewer() {
     ctx.beginPath();
     ctx.moveTo(it.a[0], it.a[1]);
     ctx.lineTo(it.b[0], it.b[1]);
-    ctx.strokeStyle = it.hilite || shade(it.color, -0.45);
-    ctx.lineWidth = w + (it.hilite ? 5 : 2);
+    // A lifted finger: a dashed outline (in the check colour if a check
+    // highlights it) around a translucent body.
+    if (it.lifted) ctx.setLineDash([6, 4]);
+    ctx.strokeStyle = it.hilite || (it.lifted ? LIFTED : shade(it.color, -0.45));
+    ctx.lineWidth = w + (it.hilite || it.lifted ? 5 : 2);
     ctx.stroke();
+    ctx.setLineDash([]);
+    if (it.lifted) ctx.globalAlpha = 0.4;
     ctx.strokeStyle = shade(it.color, 0.15);
     ctx.lineWidth = w;
     ctx.stroke();
+    ctx.globalAlpha = 1;
     // A thin light stripe offset up-left fakes a cylinder highlight.
     const off = 0.3 * it.r;
     ctx.beginPath();
@@ -1198,6 +1348,21 @@ function startViewer() {
     ctx.lineWidth = hilite ? 4 : 1;
     ctx.strokeStyle = hilite || shade(color, -0.5);
     ctx.stroke();
+  }
+
+  function drawTip(ctx, it) {
+    if (!it.lifted) {
+      drawSphere(ctx, it.c, it.r, it.color, it.hilite, 1);
+      return;
+    }
+    drawSphere(ctx, it.c, it.r, it.color, it.hilite, 0.4);
+    ctx.setLineDash([5, 3]);
+    ctx.lineWidth = 2.5;
+    ctx.strokeStyle = it.hilite || LIFTED;
+    ctx.beginPath();
+    ctx.arc(it.c[0], it.c[1], Math.max(it.r, 1) + 2, 0, 2 * Math.PI);
+    ctx.stroke();
+    ctx.setLineDash([]);
   }
 
   function drawBall(ctx, it, P, basis) {
@@ -1344,7 +1509,7 @@ function startViewer() {
     layer.height = Math.round(H * dpr);
     const ctx = layer.getContext("2d");
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    const m = { left: 52, right: 12, top: 20, bottom: 22 };
+    const m = { left: 52, right: 12, top: 24, bottom: 22 };
     const plot = { x0: m.left, x1: Math.max(m.left + 10, W - m.right), y0: m.top, y1: Math.max(m.top + 10, H - m.bottom) };
     const x = linearScale(model.t0, model.t1 > model.t0 ? model.t1 : model.t0 + 1, plot.x0, plot.x1);
     const nf = model.fingers.length;
@@ -1359,9 +1524,23 @@ function startViewer() {
     ctx.textBaseline = "middle";
 
     const buckets = Math.max(50, Math.round(plot.x1 - plot.x0));
+    const rows = model.fingers.map((f, k) => ({
+      top: plot.y0 + k * rowH + (k ? gap / 2 : 0),
+      bot: plot.y0 + (k + 1) * rowH - (k < nf - 1 ? gap / 2 : 0),
+    }));
+    rows.forEach((r, k) => {
+      ctx.fillStyle = k % 2 ? "#f6f7f9" : "#fbfcfd";
+      ctx.fillRect(plot.x0, r.top, plot.x1 - plot.x0, r.bot - r.top);
+    });
+    // Re-placements tint the plot under the curves: in a gait they are most
+    // of the phases, and the tint tells them from the strokes at a glance.
+    for (const p of model.phases) {
+      if (!KIND_TINT[p.kind]) continue;
+      ctx.fillStyle = KIND_TINT[p.kind];
+      ctx.fillRect(x(p.start_s), plot.y0, x(p.end_s) - x(p.start_s), plot.y1 - plot.y0);
+    }
     model.fingers.forEach((f, k) => {
-      const top = plot.y0 + k * rowH + (k ? gap / 2 : 0);
-      const bot = plot.y0 + (k + 1) * rowH - (k < nf - 1 ? gap / 2 : 0);
+      const { top, bot } = rows[k];
       const q = model.joints[k];
       let lo = Infinity;
       let hi = -Infinity;
@@ -1371,8 +1550,6 @@ function startViewer() {
       }
       const nt = niceTicks(lo, hi, Math.max(2, Math.min(4, Math.floor((bot - top) / 18))));
       const y = linearScale(nt.lo, nt.hi, bot, top);
-      ctx.fillStyle = k % 2 ? "#f6f7f9" : "#fbfcfd";
-      ctx.fillRect(plot.x0, top, plot.x1 - plot.x0, bot - top);
       ctx.strokeStyle = "#e3e6ea";
       ctx.lineWidth = 1;
       ctx.fillStyle = "#666";
@@ -1405,25 +1582,8 @@ function startViewer() {
       ctx.font = "11px system-ui, sans-serif";
     });
 
-    // Phase boundaries with names centred in each span.
-    ctx.strokeStyle = "#8a8f98";
-    ctx.setLineDash([3, 3]);
-    ctx.fillStyle = "#444";
-    ctx.textAlign = "center";
-    const bounds = new Set();
-    for (const p of model.phases) { bounds.add(p.start_s); bounds.add(p.end_s); }
-    for (const b of bounds) {
-      const xx = Math.round(x(b)) + 0.5;
-      ctx.beginPath();
-      ctx.moveTo(xx, plot.y0 - 4);
-      ctx.lineTo(xx, plot.y1);
-      ctx.stroke();
-    }
-    ctx.setLineDash([]);
-    for (const p of model.phases) {
-      const xm = x((p.start_s + p.end_s) / 2);
-      ctx.fillText(p.name, xm, m.top / 2);
-    }
+    const strip = { y0: 2, y1: plot.y0 - 8 };
+    const labels = drawPhaseStrip(ctx, plot, strip, x);
 
     // Check events as small triangles on the top edge.
     for (const e of model.events) {
@@ -1458,15 +1618,68 @@ function startViewer() {
     ctx.restore();
 
     chartLayer = layer;
-    chartGeom = { W, H, plot, x };
+    chartGeom = { W, H, plot, x, strip, labels };
   }
 
-  function drawChart(t) {
+  /**
+   * The phases as a strip of bands above the plot, shaded by kind, with the
+   * labels that fit (phaseBandLabels). Dashed lines cross the plot only where
+   * the kind changes, so 30 re-placements do not hatch the curves.
+   */
+  function drawPhaseStrip(ctx, plot, strip, x) {
+    let tone = 0;
+    model.phases.forEach((p, i) => {
+      const prev = model.phases[i - 1];
+      tone = prev && prev.kind === p.kind ? 1 - tone : 0;
+      const band = KIND_BAND[p.kind];
+      ctx.fillStyle = Array.isArray(band) ? band[tone] : band;
+      const x0 = x(p.start_s);
+      const x1 = x(p.end_s);
+      // A 1 px gap between bands keeps neighbours of one tone apart.
+      ctx.fillRect(x0 + 0.5, strip.y0, Math.max(1, x1 - x0 - 1), strip.y1 - strip.y0);
+    });
+    ctx.strokeStyle = "#8a8f98";
+    ctx.lineWidth = 1;
+    ctx.setLineDash([3, 3]);
+    const bounds = new Set();
+    for (const g of groupPhases(model.phases)) {
+      bounds.add(model.phases[g.first].start_s);
+      bounds.add(model.phases[g.last].end_s);
+    }
+    for (const b of bounds) {
+      const xx = Math.round(x(b)) + 0.5;
+      ctx.beginPath();
+      ctx.moveTo(xx, strip.y1);
+      ctx.lineTo(xx, plot.y1);
+      ctx.stroke();
+    }
+    ctx.setLineDash([]);
+    ctx.font = "11px system-ui, sans-serif";
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.fillStyle = "#333";
+    const labels = phaseBandLabels(model.phases, x, (text) => ctx.measureText(text).width);
+    for (const l of labels) ctx.fillText(l.text, l.xm, (strip.y0 + strip.y1) / 2 + 0.5);
+    return labels.map((l) => {
+      const w = ctx.measureText(l.text).width;
+      return { text: l.text, left: l.xm - w / 2, right: l.xm + w / 2, x0: l.x0, x1: l.x1 };
+    });
+  }
+
+  function drawChart(t, phase) {
     if (!chartLayer) return;
     const ctx = chartCtx;
-    const { W, H, plot, x } = chartGeom;
+    const { W, H, plot, x, strip } = chartGeom;
     ctx.clearRect(0, 0, W, H);
     ctx.drawImage(chartLayer, 0, 0, W, H);
+    if (phase) {
+      // The current phase's band is outlined in the strip.
+      const x0 = Math.round(x(phase.start_s)) + 0.5;
+      const x1 = Math.round(x(phase.end_s)) - 0.5;
+      ctx.strokeStyle = phase.kind === "replace" ? LIFTED : "#1f4fa8";
+      ctx.lineWidth = 1.5;
+      ctx.strokeRect(x0, strip.y0 + 0.5, Math.max(1, x1 - x0), strip.y1 - strip.y0 - 1);
+    }
     const xx = Math.round(x(t)) + 0.5;
     ctx.strokeStyle = "#e53935";
     ctx.lineWidth = 1.5;
@@ -1482,12 +1695,20 @@ function startViewer() {
     if (!cam) return;
     const start = performance.now();
     const state = stateAt(model, time);
-    drawScene(state);
-    drawChart(time);
+    const pi = phaseIndexAt(model.phases, time);
+    const phase = pi >= 0 ? model.phases[pi] : null;
+    marks = sceneMarks(phase, time);
+    drawScene(state, marks);
+    drawChart(time, phase);
     timeLabel.textContent = `${fmtTime(time - model.t0)} / ${fmtTime(model.t1 - model.t0)}`;
-    const ph = phaseAt(model.phases, time);
-    phaseLabel.textContent = ph || "\u2014";
-    phaseLabel.dataset.phase = ph;
+    if (pi !== shownPhase) {
+      // Text and panel change only when the phase does, not every frame.
+      shownPhase = pi;
+      phaseLabel.textContent = phaseTitle(phase) || "\u2014";
+      phaseLabel.dataset.phase = phase ? phase.name : "";
+      phaseLabel.dataset.kind = phase ? phase.kind : "";
+      showPhase(pi);
+    }
     if (document.activeElement !== slider || playing) slider.value = String(time);
     const active = new Set(activeEvents(model, time));
     model.events.forEach((e, i) => eventEls[i] && eventEls[i].classList.toggle("active", active.has(e)));
@@ -1620,6 +1841,13 @@ function startViewer() {
     seek,
     frameTimeMs: () => lastFrameMs,
     phaseAt: (t) => phaseAt(model.phases, Number(t)),
+    // The phase labels drawn on the chart: [{text, left, right, x0, x1}] in px.
+    chartLabels: () => (chartGeom ? chartGeom.labels : []),
+    // The last frame's phase marks by finger name: {lifted, holding}.
+    sceneMarks: () => ({
+      lifted: marks && marks.lifted >= 0 ? model.fingers[marks.lifted].name : null,
+      holding: marks ? model.fingers.filter((_, k) => marks.holding[k]).map((f) => f.name) : [],
+    }),
     time: () => time,
     duration: () => model.t1 - model.t0,
     activeChecks: () => activeEvents(model, time).map((e) => `${e.kind}:${e.a}|${e.b}`),
