@@ -69,6 +69,41 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
         g.plane_height_m,
         g.plane_elevation_rad.to_degrees()
     );
+    if let Some(q) = &g.quality {
+        let _ = writeln!(
+            out,
+            "grasp quality: holds {:.2} times the ball's weight under the task's gravity (least \
+             friction {}), epsilon {:.3}, {}force closure; grip {} N",
+            q.holding_alpha,
+            q.least_friction
+                .map_or("> 10".to_string(), |mu| format!("{mu:.2}")),
+            q.epsilon_l1,
+            if q.force_closure { "" } else { "not " },
+            q.grip_n
+                .iter()
+                .map(|f| format!("{f:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let replacements = plan
+        .phases
+        .iter()
+        .filter(|p| p.kind == handplan::plan::PhaseKind::Replace)
+        .count();
+    if replacements > 0 {
+        let strokes = plan
+            .phases
+            .iter()
+            .filter(|p| p.kind == handplan::plan::PhaseKind::Operate)
+            .count();
+        let _ = writeln!(
+            out,
+            "gait: {strokes} strokes and {replacements} finger re-placements (one grasp reaches \
+             {:.1} deg of the rotation)",
+            g.reach_deg.unwrap_or(0.0)
+        );
+    }
     let _ = writeln!(
         out,
         "operate: {} (contacts {})",
