@@ -18,9 +18,13 @@ fn main() {
     let heights = [0.075, 0.085, 0.095, 0.105, 0.115];
     let radii = [0.03, 0.035, 0.04];
     let frictions = [0.3, 0.6, 1.0];
-    let palms = [("down", PALM_DOWN), ("up", PALM_UP), ("sideways", PALM_SIDEWAYS)];
-    println!("| height mm | radius mm | friction | palm | plane deg | predicted alpha | predicted | rapier | agree |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    let palms = [
+        ("down", PALM_DOWN),
+        ("up", PALM_UP),
+        ("sideways", PALM_SIDEWAYS),
+    ];
+    println!("| height mm | radius mm | friction | palm | plane deg | alpha (no give) | alpha (0.25 mm) | alpha (0.5 mm) | predicted | rapier: in the hand | rapier: done | agree |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for &z in &heights {
         for &r in &radii {
             for &mu in &frictions {
@@ -44,8 +48,14 @@ fn main() {
                     let Some(grasped) = plan.samples.iter().find(|s| s.t >= start) else {
                         continue;
                     };
-                    let joints: Vec<_> = grasped.fingers.iter().map(|f| Some(f.joints_rad)).collect();
-                    let alpha = holding_alpha(&HoldSetup::of_task(&task), &hand, &joints).unwrap_or(0.0);
+                    let joints: Vec<_> =
+                        grasped.fingers.iter().map(|f| Some(f.joints_rad)).collect();
+                    let setup = HoldSetup::of_task(&task);
+                    let alpha_with = |give_m: f64| {
+                        holding_alpha(&HoldSetup { give_m, ..setup }, &hand, &joints).unwrap_or(0.0)
+                    };
+                    let (no_give, quarter) = (alpha_with(0.0), alpha_with(2.5e-4));
+                    let alpha = alpha_with(setup.give_m);
                     let mut sim_plan = plan.clone();
                     sim_plan.physics = task.physics;
                     let options = SimOptions {
@@ -57,26 +67,42 @@ fn main() {
                         continue;
                     };
                     let predicted = alpha >= handplan::planner::MIN_GRASP_ALPHA;
-                    let held = report.held && report.interference.is_empty();
+                    // Holding is the ball staying in the hand (not fallen, every tip on it);
+                    // done is the whole verdict (also within 1 mm and 1 deg of the plan).
+                    let dropped = report
+                        .held_failures
+                        .iter()
+                        .any(|f| f.contains("fell") || f.contains("left the ball"));
+                    let in_hand = !dropped;
+                    let done = report.held && report.interference.is_empty();
                     println!(
-                        "| {:.0} | {:.0} | {mu} | {palm} | {:.1} | {alpha:.2} | {} | {} | {} |",
+                        "| {:.0} | {:.0} | {mu} | {palm} | {:.1} | {no_give:.2} | {quarter:.2} | {alpha:.2} | {} | {} | {} | {} |",
                         z * 1e3,
                         r * 1e3,
                         plan.grasp.plane_elevation_rad.to_degrees(),
                         if predicted { "holds" } else { "drops" },
-                        if held { "held" } else { "dropped" },
-                        if predicted == held { "yes" } else { "NO" }
+                        if in_hand { "yes" } else { "dropped" },
+                        if done { "yes" } else { "no" },
+                        if predicted == in_hand { "yes" } else { "NO" }
                     );
-                    rows.push((predicted, held));
+                    rows.push((predicted, in_hand));
                 }
             }
         }
     }
     let count = |p: bool, h: bool| rows.iter().filter(|&&r| r == (p, h)).count();
     let agree = count(true, true) + count(false, false);
-    println!("\n| | rapier held | rapier dropped |\n|---|---|---|");
-    println!("| predicted holds | {} | {} |", count(true, true), count(true, false));
-    println!("| predicted drops | {} | {} |", count(false, true), count(false, false));
+    println!("\n| | rapier: in the hand | rapier: dropped |\n|---|---|---|");
+    println!(
+        "| predicted holds | {} | {} |",
+        count(true, true),
+        count(true, false)
+    );
+    println!(
+        "| predicted drops | {} | {} |",
+        count(false, true),
+        count(false, false)
+    );
     println!(
         "\n{agree} of {} agree ({:.1}%)",
         rows.len(),

@@ -50,6 +50,9 @@ pub struct HoldSetup {
     pub gravity_m_s2: DVec3,
     /// The ball's mass (kg).
     pub mass_kg: f64,
+    /// How far (m) the ball may push a finger back for its servo to press harder
+    /// ([`HOLD_DISPLACEMENT_M`]).
+    pub give_m: f64,
 }
 
 impl HoldSetup {
@@ -66,6 +69,7 @@ impl HoldSetup {
             grip_force_n: task.grasp.grip_force_n,
             gravity_m_s2: gravity,
             mass_kg: task.physics.object_mass_kg,
+            give_m: HOLD_DISPLACEMENT_M,
         }
     }
 
@@ -111,7 +115,7 @@ impl HoldSetup {
                 self.friction,
             ));
             grips[i] = share * self.grip_force_n;
-            most.push(grips[i] + normal_stiffness(hand, i, &q, *u) * HOLD_DISPLACEMENT_M);
+            most.push(grips[i] + normal_stiffness(hand, i, &q, *u) * self.give_m);
             fingers.push(i);
         }
         (contacts, most, fingers, grips)

@@ -1,0 +1,59 @@
+//! One gait in physics, phase by phase: where the ball's pose leaves the plan.
+//!
+//! `cargo run --release -p handplan-sim --example gait_case -- AX AY AZ DEG [up|down|sideways]`
+
+use handplan::glam::{DQuat, DVec3, EulerRot};
+use handplan::planner::plan;
+use handplan::task::Task;
+use handplan::Hand;
+use handplan_sim::{simulate, SimOptions, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};
+
+fn main() {
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .take(4)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let palm = std::env::args().nth(5).unwrap_or_else(|| "up".into());
+    let [ax, ay, az, deg] = [args[0], args[1], args[2], args[3]];
+    let axis = DVec3::new(ax, ay, az).normalize();
+    let hand = Hand::bh4();
+    let mut task = Task::ball();
+    task.operation.translation_m = [0.0; 3];
+    let (z, y, x) = DQuat::from_axis_angle(axis, deg.to_radians()).to_euler(EulerRot::ZYX);
+    task.operation.rotation_xyz_rad = [x, y, z];
+    task.physics.world_from_palm = match palm.as_str() {
+        "down" => PALM_DOWN,
+        "sideways" => PALM_SIDEWAYS,
+        _ => PALM_UP,
+    };
+    let p = plan(&task, &hand).expect("plans");
+    let options = SimOptions {
+        until_phase: "operate".into(),
+        keep_series: true,
+        ..SimOptions::for_plan(&p)
+    };
+    let r = simulate(&p, &hand, &options).expect("simulates");
+    for phase in &p.phases {
+        let errors: Vec<_> = r
+            .pose_error
+            .iter()
+            .filter(|e| e.t >= phase.start_s && e.t < phase.end_s)
+            .collect();
+        let max_mm = errors.iter().map(|e| e.position_mm).fold(0.0, f64::max);
+        let max_deg = errors.iter().map(|e| e.rotation_deg).fold(0.0, f64::max);
+        let end = errors.last();
+        println!(
+            "{:<18} {:>6.2}-{:>6.2} s  max {:>7.2} mm {:>7.2} deg  end {:>7.2} mm {:>7.2} deg  {}",
+            phase.name,
+            phase.start_s,
+            phase.end_s,
+            max_mm,
+            max_deg,
+            end.map_or(f64::NAN, |e| e.position_mm),
+            end.map_or(f64::NAN, |e| e.rotation_deg),
+            phase.note
+        );
+    }
+    println!("{}", r.verdict);
+}
