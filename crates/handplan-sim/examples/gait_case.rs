@@ -56,4 +56,64 @@ fn main() {
         );
     }
     println!("{}", r.verdict);
+    // HANDPLAN_TRACE=FROM,TO prints the series between two times.
+    if let Some((from, to)) = std::env::var("HANDPLAN_TRACE").ok().and_then(|v| {
+        let (a, b) = v.split_once(',')?;
+        Some((a.parse::<f64>().ok()?, b.parse::<f64>().ok()?))
+    }) {
+        for (k, e) in r.pose_error.iter().enumerate() {
+            if e.t < from || e.t > to || k % 5 != 0 {
+                continue;
+            }
+            let weights = p.grip.weights_at(e.t, 4);
+            let sample = &p.samples[p
+                .samples
+                .partition_point(|x| x.t < e.t)
+                .min(p.samples.len() - 1)];
+            let centre = DVec3::new(
+                sample.object_pose[0][3],
+                sample.object_pose[1][3],
+                sample.object_pose[2][3],
+            );
+            let inward: Vec<DVec3> = sample
+                .fingers
+                .iter()
+                .zip(&weights)
+                .map(|(f, &w)| {
+                    if w > 0.0 {
+                        (centre - DVec3::from_array(f.tip_m)).normalize()
+                    } else {
+                        DVec3::ZERO
+                    }
+                })
+                .collect();
+            let shares = handplan::grasp::grip::balanced_grip(&inward, &weights);
+            let weights: Vec<f64> = shares;
+            let normals: Vec<String> = r
+                .force_series
+                .iter()
+                .map(|f| {
+                    let j =
+                        f.t.partition_point(|&x| x < e.t)
+                            .min(f.t.len().saturating_sub(1));
+                    format!(
+                        "{:.2}/{:.2}",
+                        f.normal_n.get(j).copied().unwrap_or(f64::NAN),
+                        f.friction_n.get(j).copied().unwrap_or(f64::NAN)
+                    )
+                })
+                .collect();
+            println!(
+                "t {:>6.2}  {:>6.2} mm {:>6.2} deg  w {:?}  N/F {}",
+                e.t,
+                e.position_mm,
+                e.rotation_deg,
+                weights
+                    .iter()
+                    .map(|w| (w * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>(),
+                normals.join(" ")
+            );
+        }
+    }
 }

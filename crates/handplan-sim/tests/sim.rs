@@ -244,3 +244,47 @@ fn simulation_is_deterministic() {
         serde_json::to_string(&b).unwrap()
     );
 }
+
+/// The demo ball turned 90 deg about the palm normal, palm up: beyond one grasp's reach, so a
+/// gait (strokes and re-placements, the holding test before every lift).
+fn turn_about_palm_normal(lift_test: handplan::planner::LiftTest) -> (Hand, Plan) {
+    let hand = Hand::bh4();
+    let mut task = Task::ball();
+    task.operation.translation_m = [0.0; 3];
+    task.operation.rotation_xyz_rad = [0.0, 0.0, 90f64.to_radians()];
+    task.physics.world_from_palm = PALM_UP;
+    let options = handplan::planner::PlanOptions {
+        lift_test,
+        ..Default::default()
+    };
+    let plan = handplan::planner::plan_with(&task, &hand, &options).expect("the gait plans");
+    (hand, plan)
+}
+
+/// The gait is held throughout and ends within 1 mm and 1 deg of the commanded pose, with
+/// every re-placement lifting a finger the others were tested to hold the ball without.
+#[test]
+fn a_90_deg_gait_is_held_and_ends_on_the_commanded_pose() {
+    let (hand, plan) = turn_about_palm_normal(handplan::planner::LiftTest::Balanced);
+    let replacements = plan
+        .phases
+        .iter()
+        .filter(|p| p.kind == handplan::plan::PhaseKind::Replace)
+        .count();
+    assert!(replacements >= 2, "a gait: {replacements} re-placements");
+    let r = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
+    println!("{}", r.verdict);
+    assert!(r.held, "{}", r.verdict);
+    assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
+}
+
+/// The negative control: without the holding test before each lift the planner lifts the
+/// thumb while the three fingers facing it are still on one side of the ball, and physics drops
+/// it.
+#[test]
+fn lifting_without_the_holding_test_drops_the_ball() {
+    let (hand, plan) = turn_about_palm_normal(handplan::planner::LiftTest::Unchecked);
+    let r = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
+    println!("{}", r.verdict);
+    assert!(!r.held, "{}", r.verdict);
+}

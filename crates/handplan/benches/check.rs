@@ -16,7 +16,15 @@ fn checks(c: &mut Criterion) {
     let hand = Hand::bh4();
     let mut task = Task::ball();
     task.timing.rate_hz = 1000.0;
-    let demo = plan_with(&task, &hand, &PlanOptions { check: None }).expect("the demo plans");
+    let demo = plan_with(
+        &task,
+        &hand,
+        &PlanOptions {
+            check: None,
+            ..Default::default()
+        },
+    )
+    .expect("the demo plans");
     let options = CheckOptions::default();
     let report = check_plan(&demo, &hand, &options);
     println!(

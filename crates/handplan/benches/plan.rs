@@ -18,7 +18,10 @@ fn demo_plan(c: &mut Criterion) {
     println!("demo plan at 1 kHz: {samples} samples");
     // The paper's four sub-processes, sampled and checked against ranges and speed (issue 3's
     // figure), then the same with the interference check of the whole motion (the default).
-    let kinematic = PlanOptions { check: None };
+    let kinematic = PlanOptions {
+        check: None,
+        ..Default::default()
+    };
     c.bench_function("demo_plan_1khz", |b| {
         b.iter(|| black_box(plan_with(black_box(&task), &hand, &kinematic).expect("plans")))
     });

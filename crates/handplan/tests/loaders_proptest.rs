@@ -94,7 +94,15 @@ fn assert_sane_hand(hand: &Hand) {
 fn demo_plan_json() -> String {
     let mut task = Task::ball();
     task.timing.rate_hz = 10.0;
-    let plan = plan_with(&task, &Hand::bh4(), &PlanOptions { check: None }).unwrap();
+    let plan = plan_with(
+        &task,
+        &Hand::bh4(),
+        &PlanOptions {
+            check: None,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     serde_json::to_string(&plan).unwrap()
 }
 
@@ -125,7 +133,7 @@ proptest! {
             // A loaded task plans or fails with a typed error (kinematically, to stay quick).
             let mut quick = task.clone();
             quick.timing.rate_hz = quick.timing.rate_hz.min(20.0);
-            let _ = plan_with(&quick, &Hand::bh4(), &PlanOptions { check: None });
+            let _ = plan_with(&quick, &Hand::bh4(), &PlanOptions { check: None, ..Default::default() });
         }
     }
 }

@@ -19,7 +19,10 @@ pub fn make_plan(task: &Task, hand: &Hand, json: bool, check: bool) -> Result<Pl
     let options = if check {
         PlanOptions::default()
     } else {
-        PlanOptions { check: None }
+        PlanOptions {
+            check: None,
+            ..Default::default()
+        }
     };
     plan_with(task, hand, &options).map_err(|e| Failure::from_error(&e, json))
 }

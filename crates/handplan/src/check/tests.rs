@@ -140,9 +140,14 @@ fn a_ball_through_the_palm_interferes_with_pair_time_and_depth() {
     )
     .unwrap();
     // Plan kinematically (the synthesis may still find a grasp), then check.
-    if let Ok(plan) =
-        crate::planner::plan_with(&task, &HAND, &crate::planner::PlanOptions { check: None })
-    {
+    if let Ok(plan) = crate::planner::plan_with(
+        &task,
+        &HAND,
+        &crate::planner::PlanOptions {
+            check: None,
+            ..Default::default()
+        },
+    ) {
         let report = check_plan(&plan, &HAND, &CheckOptions::default());
         assert!(!report.clean);
         assert!(report

@@ -81,6 +81,38 @@ pub fn balanced_grip(inward: &[DVec3], targets: &[f64]) -> Vec<f64> {
     shares
 }
 
+/// How much of the grip the fingers cannot balance among themselves in the palm's x-y plane:
+/// `|sum_i a_i u_i| / sum_i a_i |u_i|` over the in-plane parts of the inward normals `u_i`
+/// weighted by the shares `a_i` (0: the grip squeezes without pushing; 1: every finger pushes the
+/// same way). What is left pushes the ball against friction alone, which a position-servoed hand
+/// does not hold still: the ball moves until the fingers' compliance takes it up.
+///
+/// ```
+/// use handplan::grasp::grip::{balanced_grip, grip_imbalance};
+/// use handplan::glam::DVec3;
+/// let at = |a: f64| -DVec3::new(a.to_radians().cos(), a.to_radians().sin(), 0.0);
+/// // Three fingers on one side (the BH-4's index, middle and ring without the thumb).
+/// let one_side = [at(60.0), at(0.0), at(-60.0)];
+/// let shares = balanced_grip(&one_side, &[1.0; 3]);
+/// assert!(grip_imbalance(&one_side, &shares) > 0.5);
+/// // Spread over more than a half circle they balance.
+/// let spread = [at(120.0), at(0.0), at(-120.0)];
+/// assert!(grip_imbalance(&spread, &balanced_grip(&spread, &[1.0; 3])) < 1e-9);
+/// ```
+pub fn grip_imbalance(inward: &[DVec3], shares: &[f64]) -> f64 {
+    let (mut net, mut total) = (glam::DVec2::ZERO, 0.0);
+    for (u, &a) in inward.iter().zip(shares) {
+        let in_plane = u.truncate();
+        net += a * in_plane;
+        total += a * in_plane.length();
+    }
+    if total > 0.0 {
+        net.length() / total
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

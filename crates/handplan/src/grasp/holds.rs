@@ -15,7 +15,7 @@
 
 use glam::DVec3;
 
-use super::grip::balanced_grip;
+use super::grip::{balanced_grip, grip_imbalance};
 use super::quality::{holding, least_friction, quality, Contact, WrenchSpaceOptions};
 use crate::error::Result;
 use crate::finger::FingerJoints;
@@ -31,6 +31,11 @@ pub const FINGER_FRICTION: f64 = 1.0;
 /// How far (m) the held ball may be pushed into a finger for its servo to press harder: half the
 /// millimetre a plan's final pose may be off by in physics.
 pub const HOLD_DISPLACEMENT_M: f64 = 5e-4;
+
+/// The most of the grip the fingers that stay while one is lifted may leave unbalanced
+/// ([`grip_imbalance`]): beyond it the rest pushes the ball against friction alone, and in
+/// physics it rolls off the fingers that are left.
+pub const MAX_GRIP_IMBALANCE: f64 = 0.05;
 
 /// Standard gravity (m/s^2).
 pub const GRAVITY_M_S2: f64 = 9.81;
@@ -86,15 +91,7 @@ impl HoldSetup {
         hand: &Hand,
         joints: &[Option<FingerJoints>],
     ) -> (Vec<Contact>, Vec<f64>, Vec<usize>, Vec<f64>) {
-        let inward: Vec<DVec3> = joints
-            .iter()
-            .enumerate()
-            .map(|(i, q)| {
-                q.map_or(DVec3::ZERO, |q| {
-                    (self.centre - hand.tip_in_palm(i, &q)).normalize_or_zero()
-                })
-            })
-            .collect();
+        let inward = self.inward(hand, joints);
         let targets: Vec<f64> = inward
             .iter()
             .map(|u| if *u == DVec3::ZERO { 0.0 } else { 1.0 })
@@ -119,6 +116,19 @@ impl HoldSetup {
             fingers.push(i);
         }
         (contacts, most, fingers, grips)
+    }
+
+    /// Every finger's unit inward normal (zero for a finger not touching).
+    fn inward(&self, hand: &Hand, joints: &[Option<FingerJoints>]) -> Vec<DVec3> {
+        joints
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                q.map_or(DVec3::ZERO, |q| {
+                    (self.centre - hand.tip_in_palm(i, &q)).normalize_or_zero()
+                })
+            })
+            .collect()
     }
 
     fn options(&self) -> WrenchSpaceOptions {
@@ -172,6 +182,43 @@ pub fn holding_alpha(
         return Ok(0.0);
     }
     Ok(holding(&contacts, &most, setup.weight_n(), &setup.options())?.alpha)
+}
+
+/// The holding test for the fingers that stay while another is lifted: [`holding_alpha`], or 0
+/// where their grip cannot balance among themselves without friction ([`grip_imbalance`] above
+/// [`MAX_GRIP_IMBALANCE`]). The wrench test alone lets friction carry an unbalanced grip (three
+/// fingers on one side of the ball, friction cones reaching past the half circle), but a
+/// position-servoed hand does not hold such a ball still: the grip pushes it until it rolls off
+/// the weakest contact (seen in rapier when the BH-4's thumb lifts before the index and the
+/// ring spread around the ball).
+///
+/// ```
+/// use handplan::grasp::holds::{holding_alpha, lift_holding_alpha, HoldSetup};
+/// use handplan::{planner::plan, task::Task, Hand};
+/// let (task, hand) = (Task::ball(), Hand::bh4());
+/// let plan = plan(&task, &hand).unwrap();
+/// let start = plan.manipulation_span().unwrap().0;
+/// let grasped = plan.samples.iter().find(|s| s.t >= start).unwrap();
+/// let mut joints: Vec<_> = grasped.fingers.iter().map(|f| Some(f.joints_rad)).collect();
+/// let setup = HoldSetup::of_task(&task);
+/// // The thumb lifted: index, middle and ring are on one side of the ball.
+/// joints[0] = None;
+/// assert_eq!(lift_holding_alpha(&setup, &hand, &joints).unwrap(), 0.0);
+/// ```
+pub fn lift_holding_alpha(
+    setup: &HoldSetup,
+    hand: &Hand,
+    joints: &[Option<FingerJoints>],
+) -> Result<f64> {
+    let inward = setup.inward(hand, joints);
+    let pressing: Vec<f64> = inward
+        .iter()
+        .map(|u| if *u == DVec3::ZERO { 0.0 } else { 1.0 })
+        .collect();
+    if grip_imbalance(&inward, &balanced_grip(&inward, &pressing)) > MAX_GRIP_IMBALANCE {
+        return Ok(0.0);
+    }
+    holding_alpha(setup, hand, joints)
 }
 
 /// The quality of the grasp with the fingers at `joints`: epsilon, volume, force closure, and

@@ -12,7 +12,7 @@
 use crate::check::{check_plan, CheckOptions, InterferenceEvent};
 use crate::error::{Error, Result};
 use crate::finger::{FingerJoints, JOINT_NAMES};
-use crate::grasp::holds::{grasp_quality, holding_alpha, HoldSetup};
+use crate::grasp::holds::{grasp_quality, holding_alpha, lift_holding_alpha, HoldSetup};
 use crate::grasp::reach::{rotation_reach, Grasped, ReachOptions};
 use crate::grasp::{self, FingerTargets, GraspTargets};
 use crate::hand::{pose_to_row_major, Hand};
@@ -31,14 +31,33 @@ pub struct PlanOptions {
     /// Check interference along the whole motion and re-plan until a candidate is clean;
     /// `None` plans kinematically only.
     pub check: Option<CheckOptions>,
+    /// What a gait's lift must leave: the fingers that stay holding the ball, their grip
+    /// balanced ([`LiftTest::Balanced`], the default). The others are for comparison and
+    /// negative controls.
+    pub lift_test: LiftTest,
 }
 
 impl Default for PlanOptions {
     fn default() -> Self {
         PlanOptions {
             check: Some(CheckOptions::default()),
+            lift_test: LiftTest::Balanced,
         }
     }
+}
+
+/// The test a gait's lift must pass: what the fingers that stay must do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LiftTest {
+    /// Hold the ball under the task's gravity and balance their grip without friction
+    /// ([`crate::grasp::holds::lift_holding_alpha`]).
+    #[default]
+    Balanced,
+    /// Hold it by the wrench test alone ([`crate::grasp::holds::holding_alpha`]), friction
+    /// allowed to carry an unbalanced grip: physics drops some of these plans.
+    WrenchOnly,
+    /// Nothing: every lift allowed (a negative control).
+    Unchecked,
 }
 
 /// The re-planner's last resort: a pre-grasp clearance wider by this (m), so that the fingers
@@ -193,12 +212,15 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     || varied.contact == ContactModel::Fixed
                     || candidate.reach_deg >= angle_deg + SINGLE_STROKE_MARGIN_DEG;
                 let mut gait_notes = Vec::new();
-                let program = if one_stroke {
+                let mut program = if one_stroke {
                     sampling::four_phases(&varied)
                 } else {
-                    let holds = |joints: &[Option<crate::finger::FingerJoints>]| {
-                        holding_alpha(&setup, hand, joints)
-                    };
+                    let holds =
+                        |joints: &[Option<crate::finger::FingerJoints>]| match options.lift_test {
+                            LiftTest::Balanced => lift_holding_alpha(&setup, hand, joints),
+                            LiftTest::WrenchOnly => holding_alpha(&setup, hand, joints),
+                            LiftTest::Unchecked => Ok(f64::INFINITY),
+                        };
                     match gait::plan_gait(&gait::GaitInput {
                         task: &varied,
                         hand,
@@ -220,7 +242,12 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         }
                     }
                 };
-                let sampled = match sample_program(&varied, hand, targets, &program) {
+                let sampled = if one_stroke {
+                    sample_program(&varied, hand, targets, &program)
+                } else {
+                    sample_gait(&varied, hand, targets, &mut program)
+                };
+                let sampled = match sampled {
                     Ok(sampled) => sampled,
                     Err(e) => {
                         notes.push(format!("{label}: rejected, {e}"));
@@ -592,7 +619,7 @@ mod sampling;
 
 #[cfg(test)]
 pub(crate) use sampling::sample_plan;
-use sampling::{sample_program, Sampled};
+use sampling::{sample_gait, sample_program, Sampled};
 
 #[cfg(test)]
 mod tests;

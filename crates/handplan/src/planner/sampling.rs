@@ -585,14 +585,29 @@ impl<'a> FingerCursor<'a> {
             from: hand.tip_in_palm(self.path.index, &lifted),
             to: hand.tip_in_palm(self.path.index, &above),
         };
-        // The arc around the ball when the finger can follow it (checked at a few points, each
-        // near the joints' straight line), else the joints' straight line.
+        // The arc around the ball when the finger can follow it smoothly: walked in
+        // ARC_CHECKS steps, no joint moving more than ARC_MAX_STEP_RAD in one (a bigger step is a
+        // flip through a singular posture, e.g. the tip over the abduction axis).
         let previous = self.previous;
-        let followed = (1..8).all(|k| {
-            let s = k as f64 / 8.0;
-            self.previous = lerp4(&lifted, &above, s);
-            self.arc_sample(&arc, s).is_some()
-        });
+        self.previous = lifted;
+        let mut last = lifted;
+        let followed = (1..=ARC_CHECKS).all(|k| {
+            let s = k as f64 / ARC_CHECKS as f64;
+            let Some(sample) = self.arc_sample(&arc, s) else {
+                return false;
+            };
+            let step = sample
+                .joints_rad
+                .iter()
+                .zip(&last)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            last = sample.joints_rad;
+            step <= ARC_MAX_STEP_RAD
+        }) && last
+            .iter()
+            .zip(&above)
+            .all(|(a, b)| (a - b).abs() <= ARC_MAX_STEP_RAD);
         self.previous = previous;
         // Else the joints' straight line if it keeps the tip off the ball, else back through the
         // initial posture.
@@ -635,6 +650,12 @@ impl<'a> FingerCursor<'a> {
         })
     }
 }
+
+/// How many steps a transfer arc is walked in before it is taken.
+const ARC_CHECKS: usize = 32;
+
+/// The most (rad) a joint may move in one of those steps.
+const ARC_MAX_STEP_RAD: f64 = 0.15;
 
 /// How much farther from the ball (m) a transferred tip passes at the middle of its arc.
 const TRANSFER_BULGE_M: f64 = 0.01;
@@ -719,13 +740,25 @@ pub(crate) fn sample_plan(task: &Task, hand: &Hand, targets: &GraspTargets) -> R
     sample_program(task, hand, targets, &four_phases(task))
 }
 
-/// Samples `program` for `task` with the grasp `targets`.
+/// Samples `program` for `task` with the grasp `targets`, every joint speed checked.
 pub(crate) fn sample_program(
     task: &Task,
     hand: &Hand,
     targets: &GraspTargets,
     program: &Program,
 ) -> Result<Sampled> {
+    let (samples, phases) = sample_unchecked(task, hand, targets, program)?;
+    let summary = summarise(task, hand, &samples, &phases)?;
+    Ok((samples, phases, summary))
+}
+
+/// Samples `program` without the speed check.
+fn sample_unchecked(
+    task: &Task,
+    hand: &Hand,
+    targets: &GraspTargets,
+    program: &Program,
+) -> Result<(Vec<Sample>, Vec<Phase>)> {
     let phases = program.phases.clone();
     let times = timeline(&phases, task.timing.rate_hz);
     let held_pose = DPose3::from_translation(task.object.center());
@@ -815,6 +848,93 @@ pub(crate) fn sample_program(
                 }),
         );
     }
-    let summary = summarise(task, hand, &samples, &phases)?;
-    Ok((samples, phases, summary))
+    Ok((samples, phases))
+}
+
+/// Samples a gait's `program`, first stretching every phase whose joints the sampling finds
+/// faster than [`SPEED_HEADROOM`] of the task's limit (the phases are sized on the joints'
+/// straight-line travel; a transfer around the ball or a release's escape can take longer
+/// ways), by as much as it needs, up to [`MAX_STRETCH`] times at once; a faster phase is a branch
+/// jump, which stretching does not mend, and fails as [`sample_program`] does.
+pub(crate) fn sample_gait(
+    task: &Task,
+    hand: &Hand,
+    targets: &GraspTargets,
+    program: &mut Program,
+) -> Result<Sampled> {
+    for _ in 0..STRETCH_ROUNDS {
+        let Ok(sampled) = sample_program(task, hand, targets, program) else {
+            // Sampled without the speed check: which phases are too fast, and how much.
+            let unchecked = sample_unchecked(task, hand, targets, program)?;
+            let peaks = phase_peak_speeds(&unchecked.0, &program.phases);
+            if !stretch(
+                program,
+                &peaks,
+                task.timing.max_joint_speed_rad_s,
+                task.timing.rate_hz,
+            ) {
+                break;
+            }
+            continue;
+        };
+        return Ok(sampled);
+    }
+    sample_program(task, hand, targets, program)
+}
+
+/// The share of the joint speed limit a stretched phase is sized to.
+pub(crate) const SPEED_HEADROOM: f64 = 0.9;
+
+/// The most one stretch lengthens a phase: beyond it the speed is a branch jump.
+pub(crate) const MAX_STRETCH: f64 = 3.0;
+
+/// How many times a gait is stretched and sampled again.
+const STRETCH_ROUNDS: usize = 3;
+
+/// The fastest joint speed (rad/s) between two consecutive samples inside each phase.
+fn phase_peak_speeds(samples: &[Sample], phases: &[Phase]) -> Vec<f64> {
+    let mut peaks = vec![0.0f64; phases.len()];
+    for pair in samples.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        let dt = b.t - a.t;
+        if dt <= 0.0 {
+            continue;
+        }
+        let speed = a
+            .fingers
+            .iter()
+            .zip(&b.fingers)
+            .flat_map(|(fa, fb)| fa.joints_rad.iter().zip(&fb.joints_rad))
+            .map(|(qa, qb)| (qb - qa).abs() / dt)
+            .fold(0.0, f64::max);
+        let mid = 0.5 * (a.t + b.t);
+        if let Some(k) = phases
+            .iter()
+            .position(|p| mid >= p.start_s && mid < p.end_s)
+        {
+            peaks[k] = peaks[k].max(speed);
+        }
+    }
+    peaks
+}
+
+/// Lengthens every phase whose `peaks` exceed [`SPEED_HEADROOM`] of `limit` (by at most
+/// [`MAX_STRETCH`]), on the sample grid, the later phases shifted. Whether any was.
+fn stretch(program: &mut Program, peaks: &[f64], limit: f64, rate_hz: f64) -> bool {
+    let period = 1.0 / rate_hz;
+    let mut shift = 0.0;
+    let mut stretched = false;
+    for (phase, &peak) in program.phases.iter_mut().zip(peaks) {
+        phase.start_s += shift;
+        phase.end_s += shift;
+        let factor = peak / (SPEED_HEADROOM * limit);
+        if factor > 1.0 && factor <= MAX_STRETCH {
+            let duration = phase.end_s - phase.start_s;
+            let longer = (duration * factor / period - 1e-9).ceil() * period;
+            shift += longer - duration;
+            phase.end_s = phase.start_s + longer;
+            stretched = true;
+        }
+    }
+    stretched
 }

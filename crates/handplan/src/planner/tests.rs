@@ -421,7 +421,15 @@ fn fingertips_that_would_meet_are_repaired_by_re_planning() {
     );
     assert!(checks.replanning.last().unwrap().ends_with("taken, clean"));
     // And the same task planned without the check keeps the colliding first candidate.
-    let unchecked = plan_with(&task, &HAND, &PlanOptions { check: None }).unwrap();
+    let unchecked = plan_with(
+        &task,
+        &HAND,
+        &PlanOptions {
+            check: None,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(unchecked.grasp.plane_elevation_rad, first);
     let report = crate::check::check_plan(&unchecked, &HAND, &CheckOptions::default());
     assert!(!report.clean);
@@ -565,7 +573,7 @@ proptest! {
             t.replace("translation_m = [0.0, 0.0, 0.005]", &format!("translation_m = {shift:?}"))
                 .replace("rotation_xyz_deg = [0.0, 0.0, 10.0]", &format!("rotation_xyz_deg = {turn:?}"))
         });
-        let Ok(plan) = plan_with(&task, &HAND, &PlanOptions { check: None }) else {
+        let Ok(plan) = plan_with(&task, &HAND, &PlanOptions { check: None, ..Default::default() }) else {
             return Ok(());
         };
         let (slip, travel) = operate_slip(&plan);
