@@ -56,6 +56,10 @@ fn main() {
         );
     }
     println!("{}", r.verdict);
+    println!(
+        "final tip gaps {:.2?} mm, tip tracking {:.2?} mm",
+        r.final_tip_gaps_mm, r.final_tip_tracking_mm
+    );
     // HANDPLAN_TRACE=FROM,TO prints the series between two times.
     if let Some((from, to)) = std::env::var("HANDPLAN_TRACE").ok().and_then(|v| {
         let (a, b) = v.split_once(',')?;

@@ -94,9 +94,12 @@ pub fn export_with_gravity(
         "  <!-- Written by handplan-sim::mjcf::export. World frame = palm frame. -->"
     );
     let _ = writeln!(x, r#"  <compiler angle="radian" autolimits="true"/>"#);
+    // noslip: MuJoCo's soft friction lets a held ball creep under a steady tangential load (held
+    // by two fingers while a third is re-placed it slid 0.5 mm/s and fell); the no-slip
+    // iterations make friction a hard constraint, as rapier's.
     let _ = writeln!(
         x,
-        r#"  <option timestep="0.001" cone="elliptic" impratio="10" gravity="{}" integrator="implicitfast"/>"#,
+        r#"  <option timestep="0.001" cone="elliptic" impratio="10" noslip_iterations="20" gravity="{}" integrator="implicitfast"/>"#,
         v3(gravity_in_palm)
     );
     let _ = writeln!(x, "  <default>");
@@ -320,7 +323,8 @@ mod tests {
         assert_eq!(count("freejoint"), 1);
         assert_eq!(count("body"), 1 + 4 * 5 + 1);
         assert_eq!(count("geom"), 1 + 1 + 4 * 4 + 1); // default, palm, fingers, ball
-        assert!(xml.contains(r#"timestep="0.001" cone="elliptic" impratio="10""#));
+        assert!(xml
+            .contains(r#"timestep="0.001" cone="elliptic" impratio="10" noslip_iterations="20""#));
         assert!(xml.contains(r#"gravity="0 0 9.81""#));
         assert!(xml.contains(
             r#"<joint name="thumb_coupling" joint1="thumb_theta4" joint2="thumb_theta3" polycoef="0 0.6666666666666666 0 0 0" solref="0.005 1"/>"#

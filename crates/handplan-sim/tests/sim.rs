@@ -245,46 +245,83 @@ fn simulation_is_deterministic() {
     );
 }
 
-/// The demo ball turned 90 deg about the palm normal, palm up: beyond one grasp's reach, so a
-/// gait (strokes and re-placements, the holding test before every lift).
-fn turn_about_palm_normal(lift_test: handplan::planner::LiftTest) -> (Hand, Plan) {
+/// The demo ball turned `deg` about `axis`, palm up, planned with `lift_test` before every lift.
+fn turn(axis: [f64; 3], deg: f64, lift_test: handplan::planner::LiftTest) -> (Hand, Plan) {
+    use handplan::glam::{DQuat, DVec3, EulerRot};
     let hand = Hand::bh4();
     let mut task = Task::ball();
     task.operation.translation_m = [0.0; 3];
-    task.operation.rotation_xyz_rad = [0.0, 0.0, 90f64.to_radians()];
+    let rotation = DQuat::from_axis_angle(DVec3::from_array(axis).normalize(), deg.to_radians());
+    let (z, y, x) = rotation.to_euler(EulerRot::ZYX);
+    task.operation.rotation_xyz_rad = [x, y, z];
     task.physics.world_from_palm = PALM_UP;
     let options = handplan::planner::PlanOptions {
         lift_test,
         ..Default::default()
     };
-    let plan = handplan::planner::plan_with(&task, &hand, &options).expect("the gait plans");
+    let plan = handplan::planner::plan_with(&task, &hand, &options).expect("plans");
     (hand, plan)
 }
 
-/// The gait is held throughout and ends within 1 mm and 1 deg of the commanded pose, with
-/// every re-placement lifting a finger the others were tested to hold the ball without.
-#[test]
-fn a_90_deg_gait_is_held_and_ends_on_the_commanded_pose() {
-    let (hand, plan) = turn_about_palm_normal(handplan::planner::LiftTest::Balanced);
-    let replacements = plan
-        .phases
+fn replacements(plan: &Plan) -> usize {
+    plan.phases
         .iter()
         .filter(|p| p.kind == handplan::plan::PhaseKind::Replace)
-        .count();
-    assert!(replacements >= 2, "a gait: {replacements} re-placements");
+        .count()
+}
+
+/// 90 deg about the palm normal is beyond the synthesised grasp's 54.5 deg, but within its reach
+/// both ways: one stroke from the grasp rolled back 45 deg, held, on the commanded pose.
+#[test]
+fn a_90_deg_turn_is_one_stroke_from_a_rolled_back_grasp() {
+    let (hand, plan) = turn([0.0, 0.0, 1.0], 90.0, Default::default());
+    assert_eq!(replacements(&plan), 0);
+    let back = plan.grasp.rolled_back_deg.expect("rolled back");
+    assert!((back - 45.0).abs() < 1.0, "{back}");
     let r = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
     println!("{}", r.verdict);
     assert!(r.held, "{}", r.verdict);
     assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
 }
 
-/// The negative control: without the holding test before each lift the planner lifts the
-/// thumb while the three fingers facing it are still on one side of the ball, and physics drops
-/// it.
+/// A gait (strokes and re-placements) is held throughout and ends within 1 mm and 1 deg of the
+/// commanded pose.
+#[test]
+fn a_gait_is_held_and_ends_on_the_commanded_pose() {
+    let (hand, plan) = turn(GAIT_AXIS, GAIT_DEG, Default::default());
+    assert!(replacements(&plan) >= 1, "a gait");
+    let r = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
+    println!("{}", r.verdict);
+    assert!(r.held, "{}", r.verdict);
+    assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
+}
+
+/// The gait case: 45 deg about an axis near the palm's x.
+const GAIT_AXIS: [f64; 3] = [0.96, -0.28, -0.05];
+const GAIT_DEG: f64 = 45.0;
+
+/// The negative control: a turn the planner refuses because no order of re-placements keeps the
+/// ball held (the thumb cannot lift: the three fingers facing it cannot balance their grip
+/// alone); without the holding test before each lift it plans, and physics drops the ball.
 #[test]
 fn lifting_without_the_holding_test_drops_the_ball() {
-    let (hand, plan) = turn_about_palm_normal(handplan::planner::LiftTest::Unchecked);
-    let r = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
+    use handplan::glam::{DQuat, DVec3, EulerRot};
+    let axis = [0.50, -0.14, 0.85];
+    let mut task = Task::ball();
+    task.operation.translation_m = [0.0; 3];
+    let rotation = DQuat::from_axis_angle(DVec3::from_array(axis).normalize(), 90f64.to_radians());
+    let (z, y, x) = rotation.to_euler(EulerRot::ZYX);
+    task.operation.rotation_xyz_rad = [x, y, z];
+    task.physics.world_from_palm = PALM_UP;
+    let refused = plan(&task, &Hand::bh4()).expect_err("the holding test refuses it");
+    assert!(
+        refused.to_string().contains("keeps the ball held"),
+        "{refused}"
+    );
+
+    let (hand, unchecked) = turn(axis, 90.0, handplan::planner::LiftTest::Unchecked);
+    assert!(replacements(&unchecked) >= 1);
+    let r = simulate(&unchecked, &hand, &SimOptions::for_plan(&unchecked)).unwrap();
     println!("{}", r.verdict);
     assert!(!r.held, "{}", r.verdict);
 }

@@ -94,6 +94,14 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
         .iter()
         .filter(|p| p.kind == handplan::plan::PhaseKind::Replace)
         .count();
+    if let Some(back) = g.rolled_back_deg {
+        let _ = writeln!(
+            out,
+            "grasp rolled back {back:.1} deg about the operation's axis first: one stroke reaches \
+             {:.1} deg",
+            g.reach_deg.unwrap_or(0.0)
+        );
+    }
     if replacements > 0 {
         let strokes = plan
             .phases

@@ -102,6 +102,10 @@ pub struct GraspChoice {
     /// when the task turns it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reach_deg: Option<f64>,
+    /// How far (deg) the synthesised grasp was rolled back about the operation's axis before it
+    /// was taken, so that one stroke reaches the whole rotation (none: taken as synthesised).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolled_back_deg: Option<f64>,
 }
 
 /// How well a grasp holds the ball, at its grasped state: the grasp-quality metrics and the

@@ -342,7 +342,8 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
                     "no order of re-placements keeps the ball held in round {} of the gait: the \
                      best lift that fails ({} lifted) leaves the others holding {alpha:.2} times \
                      the ball's weight under the task's gravity, less than {MIN_HOLDING_ALPHA} (0: \
-                     their grip cannot balance without friction); turn the palm, grip harder (grasp.grip_force_n) or raise the friction",
+                     their grip cannot balance without friction); turn the palm, grip harder \
+                     (grasp.grip_force_n) or raise the friction",
                     round + 1,
                     name(finger)
                 ),

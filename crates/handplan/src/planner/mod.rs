@@ -146,6 +146,39 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 .into_iter()
                 .map(|targets| score(&varied, hand, &setup, targets, turns.then_some(axis)))
                 .collect::<Result<Vec<_>>>()?;
+            if turns {
+                // Grasps the operation's angle does not fit forwards: rolled back first where
+                // it fits both ways.
+                let mut rolled_back = Vec::new();
+                for c in &scored {
+                    if c.reach_deg >= angle_deg + SINGLE_STROKE_MARGIN_DEG {
+                        continue;
+                    }
+                    let backwards = reach_about(&varied, hand, &c.targets, -axis);
+                    let Some(back_deg) = preroll::roll_back_for(
+                        angle_deg,
+                        c.reach_deg,
+                        backwards,
+                        PRE_ROLL_MARGIN_DEG,
+                    ) else {
+                        continue;
+                    };
+                    let Some(p) = preroll::pre_rolled(
+                        hand,
+                        &task.object,
+                        &c.targets,
+                        axis,
+                        back_deg,
+                        clearance,
+                    ) else {
+                        continue;
+                    };
+                    let mut rolled = score(&varied, hand, &setup, p.targets, Some(axis))?;
+                    rolled.back_deg = p.back_deg;
+                    rolled_back.push(rolled);
+                }
+                scored.extend(rolled_back);
+            }
             // Holding first, then one stroke over a gait, then holding to spare, then the joint
             // margin (the candidates came in that order).
             scored.sort_by(|a, b| {
@@ -170,8 +203,16 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 tried += 1;
                 let label = format!(
                     "contact plane {:.1} deg above the equator, azimuths shifted by {shift_deg} deg, \
-                     pre-grasp clearance {clearance} m",
-                    targets.elevation_rad.to_degrees()
+                     pre-grasp clearance {clearance} m{}",
+                    targets.elevation_rad.to_degrees(),
+                    if candidate.back_deg > 0.0 {
+                        format!(
+                            ", rolled back {:.1} deg about the operation's axis",
+                            candidate.back_deg
+                        )
+                    } else {
+                        String::new()
+                    }
                 );
                 if candidate.alpha < MIN_GRASP_ALPHA {
                     let why = format!(
@@ -270,6 +311,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     plane_height_m: targets.plane_height_m,
                     quality: Some(candidate.quality.clone()),
                     reach_deg: turns.then_some(candidate.reach_deg),
+                    rolled_back_deg: (candidate.back_deg > 0.0).then_some(candidate.back_deg),
                 };
                 let mut plan = assemble(&varied, hand, targets, choice, sampled);
                 let taken = format!(
@@ -350,8 +392,14 @@ pub const ALPHA_ENOUGH: f64 = 2.0;
 /// A grasp does the operation in one stroke when it can roll this much farther (deg).
 pub const SINGLE_STROKE_MARGIN_DEG: f64 = 0.1;
 
+/// How much reach (deg) a grasp rolled back for the operation keeps at either end of its stroke.
+pub const PRE_ROLL_MARGIN_DEG: f64 = 2.0;
+
 /// A candidate grasp with what ranks it.
 struct Scored {
+    /// How far (deg) the synthesised grasp was rolled back about the operation's axis (0: as
+    /// synthesised).
+    back_deg: f64,
     targets: GraspTargets,
     /// How many times the ball's weight it holds.
     alpha: f64,
@@ -374,31 +422,35 @@ fn score(
         .map(|f| f.map(|f| f.contact_joints))
         .collect();
     let quality = grasp_quality(setup, hand, &joints)?;
-    let reach_deg = match axis {
-        None => f64::INFINITY,
-        Some(axis) => {
-            let grasped = Grasped {
-                joints: targets
-                    .fingers
-                    .iter()
-                    .zip(hand.initial_joints())
-                    .map(|(f, rest)| f.map_or(rest, |f| f.contact_joints))
-                    .collect(),
-                holding: targets.fingers.iter().map(Option::is_some).collect(),
-            };
-            let options = ReachOptions {
-                check: None,
-                ..ReachOptions::default()
-            };
-            rotation_reach(hand, &task.object, &grasped, axis, &options).max_angle_deg
-        }
-    };
+    let reach_deg = axis.map_or(f64::INFINITY, |axis| {
+        reach_about(task, hand, &targets, axis)
+    });
     Ok(Scored {
+        back_deg: 0.0,
         alpha: quality.holding_alpha,
         quality,
         targets,
         reach_deg,
     })
+}
+
+/// How far (deg) the grasp `targets` rolls the ball about `axis` (the reach, without the
+/// interference check: the plan's check comes after).
+fn reach_about(task: &Task, hand: &Hand, targets: &GraspTargets, axis: glam::DVec3) -> f64 {
+    let grasped = Grasped {
+        joints: targets
+            .fingers
+            .iter()
+            .zip(hand.initial_joints())
+            .map(|(f, rest)| f.map_or(rest, |f| f.contact_joints))
+            .collect(),
+        holding: targets.fingers.iter().map(Option::is_some).collect(),
+    };
+    let options = ReachOptions {
+        check: None,
+        ..ReachOptions::default()
+    };
+    rotation_reach(hand, &task.object, &grasped, axis, &options).max_angle_deg
 }
 
 /// The deepest interference at the pre-grasp or the grasped state, if any (its `phase` names the
@@ -614,6 +666,7 @@ fn assemble(
 }
 
 mod gait;
+mod preroll;
 mod release;
 mod sampling;
 
