@@ -296,9 +296,9 @@ fn a_gait_is_held_and_ends_on_the_commanded_pose() {
     assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
 }
 
-/// The gait case: 45 deg about an axis near the palm's x.
-const GAIT_AXIS: [f64; 3] = [0.96, -0.28, -0.05];
-const GAIT_DEG: f64 = 45.0;
+/// The gait case: 90 deg about an axis 32 deg from the palm normal.
+const GAIT_AXIS: [f64; 3] = [0.50, -0.14, 0.85];
+const GAIT_DEG: f64 = 90.0;
 
 /// The negative control: a turn the planner refuses because no order of re-placements keeps the
 /// ball held (the thumb cannot lift: the three fingers facing it cannot balance their grip
@@ -306,7 +306,7 @@ const GAIT_DEG: f64 = 45.0;
 #[test]
 fn lifting_without_the_holding_test_drops_the_ball() {
     use handplan::glam::{DQuat, DVec3, EulerRot};
-    let axis = [0.50, -0.14, 0.85];
+    let axis = [-0.26, 0.90, -0.36];
     let mut task = Task::ball();
     task.operation.translation_m = [0.0; 3];
     let rotation = DQuat::from_axis_angle(DVec3::from_array(axis).normalize(), 90f64.to_radians());

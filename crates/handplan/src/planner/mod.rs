@@ -155,14 +155,18 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         continue;
                     }
                     let backwards = reach_about(&varied, hand, &c.targets, -axis);
-                    let Some(back_deg) = preroll::roll_back_for(
+                    // One stroke where it fits both ways; else a gait's first stroke from as
+                    // far back as the grasp reaches.
+                    let back_deg = preroll::roll_back_for(
                         angle_deg,
                         c.reach_deg,
                         backwards,
                         PRE_ROLL_MARGIN_DEG,
-                    ) else {
+                    )
+                    .unwrap_or(backwards - PRE_ROLL_MARGIN_DEG);
+                    if back_deg <= 0.0 {
                         continue;
-                    };
+                    }
                     let Some(p) = preroll::pre_rolled(
                         hand,
                         &task.object,
@@ -192,6 +196,12 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                             .min(ALPHA_ENOUGH)
                             .total_cmp(&a.alpha.min(ALPHA_ENOUGH)),
                     )
+                    // Among gaits, the longer first stroke.
+                    .then(if single(a) || single(b) {
+                        std::cmp::Ordering::Equal
+                    } else {
+                        b.reach_deg.total_cmp(&a.reach_deg)
+                    })
                     .then(
                         b.targets
                             .joint_margin_rad
