@@ -612,10 +612,13 @@ impl<'a> FingerCursor<'a> {
         // Else the joints' straight line if it keeps the tip off the ball, else back through the
         // initial posture.
         let keeps_off = |from: &FingerJoints, to: &FingerJoints| {
-            let floor = (arc.from - arc.centre)
+            let touching = self.path.ball_radius_m
+                + hand.fingers[self.path.index].finger.geometry().tip_radius_m;
+            let floor = ((arc.from - arc.centre)
                 .length()
                 .min((arc.to - arc.centre).length())
-                - TRANSFER_SLACK_M;
+                - TRANSFER_SLACK_M)
+                .max(touching + TRANSFER_GAP_M);
             (1..16).all(|k| {
                 let q = lerp4(from, to, k as f64 / 16.0);
                 (hand.tip_in_palm(self.path.index, &q) - arc.centre).length() >= floor
@@ -663,6 +666,9 @@ const TRANSFER_BULGE_M: f64 = 0.01;
 /// How much nearer the ball (m) than at its ends a transfer along the joints' straight line may
 /// bring the tip.
 const TRANSFER_SLACK_M: f64 = 0.005;
+
+/// The least gap (m) between the ball and a tip on a transfer along the joints' straight line.
+const TRANSFER_GAP_M: f64 = 0.002;
 
 /// The way a lifted finger goes to above where it lands.
 #[derive(Debug, Clone, Copy, PartialEq)]
