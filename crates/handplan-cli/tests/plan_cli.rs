@@ -220,3 +220,35 @@ fn view_and_plot_read_a_plan_and_refuse_other_files() {
         .failure();
     assert!(String::from_utf8_lossy(&out.get_output().stderr).contains(".svg or .png"));
 }
+
+/// The turning demos: 90 deg about the palm normal in one stroke from a rolled-back grasp, half
+/// a turn in a gait whose phases name every re-placement; both clean under the check.
+#[test]
+fn the_turning_demo_tasks_plan_clean() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, gait) in [("ball-turn-90", false), ("ball-turn", true)] {
+        let task = format!("{}/../../tasks/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let plan = dir.path().join(format!("{name}.json"));
+        let out = handplan()
+            .arg("plan")
+            .arg(&task)
+            .arg("-o")
+            .arg(&plan)
+            .assert()
+            .success();
+        let stdout = String::from_utf8_lossy(&out.get_output().stdout);
+        assert!(stdout.contains("grasp rolled back"), "{name}: {stdout}");
+        assert!(
+            stdout.contains("interference: none (clean)"),
+            "{name}: {stdout}"
+        );
+        let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+        assert!(value["grasp"]["rolled_back_deg"].as_f64().unwrap() > 0.0);
+        let phases = value["phases"].as_array().unwrap();
+        let replaced: Vec<&Value> = phases.iter().filter(|p| p["kind"] == "replace").collect();
+        assert_eq!(!replaced.is_empty(), gait, "{name}: {phases:?}");
+        for p in replaced {
+            assert!(p["finger"].is_string() && p["note"].as_str().unwrap().contains("lifted"));
+        }
+    }
+}

@@ -138,3 +138,69 @@ fn mujoco_replay_agrees_with_rapier() {
     assert!(failures.contains("fell"), "{failures}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// MuJoCo's and rapier's reports of the plan of a task file (the task's own physics: palm pose,
+/// ball), with the hand exported under the task's gravity.
+fn both_engines_for_task(name: &str, dir: &Path) -> (Value, SimReport) {
+    let path = format!("{}/../../tasks/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let task = Task::from_toml_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+    let hand = Hand::bh4();
+    let plan = plan(&task, &hand).unwrap();
+    let o = SimOptions::for_plan(&plan);
+    let Object::Sphere { radius_m, center_m } = plan.object;
+    let palm_from_world = handplan::hand::pose_from_row_major(&o.world_from_palm)
+        .unwrap()
+        .inverse();
+    let gravity = palm_from_world.transform_vector(handplan::glam::DVec3::new(0.0, 0.0, -9.81));
+    let xml = mjcf::export_with_gravity(
+        &hand,
+        Some((radius_m, center_m, o.ball_mass_kg, o.ball_friction)),
+        &o.drives(&hand),
+        gravity.to_array(),
+    );
+    let (plan_path, model_path) = (
+        dir.join(format!("{name}.json")),
+        dir.join(format!("{name}.xml")),
+    );
+    std::fs::write(&plan_path, serde_json::to_string(&plan).unwrap()).unwrap();
+    std::fs::write(&model_path, xml).unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tools/mujoco_replay.py");
+    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = Command::new(python)
+        .arg(script)
+        .arg(&model_path)
+        .arg(&plan_path)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mj: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rapier = simulate(&plan, &hand, &o).unwrap();
+    println!(
+        "[{name}] mujoco: held {} final {:.2} mm {:.2} deg; rapier: {}",
+        mj["held"], mj["final_position_error_mm"], mj["final_rotation_error_deg"], rapier.verdict
+    );
+    (mj, rapier)
+}
+
+/// The turning demos, palm up: 90 deg in one stroke is held by both engines, which end within
+/// 2 deg of each other; the half turn's gait is called not held by both (each ends several
+/// degrees off the commanded orientation: rapier 13 deg, MuJoCo 4 deg, not within 2 deg).
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn mujoco_agrees_on_the_turning_demos() {
+    let dir = std::env::temp_dir().join(format!("handplan-sim-mujoco-turn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (mj, rapier) = both_engines_for_task("ball-turn-90", &dir);
+    assert!(rapier.held, "{}", rapier.verdict);
+    assert_eq!(mj["held"].as_bool(), Some(true), "{mj}");
+    let mj_deg = mj["final_rotation_error_deg"].as_f64().unwrap();
+    assert!((mj_deg - rapier.final_rotation_error_deg).abs() <= 2.0);
+
+    let (mj, rapier) = both_engines_for_task("ball-turn", &dir);
+    assert_eq!(mj["held"].as_bool(), Some(rapier.held), "{mj}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
