@@ -42,7 +42,14 @@ fn main() {
     let hand = Hand::bh4();
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let mut cases: Vec<(String, DVec3, f64)> = Vec::new();
-    for angle in [45.0, 90.0, 180.0] {
+    // --angles A,B,..: the angles of the random-axis sets (default 45, 90, 180).
+    let angles: Vec<f64> = args
+        .iter()
+        .position(|a| a == "--angles")
+        .and_then(|k| args.get(k + 1))
+        .map(|list| list.split(',').filter_map(|a| a.parse().ok()).collect())
+        .unwrap_or_else(|| vec![45.0, 90.0, 180.0]);
+    for &angle in &angles {
         for k in 0..per_angle {
             cases.push((format!("{angle} deg, axis {k}"), axis(&mut seed), angle));
         }
@@ -53,7 +60,16 @@ fn main() {
     println!("| case | axis | plans | plan ms | strokes | re-placements | held | final mm | final deg | why not |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let (mut planned, mut held_count) = (0, 0);
+    // Per set (an angle's random axes, or one named axis): cases, planned, held.
+    let mut sets: Vec<(String, usize, usize, usize)> = Vec::new();
     for (name, a, angle) in &cases {
+        let set = name.split(", axis").next().unwrap_or(name).to_string();
+        if sets.last().is_none_or(|s| s.0 != set) {
+            sets.push((set, 0, 0, 0));
+        }
+        let tally = sets.last_mut().expect("pushed above");
+        tally.1 += 1;
+        let (planned_before, held_before) = (planned, held_count);
         let mut task = Task::ball();
         task.operation.translation_m = [0.0; 3];
         let (z, y, x) = DQuat::from_axis_angle(*a, angle.to_radians()).to_euler(EulerRot::ZYX);
@@ -85,6 +101,7 @@ fn main() {
                     .count();
                 if !physics {
                     println!("| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | | | | |");
+                    sets.last_mut().expect("pushed above").2 += 1;
                     continue;
                 }
                 let options = SimOptions {
@@ -108,6 +125,16 @@ fn main() {
                 }
             }
         }
+        let tally = sets.last_mut().expect("pushed above");
+        tally.2 += planned - planned_before;
+        tally.3 += held_count - held_before;
+    }
+    println!("\n| rotation | cases | plan | held (palm {palm}) |\n|---|---|---|---|");
+    for (set, n, p, h) in &sets {
+        println!(
+            "| {set} | {n} | {p} | {} |",
+            if physics { h.to_string() } else { "-".into() }
+        );
     }
     println!(
         "\n{planned} of {} plan; {held_count} held ({palm})",
