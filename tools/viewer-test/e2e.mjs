@@ -1,7 +1,7 @@
 // End-to-end test of a generated viewer page in Debian's Chromium, driven by
 // playwright-core (no downloaded browser).
 //
-//   node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE]
+//   node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE [--at SECONDS]]
 //
 // --big additionally requires the page to hold a large plan (>= 20,000
 // samples, e.g. make_plan.py --duration 20 --rate 1000), so the frame-time
@@ -24,16 +24,17 @@ const ARGS = [
 ];
 
 function parseArgs(argv) {
-  const out = { page: null, big: false, gait: false, screenshot: null };
+  const out = { page: null, big: false, gait: false, screenshot: null, at: null };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
     if (a === "--big") out.big = true;
     else if (a === "--gait") out.gait = true;
     else if (a === "--screenshot") out.screenshot = argv[++i];
+    else if (a === "--at") out.at = Number(argv[++i]);
     else if (!out.page && !a.startsWith("--")) out.page = a;
     else throw new Error(`unknown argument ${a}`);
   }
-  if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE]");
+  if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE [--at SECONDS]]");
   return out;
 }
 
@@ -426,7 +427,8 @@ async function main() {
     if (opts.screenshot) {
       const grasp = info.phases.find((p) => p.name === "grasp");
       await page.click("#view-reset");
-      await page.evaluate((t) => window.handplanViewer.seek(t), grasp ? grasp.end_s - 1e-6 : info.t1 / 2);
+      const at = Number.isFinite(opts.at) ? opts.at : grasp ? grasp.end_s - 1e-6 : info.t1 / 2;
+      await page.evaluate((t) => window.handplanViewer.seek(t), at);
       await page.screenshot({ path: opts.screenshot });
       console.log(`screenshot written to ${opts.screenshot}`);
     }

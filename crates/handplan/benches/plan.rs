@@ -1,5 +1,5 @@
 //! The whole demo plan (the paper's ball task on the BH-4), all four phases, sampled at 1 kHz,
-//! without and with the interference check.
+//! without and with the interference check; the turning demos likewise.
 //!
 //! `cargo bench -p handplan --bench plan`.
 
@@ -43,5 +43,27 @@ fn demo_plan(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, demo_plan);
+/// The turning demos (issue 12's figure: a 180 deg gait planned in at most 50 ms, no physics):
+/// tasks/ball-turn-90.toml (one stroke from a rolled-back grasp) and tasks/ball-turn.toml (half
+/// a turn in a gait), at their own 100 Hz, kinematic only and with the interference check.
+fn turning_plans(c: &mut Criterion) {
+    let hand = Hand::bh4();
+    let kinematic = PlanOptions {
+        check: None,
+        ..Default::default()
+    };
+    for name in ["ball-turn-90", "ball-turn"] {
+        let path = format!("{}/../../tasks/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).expect("the task file");
+        let task = Task::from_toml_str(&text, &path).expect("the task parses");
+        c.bench_function(&format!("{name}_plan"), |b| {
+            b.iter(|| black_box(plan_with(black_box(&task), &hand, &kinematic).expect("plans")))
+        });
+        c.bench_function(&format!("{name}_plan_with_check"), |b| {
+            b.iter(|| black_box(plan(black_box(&task), &hand).expect("plans")))
+        });
+    }
+}
+
+criterion_group!(benches, demo_plan, turning_plans);
 criterion_main!(benches);
