@@ -502,34 +502,37 @@ fn link4_rotation(finger: usize, q: &crate::finger::FingerJoints) -> glam::DQuat
         * glam::DQuat::from_axis_angle(-DVec3::Y, q[1] + q[2] + q[3])
 }
 
-/// The largest slip between consecutive `operate` samples: how far the semi-ball's material point
-/// at the contact ends from the ball's surface point it touched (m), and the largest surface
-/// displacement, for scale.
+/// The largest slip between consecutive samples of every rolling stroke (`operate` phases; the
+/// fingers holding the ball in each): how far the semi-ball's material point at the contact ends
+/// from the ball's surface point it touched (m), and the largest surface displacement, for scale.
 fn operate_slip(plan: &Plan) -> (f64, f64) {
     let Object::Sphere { radius_m, .. } = plan.object;
-    // The samples of the rolling itself: the one at the phase's end is the release's first (by IK,
-    // which may take a finger near full extension through it to the other sign of theta3).
-    let end = phase(plan, "operate").end_s;
-    let operate: Vec<&Sample> = samples_in(plan, "operate")
-        .into_iter()
-        .filter(|s| s.t < end - 1e-12)
-        .collect();
     let pose = |s: &Sample| DMat4::from_cols_array_2d(&s.object_pose).transpose();
     let (mut slip, mut travel) = (0.0f64, 0.0f64);
-    for w in operate.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        let (pa, pb) = (pose(a), pose(b));
-        let moved = pb * pa.inverse();
-        let centre = pa.w_axis.truncate();
-        for i in 0..plan.contacts_m.len() {
-            let (qa, qb) = (a.fingers[i].joints_rad, b.fingers[i].joints_rad);
-            let (tip_a, tip_b) = (v(a.fingers[i].tip_m), v(b.fingers[i].tip_m));
-            let contact = centre + radius_m * (tip_a - centre).normalize();
-            let finger_point = tip_b
-                + link4_rotation(i, &qb) * link4_rotation(i, &qa).inverse() * (contact - tip_a);
-            let ball_point = moved.transform_point3(contact);
-            slip = slip.max((finger_point - ball_point).length());
-            travel = travel.max((ball_point - contact).length());
+    for phase in plan.phases.iter().filter(|p| p.kind == PhaseKind::Operate) {
+        // The samples of the rolling itself: the one at the phase's end is the next phase's first
+        // (a release by IK may take a finger near full extension through it to the other sign of
+        // theta3).
+        let stroke: Vec<&Sample> = plan
+            .samples
+            .iter()
+            .filter(|s| s.t >= phase.start_s - 1e-12 && s.t < phase.end_s - 1e-12)
+            .collect();
+        for w in stroke.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (pa, pb) = (pose(a), pose(b));
+            let moved = pb * pa.inverse();
+            let centre = pa.w_axis.truncate();
+            for i in (0..plan.contacts_m.len()).filter(|&i| phase.holding[i]) {
+                let (qa, qb) = (a.fingers[i].joints_rad, b.fingers[i].joints_rad);
+                let (tip_a, tip_b) = (v(a.fingers[i].tip_m), v(b.fingers[i].tip_m));
+                let contact = centre + radius_m * (tip_a - centre).normalize();
+                let finger_point = tip_b
+                    + link4_rotation(i, &qb) * link4_rotation(i, &qa).inverse() * (contact - tip_a);
+                let ball_point = moved.transform_point3(contact);
+                slip = slip.max((finger_point - ball_point).length());
+                travel = travel.max((ball_point - contact).length());
+            }
         }
     }
     (slip, travel)
@@ -558,6 +561,51 @@ fn rolling_contacts_do_not_slip_between_samples() {
         fixed_slip > 0.1 * travel,
         "fixed contacts slip {fixed_slip} m"
     );
+}
+
+/// Every stroke of a gait rolls without slip too, from the grasp rolled back, through the
+/// re-placements: tasks/ball-turn.toml (half a turn, 2 strokes) and a 90 deg turn from a
+/// rolled-back grasp in one stroke.
+#[test]
+fn gait_strokes_do_not_slip_between_samples() {
+    for (rotation, strokes) in [("[0.0, 0.0, 180.0]", 2), ("[0.0, 0.0, 90.0]", 1)] {
+        let task = task_with(|t| {
+            t.replace(
+                "translation_m = [0.0, 0.0, 0.005]",
+                "translation_m = [0.0, 0.0, 0.0]",
+            )
+            .replace(
+                "rotation_xyz_deg = [0.0, 0.0, 10.0]",
+                &format!("rotation_xyz_deg = {rotation}"),
+            )
+            .replace(
+                "palm_rpy_deg = [180.0, 0.0, 0.0]",
+                "palm_rpy_deg = [0.0, 0.0, 0.0]",
+            )
+        });
+        let plan = plan_with(
+            &task,
+            &HAND,
+            &PlanOptions {
+                check: None,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let operates = plan
+            .phases
+            .iter()
+            .filter(|p| p.kind == PhaseKind::Operate)
+            .count();
+        assert_eq!(operates, strokes, "{rotation}");
+        let (slip, travel) = operate_slip(&plan);
+        println!("{rotation}: slip {slip:e} m per step of {travel:e} m");
+        assert!(travel > 1e-5, "the strokes roll the ball");
+        assert!(
+            slip < second_order(travel),
+            "{rotation}: slips {slip} m per step of {travel} m"
+        );
+    }
 }
 
 proptest! {
