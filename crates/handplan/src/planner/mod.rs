@@ -19,8 +19,8 @@ use crate::hand::{pose_to_row_major, Hand};
 use crate::motion::CompoundMotion;
 use crate::motion::ContactModel;
 use crate::plan::{
-    phase_at, Checks, GraspChoice, GraspQuality, GripSchedule, Operation, Phase, PhaseKind,
-    PhaseSummary, Plan, Sample, PHASE_NAMES, PLAN_FORMAT,
+    phase_at, Checks, GraspChoice, GripSchedule, Operation, Phase, PhaseKind, PhaseSummary, Plan,
+    Sample, PHASE_NAMES, PLAN_FORMAT,
 };
 use crate::task::{GraspSelection, Task};
 use crate::taxonomy::{self, GraspRequest};
@@ -154,7 +154,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     if c.reach_deg >= angle_deg + SINGLE_STROKE_MARGIN_DEG {
                         continue;
                     }
-                    let backwards = reach_about(&varied, hand, &c.targets, -axis);
+                    let backwards = reach_about(&varied, hand, &c.targets, -axis, 180.0);
                     // One stroke where it fits both ways; else a gait's first stroke from as
                     // far back as the grasp reaches.
                     let back_deg = preroll::roll_back_for(
@@ -225,14 +225,14 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     }
                 );
                 if candidate.alpha < MIN_GRASP_ALPHA {
+                    let quality = grasp_quality(&setup, hand, &candidate.contact_joints())?;
                     let why = format!(
                         "holds only {:.2} times the ball's weight under the task's gravity \
                          (friction {}, grip {} N per finger{})",
                         candidate.alpha,
                         setup.friction,
                         setup.grip_force_n,
-                        candidate
-                            .quality
+                        quality
                             .least_friction
                             .map_or(", not even with friction 10".to_string(), |mu| format!(
                                 "; it would hold with friction {mu:.2}"
@@ -319,8 +319,16 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         .collect(),
                     plane_elevation_rad: targets.elevation_rad,
                     plane_height_m: targets.plane_height_m,
-                    quality: Some(candidate.quality.clone()),
-                    reach_deg: turns.then_some(candidate.reach_deg),
+                    quality: Some(grasp_quality(&setup, hand, &candidate.contact_joints())?),
+                    // The whole reach of the grasp taken (its score searched only as far as the
+                    // operation).
+                    reach_deg: turns.then(|| {
+                        if one_stroke {
+                            reach_about(&varied, hand, targets, axis, 180.0)
+                        } else {
+                            candidate.reach_deg
+                        }
+                    }),
                     rolled_back_deg: (candidate.back_deg > 0.0).then_some(candidate.back_deg),
                 };
                 let mut plan = assemble(&varied, hand, targets, choice, sampled);
@@ -413,7 +421,6 @@ struct Scored {
     targets: GraspTargets,
     /// How many times the ball's weight it holds.
     alpha: f64,
-    quality: GraspQuality,
     /// How far it rolls the ball about the operation's axis (deg; infinite when the task does
     /// not turn it).
     reach_deg: f64,
@@ -431,22 +438,45 @@ fn score(
         .iter()
         .map(|f| f.map(|f| f.contact_joints))
         .collect();
-    let quality = grasp_quality(setup, hand, &joints)?;
+    // Ranked by the holding test alone; the whole quality (epsilon, volume, least friction)
+    // only for the grasp taken, ten times the cost.
+    let alpha = holding_alpha(setup, hand, &joints)?;
+    // Searched only as far as ranking needs: whether one stroke does the operation.
+    let up_to = gait::rotation_of(task).1 + SINGLE_STROKE_MARGIN_DEG + REACH_SEARCH_SLACK_DEG;
     let reach_deg = axis.map_or(f64::INFINITY, |axis| {
-        reach_about(task, hand, &targets, axis)
+        reach_about(task, hand, &targets, axis, up_to)
     });
     Ok(Scored {
         back_deg: 0.0,
-        alpha: quality.holding_alpha,
-        quality,
+        alpha,
         targets,
         reach_deg,
     })
 }
 
-/// How far (deg) the grasp `targets` rolls the ball about `axis` (the reach, without the
-/// interference check: the plan's check comes after).
-fn reach_about(task: &Task, hand: &Hand, targets: &GraspTargets, axis: glam::DVec3) -> f64 {
+impl Scored {
+    /// The fingers' joints at the grasp (`None`: not grasping).
+    fn contact_joints(&self) -> Vec<Option<FingerJoints>> {
+        self.targets
+            .fingers
+            .iter()
+            .map(|f| f.map(|f| f.contact_joints))
+            .collect()
+    }
+}
+
+/// How far past the operation's angle (deg) a candidate's reach is searched when it is scored.
+const REACH_SEARCH_SLACK_DEG: f64 = 0.5;
+
+/// How far (deg) the grasp `targets` rolls the ball about `axis`, searched up to `up_to_deg`
+/// (the reach, without the interference check: the plan's check comes after).
+fn reach_about(
+    task: &Task,
+    hand: &Hand,
+    targets: &GraspTargets,
+    axis: glam::DVec3,
+    up_to_deg: f64,
+) -> f64 {
     let grasped = Grasped {
         joints: targets
             .fingers
@@ -456,9 +486,11 @@ fn reach_about(task: &Task, hand: &Hand, targets: &GraspTargets, axis: glam::DVe
             .collect(),
         holding: targets.fingers.iter().map(Option::is_some).collect(),
     };
+    let defaults = ReachOptions::default();
     let options = ReachOptions {
         check: None,
-        ..ReachOptions::default()
+        max_angle_deg: up_to_deg.min(defaults.max_angle_deg),
+        ..defaults
     };
     rotation_reach(hand, &task.object, &grasped, axis, &options).max_angle_deg
 }
