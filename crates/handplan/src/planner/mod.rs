@@ -146,9 +146,10 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 .into_iter()
                 .map(|targets| score(&varied, hand, &setup, targets, turns.then_some(axis)))
                 .collect::<Result<Vec<_>>>()?;
-            if turns {
+            if turns && varied.contact == ContactModel::Rolling {
                 // Grasps the operation's angle does not fit forwards: rolled back first where
-                // it fits both ways.
+                // it fits both ways (rolling contacts only: eq. 11 carries the contacts
+                // rigidly, and a rolled-back grasp would be carried rigidly from elsewhere).
                 let mut rolled_back = Vec::new();
                 for c in &scored {
                     if c.reach_deg >= angle_deg + SINGLE_STROKE_MARGIN_DEG {
