@@ -193,7 +193,7 @@ pub fn holding_alpha(
 /// ring spread around the ball).
 ///
 /// ```
-/// use handplan::grasp::holds::{holding_alpha, lift_holding_alpha, HoldSetup};
+/// use handplan::grasp::holds::{lift_holding_alpha, HoldSetup};
 /// use handplan::{planner::plan, task::Task, Hand};
 /// let (task, hand) = (Task::ball(), Hand::bh4());
 /// let plan = plan(&task, &hand).unwrap();

@@ -868,24 +868,28 @@ pub(crate) fn sample_gait(
     targets: &GraspTargets,
     program: &mut Program,
 ) -> Result<Sampled> {
-    for _ in 0..STRETCH_ROUNDS {
-        let Ok(sampled) = sample_program(task, hand, targets, program) else {
-            // Sampled without the speed check: which phases are too fast, and how much.
-            let unchecked = sample_unchecked(task, hand, targets, program)?;
-            let peaks = phase_peak_speeds(&unchecked.0, &program.phases);
-            if !stretch(
-                program,
-                &peaks,
-                task.timing.max_joint_speed_rad_s,
-                task.timing.rate_hz,
-            ) {
-                break;
+    let mut stretched = 0;
+    loop {
+        let (samples, phases) = sample_unchecked(task, hand, targets, program)?;
+        match summarise(task, hand, &samples, &phases) {
+            Ok(summary) => return Ok((samples, phases, summary)),
+            Err(e) => {
+                // Which phases are too fast, and by how much.
+                let peaks = phase_peak_speeds(&samples, &program.phases);
+                stretched += 1;
+                if stretched > STRETCH_ROUNDS
+                    || !stretch(
+                        program,
+                        &peaks,
+                        task.timing.max_joint_speed_rad_s,
+                        task.timing.rate_hz,
+                    )
+                {
+                    return Err(e);
+                }
             }
-            continue;
-        };
-        return Ok(sampled);
+        }
     }
-    sample_program(task, hand, targets, program)
 }
 
 /// The share of the joint speed limit a stretched phase is sized to.
