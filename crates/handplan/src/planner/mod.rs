@@ -708,6 +708,7 @@ fn assemble(
     plan
 }
 
+mod clearway;
 mod gait;
 mod preroll;
 mod release;

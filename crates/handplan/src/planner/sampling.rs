@@ -5,6 +5,7 @@
 use glam::DVec3;
 use glamx::DPose3;
 
+use super::clearway::{clear_way, Keepout};
 use super::release::{self, along, Release};
 use super::summarise;
 use crate::error::{Error, Result};
@@ -192,8 +193,8 @@ struct FingerCursor<'a> {
     /// The current re-placement's transfer: its start (lifted), its end (above the landing) and
     /// the way between.
     transfer: Option<(usize, FingerJoints, FingerJoints, Transfer)>,
-    /// The released posture, once the back-off is done.
-    released: Option<FingerJoints>,
+    /// The way home from the released posture, once the back-off is done.
+    home: Option<Vec<FingerJoints>>,
 }
 
 /// Which re-placement (`usize::MAX`: the final release) a decided leave or landing belongs to.
@@ -214,7 +215,7 @@ impl<'a> FingerCursor<'a> {
             leave: None,
             land: None,
             transfer: None,
-            released: None,
+            home: None,
             path,
         }
     }
@@ -469,17 +470,23 @@ impl<'a> FingerCursor<'a> {
                 }
             },
             Segment::Home => {
-                let from = match self.released {
-                    Some(joints) => joints,
+                if self.home.is_none() {
+                    let ball = poses[poses.len() - 1];
+                    let release = self.leave(FINAL_RELEASE, ball, t)?;
                     // The released posture: where the back-off ends.
-                    None => {
-                        let release = self.leave(FINAL_RELEASE, poses[poses.len() - 1], t)?;
-                        let joints = self.end_of(&release, segment, t)?;
-                        self.released = Some(joints);
-                        joints
-                    }
+                    let released = self.end_of(&release, segment, t)?;
+                    let hand = self.path.hand;
+                    let ends = Arc {
+                        centre: ball.translation,
+                        from: hand.tip_in_palm(self.path.index, &released),
+                        to: hand.tip_in_palm(self.path.index, &self.initial),
+                    };
+                    self.home = Some(self.way_clear_of(&released, &self.initial, &ends));
+                }
+                let Some(home) = &self.home else {
+                    unreachable!("decided just above");
                 };
-                Ok(self.joint_sample(lerp4(&from, &self.initial, s)))
+                Ok(self.joint_sample(along(home, s)))
             }
         }
     }
@@ -509,16 +516,19 @@ impl<'a> FingerCursor<'a> {
                 }
             },
             Part::Transfer => {
-                let (lifted, above, way) = self.transfer_ends(r, ball, segment, t)?;
+                self.decide_transfer(r, ball, segment, t)?;
+                let Some((_, lifted, above, way)) = &self.transfer else {
+                    unreachable!("decided just above");
+                };
                 let joints = match way {
-                    Transfer::Arc(arc) => match self.arc_sample(&arc, s) {
-                        Some(sample) => return Ok(sample),
-                        None => lerp4(&lifted, &above, s),
-                    },
-                    Transfer::Straight => lerp4(&lifted, &above, s),
-                    // Through the initial posture, which stands clear of the ball.
-                    Transfer::Retract if s < 0.5 => lerp4(&lifted, &self.initial, 2.0 * s),
-                    Transfer::Retract => lerp4(&self.initial, &above, 2.0 * s - 1.0),
+                    Transfer::Arc(arc) => {
+                        let (arc, lifted, above) = (*arc, *lifted, *above);
+                        match self.arc_sample(&arc, s) {
+                            Some(sample) => return Ok(sample),
+                            None => lerp4(&lifted, &above, s),
+                        }
+                    }
+                    Transfer::Way(way) => along(way, s),
                 };
                 self.previous = joints;
                 Ok(self.joint_sample(joints))
@@ -544,19 +554,11 @@ impl<'a> FingerCursor<'a> {
         }
     }
 
-    /// The ends of re-placement `r`'s transfer: the lifted posture and the one above the
-    /// landing (decided once).
-    fn transfer_ends(
-        &mut self,
-        r: usize,
-        ball: DPose3,
-        segment: Segment,
-        t: f64,
-    ) -> Result<(FingerJoints, FingerJoints, Transfer)> {
-        if let Some((at, lifted, above, way)) = self.transfer {
-            if at == r {
-                return Ok((lifted, above, way));
-            }
+    /// Re-placement `r`'s transfer: the lifted posture, the one above the landing and the way
+    /// between (decided once).
+    fn decide_transfer(&mut self, r: usize, ball: DPose3, segment: Segment, t: f64) -> Result<()> {
+        if matches!(self.transfer, Some((at, ..)) if at == r) {
+            return Ok(());
         }
         let landing = self.path.program.replacements[r].landing;
         let leave = self.leave(r, ball, t)?;
@@ -609,30 +611,41 @@ impl<'a> FingerCursor<'a> {
             .zip(&above)
             .all(|(a, b)| (a - b).abs() <= ARC_MAX_STEP_RAD);
         self.previous = previous;
-        // Else the joints' straight line if it keeps the tip off the ball, else back through the
-        // initial posture.
-        let keeps_off = |from: &FingerJoints, to: &FingerJoints| {
-            let touching = self.path.ball_radius_m
-                + hand.fingers[self.path.index].finger.geometry().tip_radius_m;
-            let floor = ((arc.from - arc.centre)
-                .length()
-                .min((arc.to - arc.centre).length())
-                - TRANSFER_SLACK_M)
-                .max(touching + TRANSFER_GAP_M);
-            (1..16).all(|k| {
-                let q = lerp4(from, to, k as f64 / 16.0);
-                (hand.tip_in_palm(self.path.index, &q) - arc.centre).length() >= floor
-            })
-        };
+        // Else the shortest joint-space way that keeps the tip off the ball.
         let way = if followed {
             Transfer::Arc(arc)
-        } else if keeps_off(&lifted, &above) {
-            Transfer::Straight
         } else {
-            Transfer::Retract
+            Transfer::Way(self.way_clear_of(&lifted, &above, &arc))
         };
         self.transfer = Some((r, lifted, above, way));
-        Ok((lifted, above, way))
+        Ok(())
+    }
+
+    /// The joint-space way from `from` to `to` that keeps the tip off the ball at `arc.centre`
+    /// (no nearer than [`TRANSFER_SLACK_M`] inside the nearer end where a way keeps that, and
+    /// never nearer than [`TRANSFER_GAP_M`] off its surface); back through the initial posture
+    /// when no way found keeps off (the check then says where it does not).
+    fn way_clear_of(&self, from: &FingerJoints, to: &FingerJoints, arc: &Arc) -> Vec<FingerJoints> {
+        let hand = self.path.hand;
+        let touching =
+            self.path.ball_radius_m + hand.fingers[self.path.index].finger.geometry().tip_radius_m;
+        let floor_m = ((arc.from - arc.centre)
+            .length()
+            .min((arc.to - arc.centre).length())
+            - TRANSFER_SLACK_M)
+            .max(touching + TRANSFER_GAP_M);
+        let keepout = Keepout {
+            centre: arc.centre,
+            floor_m,
+        };
+        // The strict floor where a way keeps it, else only the gap off the surface.
+        let slack = Keepout {
+            centre: arc.centre,
+            floor_m: touching + TRANSFER_GAP_M,
+        };
+        clear_way(hand, self.path.index, from, to, &self.initial, keepout)
+            .or_else(|| clear_way(hand, self.path.index, from, to, &self.initial, slack))
+            .unwrap_or_else(|| vec![*from, self.initial, *to])
     }
 
     /// The finger's sample a fraction `s` along a transfer arc: exact IK, the solution nearest
@@ -671,14 +684,12 @@ const TRANSFER_SLACK_M: f64 = 0.005;
 const TRANSFER_GAP_M: f64 = 0.002;
 
 /// The way a lifted finger goes to above where it lands.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 enum Transfer {
     /// Around the ball, its tip on an arc (exact IK).
     Arc(Arc),
-    /// The joints' straight line, which keeps the tip off the ball.
-    Straight,
-    /// Back through the initial posture (clear of the ball) and on.
-    Retract,
+    /// Straight legs in joint space, which keep the tip off the ball ([`clear_way`]).
+    Way(Vec<FingerJoints>),
 }
 
 /// A tip's way around the ball from where it lifted to above where it lands: the directions from
