@@ -148,6 +148,20 @@ fn simulate_reports_a_verdict_and_can_update_the_plan() {
     assert!(report["interference"].as_array().unwrap().is_empty());
     let updated: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     assert_eq!(updated["checks"]["physics"]["verdict"], report["verdict"]);
+    // With ball-pose feedback its one stroke is rolled from the measured ball, and still held.
+    let out = handplan()
+        .args(["simulate", "--feedback", "--json", "--plan"])
+        .arg(&plan)
+        .assert()
+        .success();
+    let fed: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert!(fed["held"].as_bool().unwrap(), "{fed}");
+    assert_eq!(fed["feedback_strokes"], 1);
+    assert!(fed["verdict"]
+        .as_str()
+        .unwrap()
+        .contains("ball-pose feedback: 1 stroke(s)"));
+    assert_eq!(report["feedback_strokes"], 0);
     // The updated plan plots, with the simulated contact forces as a third figure.
     let figure = dir.path().join("figure.svg");
     handplan()

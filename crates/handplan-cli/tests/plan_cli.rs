@@ -221,12 +221,17 @@ fn view_and_plot_read_a_plan_and_refuse_other_files() {
     assert!(String::from_utf8_lossy(&out.get_output().stderr).contains(".svg or .png"));
 }
 
-/// The turning demos: 90 deg about the palm normal in one stroke from a rolled-back grasp, half
-/// a turn in a gait whose phases name every re-placement; both clean under the check.
+/// The turning demos: 90 deg about the palm normal in one stroke from a rolled-back grasp, 90 deg
+/// about the palm's x axis and half a turn in gaits whose phases name every re-placement; all
+/// clean under the check.
 #[test]
 fn the_turning_demo_tasks_plan_clean() {
     let dir = tempfile::tempdir().unwrap();
-    for (name, gait) in [("ball-turn-90", false), ("ball-turn", true)] {
+    for (name, gait) in [
+        ("ball-turn-90", false),
+        ("ball-turn-90-x", true),
+        ("ball-turn", true),
+    ] {
         let task = format!("{}/../../tasks/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let plan = dir.path().join(format!("{name}.json"));
         let out = handplan()

@@ -2,8 +2,9 @@
 //! x, y and z of the palm), planned (with the interference check) and simulated in rapier with
 //! the palm up; a table of what plans, what is held and how far off it ends.
 //!
-//! `cargo run --release -p handplan-sim --example gait_sweep [-- AXES [PALM] [--no-physics]]`
-//! (AXES random axes per angle, default 20; PALM up, down or sideways, default up).
+//! `cargo run --release -p handplan-sim --example gait_sweep [-- AXES [PALM] [--no-physics]
+//! [--feedback] [--angles A,B,..]]` (AXES random axes per angle, default 20; PALM up, down or
+//! sideways, default up; `--feedback` simulates with ball-pose feedback).
 
 use std::time::Instant;
 
@@ -34,6 +35,7 @@ fn main() {
     let per_angle: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(20);
     let palm = args.get(1).map(String::as_str).unwrap_or("up");
     let physics = !args.iter().any(|a| a == "--no-physics");
+    let pose_feedback = args.iter().any(|a| a == "--feedback");
     let world = match palm {
         "down" => PALM_DOWN,
         "sideways" => PALM_SIDEWAYS,
@@ -107,6 +109,7 @@ fn main() {
                 let options = SimOptions {
                     until_phase: "operate".into(),
                     keep_series: false,
+                    pose_feedback,
                     ..SimOptions::for_plan(&p)
                 };
                 match simulate(&p, &hand, &options) {
@@ -129,7 +132,8 @@ fn main() {
         tally.2 += planned - planned_before;
         tally.3 += held_count - held_before;
     }
-    println!("\n| rotation | cases | plan | held (palm {palm}) |\n|---|---|---|---|");
+    let mode = if pose_feedback { ", pose feedback" } else { "" };
+    println!("\n| rotation | cases | plan | held (palm {palm}{mode}) |\n|---|---|---|---|");
     for (set, n, p, h) in &sets {
         println!(
             "| {set} | {n} | {p} | {} |",

@@ -16,6 +16,7 @@
 
 #![warn(missing_docs)]
 
+mod feedback;
 pub mod mjcf;
 mod world;
 
@@ -125,6 +126,9 @@ pub struct SimOptions {
     /// ramps in over the last 20% of `grasp`, holds through `operate` and ramps out over the first
     /// 20% of `return`. Default 1 N.
     pub grip_force_n: f64,
+    /// Ball-pose feedback: start every stroke from the ball's measured pose, as a hand that
+    /// senses it would (see `feedback.rs`); the plan runs open loop without it. Default false.
+    pub pose_feedback: bool,
 }
 
 impl Default for SimOptions {
@@ -155,6 +159,7 @@ impl Default for SimOptions {
             contact_damping_ratio: 1.0,
             velocity_feedforward: true,
             grip_force_n: 1.0,
+            pose_feedback: false,
         }
     }
 }
@@ -369,6 +374,8 @@ pub struct SimReport {
     pub simulated_s: f64,
     /// Physics steps taken.
     pub steps: usize,
+    /// The strokes rolled from the measured ball ([`SimOptions::pose_feedback`]; 0 without).
+    pub feedback_strokes: usize,
 }
 
 /// A row-major 4x4 as (rotation, translation).
@@ -669,9 +676,41 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     let mut force_sums = vec![(0.0f64, 0.0f64); hand.fingers.len()];
     let mut force_steps = 0usize;
     let mut grip_was_on = false;
+    // What runs: the plan, or with pose feedback a copy whose strokes are rolled from the
+    // measured ball as each begins.
+    let mut executed = std::borrow::Cow::Borrowed(plan);
+    let mut strokes = plan
+        .phases
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.kind == PhaseKind::Operate)
+        .map(|(k, p)| (k, p.start_s))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .peekable();
+    let mut feedback_strokes = 0usize;
 
     for step in 1..=n_steps {
         let t = t0 + step as f64 * dt;
+        if options.pose_feedback && world.has_ball() {
+            while let Some(&(phase, start)) = strokes.peek() {
+                if start > t {
+                    break;
+                }
+                strokes.next();
+                let (rotation, centre) = world.ball_pose_in_palm();
+                if feedback::correct_stroke(
+                    executed.to_mut(),
+                    hand,
+                    phase,
+                    feedback::pose(rotation, centre),
+                    &world.joint_angles(),
+                ) {
+                    feedback_strokes += 1;
+                }
+            }
+        }
+        let plan: &Plan = &executed;
         // Targets for this step: the plan at the step's end.
         let targets = joints_at(plan, t);
         let rates = if options.velocity_feedforward {
@@ -988,6 +1027,11 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             format!("; {}", held_failures.join("; "))
         }
     );
+    let verdict = if options.pose_feedback {
+        format!("{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured ball)")
+    } else {
+        verdict
+    };
 
     Ok(SimReport {
         held,
@@ -1023,6 +1067,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         wall_time_s: started.elapsed().as_secs_f64(),
         simulated_s: steps as f64 * dt,
         steps,
+        feedback_strokes,
     })
 }
 

@@ -186,19 +186,25 @@ fn both_engines_for_task(name: &str, dir: &Path) -> (Value, SimReport) {
     (mj, rapier)
 }
 
-/// The turning demos, palm up: 90 deg in one stroke is held by both engines, which end within
-/// 2 deg of each other; the half turn's gait is called not held by both (each ends several
+/// The turning demos, palm up: 90 deg about the palm normal in one stroke and 90 deg about its
+/// x axis in a gait are held by both engines, which end within 2 deg of each other; the half
+/// turn's gait is called not held by both (each ends several
 /// degrees off the commanded orientation: rapier 13 deg, MuJoCo 4 deg, not within 2 deg).
 #[test]
 #[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
 fn mujoco_agrees_on_the_turning_demos() {
     let dir = std::env::temp_dir().join(format!("handplan-sim-mujoco-turn-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let (mj, rapier) = both_engines_for_task("ball-turn-90", &dir);
-    assert!(rapier.held, "{}", rapier.verdict);
-    assert_eq!(mj["held"].as_bool(), Some(true), "{mj}");
-    let mj_deg = mj["final_rotation_error_deg"].as_f64().unwrap();
-    assert!((mj_deg - rapier.final_rotation_error_deg).abs() <= 2.0);
+    for held in ["ball-turn-90", "ball-turn-90-x"] {
+        let (mj, rapier) = both_engines_for_task(held, &dir);
+        assert!(rapier.held, "{held}: {}", rapier.verdict);
+        assert_eq!(mj["held"].as_bool(), Some(true), "{held}: {mj}");
+        let mj_deg = mj["final_rotation_error_deg"].as_f64().unwrap();
+        assert!(
+            (mj_deg - rapier.final_rotation_error_deg).abs() <= 2.0,
+            "{held}"
+        );
+    }
 
     let (mj, rapier) = both_engines_for_task("ball-turn", &dir);
     assert_eq!(mj["held"].as_bool(), Some(rapier.held), "{mj}");

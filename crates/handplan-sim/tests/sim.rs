@@ -296,6 +296,39 @@ fn a_gait_is_held_and_ends_on_the_commanded_pose() {
     assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
 }
 
+/// 90 deg about the palm's x axis (horizontal, palm up; `tasks/ball-turn-90-x.toml`): a gait
+/// whose re-placed finger swings around the ball, held and on the commanded pose.
+#[test]
+fn a_90_deg_turn_about_a_horizontal_axis_is_held() {
+    let (hand, plan) = turn([1.0, 0.0, 0.0], 90.0, Default::default());
+    assert!(replacements(&plan) >= 1, "a gait");
+    let r = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
+    println!("{}", r.verdict);
+    assert!(r.held, "{}", r.verdict);
+    assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
+}
+
+/// The half turn about the palm normal (`tasks/ball-turn.toml`): open loop the re-placements'
+/// drift leaves the ball several degrees off; with ball-pose feedback (every stroke rolled from
+/// the measured ball) it ends within 1 mm and 1 deg of the commanded pose, never dropped.
+#[test]
+fn pose_feedback_brings_the_half_turn_onto_the_commanded_pose() {
+    let (hand, plan) = turn([0.0, 0.0, 1.0], 180.0, Default::default());
+    assert!(replacements(&plan) >= 2, "a gait");
+    let open_loop = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
+    println!("open loop: {}", open_loop.verdict);
+    assert!(open_loop.final_rotation_error_deg > 2.0);
+    let options = SimOptions {
+        pose_feedback: true,
+        ..SimOptions::for_plan(&plan)
+    };
+    let r = simulate(&plan, &hand, &options).unwrap();
+    println!("feedback: {}", r.verdict);
+    assert_eq!(r.feedback_strokes, 2);
+    assert!(r.held, "{}", r.verdict);
+    assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
+}
+
 /// The gait case: 90 deg about an axis 32 deg from the palm normal.
 const GAIT_AXIS: [f64; 3] = [0.50, -0.14, 0.85];
 const GAIT_DEG: f64 = 90.0;
