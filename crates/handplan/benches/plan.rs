@@ -44,15 +44,16 @@ fn demo_plan(c: &mut Criterion) {
 }
 
 /// The turning demos (issue 12's figure: a 180 deg gait planned in at most 50 ms, no physics):
-/// tasks/ball-turn-90.toml (one stroke from a rolled-back grasp) and tasks/ball-turn.toml (half
-/// a turn in a gait), at their own 100 Hz, kinematic only and with the interference check.
+/// tasks/ball-turn-90.toml (one stroke from a rolled-back grasp), tasks/ball-turn-90-x.toml (90
+/// deg about a horizontal axis, one re-placement) and tasks/ball-turn.toml (half a turn in a
+/// gait), at their own 100 Hz, kinematic only and with the interference check.
 fn turning_plans(c: &mut Criterion) {
     let hand = Hand::bh4();
     let kinematic = PlanOptions {
         check: None,
         ..Default::default()
     };
-    for name in ["ball-turn-90", "ball-turn"] {
+    for name in ["ball-turn-90", "ball-turn-90-x", "ball-turn"] {
         let path = format!("{}/../../tasks/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let text = std::fs::read_to_string(&path).expect("the task file");
         let task = Task::from_toml_str(&text, &path).expect("the task parses");

@@ -43,11 +43,16 @@ pub(crate) fn clear_way(
     initial: &FingerJoints,
     keepout: Keepout,
 ) -> Option<Vec<FingerJoints>> {
+    // The joints' straight line is the shortest way of all: taken when it keeps off.
+    let straight = vec![*from, *to];
+    if keeps_off(hand, index, &straight, keepout) {
+        return Some(straight);
+    }
     let finger = &hand.fingers[index].finger;
     let centre_in_base = hand.palm_to_base(index, keepout.centre);
     let backed_off =
         |start: &FingerJoints, by: f64| release::escape(finger, start, centre_in_base, by).ok();
-    let mut candidates: Vec<Vec<FingerJoints>> = vec![vec![*from, *to], vec![*from, *initial, *to]];
+    let mut candidates: Vec<Vec<FingerJoints>> = vec![vec![*from, *initial, *to]];
     let ranges = finger.geometry().joint_ranges_rad;
     let values = |j: usize| {
         let mut v = vec![from[j], to[j], initial[j]];
