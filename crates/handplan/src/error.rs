@@ -127,6 +127,35 @@ pub enum Error {
         reason: String,
     },
 
+    /// An arm description (a DH table in TOML or values built in code) is invalid, or the arm
+    /// lacks the structure an operation needs.
+    #[error("{source_name}{}: field `{field}`: {reason}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    InvalidArm {
+        /// Where the description came from (a file name, or `built-in puma560`).
+        source_name: String,
+        /// The 1-based line of the offending field, when known.
+        line: Option<usize>,
+        /// The field, as a dotted path (`joints[2].d_m`).
+        field: String,
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
+
+    /// No configuration of the arm reaches the pose.
+    #[error(
+        "arm `{arm}`: the pose at {} m (world frame) is out of reach: {reason}; move the target \
+         nearer the arm's base",
+        PointM(*position)
+    )]
+    PoseOutOfReach {
+        /// Arm name.
+        arm: String,
+        /// The pose's position.
+        position: [f64; 3],
+        /// Why (which part of the arm cannot get there).
+        reason: String,
+    },
+
     /// A finger was asked for by a name or index that the hand does not have.
     #[error(
         "unknown finger `{}`; this hand has {available} (give a name or a 0-based index)",
@@ -238,6 +267,8 @@ impl Error {
             Error::PointOutOfReach { .. } => "point_out_of_reach",
             Error::JointLimit { .. } => "joint_limit",
             Error::InvalidHand { .. } => "invalid_hand",
+            Error::InvalidArm { .. } => "invalid_arm",
+            Error::PoseOutOfReach { .. } => "pose_out_of_reach",
             Error::UnknownFinger { .. } => "unknown_finger",
             Error::NearSingular { .. } => "near_singular",
             Error::RollStopped { .. } => "roll_stopped",

@@ -23,7 +23,8 @@ use crate::error::{ensure_finite, num, Error, PointM, Result};
 mod inverse;
 mod reach;
 
-use reach::{sin_cos, Deficit, ReachPiece};
+pub(crate) use reach::sin_cos;
+use reach::{Deficit, ReachPiece};
 
 /// The names of the four joints, in order.
 pub const JOINT_NAMES: [&str; 4] = ["theta1", "theta2", "theta3", "theta4"];

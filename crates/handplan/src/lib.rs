@@ -20,6 +20,7 @@
 
 #![warn(missing_docs)]
 
+pub mod arm;
 pub mod check;
 pub mod error;
 pub mod finger;

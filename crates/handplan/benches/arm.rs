@@ -1,0 +1,50 @@
+//! The PUMA560's kinematics (issue 14's figures: FK at most 100 ns, all IK solutions at most
+//! 1 us): forward kinematics of the tool pose, the Jacobian, and all eight analytic IK
+//! configurations, over 1,000 random postures within the joint limits.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use handplan::arm::{Arm, ArmJoints};
+
+fn postures(arm: &Arm) -> Vec<ArmJoints> {
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let r = arm.joint_ranges_rad();
+    (0..1000)
+        .map(|_| std::array::from_fn(|j| r[j].min + next() * (r[j].max - r[j].min)))
+        .collect()
+}
+
+fn arm_kinematics(c: &mut Criterion) {
+    let puma = Arm::puma560();
+    let qs = postures(&puma);
+    let poses: Vec<_> = qs.iter().map(|q| puma.forward(q)).collect();
+    let mut k = 0;
+    c.bench_function("puma560_fk", |b| {
+        b.iter(|| {
+            k = (k + 1) % qs.len();
+            black_box(puma.forward(black_box(&qs[k])))
+        })
+    });
+    c.bench_function("puma560_jacobian", |b| {
+        b.iter(|| {
+            k = (k + 1) % qs.len();
+            black_box(puma.jacobian(black_box(&qs[k])))
+        })
+    });
+    c.bench_function("puma560_ik_all_configurations", |b| {
+        b.iter(|| {
+            k = (k + 1) % poses.len();
+            black_box(puma.inverse(black_box(&poses[k])).expect("reachable"))
+        })
+    });
+}
+
+criterion_group!(benches, arm_kinematics);
+criterion_main!(benches);
