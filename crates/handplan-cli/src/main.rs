@@ -126,6 +126,9 @@ enum Command {
     /// Simulate a plan with a physics engine (rapier): is the ball really held? Exit code 3 when
     /// it is dropped or fingers interfere.
     Simulate(commands::checks::SimulateArgs),
+    /// The arm's kinematics (the PUMA560 built in, or `--arm FILE`): `arm fk` and `arm ik`
+    /// (every configuration that reaches a pose).
+    Arm(commands::arm::ArmArgs),
     /// Export the hand (and a task's ball) for another simulator.
     Export {
         /// The format.
@@ -200,7 +203,7 @@ fn main() -> ExitCode {
             if json {
                 let message = e.render().to_string();
                 let first = if missing_command {
-                    "give a command: model, fk, ik, plan, demo, check, reach, simulate, export, plot or view"
+                    "give a command: model, fk, ik, plan, demo, check, reach, simulate, arm, export, plot or view"
                 } else {
                     message
                         .lines()
@@ -269,6 +272,7 @@ fn main() -> ExitCode {
         Command::Check { plan, json } => commands::checks::check(&plan, json),
         Command::Simulate(args) => commands::checks::run_simulate(&args),
         Command::Reach(args) => done(commands::reach::run(&args)),
+        Command::Arm(args) => done(commands::arm::run(&args)),
         Command::Export {
             format,
             hand,

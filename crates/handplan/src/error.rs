@@ -143,7 +143,7 @@ pub enum Error {
 
     /// No configuration of the arm reaches the pose.
     #[error(
-        "arm `{arm}`: the pose at {} m (world frame) is out of reach: {reason}; move the target \
+        "arm `{arm}`: the pose at {} (world frame) is out of reach: {reason}; move the target \
          nearer the arm's base",
         PointM(*position)
     )]

@@ -1,5 +1,6 @@
 //! The subcommands.
 
+pub mod arm;
 pub mod checks;
 pub mod kinematics;
 pub mod plan;

@@ -252,10 +252,9 @@ impl Arm {
             return Err(self.out_of_reach(
                 t,
                 format!(
-                    "the wrist centre is {} m from the waist axis, nearer than the shoulder \
-                     offset of {} m",
-                    num(r),
-                    num(lateral.abs())
+                    "the wrist centre is {r:.4} m from the waist axis, nearer than the shoulder \
+                     offset of {:.4} m",
+                    lateral.abs()
                 ),
             ));
         }
@@ -349,10 +348,10 @@ impl Arm {
         if solutions.is_empty() {
             let reason = match elbow_miss {
                 Some(reach) => format!(
-                    "the wrist centre is {} m from the shoulder, outside the arm's reach [{}, {}] m",
-                    num(reach),
-                    num((a2 - forearm).abs()),
-                    num(a2 + forearm)
+                    "the wrist centre is {reach:.4} m from the shoulder, outside the arm's reach \
+                     [{:.4}, {:.4}] m",
+                    (a2 - forearm).abs(),
+                    a2 + forearm
                 ),
                 None => "no configuration reproduces the pose".to_string(),
             };
