@@ -182,6 +182,18 @@ fn main() -> ExitCode {
     // A panic is a bug; with --json the caller still gets an error object on stdout.
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
+        // Standard output closed by its reader (`handplan ... | head`): not a bug, and nothing
+        // more can be said there; end as a process killed by SIGPIPE would, without a word.
+        let message = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if message.starts_with("failed printing to stdout") && message.contains("Broken pipe") {
+            output::files::remove_temporaries();
+            std::process::exit(128 + 13);
+        }
         if json {
             let message = format!("internal error (a bug in handplan, please report it): {info}");
             println!("{}", output::error_json("internal", &message));

@@ -147,3 +147,30 @@ fn written_files_are_deterministic() {
         assert!(a == b, "{name} differs between two identical runs");
     }
 }
+
+/// A reader that goes away (`handplan model | head -1`) ends the command as SIGPIPE would
+/// (exit 141), without a panic's message.
+#[test]
+fn a_closed_standard_output_is_not_a_panic() {
+    let binary = assert_cmd::cargo::cargo_bin("handplan");
+    let mut ended_by_the_pipe = 0;
+    for _ in 0..3 {
+        let mut child = std::process::Command::new(&binary)
+            .arg("model")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the reading end before the command writes.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        match out.status.code() {
+            Some(141) => ended_by_the_pipe += 1,
+            Some(0) => {} // it wrote before the pipe closed
+            other => panic!("exit {other:?}: {stderr}"),
+        }
+    }
+    assert!(ended_by_the_pipe >= 1, "the pipe never closed first");
+}

@@ -30,13 +30,19 @@ pub fn remove_temporaries_on_signals() {
     };
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
-            let paths = IN_FLIGHT.lock().map(|p| p.clone()).unwrap_or_default();
-            for path in paths {
-                let _ = std::fs::remove_file(path);
-            }
+            remove_temporaries();
             std::process::exit(128 + signal);
         }
     });
+}
+
+/// Removes the temporary files of the writes in flight (a command ending before it could finish
+/// them).
+pub fn remove_temporaries() {
+    let paths = IN_FLIGHT.lock().map(|p| p.clone()).unwrap_or_default();
+    for path in paths {
+        let _ = std::fs::remove_file(path);
+    }
 }
 
 fn track(path: &Path) {
