@@ -156,6 +156,21 @@ pub enum Error {
         reason: String,
     },
 
+    /// A straight Cartesian line of the arm's tool cannot be followed.
+    #[error(
+        "arm `{arm}`: the straight line is blocked {:.1}% of the way along: {reason}; move its \
+         ends or go there in joint space",
+        fraction * 100.0
+    )]
+    ArmPathBlocked {
+        /// Arm name.
+        arm: String,
+        /// How far along the line (0 to 1).
+        fraction: f64,
+        /// What blocks it.
+        reason: String,
+    },
+
     /// A finger was asked for by a name or index that the hand does not have.
     #[error(
         "unknown finger `{}`; this hand has {available} (give a name or a 0-based index)",
@@ -269,6 +284,7 @@ impl Error {
             Error::InvalidHand { .. } => "invalid_hand",
             Error::InvalidArm { .. } => "invalid_arm",
             Error::PoseOutOfReach { .. } => "pose_out_of_reach",
+            Error::ArmPathBlocked { .. } => "arm_path_blocked",
             Error::UnknownFinger { .. } => "unknown_finger",
             Error::NearSingular { .. } => "near_singular",
             Error::RollStopped { .. } => "roll_stopped",

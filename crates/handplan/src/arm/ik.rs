@@ -400,7 +400,7 @@ impl Arm {
 }
 
 /// An angle in `(-pi, pi]`.
-fn wrap(angle: f64) -> f64 {
+pub(crate) fn wrap(angle: f64) -> f64 {
     if angle > -PI && angle <= PI {
         return angle;
     }
@@ -435,12 +435,7 @@ fn zyz(m: &DMat3) -> (f64, f64, f64) {
 mod tests {
     use super::*;
 
-    /// The angle (rad) of the rotation between two orientations, accurate near 0 (glam's
-    /// `angle_between` goes through an approximate arccosine).
-    fn rotation_angle(a: DQuat, b: DQuat) -> f64 {
-        let d = a * b.conjugate();
-        2.0 * d.xyz().length().atan2(d.w.abs())
-    }
+    use crate::arm::rotation_angle;
 
     #[test]
     fn zyz_recomposes_its_rotation_and_so_does_its_pair() {

@@ -10,6 +10,7 @@
 
 pub mod file;
 pub mod ik;
+pub mod path;
 
 use glam::{DMat3, DQuat, DVec3};
 use glamx::DPose3;
@@ -60,6 +61,27 @@ const PUMA560: [(f64, f64, f64, (f64, f64)); 6] = [
     (0.0, -90.0, 0.0, (-100.0, 100.0)),
     (0.0, 0.0, 0.0, (-266.0, 266.0)),
 ];
+
+/// Where the BH-4's palm sits on the PUMA560's flange (the built-in pairing, as in the paper's
+/// last experiment): the palm frame 0.1 m out along the flange's z axis (the PUMA's 56 mm from
+/// the wrist centre to its tool plate, then a 44 mm adapter), the palm normal (the side the
+/// fingers extend to) along the flange's z, the palm's x along the flange's x. An assumption:
+/// the paper does not give its mount.
+///
+/// ```
+/// use handplan::arm::{bh4_on_puma560, Arm};
+/// use handplan::glam::DVec3;
+/// let arm = Arm::puma560().with_mounts(Default::default(), bh4_on_puma560());
+/// let q = [0.1, 0.7, -2.0, 0.2, 0.9, 0.3];
+/// let (flange, palm) = (Arm::puma560().forward(&q), arm.forward(&q));
+/// // The palm normal is the flange's z, 0.1 m out.
+/// let out = flange.rotation * DVec3::Z;
+/// assert!((palm.translation - (flange.translation + 0.1 * out)).length() < 1e-12);
+/// assert!((palm.rotation * DVec3::Z - out).length() < 1e-12);
+/// ```
+pub fn bh4_on_puma560() -> DPose3 {
+    DPose3::from_translation(DVec3::new(0.0, 0.0, 0.1))
+}
 
 impl Arm {
     /// An arm from its DH table and joint ranges, validated (finite numbers, ranges with
@@ -283,6 +305,13 @@ impl Arm {
         }
         jacobian
     }
+}
+
+/// The angle (rad) of the rotation between two orientations, accurate near 0 (glam's
+/// `angle_between` goes through an approximate arccosine).
+pub(crate) fn rotation_angle(a: DQuat, b: DQuat) -> f64 {
+    let d = a * b.conjugate();
+    2.0 * d.xyz().length().atan2(d.w.abs())
 }
 
 #[cfg(test)]
