@@ -35,6 +35,7 @@ pub mod task;
 pub mod taxonomy;
 mod toml_path;
 pub mod trajectory;
+pub mod tree;
 
 pub use error::{Error, Result};
 pub use finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointDrive, JointRange};

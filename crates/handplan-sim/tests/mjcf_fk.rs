@@ -1,0 +1,90 @@
+//! handplan's MJCF reader against MuJoCo: the forward kinematics of every body of a model, read
+//! by `handplan::tree::mjcf` and by MuJoCo (`tools/mjcf_fk.py`, `mj_kinematics`), over 1,000
+//! random joint vectors, to 1e-9 m and rad.
+//!
+//! Needs python3 with mujoco (as tests/mujoco.rs; HANDPLAN_PYTHON names another interpreter).
+//! Run: `cargo test -p handplan-sim --test mjcf_fk -- --ignored`.
+
+use std::path::Path;
+use std::process::Command;
+
+use handplan::glam::DQuat;
+use handplan::tree::mjcf::from_mjcf_str;
+use handplan::Hand;
+use handplan_sim::{mjcf, SimOptions};
+use serde_json::Value;
+
+/// MuJoCo's body poses of the model at `path` over `count` random joint vectors, against ours.
+fn agree_with_mujoco(path: &Path, count: usize) -> usize {
+    let text = std::fs::read_to_string(path).unwrap();
+    let tree = from_mjcf_str(&text, &path.display().to_string()).expect("handplan reads it");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tools/mjcf_fk.py");
+    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = Command::new(python)
+        .arg(script)
+        .arg(path)
+        .arg(count.to_string())
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let reference: Value = serde_json::from_slice(&out.stdout).unwrap();
+    // MuJoCo's joint order is the tree's.
+    let names: Vec<&str> = reference["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    let ours: Vec<&str> = tree.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ours);
+    let mut compared = 0;
+    for sample in reference["samples"].as_array().unwrap() {
+        let q: Vec<f64> = serde_json::from_value(sample["q"].clone()).unwrap();
+        let poses = tree.body_poses(&q).unwrap();
+        for (name, pose) in sample["bodies"].as_object().unwrap() {
+            let v: Vec<f64> = serde_json::from_value(pose.clone()).unwrap();
+            let body = tree
+                .body(name)
+                .unwrap_or_else(|| panic!("no body `{name}`"));
+            let ours = poses[body];
+            let position =
+                (ours.translation - handplan::glam::DVec3::new(v[0], v[1], v[2])).length();
+            let theirs = DQuat::from_xyzw(v[4], v[5], v[6], v[3]);
+            let d = ours.rotation * theirs.conjugate();
+            let angle = 2.0 * d.xyz().length().atan2(d.w.abs());
+            assert!(position < 1e-9, "{name} at q {q:?}: {position} m");
+            assert!(angle < 1e-9, "{name} at q {q:?}: {angle} rad");
+            compared += 1;
+        }
+    }
+    compared
+}
+
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn every_body_of_the_feature_model_is_where_mujoco_puts_it() {
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../handplan/tests/data/mjcf_features.xml"
+    ));
+    // 7 named bodies, 1,000 postures.
+    assert_eq!(agree_with_mujoco(path, 1000), 7000);
+}
+
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn every_body_of_the_exported_bh4_is_where_mujoco_puts_it() {
+    let hand = Hand::bh4();
+    let xml = mjcf::export(&hand, None, &SimOptions::default().drives(&hand));
+    let dir = std::env::temp_dir().join(format!("handplan-mjcf-fk-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bh4.xml");
+    std::fs::write(&path, xml).unwrap();
+    let compared = agree_with_mujoco(&path, 1000);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(compared >= 1000 * 17, "{compared}");
+}

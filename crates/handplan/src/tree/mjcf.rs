@@ -1,0 +1,560 @@
+//! MJCF (MuJoCo's model format) in: the kinematic tree of a model's `<worldbody>`.
+//!
+//! Read: `<compiler angle eulerseq>`, `<default>` classes (nested, inherited; their `<joint>`
+//! attributes), bodies with `pos` and any one of `quat`, `axisangle`, `euler`, `xyaxes`, `zaxis`,
+//! `childclass`, and hinge joints (`class`, `axis`, `pos`, `range`, `limited`, `ref`). Geoms,
+//! sites, inertials, actuators and the rest do not move bodies and are skipped. Refused with the
+//! element, its line and what to change: `<include>` (give one file), `<frame>`, slide, ball and
+//! free joints (a hand's fingers turn), malformed or non-finite numbers, zero axes.
+
+use std::collections::HashMap;
+
+use glam::{DMat3, DQuat, DVec3};
+use glamx::DPose3;
+use roxmltree::{Document, Node};
+
+use super::{KinematicTree, TreeBody, TreeJoint};
+use crate::error::{Error, Result};
+use crate::finger::JointRange;
+
+/// Parses the kinematic tree of an MJCF model; `source_name` (a path) names it in errors.
+pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
+    let doc = Document::parse(text).map_err(|e| Error::InvalidHand {
+        source_name: source_name.to_string(),
+        line: Some(e.pos().row as usize),
+        field: "(document)".into(),
+        reason: format!("not well-formed XML: {e}"),
+    })?;
+    let cx = Context {
+        doc: &doc,
+        source_name,
+    };
+    let root = doc.root_element();
+    if root.tag_name().name() != "mujoco" {
+        return Err(cx.error(
+            root,
+            "(document)",
+            format!(
+                "the root element is <{}>; an MJCF model's is <mujoco>",
+                root.tag_name().name()
+            ),
+        ));
+    }
+    let mut compiler = Compiler::default();
+    let mut classes = Classes::default();
+    for node in root.descendants().filter(Node::is_element) {
+        match node.tag_name().name() {
+            "include" => {
+                return Err(cx.error(
+                    node,
+                    "include",
+                    "includes other files; give the model as one file".into(),
+                ))
+            }
+            "compiler" => compiler.read(&cx, node)?,
+            _ => {}
+        }
+    }
+    for node in root.children().filter(|n| n.has_tag_name("default")) {
+        classes.read(&cx, node, None)?;
+    }
+    let mut tree = KinematicTree::default();
+    for world in root.children().filter(|n| n.has_tag_name("worldbody")) {
+        for child in world.children().filter(Node::is_element) {
+            read_element(&cx, &compiler, &classes, child, None, None, &mut tree)?;
+        }
+    }
+    Ok(tree)
+}
+
+struct Context<'a, 'input> {
+    doc: &'a Document<'input>,
+    source_name: &'a str,
+}
+
+impl Context<'_, '_> {
+    fn error(&self, node: Node<'_, '_>, field: &str, reason: String) -> Error {
+        let what = match node.attribute("name") {
+            Some(name) => format!("<{} name=\"{name}\">", node.tag_name().name()),
+            None => format!("<{}>", node.tag_name().name()),
+        };
+        Error::InvalidHand {
+            source_name: self.source_name.to_string(),
+            line: Some(self.doc.text_pos_at(node.range().start).row as usize),
+            field: if field.is_empty() {
+                what
+            } else {
+                format!("{what} {field}")
+            },
+            reason,
+        }
+    }
+
+    /// `count` finite numbers from attribute `attr` of `node`, if present.
+    fn numbers<const N: usize>(&self, node: Node<'_, '_>, attr: &str) -> Result<Option<[f64; N]>> {
+        let Some(text) = node.attribute(attr) else {
+            return Ok(None);
+        };
+        parse_numbers::<N>(text)
+            .map(Some)
+            .map_err(|reason| self.error(node, attr, reason))
+    }
+}
+
+fn parse_numbers<const N: usize>(text: &str) -> std::result::Result<[f64; N], String> {
+    let parts: Vec<&str> = text.split_whitespace().collect();
+    if parts.len() != N {
+        return Err(format!(
+            "`{}` has {} numbers; give {N}",
+            shown(text),
+            parts.len()
+        ));
+    }
+    let mut out = [0.0; N];
+    for (slot, part) in out.iter_mut().zip(&parts) {
+        let value: f64 = part
+            .parse()
+            .map_err(|_| format!("`{}` is not a number", shown(part)))?;
+        if !value.is_finite() || value.abs() > 1e6 {
+            return Err(format!(
+                "`{}` is not a finite number of sensible size",
+                shown(part)
+            ));
+        }
+        *slot = value;
+    }
+    Ok(out)
+}
+
+fn shown(text: &str) -> String {
+    let mut s: String = text.chars().filter(|c| !c.is_control()).take(60).collect();
+    if text.chars().count() > 60 {
+        s.push_str("...");
+    }
+    s
+}
+
+/// What `<compiler>` says about angles.
+struct Compiler {
+    /// Angles in degrees (MuJoCo's default) or radians.
+    degrees: bool,
+    /// `eulerseq`: the axes and whether each turns with the frame (lower case).
+    euler_sequence: [(DVec3, bool); 3],
+}
+
+impl Default for Compiler {
+    fn default() -> Self {
+        Compiler {
+            degrees: true,
+            euler_sequence: [(DVec3::X, true), (DVec3::Y, true), (DVec3::Z, true)],
+        }
+    }
+}
+
+impl Compiler {
+    fn read(&mut self, cx: &Context<'_, '_>, node: Node<'_, '_>) -> Result<()> {
+        match node.attribute("angle") {
+            None => {}
+            Some("degree") => self.degrees = true,
+            Some("radian") => self.degrees = false,
+            Some(other) => {
+                return Err(cx.error(
+                    node,
+                    "angle",
+                    format!("is `{}`; give `degree` or `radian`", shown(other)),
+                ))
+            }
+        }
+        if let Some(sequence) = node.attribute("eulerseq") {
+            let axes: Vec<(DVec3, bool)> = sequence
+                .chars()
+                .filter_map(|c| {
+                    let axis = match c.to_ascii_lowercase() {
+                        'x' => DVec3::X,
+                        'y' => DVec3::Y,
+                        'z' => DVec3::Z,
+                        _ => return None,
+                    };
+                    Some((axis, c.is_ascii_lowercase()))
+                })
+                .collect();
+            if axes.len() != 3 || sequence.chars().count() != 3 {
+                return Err(cx.error(
+                    node,
+                    "eulerseq",
+                    format!(
+                        "is `{}`; give three of x, y, z (lower case: about the turning frame)",
+                        shown(sequence)
+                    ),
+                ));
+            }
+            self.euler_sequence = [axes[0], axes[1], axes[2]];
+        }
+        Ok(())
+    }
+
+    fn angle(&self, value: f64) -> f64 {
+        if self.degrees {
+            value.to_radians()
+        } else {
+            value
+        }
+    }
+}
+
+/// The `<default>` classes: each one's parent and its `<joint>` attributes.
+#[derive(Default)]
+struct Classes {
+    classes: HashMap<String, (Option<String>, HashMap<String, String>)>,
+}
+
+impl Classes {
+    fn read(
+        &mut self,
+        cx: &Context<'_, '_>,
+        node: Node<'_, '_>,
+        parent: Option<&str>,
+    ) -> Result<()> {
+        let name = match (node.attribute("class"), parent) {
+            (Some(name), _) => name.to_string(),
+            (None, None) => "main".to_string(),
+            (None, Some(_)) => {
+                return Err(cx.error(
+                    node,
+                    "class",
+                    "a nested <default> needs a class name".into(),
+                ))
+            }
+        };
+        let joint: HashMap<String, String> = node
+            .children()
+            .filter(|n| n.has_tag_name("joint"))
+            .flat_map(|n| {
+                n.attributes()
+                    .map(|a| (a.name().to_string(), a.value().to_string()))
+            })
+            .collect();
+        self.classes
+            .insert(name.clone(), (parent.map(str::to_string), joint));
+        for child in node.children().filter(|n| n.has_tag_name("default")) {
+            self.read(cx, child, Some(&name))?;
+        }
+        Ok(())
+    }
+
+    /// Attribute `attr` of the joint `node` of class `class`: its own, else its class's (and
+    /// that class's parents').
+    fn joint_attribute<'a>(
+        &'a self,
+        node: Node<'a, '_>,
+        class: &str,
+        attr: &str,
+    ) -> Option<&'a str> {
+        if let Some(value) = node.attribute(attr) {
+            return Some(value);
+        }
+        let mut current = Some(class);
+        let mut guard = 0;
+        while let Some(name) = current {
+            let (parent, attrs) = self.classes.get(name)?;
+            if let Some(value) = attrs.get(attr) {
+                return Some(value);
+            }
+            current = parent.as_deref();
+            guard += 1;
+            if guard > 64 {
+                return None;
+            }
+        }
+        None
+    }
+}
+
+/// Reads `node` (a child of the world or of body `parent`) into the tree.
+fn read_element(
+    cx: &Context<'_, '_>,
+    compiler: &Compiler,
+    classes: &Classes,
+    node: Node<'_, '_>,
+    parent: Option<usize>,
+    childclass: Option<&str>,
+    tree: &mut KinematicTree,
+) -> Result<()> {
+    match node.tag_name().name() {
+        "body" => {}
+        "frame" => {
+            return Err(cx.error(
+                node,
+                "",
+                "<frame> is not read yet; put its pos and orientation on its bodies".into(),
+            ))
+        }
+        "freejoint" => {
+            return Err(cx.error(
+                node,
+                "",
+                "a free joint moves a whole body; a hand's model is fixed to its base".into(),
+            ))
+        }
+        _ => return Ok(()),
+    }
+    let index = tree.bodies.len();
+    let name = node
+        .attribute("name")
+        .map_or_else(|| format!("body{index}"), str::to_string);
+    let position = cx
+        .numbers::<3>(node, "pos")?
+        .map_or(DVec3::ZERO, DVec3::from_array);
+    let rotation = orientation(cx, compiler, node)?;
+    let childclass = node.attribute("childclass").or(childclass);
+    tree.bodies.push(TreeBody {
+        name,
+        parent,
+        parent_from_body: DPose3::from_parts(position, rotation),
+        joints: Vec::new(),
+    });
+    for child in node.children().filter(Node::is_element) {
+        match child.tag_name().name() {
+            "joint" => {
+                let joint = read_joint(cx, compiler, classes, child, index, childclass, tree)?;
+                tree.bodies[index].joints.push(tree.joints.len());
+                tree.joints.push(joint);
+            }
+            "body" | "frame" | "freejoint" => {
+                read_element(cx, compiler, classes, child, Some(index), childclass, tree)?
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+fn read_joint(
+    cx: &Context<'_, '_>,
+    compiler: &Compiler,
+    classes: &Classes,
+    node: Node<'_, '_>,
+    body: usize,
+    childclass: Option<&str>,
+    tree: &KinematicTree,
+) -> Result<TreeJoint> {
+    let class = node.attribute("class").or(childclass).unwrap_or("main");
+    if node.attribute("class").is_some() && !classes.classes.contains_key(class) {
+        return Err(cx.error(
+            node,
+            "class",
+            format!(
+                "names the class `{}`, which no <default> defines",
+                shown(class)
+            ),
+        ));
+    }
+    let attribute = |attr: &str| classes.joint_attribute(node, class, attr);
+    match attribute("type").unwrap_or("hinge") {
+        "hinge" => {}
+        other => {
+            return Err(cx.error(
+                node,
+                "type",
+                format!(
+                    "is `{}`; a finger's joints are hinges (slide, ball and free joints are not \
+                     read)",
+                    shown(other)
+                ),
+            ))
+        }
+    }
+    let numbers = |attr: &str| -> Result<Option<Vec<f64>>> {
+        attribute(attr)
+            .map(|text| {
+                let n = if attr == "range" { 2 } else { 3 };
+                let parsed = if n == 2 {
+                    parse_numbers::<2>(text).map(|v| v.to_vec())
+                } else {
+                    parse_numbers::<3>(text).map(|v| v.to_vec())
+                };
+                parsed.map_err(|reason| cx.error(node, attr, reason))
+            })
+            .transpose()
+    };
+    let axis = numbers("axis")?.map_or(DVec3::Z, |v| DVec3::new(v[0], v[1], v[2]));
+    if axis.length() < 1e-9 {
+        return Err(cx.error(node, "axis", "has no length; give a direction".into()));
+    }
+    let anchor = numbers("pos")?.map_or(DVec3::ZERO, |v| DVec3::new(v[0], v[1], v[2]));
+    let limited = match attribute("limited").unwrap_or("auto") {
+        "true" => true,
+        "false" => false,
+        // MuJoCo's autolimits (the default since 2.3.3): limited where a range is given.
+        _ => attribute("range").is_some(),
+    };
+    let range_rad = match numbers("range")? {
+        Some(r) if limited => {
+            let (min, max) = (compiler.angle(r[0]), compiler.angle(r[1]));
+            if min > max {
+                return Err(cx.error(
+                    node,
+                    "range",
+                    "has its lower end above its upper end".into(),
+                ));
+            }
+            Some(JointRange { min, max })
+        }
+        None if limited => {
+            return Err(cx.error(node, "range", "is missing on a limited joint".into()))
+        }
+        _ => None,
+    };
+    let reference_rad = match attribute("ref") {
+        Some(text) => compiler
+            .angle(parse_numbers::<1>(text).map_err(|reason| cx.error(node, "ref", reason))?[0]),
+        None => 0.0,
+    };
+    Ok(TreeJoint {
+        name: node
+            .attribute("name")
+            .map_or_else(|| format!("joint{}", tree.joints.len()), str::to_string),
+        body,
+        axis: axis.normalize(),
+        anchor_m: anchor,
+        range_rad,
+        reference_rad,
+    })
+}
+
+/// A body's orientation from whichever one of MuJoCo's five forms it gives.
+fn orientation(cx: &Context<'_, '_>, compiler: &Compiler, node: Node<'_, '_>) -> Result<DQuat> {
+    let given: Vec<&str> = ["quat", "axisangle", "euler", "xyaxes", "zaxis"]
+        .into_iter()
+        .filter(|a| node.attribute(*a).is_some())
+        .collect();
+    if given.len() > 1 {
+        return Err(cx.error(
+            node,
+            given[1],
+            format!("is given with `{}`; give one orientation", given[0]),
+        ));
+    }
+    let degenerate = |attr: &str| cx.error(node, attr, "has no length; give a direction".into());
+    if let Some([w, x, y, z]) = cx.numbers::<4>(node, "quat")? {
+        let q = DQuat::from_xyzw(x, y, z, w);
+        if q.length() < 1e-9 {
+            return Err(degenerate("quat"));
+        }
+        return Ok(q.normalize());
+    }
+    if let Some([x, y, z, angle]) = cx.numbers::<4>(node, "axisangle")? {
+        let axis = DVec3::new(x, y, z);
+        if axis.length() < 1e-9 {
+            return Err(degenerate("axisangle"));
+        }
+        return Ok(DQuat::from_axis_angle(
+            axis.normalize(),
+            compiler.angle(angle),
+        ));
+    }
+    if let Some(angles) = cx.numbers::<3>(node, "euler")? {
+        let mut q = DQuat::IDENTITY;
+        for ((axis, turning), angle) in compiler.euler_sequence.iter().zip(angles) {
+            let r = DQuat::from_axis_angle(*axis, compiler.angle(angle));
+            q = if *turning { q * r } else { r * q };
+        }
+        return Ok(q.normalize());
+    }
+    if let Some(v) = cx.numbers::<6>(node, "xyaxes")? {
+        let x = DVec3::new(v[0], v[1], v[2]);
+        let y = DVec3::new(v[3], v[4], v[5]);
+        let x = x.try_normalize().ok_or_else(|| degenerate("xyaxes"))?;
+        let y = (y - y.dot(x) * x)
+            .try_normalize()
+            .ok_or_else(|| degenerate("xyaxes"))?;
+        return Ok(DQuat::from_mat3(&DMat3::from_cols(x, y, x.cross(y))).normalize());
+    }
+    if let Some(v) = cx.numbers::<3>(node, "zaxis")? {
+        let z = DVec3::from_array(v)
+            .try_normalize()
+            .ok_or_else(|| degenerate("zaxis"))?;
+        return Ok(DQuat::from_rotation_arc(DVec3::Z, z));
+    }
+    Ok(DQuat::IDENTITY)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FEATURES: &str = include_str!("../../tests/data/mjcf_features.xml");
+
+    #[test]
+    fn defaults_childclass_and_every_orientation_form_are_read() {
+        let tree = from_mjcf_str(FEATURES, "mjcf_features.xml").unwrap();
+        let j = &tree.joints[tree.joint("a_spread").unwrap()];
+        // From the nested class `spread` (axis) inside `finger` (range, in degrees here).
+        assert!((j.axis - DVec3::new(0.0, 0.0, 1.0)).length() < 1e-12);
+        let r = j.range_rad.unwrap();
+        assert!(
+            (r.min + 30f64.to_radians()).abs() < 1e-12
+                && (r.max - 30f64.to_radians()).abs() < 1e-12
+        );
+        // The childclass `finger` gives a_flex its axis.
+        let flex = &tree.joints[tree.joint("a_flex").unwrap()];
+        assert!((flex.axis - DVec3::Y).length() < 1e-12);
+        // Its own anchor.
+        assert!((flex.anchor_m - DVec3::new(0.0, 0.0, 0.01)).length() < 1e-12);
+        // An unlimited joint.
+        assert!(tree.joints[tree.joint("b_free_turn").unwrap()]
+            .range_rad
+            .is_none());
+        // Every orientation form gives a rotation.
+        for body in &tree.bodies {
+            assert!((body.parent_from_body.rotation.length() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn bad_models_are_refused_with_the_element_and_line() {
+        let cases = [
+            (
+                "<mujoco><worldbody><body><joint type=\"slide\"/></body></worldbody></mujoco>",
+                "type",
+            ),
+            (
+                "<mujoco><worldbody><body quat=\"0 0 0 0\"/></worldbody></mujoco>",
+                "quat",
+            ),
+            (
+                "<mujoco><worldbody><body pos=\"1 nan 0\"/></worldbody></mujoco>",
+                "pos",
+            ),
+            (
+                "<mujoco><worldbody><body pos=\"1 0\"/></worldbody></mujoco>",
+                "pos",
+            ),
+            (
+                "<mujoco><worldbody><body quat=\"1 0 0 0\" euler=\"0 0 0\"/></worldbody></mujoco>",
+                "euler",
+            ),
+            ("<mujoco><include file=\"x.xml\"/></mujoco>", "include"),
+            (
+                "<mujoco><worldbody><body><joint axis=\"0 0 0\"/></body></worldbody></mujoco>",
+                "axis",
+            ),
+            (
+                "<mujoco><worldbody><body><joint class=\"nope\"/></body></worldbody></mujoco>",
+                "class",
+            ),
+            (
+                "<mujoco><worldbody><body><freejoint/></body></worldbody></mujoco>",
+                "freejoint",
+            ),
+            ("<robot/>", "(document)"),
+            ("<mujoco><worldbody>", "(document)"),
+        ];
+        for (text, field) in cases {
+            let e = from_mjcf_str(text, "hand.xml").unwrap_err();
+            let message = e.to_string();
+            assert!(message.starts_with("hand.xml:1"), "{message}");
+            assert!(message.contains(field), "{field}: {message}");
+        }
+    }
+}

@@ -1,0 +1,110 @@
+//! A kinematic tree: bodies, each placed in its parent by a fixed transform and moved by hinge
+//! joints, as MuJoCo's MJCF (and URDF) describe a robot; forward kinematics of every body for
+//! any tree, a first step towards hands that are not the paper's finger (issue 13).
+//!
+//! MuJoCo's semantics: a body's frame is its parent's times `parent_from_body` (the body's `pos`
+//! and orientation); each of its hinges, in order, then turns the frame by `q - ref` about the
+//! joint's axis through the joint's anchor (both in the body's frame).
+
+pub mod mjcf;
+
+use glam::{DQuat, DVec3};
+use glamx::DPose3;
+
+use crate::error::{Error, Result};
+use crate::finger::JointRange;
+
+/// One body of the tree.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeBody {
+    /// Its name (MJCF's `name`; `body<k>` when it has none).
+    pub name: String,
+    /// Its parent's index; `None` for a body of the world.
+    pub parent: Option<usize>,
+    /// Its frame in the parent's (the world's for a body of the world) with every joint at its
+    /// reference value.
+    pub parent_from_body: DPose3,
+    /// Its joints (indices into [`KinematicTree::joints`]), applied in this order.
+    pub joints: Vec<usize>,
+}
+
+/// A hinge joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeJoint {
+    /// Its name.
+    pub name: String,
+    /// The body it moves.
+    pub body: usize,
+    /// Its axis (unit), in the body's frame.
+    pub axis: DVec3,
+    /// The point the axis passes through (m), in the body's frame.
+    pub anchor_m: DVec3,
+    /// Its range (rad), when limited.
+    pub range_rad: Option<JointRange>,
+    /// The joint value (rad) at which the body sits at `parent_from_body` (MJCF's `ref`).
+    pub reference_rad: f64,
+}
+
+/// Bodies and hinges, parents before children (document order).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct KinematicTree {
+    /// The bodies.
+    pub bodies: Vec<TreeBody>,
+    /// The joints, in the order of the joint vector `q`.
+    pub joints: Vec<TreeJoint>,
+}
+
+impl KinematicTree {
+    /// The index of the body named `name`.
+    pub fn body(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// The index of the joint named `name`.
+    pub fn joint(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Forward kinematics: every body's frame in the world at the joint values `q` (rad, one per
+    /// joint in [`KinematicTree::joints`]' order).
+    ///
+    /// ```
+    /// use handplan::tree::mjcf::from_mjcf_str;
+    /// let tree = from_mjcf_str(r#"<mujoco><worldbody>
+    ///     <body name="link" pos="0 0 0.1"><joint name="j" axis="0 0 1"/>
+    ///       <body name="tip" pos="0.05 0 0"/></body>
+    ///   </worldbody></mujoco>"#, "two.xml").unwrap();
+    /// let poses = tree.body_poses(&[std::f64::consts::FRAC_PI_2]).unwrap();
+    /// let tip = poses[tree.body("tip").unwrap()].translation;
+    /// assert!((tip - handplan::glam::DVec3::new(0.0, 0.05, 0.1)).length() < 1e-15);
+    /// ```
+    pub fn body_poses(&self, q: &[f64]) -> Result<Vec<DPose3>> {
+        if q.len() != self.joints.len() {
+            return Err(Error::InvalidHand {
+                source_name: "kinematic tree".into(),
+                line: None,
+                field: "q".into(),
+                reason: format!(
+                    "has {} values; the tree has {} joints",
+                    q.len(),
+                    self.joints.len()
+                ),
+            });
+        }
+        crate::error::ensure_finite("q", q)?;
+        let mut poses: Vec<DPose3> = Vec::with_capacity(self.bodies.len());
+        for body in &self.bodies {
+            let parent = body.parent.map_or(DPose3::IDENTITY, |p| poses[p]);
+            let mut frame = parent * body.parent_from_body;
+            for &j in &body.joints {
+                let joint = &self.joints[j];
+                let turn = DQuat::from_axis_angle(joint.axis, q[j] - joint.reference_rad);
+                // About the axis through the anchor: T(anchor) R T(-anchor).
+                let about_anchor = DPose3::from_parts(joint.anchor_m - turn * joint.anchor_m, turn);
+                frame *= about_anchor;
+            }
+            poses.push(frame);
+        }
+        Ok(poses)
+    }
+}

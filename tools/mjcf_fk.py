@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""MuJoCo's forward kinematics of an MJCF model, for handplan's MJCF reader to be checked against.
+
+    python3 tools/mjcf_fk.py model.xml [COUNT] [SEED]
+
+Loads the model with MuJoCo, draws COUNT (default 1000) joint vectors (each hinge uniform in its
+range, or in [-pi, pi] when it has none; seeded), runs mj_kinematics on each, and prints one JSON
+object: the hinge names in qpos order, and per sample the joint vector and every named body's
+world position and orientation (w, x, y, z quaternion).
+"""
+
+import json
+import sys
+
+import mujoco
+import numpy as np
+
+path = sys.argv[1]
+count = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
+seed = int(sys.argv[3]) if len(sys.argv) > 3 else 1
+
+model = mujoco.MjModel.from_xml_path(path)
+data = mujoco.MjData(model)
+rng = np.random.default_rng(seed)
+hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+if len(hinges) != model.njnt:
+    sys.exit("the model has joints other than hinges")
+names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in hinges]
+bodies = [(b, mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b)) for b in range(1, model.nbody)]
+samples = []
+for _ in range(count):
+    q = np.zeros(model.nq)
+    for j in hinges:
+        lo, hi = model.jnt_range[j] if model.jnt_limited[j] else (-np.pi, np.pi)
+        q[model.jnt_qposadr[j]] = rng.uniform(lo, hi)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    samples.append({
+        "q": [float(q[model.jnt_qposadr[j]]) for j in hinges],
+        "bodies": {name: [*map(float, data.xpos[b]), *map(float, data.xquat[b])]
+                   for b, name in bodies if name},
+    })
+json.dump({"joints": names, "samples": samples}, sys.stdout)
+sys.stdout.write("\n")
