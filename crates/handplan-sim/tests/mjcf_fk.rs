@@ -88,3 +88,19 @@ fn every_body_of_the_exported_bh4_is_where_mujoco_puts_it() {
     let _ = std::fs::remove_dir_all(&dir);
     assert!(compared >= 1000 * 17, "{compared}");
 }
+
+/// Any models you have (`HANDPLAN_MJCF_MODELS=a.xml:b.xml`, e.g. the MuJoCo Menagerie's hands,
+/// with their meshes beside them), checked the same way; nothing to check when unset.
+#[test]
+#[ignore = "needs python3 with mujoco, and HANDPLAN_MJCF_MODELS"]
+fn every_body_of_your_models_is_where_mujoco_puts_it() {
+    let Ok(models) = std::env::var("HANDPLAN_MJCF_MODELS") else {
+        println!("HANDPLAN_MJCF_MODELS is not set: no models to check");
+        return;
+    };
+    for model in models.split(':').filter(|m| !m.is_empty()) {
+        let compared = agree_with_mujoco(Path::new(model), 1000);
+        println!("{model}: {compared} body poses agree");
+        assert!(compared > 0);
+    }
+}
