@@ -6,6 +6,7 @@
 //! and orientation); each of its hinges, in order, then turns the frame by `q - ref` about the
 //! joint's axis through the joint's anchor (both in the body's frame).
 
+pub mod ik;
 pub mod mjcf;
 
 use glam::{DQuat, DVec3};
@@ -45,6 +46,9 @@ pub struct TreeJoint {
     pub reference_rad: f64,
 }
 
+/// A joint's axis (unit) and a point on it (m), both in the world frame.
+pub type JointAxis = (DVec3, DVec3);
+
 /// Bodies and hinges, parents before children (document order).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct KinematicTree {
@@ -79,6 +83,12 @@ impl KinematicTree {
     /// assert!((tip - handplan::glam::DVec3::new(0.0, 0.05, 0.1)).length() < 1e-15);
     /// ```
     pub fn body_poses(&self, q: &[f64]) -> Result<Vec<DPose3>> {
+        Ok(self.frames(q)?.0)
+    }
+
+    /// Every body's frame in the world, and every joint's axis and anchor in the world (where
+    /// it turns its body), at `q`.
+    pub fn frames(&self, q: &[f64]) -> Result<(Vec<DPose3>, Vec<JointAxis>)> {
         if q.len() != self.joints.len() {
             return Err(Error::InvalidHand {
                 source_name: "kinematic tree".into(),
@@ -93,11 +103,17 @@ impl KinematicTree {
         }
         crate::error::ensure_finite("q", q)?;
         let mut poses: Vec<DPose3> = Vec::with_capacity(self.bodies.len());
+        let mut axes = vec![(DVec3::Z, DVec3::ZERO); self.joints.len()];
         for body in &self.bodies {
             let parent = body.parent.map_or(DPose3::IDENTITY, |p| poses[p]);
             let mut frame = parent * body.parent_from_body;
             for &j in &body.joints {
                 let joint = &self.joints[j];
+                // The axis and anchor do not move under their own turn.
+                axes[j] = (
+                    frame.rotation * joint.axis,
+                    frame.transform_point(joint.anchor_m),
+                );
                 let turn = DQuat::from_axis_angle(joint.axis, q[j] - joint.reference_rad);
                 // About the axis through the anchor: T(anchor) R T(-anchor).
                 let about_anchor = DPose3::from_parts(joint.anchor_m - turn * joint.anchor_m, turn);
@@ -105,6 +121,51 @@ impl KinematicTree {
             }
             poses.push(frame);
         }
-        Ok(poses)
+        Ok((poses, axes))
+    }
+
+    /// The joints that move body `body`: its own and its ancestors', root first.
+    pub fn chain_of(&self, body: usize) -> Vec<usize> {
+        let mut chain = Vec::new();
+        let mut current = Some(body);
+        while let Some(b) = current {
+            chain.extend(self.bodies[b].joints.iter().rev());
+            current = self.bodies[b].parent;
+        }
+        chain.reverse();
+        chain
+    }
+
+    /// A point fixed in body `body` (`point_in_body`, m): where it is in the world at `q`, and
+    /// its Jacobian, one column (m/rad, world frame) per joint of [`KinematicTree::chain_of`].
+    ///
+    /// ```
+    /// use handplan::tree::mjcf::from_mjcf_str;
+    /// let tree = from_mjcf_str(r#"<mujoco><worldbody>
+    ///     <body name="link"><joint name="j" axis="0 0 1"/><body name="tip" pos="0.05 0 0"/></body>
+    ///   </worldbody></mujoco>"#, "one.xml").unwrap();
+    /// let tip = tree.body("tip").unwrap();
+    /// let (p, jacobian) = tree.point_jacobian(&[0.0], tip, Default::default()).unwrap();
+    /// // Turning about z moves the tip along y at 0.05 m/rad.
+    /// assert!((jacobian[0] - handplan::glam::DVec3::new(0.0, 0.05, 0.0)).length() < 1e-15);
+    /// # let _ = p;
+    /// ```
+    pub fn point_jacobian(
+        &self,
+        q: &[f64],
+        body: usize,
+        point_in_body: DVec3,
+    ) -> Result<(DVec3, Vec<DVec3>)> {
+        let (poses, axes) = self.frames(q)?;
+        let point = poses[body].transform_point(point_in_body);
+        let columns = self
+            .chain_of(body)
+            .iter()
+            .map(|&j| {
+                let (axis, anchor) = axes[j];
+                axis.cross(point - anchor)
+            })
+            .collect();
+        Ok((point, columns))
     }
 }

@@ -1,0 +1,373 @@
+//! Numerical position IK of a point on a body of a kinematic tree: a fingertip put on a target
+//! by the joints of its chain, for fingers that are not the paper's (which has its exact
+//! solver).
+//!
+//! Levenberg-Marquardt on the position error with the joints clamped to their ranges after
+//! every step: `(J^T J + lambda I) dq = J^T e`, `lambda` shrunk after a step that helps and grown
+//! after one that does not. It starts from the given posture and, where that fails, from
+//! seeded postures spread over the ranges (multi-start), and returns the first solution it
+//! finds. With more joints than the three the point needs, the damped steps move the joints as
+//! little as they can from where they start: the redundancy is resolved by staying near the
+//! start (the range centre when no start is given).
+
+use glam::DVec3;
+
+use super::KinematicTree;
+use crate::error::{Error, Result};
+
+/// How the solver works.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TreeIkOptions {
+    /// Success: the point within this distance (m) of the target.
+    pub tolerance_m: f64,
+    /// Steps per start.
+    pub max_iterations: usize,
+    /// Starts: the given posture, then seeded ones.
+    pub max_starts: usize,
+}
+
+impl Default for TreeIkOptions {
+    fn default() -> Self {
+        TreeIkOptions {
+            tolerance_m: 1e-10,
+            max_iterations: 60,
+            max_starts: 24,
+        }
+    }
+}
+
+/// A solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeIkSolution {
+    /// The whole joint vector (the joints off the chain as given).
+    pub q: Vec<f64>,
+    /// How far the point ends from the target (m).
+    pub error_m: f64,
+    /// Which start found it (0: the given posture).
+    pub start: usize,
+    /// Steps taken in that start.
+    pub iterations: usize,
+}
+
+impl KinematicTree {
+    /// Puts `point_in_body` (m, in body `body`'s frame) at `target` (world frame) by the joints
+    /// of the body's chain, from the posture `q0` (the whole joint vector).
+    ///
+    /// Errors: [`Error::Infeasible`] (phase `ik`) naming the body and how near the point came,
+    /// when no start reaches the target within the ranges.
+    ///
+    /// ```
+    /// use handplan::tree::{ik::TreeIkOptions, mjcf::from_mjcf_str};
+    /// let tree = from_mjcf_str(r#"<mujoco><compiler angle="radian"/><worldbody>
+    ///   <body name="a"><joint name="j1" axis="0 0 1" range="-1.5 1.5"/>
+    ///     <body name="b" pos="0.05 0 0"><joint name="j2" axis="0 1 0" range="-1.5 1.5"/>
+    ///       <body name="c" pos="0.04 0 0"><joint name="j3" axis="0 1 0" range="-1.5 1.5"/>
+    ///         <body name="tip" pos="0.03 0 0"/></body></body></body>
+    ///   </worldbody></mujoco>"#, "finger.xml").unwrap();
+    /// let tip = tree.body("tip").unwrap();
+    /// let target = tree.body_poses(&[0.3, 0.4, 0.5]).unwrap()[tip].translation;
+    /// let s = tree.point_ik(tip, Default::default(), target, &[0.0; 3], &TreeIkOptions::default()).unwrap();
+    /// let reached = tree.body_poses(&s.q).unwrap()[tip].translation;
+    /// assert!((reached - target).length() < 1e-10);
+    /// ```
+    pub fn point_ik(
+        &self,
+        body: usize,
+        point_in_body: DVec3,
+        target: DVec3,
+        q0: &[f64],
+        options: &TreeIkOptions,
+    ) -> Result<TreeIkSolution> {
+        crate::error::ensure_finite("target point", &target.to_array())?;
+        let chain = self.chain_of(body);
+        let path = self.path_to(body);
+        let mut columns = Vec::with_capacity(chain.len());
+        let ranges: Vec<(f64, f64)> = chain
+            .iter()
+            .map(|&j| {
+                self.joints[j]
+                    .range_rad
+                    .map_or((-std::f64::consts::PI, std::f64::consts::PI), |r| {
+                        (r.min, r.max)
+                    })
+            })
+            .collect();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut best = f64::INFINITY;
+        for start in 0..options.max_starts.max(1) {
+            let mut q = q0.to_vec();
+            if start > 0 {
+                for (k, &j) in chain.iter().enumerate() {
+                    let (lo, hi) = ranges[k];
+                    q[j] = lo + next_unit(&mut seed) * (hi - lo);
+                }
+            }
+            for (k, &j) in chain.iter().enumerate() {
+                q[j] = q[j].clamp(ranges[k].0, ranges[k].1);
+            }
+            let mut point = self.chain_point(&path, &q, point_in_body, &mut columns);
+            let mut error = target - point;
+            let mut trial_columns = Vec::with_capacity(chain.len());
+            let mut lambda = 1e-6;
+            let mut slow = 0;
+            for iteration in 0..options.max_iterations {
+                let e = error.length();
+                best = best.min(e);
+                if e <= options.tolerance_m {
+                    return Ok(TreeIkSolution {
+                        q,
+                        error_m: e,
+                        start,
+                        iterations: iteration,
+                    });
+                }
+                let Some(step) = damped_step(&columns, error, lambda) else {
+                    break;
+                };
+                let mut trial = q.clone();
+                for (k, &j) in chain.iter().enumerate() {
+                    trial[j] = (q[j] + step[k]).clamp(ranges[k].0, ranges[k].1);
+                }
+                let trial_point =
+                    self.chain_point(&path, &trial, point_in_body, &mut trial_columns);
+                let trial_error = target - trial_point;
+                if trial_error.length() < e {
+                    // Crawling (a joint held at its limit, or a local minimum off the
+                    // target): another start will do better than more steps here.
+                    let crawling = trial_error.length() > 0.5 * e && e > 1e3 * options.tolerance_m;
+                    slow = if crawling { slow + 1 } else { 0 };
+                    q = trial;
+                    point = trial_point;
+                    std::mem::swap(&mut columns, &mut trial_columns);
+                    error = trial_error;
+                    lambda = (lambda / 3.0).max(1e-12);
+                    if slow >= 4 {
+                        break;
+                    }
+                } else {
+                    lambda *= 8.0;
+                    if lambda > 1e3 {
+                        break;
+                    }
+                }
+            }
+            let e = (target - point).length();
+            best = best.min(e);
+            if e <= options.tolerance_m {
+                return Ok(TreeIkSolution {
+                    q,
+                    error_m: e,
+                    start,
+                    iterations: options.max_iterations,
+                });
+            }
+        }
+        Err(Error::Infeasible {
+            phase: "ik".into(),
+            finger: self.bodies[body].name.clone(),
+            time_s: 0.0,
+            reason: format!(
+                "no posture within the joint ranges puts the point at [{:.4}, {:.4}, {:.4}] m \
+                 (world frame): the nearest of {} starts came {:.3e} m away; move the target \
+                 into the chain's reach",
+                target.x,
+                target.y,
+                target.z,
+                options.max_starts.max(1),
+                best
+            ),
+        })
+    }
+}
+
+impl KinematicTree {
+    /// The bodies from the root down to `body`.
+    fn path_to(&self, body: usize) -> Vec<usize> {
+        let mut path = Vec::new();
+        let mut current = Some(body);
+        while let Some(b) = current {
+            path.push(b);
+            current = self.bodies[b].parent;
+        }
+        path.reverse();
+        path
+    }
+
+    /// The point fixed in the last body of `path` at `q` (world frame), and its Jacobian
+    /// columns (the chain's joints, root first) into `columns`: forward kinematics along the
+    /// path only.
+    fn chain_point(
+        &self,
+        path: &[usize],
+        q: &[f64],
+        point_in_body: DVec3,
+        columns: &mut Vec<DVec3>,
+    ) -> DVec3 {
+        let mut frame = glamx::DPose3::IDENTITY;
+        let mut axes: smallvec::SmallVec<[(DVec3, DVec3); 8]> = smallvec::SmallVec::new();
+        for &b in path {
+            let body = &self.bodies[b];
+            frame *= body.parent_from_body;
+            for &j in &body.joints {
+                let joint = &self.joints[j];
+                axes.push((
+                    frame.rotation * joint.axis,
+                    frame.transform_point(joint.anchor_m),
+                ));
+                let turn = glam::DQuat::from_axis_angle(joint.axis, q[j] - joint.reference_rad);
+                frame *= glamx::DPose3::from_parts(joint.anchor_m - turn * joint.anchor_m, turn);
+            }
+        }
+        let point = frame.transform_point(point_in_body);
+        columns.clear();
+        columns.extend(
+            axes.iter()
+                .map(|(axis, anchor)| axis.cross(point - *anchor)),
+        );
+        point
+    }
+}
+
+/// `(J^T J + lambda (1 + diag)) dq = J^T e` for the chain's columns (Marquardt's scaling), by
+/// Cholesky; `None` when it fails.
+fn damped_step(columns: &[DVec3], error: DVec3, lambda: f64) -> Option<Vec<f64>> {
+    let n = columns.len();
+    let mut a = vec![0.0; n * n];
+    let mut b = vec![0.0; n];
+    for i in 0..n {
+        b[i] = columns[i].dot(error);
+        for k in 0..n {
+            a[i * n + k] = columns[i].dot(columns[k]);
+        }
+        a[i * n + i] += lambda * (1.0 + a[i * n + i]);
+    }
+    // Cholesky in place (lower triangle).
+    for i in 0..n {
+        for k in 0..=i {
+            let mut sum = a[i * n + k];
+            for m in 0..k {
+                sum -= a[i * n + m] * a[k * n + m];
+            }
+            if i == k {
+                if sum <= 0.0 {
+                    return None;
+                }
+                a[i * n + i] = sum.sqrt();
+            } else {
+                a[i * n + k] = sum / a[k * n + k];
+            }
+        }
+    }
+    // L y = b, then L^T x = y.
+    let mut y = b;
+    for i in 0..n {
+        for m in 0..i {
+            y[i] -= a[i * n + m] * y[m];
+        }
+        y[i] /= a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        for m in i + 1..n {
+            y[i] -= a[m * n + i] * y[m];
+        }
+        y[i] /= a[i * n + i];
+    }
+    Some(y)
+}
+
+fn next_unit(seed: &mut u64) -> f64 {
+    *seed ^= *seed << 13;
+    *seed ^= *seed >> 7;
+    *seed ^= *seed << 17;
+    (*seed >> 11) as f64 / (1u64 << 53) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FEATURES: &str = include_str!("../../tests/data/mjcf_features.xml");
+
+    /// Targets made by forward kinematics of random postures within the ranges are reached
+    /// (at least 99.9 %, the bar of issue 13), to 1e-10 m, by the feature model's two
+    /// fingers: three joints (`a`), and three with an unlimited one (`b`).
+    #[test]
+    fn targets_from_random_postures_are_reached() {
+        let tree = super::super::mjcf::from_mjcf_str(FEATURES, "features").unwrap();
+        let mut seed = 42u64;
+        for tip_name in ["a_tip", "b_tip"] {
+            let tip = tree.body(tip_name).unwrap();
+            let chain = tree.chain_of(tip);
+            let (mut solved, trials) = (0, 2000);
+            for _ in 0..trials {
+                let mut q = vec![0.0; tree.joints.len()];
+                for &j in &chain {
+                    let (lo, hi) = tree.joints[j]
+                        .range_rad
+                        .map_or((-3.0, 3.0), |r| (r.min, r.max));
+                    q[j] = lo + next_unit(&mut seed) * (hi - lo);
+                }
+                let target = tree.body_poses(&q).unwrap()[tip].translation;
+                let start = vec![0.0; tree.joints.len()];
+                if let Ok(s) =
+                    tree.point_ik(tip, DVec3::ZERO, target, &start, &TreeIkOptions::default())
+                {
+                    let reached = tree.body_poses(&s.q).unwrap()[tip].translation;
+                    assert!((reached - target).length() <= 1e-10);
+                    for &j in &chain {
+                        if let Some(r) = tree.joints[j].range_rad {
+                            assert!(s.q[j] >= r.min && s.q[j] <= r.max);
+                        }
+                    }
+                    solved += 1;
+                }
+            }
+            assert!(
+                solved * 1000 >= trials * 999,
+                "{tip_name}: {solved} of {trials}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_unreachable_target_names_the_body_and_the_gap() {
+        let tree = super::super::mjcf::from_mjcf_str(FEATURES, "features").unwrap();
+        let tip = tree.body("a_tip").unwrap();
+        let far = DVec3::new(1.0, 1.0, 1.0);
+        let e = tree
+            .point_ik(
+                tip,
+                DVec3::ZERO,
+                far,
+                &vec![0.0; tree.joints.len()],
+                &TreeIkOptions::default(),
+            )
+            .unwrap_err();
+        let message = e.to_string();
+        assert!(
+            message.contains("a_tip") && message.contains("starts came"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn the_point_jacobian_is_the_derivative_of_the_point() {
+        let tree = super::super::mjcf::from_mjcf_str(FEATURES, "features").unwrap();
+        let tip = tree.body("b_tip").unwrap();
+        let point = DVec3::new(0.003, -0.002, 0.01);
+        let q: Vec<f64> = (0..tree.joints.len())
+            .map(|j| 0.1 + 0.2 * j as f64)
+            .collect();
+        let (_, columns) = tree.point_jacobian(&q, tip, point).unwrap();
+        let chain = tree.chain_of(tip);
+        let h = 1e-6;
+        for (k, &j) in chain.iter().enumerate() {
+            let (mut plus, mut minus) = (q.clone(), q.clone());
+            plus[j] += h;
+            minus[j] -= h;
+            let at = |q: &[f64]| tree.body_poses(q).unwrap()[tip].transform_point(point);
+            let numeric = (at(&plus) - at(&minus)) / (2.0 * h);
+            assert!((numeric - columns[k]).length() < 1e-8, "{j}");
+        }
+    }
+}
