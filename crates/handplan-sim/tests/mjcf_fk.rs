@@ -85,8 +85,22 @@ fn every_body_of_the_exported_bh4_is_where_mujoco_puts_it() {
     let path = dir.join("bh4.xml");
     std::fs::write(&path, xml).unwrap();
     let compared = agree_with_mujoco(&path, 1000);
+    // Its couplings are the hand's: theta4 follows theta3 by the coupling, finger by finger.
+    let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "bh4.xml").unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     assert!(compared >= 1000 * 17, "{compared}");
+    assert_eq!(tree.couplings.len(), hand.fingers.len());
+    for (c, mounted) in tree.couplings.iter().zip(&hand.fingers) {
+        let (follower, leader) = (
+            &tree.joints[c.follower].name,
+            &tree.joints[c.leader.unwrap()].name,
+        );
+        assert!(
+            follower.ends_with("theta4") && leader.ends_with("theta3"),
+            "{follower} {leader}"
+        );
+        assert!((c.polycoef[1] - mounted.finger.geometry().coupling).abs() < 1e-15);
+    }
 }
 
 /// Any models you have (`HANDPLAN_MJCF_MODELS=a.xml:b.xml`, e.g. the MuJoCo Menagerie's hands,

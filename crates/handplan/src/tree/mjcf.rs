@@ -2,7 +2,9 @@
 //!
 //! Read: `<compiler angle eulerseq>`, `<default>` classes (nested, inherited; their `<joint>`
 //! attributes), bodies with `pos` and any one of `quat`, `axisangle`, `euler`, `xyaxes`, `zaxis`,
-//! `childclass`, and hinge joints (`class`, `axis`, `pos`, `range`, `limited`, `ref`). Geoms,
+//! `childclass`, hinge joints (`class`, `axis`, `pos`, `range`, `limited`, `ref`), and joint
+//! equalities (`<equality><joint joint1 joint2 polycoef>`: couplings; other equalities, and
+//! tendons, are not read). Geoms,
 //! sites, inertials, actuators and the rest do not move bodies and are skipped. Refused with the
 //! element, its line and what to change: `<include>` (give one file), `<frame>`, slide, ball and
 //! free joints (a hand's fingers turn), malformed or non-finite numbers, zero axes.
@@ -62,6 +64,12 @@ pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
     for world in root.children().filter(|n| n.has_tag_name("worldbody")) {
         for child in world.children().filter(Node::is_element) {
             read_element(&cx, &compiler, &classes, child, None, None, &mut tree)?;
+        }
+    }
+    for equality in root.children().filter(|n| n.has_tag_name("equality")) {
+        for node in equality.children().filter(|n| n.has_tag_name("joint")) {
+            let coupling = read_coupling(&cx, &compiler, node, &tree)?;
+            tree.couplings.push(coupling);
         }
     }
     Ok(tree)
@@ -422,6 +430,55 @@ fn read_joint(
     })
 }
 
+/// A joint equality: `joint1` follows `joint2` by `polycoef`.
+fn read_coupling(
+    cx: &Context<'_, '_>,
+    compiler: &Compiler,
+    node: Node<'_, '_>,
+    tree: &KinematicTree,
+) -> Result<super::JointCoupling> {
+    let joint = |attr: &str| -> Result<Option<usize>> {
+        match node.attribute(attr) {
+            None => Ok(None),
+            Some(name) => tree.joint(name).map(Some).ok_or_else(|| {
+                cx.error(
+                    node,
+                    attr,
+                    format!(
+                        "names the joint `{}`, which the model does not have",
+                        shown(name)
+                    ),
+                )
+            }),
+        }
+    };
+    let follower = joint("joint1")?.ok_or_else(|| {
+        cx.error(
+            node,
+            "joint1",
+            "is missing; name the joint that follows".into(),
+        )
+    })?;
+    let leader = joint("joint2")?;
+    let polycoef = cx
+        .numbers::<5>(node, "polycoef")?
+        .unwrap_or([0.0, 1.0, 0.0, 0.0, 0.0]);
+    if compiler.degrees && (polycoef[0] != 0.0 || polycoef[2..].iter().any(|a| *a != 0.0)) {
+        return Err(cx.error(
+            node,
+            "polycoef",
+            "has an offset or non-linear terms in a model whose angles are in degrees, which \
+             MuJoCo applies in radians; give <compiler angle=\"radian\"> and the terms in radians"
+                .into(),
+        ));
+    }
+    Ok(super::JointCoupling {
+        follower,
+        leader,
+        polycoef,
+    })
+}
+
 /// A body's orientation from whichever one of MuJoCo's five forms it gives.
 fn orientation(cx: &Context<'_, '_>, compiler: &Compiler, node: Node<'_, '_>) -> Result<DQuat> {
     let given: Vec<&str> = ["quat", "axisangle", "euler", "xyaxes", "zaxis"]
@@ -509,6 +566,32 @@ mod tests {
         for body in &tree.bodies {
             assert!((body.parent_from_body.rotation.length() - 1.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn joint_equalities_are_couplings() {
+        let text = r#"<mujoco><compiler angle="radian"/><worldbody>
+            <body name="a"><joint name="j3" axis="0 1 0" ref="0.1"/>
+              <body name="b" pos="0 0 0.03"><joint name="j4" axis="0 1 0"/></body></body>
+          </worldbody>
+          <equality><joint joint1="j4" joint2="j3" polycoef="0.05 0.6666666666666666 0 0 0"/></equality>
+        </mujoco>"#;
+        let tree = from_mjcf_str(text, "coupled.xml").unwrap();
+        assert_eq!(tree.free_joints(), vec![0]);
+        let mut q = vec![0.4, 99.0];
+        tree.apply_couplings(&mut q);
+        // j4 - 0 = 0.05 + 2/3 (0.4 - 0.1)
+        assert!((q[1] - (0.05 + 0.2)).abs() < 1e-15, "{q:?}");
+        let unknown = text.replace("joint2=\"j3\"", "joint2=\"j9\"");
+        let e = from_mjcf_str(&unknown, "coupled.xml").unwrap_err();
+        assert!(
+            e.to_string().contains("joint2") && e.to_string().contains("j9"),
+            "{e}"
+        );
+        // An offset in a degree model is ambiguous: refused.
+        let degrees = text.replace("<compiler angle=\"radian\"/>", "");
+        let e = from_mjcf_str(&degrees, "coupled.xml").unwrap_err();
+        assert!(e.to_string().contains("polycoef"), "{e}");
     }
 
     #[test]

@@ -46,6 +46,18 @@ pub struct TreeJoint {
     pub reference_rad: f64,
 }
 
+/// A joint that follows another: MuJoCo's joint equality, `follower - ref_f = a0 + a1 (leader -
+/// ref_l) + ... + a4 (leader - ref_l)^4` (URDF's `<mimic>` is `a0 + a1 x`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointCoupling {
+    /// The joint that follows (MJCF `joint1`).
+    pub follower: usize,
+    /// The joint it follows (MJCF `joint2`); `None`: held at `a0`.
+    pub leader: Option<usize>,
+    /// `a0 .. a4` (rad, rad/rad, ...).
+    pub polycoef: [f64; 5],
+}
+
 /// A joint's axis (unit) and a point on it (m), both in the world frame.
 pub type JointAxis = (DVec3, DVec3);
 
@@ -56,12 +68,35 @@ pub struct KinematicTree {
     pub bodies: Vec<TreeBody>,
     /// The joints, in the order of the joint vector `q`.
     pub joints: Vec<TreeJoint>,
+    /// The joints that follow others.
+    pub couplings: Vec<JointCoupling>,
 }
 
 impl KinematicTree {
     /// The index of the body named `name`.
     pub fn body(&self, name: &str) -> Option<usize> {
         self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// Sets every following joint of `q` from the joint it follows (in the order the couplings
+    /// are given, so a follower of a follower is right when given after it).
+    pub fn apply_couplings(&self, q: &mut [f64]) {
+        for c in &self.couplings {
+            let x = c
+                .leader
+                .map_or(0.0, |l| q[l] - self.joints[l].reference_rad);
+            let [a0, a1, a2, a3, a4] = c.polycoef;
+            q[c.follower] = self.joints[c.follower].reference_rad
+                + a0
+                + x * (a1 + x * (a2 + x * (a3 + x * a4)));
+        }
+    }
+
+    /// The joints no coupling drives: the ones a planner chooses.
+    pub fn free_joints(&self) -> Vec<usize> {
+        (0..self.joints.len())
+            .filter(|j| !self.couplings.iter().any(|c| c.follower == *j))
+            .collect()
     }
 
     /// The index of the joint named `name`.
