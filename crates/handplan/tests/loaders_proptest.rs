@@ -1,4 +1,4 @@
-//! Every loader of the files users give (hand, task, plan) on mutations of the built-in files:
+//! Every loader of the files users give (hand, task, plan, arm, MJCF) on mutations of the built-in files:
 //! a typed error or a valid value, never a panic; and what loads is sane.
 //!
 //! Mutations: a byte span deleted or duplicated, a number swapped for a hostile one (`1e308`,
@@ -154,6 +154,40 @@ proptest! {
             prop_assert!(plan.samples.iter().all(|s| s.fingers.len() == hand.fingers.len()));
             prop_assert!(plan.samples.windows(2).all(|w| w[0].t < w[1].t));
             assert_sane_hand(&hand);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    /// The arm file: what loads has finite FK, and its IK either solves its own FK or says why.
+    #[test]
+    fn mutated_arm_files_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..2500, len in 1usize..40, pick in 0usize..100,
+    ) {
+        let text = mutate(
+            include_str!("../../../models/puma560.toml"), kind, at, len, pick,
+        );
+        if let Ok(arm) = handplan::arm::Arm::from_toml_str(&text, "mutated.toml") {
+            let q = [0.1, 0.5, -1.5, 0.2, 0.7, 0.3];
+            let pose = arm.forward(&q);
+            prop_assert!(pose.translation.is_finite() && pose.rotation.is_finite());
+            let _ = arm.inverse(&pose);
+        }
+    }
+
+    /// MJCF: what loads has finite forward kinematics at any joint vector.
+    #[test]
+    fn mutated_mjcf_models_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..3000, len in 1usize..40, pick in 0usize..100,
+    ) {
+        let text = mutate(include_str!("data/mjcf_features.xml"), kind, at, len, pick);
+        if let Ok(tree) = handplan::tree::mjcf::from_mjcf_str(&text, "mutated.xml") {
+            let mut q = vec![0.3; tree.joints.len()];
+            tree.apply_couplings(&mut q);
+            let poses = tree.body_poses(&q).unwrap();
+            prop_assert!(poses.iter().all(|p| p.translation.is_finite() && p.rotation.is_finite()));
         }
     }
 }

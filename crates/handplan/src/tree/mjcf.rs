@@ -21,6 +21,15 @@ use crate::finger::JointRange;
 
 /// Parses the kinematic tree of an MJCF model; `source_name` (a path) names it in errors.
 pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
+    // The XML parser recurses on nesting: a hostile depth is refused before it runs.
+    if let Some(at) = too_deep(text) {
+        return Err(Error::InvalidHand {
+            source_name: source_name.to_string(),
+            line: Some(crate::toml_path::line_of(text, at)),
+            field: "(document)".into(),
+            reason: format!("elements are nested more than {MAX_DEPTH} deep; no robot model is"),
+        });
+    }
     let doc = Document::parse(text).map_err(|e| Error::InvalidHand {
         source_name: source_name.to_string(),
         line: Some(e.pos().row as usize),
@@ -73,6 +82,42 @@ pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
         }
     }
     Ok(tree)
+}
+
+/// The deepest element nesting read.
+const MAX_DEPTH: usize = 200;
+
+/// Where the element nesting of `text` first passes [`MAX_DEPTH`] (a byte offset), by a scan of
+/// its tags (comments, declarations and processing instructions skipped; an estimate that never
+/// undercounts well-formed XML).
+fn too_deep(text: &str) -> Option<usize> {
+    let bytes = text.as_bytes();
+    let mut depth = 0usize;
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        match bytes.get(i + 1) {
+            Some(b'/') => depth = depth.saturating_sub(1),
+            Some(b'!') | Some(b'?') => {}
+            Some(_) => {
+                // An opening tag: self-closing when its `>` follows a `/`.
+                let end = bytes[i..].iter().position(|&b| b == b'>').map(|e| i + e);
+                let closes = end.is_some_and(|e| e > 0 && bytes[e - 1] == b'/');
+                if !closes {
+                    depth += 1;
+                    if depth > MAX_DEPTH {
+                        return Some(i);
+                    }
+                }
+            }
+            None => {}
+        }
+        i += 1;
+    }
+    None
 }
 
 struct Context<'a, 'input> {
@@ -596,6 +641,11 @@ mod tests {
 
     #[test]
     fn bad_models_are_refused_with_the_element_and_line() {
+        let deep = format!(
+            "<mujoco><worldbody>{}{}</worldbody></mujoco>",
+            "<body>".repeat(5000),
+            "</body>".repeat(5000)
+        );
         let cases = [
             (
                 "<mujoco><worldbody><body><joint type=\"slide\"/></body></worldbody></mujoco>",
@@ -631,6 +681,7 @@ mod tests {
                 "freejoint",
             ),
             ("<robot/>", "(document)"),
+            (&deep, "nested"),
             ("<mujoco><worldbody>", "(document)"),
         ];
         for (text, field) in cases {
