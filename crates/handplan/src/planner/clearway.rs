@@ -108,13 +108,7 @@ pub(crate) fn keeps_off(hand: &Hand, index: usize, way: &[FingerJoints], keepout
 /// The joint-space length of a polyline of postures.
 fn joint_length(way: &[FingerJoints]) -> f64 {
     way.windows(2)
-        .map(|w| {
-            w[0].iter()
-                .zip(&w[1])
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt()
-        })
+        .map(|w| release::joint_distance(&w[0], &w[1]))
         .sum()
 }
 

@@ -84,17 +84,20 @@ pub fn escape(
     })
 }
 
+/// The joint-space (Euclidean) distance between two postures.
+pub fn joint_distance(a: &FingerJoints, b: &FingerJoints) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (y - x) * (y - x))
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// The posture a fraction `s` in `[0, 1]` along a joint path, by joint-space length.
 pub fn along(path: &[FingerJoints], s: f64) -> FingerJoints {
     let lengths: Vec<f64> = path
         .windows(2)
-        .map(|w| {
-            w[0].iter()
-                .zip(&w[1])
-                .map(|(a, b)| (b - a) * (b - a))
-                .sum::<f64>()
-                .sqrt()
-        })
+        .map(|w| joint_distance(&w[0], &w[1]))
         .collect();
     let total: f64 = lengths.iter().sum();
     if path.len() < 2 || total <= 0.0 {
