@@ -118,3 +118,90 @@ fn every_body_of_your_models_is_where_mujoco_puts_it() {
         assert!(compared > 0);
     }
 }
+
+/// The BH-4 written out as MJCF and read back: every finger is found to be the paper's, with
+/// the hand's link lengths, base placement, ranges and coupling, and the paper's forward
+/// kinematics of the mapped angles puts the tip where the tree does.
+#[test]
+fn the_exported_bh4_comes_back_as_the_papers_fingers() {
+    let hand = Hand::bh4();
+    let xml = mjcf::export(&hand, None, &SimOptions::default().drives(&hand));
+    let tree = from_mjcf_str(&xml, "bh4.xml").unwrap();
+    let palm = tree.body("palm").unwrap();
+    let names = mjcf::finger_names(&hand);
+    let mut seed = 3u64;
+    for (mounted, name) in hand.fingers.iter().zip(&names) {
+        let g = mounted.finger.geometry();
+        let tip = tree.site(&format!("{name}_tip")).unwrap();
+        let found = tree.paper_finger(palm, tip.body, tip.pos_m, 1e-9).unwrap();
+        for (a, b) in found.link_lengths_m.iter().zip(&g.link_lengths_m) {
+            assert!((a - b).abs() < 1e-12, "{name}: {:?}", found.link_lengths_m);
+        }
+        let expected = mounted.palm_from_base;
+        assert!((found.palm_from_base.translation - expected.translation).length() < 1e-12);
+        assert!(found.palm_from_base.rotation.dot(expected.rotation).abs() > 1.0 - 1e-12);
+        assert_eq!(found.signs, [1.0; 4]);
+        assert!(
+            found.offsets_rad.iter().all(|o| o.abs() < 1e-12),
+            "{:?}",
+            found.offsets_rad
+        );
+        for (r, e) in found.joint_ranges_rad.iter().zip(&g.joint_ranges_rad) {
+            assert!((r.min - e.min).abs() < 1e-12 && (r.max - e.max).abs() < 1e-12);
+        }
+        assert!((found.coupling.unwrap() - g.coupling).abs() < 1e-15);
+        // Forward kinematics both ways, at random model postures.
+        for _ in 0..200 {
+            let mut q: Vec<f64> = (0..tree.joints.len())
+                .map(|_| {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 7;
+                    seed ^= seed << 17;
+                    (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+                })
+                .collect();
+            tree.apply_couplings(&mut q);
+            let theta = found.paper_angles(&tree, &q);
+            let ours = mounted.finger.forward(&theta);
+            let ours = found.palm_from_base.transform_point(ours);
+            let theirs = tree.body_poses(&q).unwrap()[tip.body].transform_point(tip.pos_m);
+            assert!((ours - theirs).length() < 1e-12, "{name}");
+        }
+    }
+}
+
+/// The MuJoCo Menagerie's Allegro right hand (`HANDPLAN_ALLEGRO_MJCF=.../wonik_allegro/right_hand.xml`;
+/// not in this repository): its index, middle and ring fingers are the paper's, with the link
+/// lengths the BH-4 borrowed from it; its thumb is not (a joint before the abduction).
+#[test]
+#[ignore = "needs HANDPLAN_ALLEGRO_MJCF"]
+fn the_menagerie_allegro_fingers_are_the_papers_and_its_thumb_is_not() {
+    let Ok(path) = std::env::var("HANDPLAN_ALLEGRO_MJCF") else {
+        println!("HANDPLAN_ALLEGRO_MJCF is not set");
+        return;
+    };
+    let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+    let palm = tree.body("palm").unwrap();
+    let tip_point = handplan::glam::DVec3::new(0.0, 0.0, 0.0267);
+    for finger in ["ff", "mf", "rf"] {
+        let tip = tree.body(&format!("{finger}_tip")).unwrap();
+        let found = tree.paper_finger(palm, tip, tip_point, 1e-6).unwrap();
+        println!(
+            "{finger}: links {:?} m, offsets {:?} rad, signs {:?}, base at {:?}",
+            found.link_lengths_m, found.offsets_rad, found.signs, found.palm_from_base.translation
+        );
+        for (a, b) in found.link_lengths_m.iter().zip([0.054, 0.0384, 0.0267]) {
+            assert!((a - b).abs() < 1e-9);
+        }
+    }
+    let thumb = tree.body("th_tip").unwrap();
+    let e = tree
+        .paper_finger(
+            palm,
+            thumb,
+            handplan::glam::DVec3::new(0.0, 0.0, 0.0423),
+            1e-6,
+        )
+        .unwrap_err();
+    println!("thumb: {e}");
+}

@@ -627,7 +627,13 @@ proptest! {
         let (slip, travel) = operate_slip(&plan);
         prop_assert!(slip <= second_order(travel) + 1e-12, "slip {slip} per step {travel}");
         let Object::Sphere { radius_m, .. } = plan.object;
-        for s in samples_in(&plan, "operate") {
+        // Every stroke (a turn beyond one grasp's reach is a gait of several).
+        let strokes: Vec<&Phase> = plan.phases.iter().filter(|p| p.kind == PhaseKind::Operate).collect();
+        prop_assert!(!strokes.is_empty());
+        let in_strokes = plan.samples.iter().filter(|s| {
+            strokes.iter().any(|p| s.t >= p.start_s - 1e-12 && s.t <= p.end_s + 1e-12)
+        });
+        for s in in_strokes {
             let centre = DMat4::from_cols_array_2d(&s.object_pose).transpose().w_axis.truncate();
             for (i, f) in s.fingers.iter().enumerate() {
                 let r = radius_m + plan.hand.fingers[i].tip_radius_m;

@@ -4,7 +4,7 @@
 //! attributes), bodies with `pos` and any one of `quat`, `axisangle`, `euler`, `xyaxes`, `zaxis`,
 //! `childclass`, hinge joints (`class`, `axis`, `pos`, `range`, `limited`, `ref`), and joint
 //! equalities (`<equality><joint joint1 joint2 polycoef>`: couplings; other equalities, and
-//! tendons, are not read). Geoms,
+//! tendons, are not read), and named sites (their positions: fingertip points). Geoms,
 //! sites, inertials, actuators and the rest do not move bodies and are skipped. Refused with the
 //! element, its line and what to change: `<include>` (give one file), `<frame>`, slide, ball and
 //! free joints (a hand's fingers turn), malformed or non-finite numbers, zero axes.
@@ -375,6 +375,18 @@ fn read_element(
             }
             "body" | "frame" | "freejoint" => {
                 read_element(cx, compiler, classes, child, Some(index), childclass, tree)?
+            }
+            "site" => {
+                if let Some(name) = child.attribute("name") {
+                    let pos_m = cx
+                        .numbers::<3>(child, "pos")?
+                        .map_or(DVec3::ZERO, DVec3::from_array);
+                    tree.sites.push(super::TreeSite {
+                        name: name.to_string(),
+                        body: index,
+                        pos_m,
+                    });
+                }
             }
             _ => {}
         }

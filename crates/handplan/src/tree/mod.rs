@@ -8,6 +8,7 @@
 
 pub mod ik;
 pub mod mjcf;
+pub mod paper_finger;
 
 use glam::{DQuat, DVec3};
 use glamx::DPose3;
@@ -46,6 +47,17 @@ pub struct TreeJoint {
     pub reference_rad: f64,
 }
 
+/// A named point fixed in a body (MJCF's `<site>`): where a fingertip is, for instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeSite {
+    /// Its name.
+    pub name: String,
+    /// The body it is fixed in.
+    pub body: usize,
+    /// Where, in the body's frame (m).
+    pub pos_m: DVec3,
+}
+
 /// A joint that follows another: MuJoCo's joint equality, `follower - ref_f = a0 + a1 (leader -
 /// ref_l) + ... + a4 (leader - ref_l)^4` (URDF's `<mimic>` is `a0 + a1 x`).
 #[derive(Debug, Clone, PartialEq)]
@@ -70,6 +82,8 @@ pub struct KinematicTree {
     pub joints: Vec<TreeJoint>,
     /// The joints that follow others.
     pub couplings: Vec<JointCoupling>,
+    /// The named points.
+    pub sites: Vec<TreeSite>,
 }
 
 impl KinematicTree {
@@ -97,6 +111,11 @@ impl KinematicTree {
         (0..self.joints.len())
             .filter(|j| !self.couplings.iter().any(|c| c.follower == *j))
             .collect()
+    }
+
+    /// The site named `name`.
+    pub fn site(&self, name: &str) -> Option<&TreeSite> {
+        self.sites.iter().find(|s| s.name == name)
     }
 
     /// The index of the joint named `name`.
