@@ -205,3 +205,71 @@ fn the_menagerie_allegro_fingers_are_the_papers_and_its_thumb_is_not() {
         .unwrap_err();
     println!("thumb: {e}");
 }
+
+/// The BH-4 built back from its MJCF export (the palm body, the tips, their radii and capsule
+/// radii given, the coupling read from the model) is the built-in hand, and plans the paper's
+/// task to the same joints.
+#[test]
+fn a_hand_built_from_the_exported_bh4_plans_as_the_bh4() {
+    use handplan::tree::paper_finger::TreeFingerSpec;
+    let hand = Hand::bh4();
+    let xml = mjcf::export(&hand, None, &SimOptions::default().drives(&hand));
+    let tree = from_mjcf_str(&xml, "bh4.xml").unwrap();
+    let specs: Vec<TreeFingerSpec> = hand
+        .fingers
+        .iter()
+        .zip(mjcf::finger_names(&hand))
+        .map(|(m, n)| {
+            let g = m.finger.geometry();
+            TreeFingerSpec {
+                name: m.finger.name().to_string(),
+                tip_body: format!("{n}_link4"),
+                tip_point_m: handplan::glam::DVec3::new(g.link_lengths_m[2], 0.0, 0.0),
+                tip_radius_m: g.tip_radius_m,
+                coupling: None,
+                link_radii_m: g.link_radii_m,
+            }
+        })
+        .collect();
+    let (built, _) = tree
+        .paper_hand(&hand.name, "palm", hand.palm.clone(), &specs, 1e-9)
+        .unwrap();
+    let (a, b) = (built.to_model(), hand.to_model());
+    for (x, y) in a.fingers.iter().zip(&b.fingers) {
+        assert_eq!(x.name, y.name);
+        assert!((x.coupling - y.coupling).abs() < 1e-15);
+        for (p, q) in x.link_lengths_m.iter().zip(&y.link_lengths_m) {
+            assert!((p - q).abs() < 1e-12);
+        }
+        for (r, s) in x
+            .palm_from_base
+            .iter()
+            .flatten()
+            .zip(y.palm_from_base.iter().flatten())
+        {
+            assert!((r - s).abs() < 1e-12);
+        }
+    }
+    let task = handplan::task::Task::ball();
+    let (ours, theirs) = (
+        handplan::planner::plan(&task, &built).unwrap(),
+        handplan::planner::plan(&task, &hand).unwrap(),
+    );
+    assert_eq!(ours.samples.len(), theirs.samples.len());
+    for (s, t) in ours.samples.iter().zip(&theirs.samples) {
+        for (f, g) in s.fingers.iter().zip(&t.fingers) {
+            for (p, q) in f.joints_rad.iter().zip(&g.joints_rad) {
+                assert!((p - q).abs() < 1e-9, "t = {}", s.t);
+            }
+        }
+    }
+    // A finger whose model leaves theta4 free needs the coupling given.
+    let free = xml
+        .replace("<equality>", "<!--")
+        .replace("</equality>", "-->");
+    let tree = from_mjcf_str(&free, "free.xml").unwrap();
+    let e = tree
+        .paper_hand(&hand.name, "palm", hand.palm.clone(), &specs, 1e-9)
+        .unwrap_err();
+    assert!(e.to_string().contains("coupling"), "{e}");
+}

@@ -55,7 +55,91 @@ impl PaperFinger {
     }
 }
 
+/// One finger of a hand built from a tree: where its tip is and what the model does not say.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeFingerSpec {
+    /// The finger's name in the hand.
+    pub name: String,
+    /// The body its fingertip point is fixed in.
+    pub tip_body: String,
+    /// The semi-ball centre in that body's frame (m).
+    pub tip_point_m: DVec3,
+    /// The semi-ball's radius (m).
+    pub tip_radius_m: f64,
+    /// `theta4 = coupling * theta3` for planning where the model leaves the last two joints
+    /// free (the paper's finger is coupled; the BH-4's is 2/3).
+    pub coupling: Option<f64>,
+    /// Radii of the collision capsules of links 2, 3, 4 (m).
+    pub link_radii_m: [f64; 3],
+}
+
 impl KinematicTree {
+    /// A hand of the paper's fingers found on this tree: the palm body `palm_body` (its frame
+    /// is the palm frame), its shape `palm`, and the fingers `fingers`; with each finger's map
+    /// from the model's joints. Default joint drives (10 N m/rad, 0.1 N m s/rad).
+    ///
+    /// Errors: a body that does not exist, a chain that is not the paper's finger (why), a
+    /// finger whose model has no coupling and whose spec gives none, and whatever
+    /// [`Hand::from_model`](crate::hand::Hand::from_model) refuses.
+    pub fn paper_hand(
+        &self,
+        name: &str,
+        palm_body: &str,
+        palm: crate::hand::Palm,
+        fingers: &[TreeFingerSpec],
+        tolerance: f64,
+    ) -> Result<(crate::hand::Hand, Vec<PaperFinger>)> {
+        let missing = |what: &str, body: &str| Error::InvalidHand {
+            source_name: format!("hand `{name}`"),
+            line: None,
+            field: what.to_string(),
+            reason: format!("names the body `{body}`, which the model does not have"),
+        };
+        let palm_index = self
+            .body(palm_body)
+            .ok_or_else(|| missing("palm_body", palm_body))?;
+        let mut found = Vec::with_capacity(fingers.len());
+        let mut models = Vec::with_capacity(fingers.len());
+        for (i, spec) in fingers.iter().enumerate() {
+            let tip = self
+                .body(&spec.tip_body)
+                .ok_or_else(|| missing(&format!("fingers[{i}].tip_body"), &spec.tip_body))?;
+            let finger = self.paper_finger(palm_index, tip, spec.tip_point_m, tolerance)?;
+            let coupling = finger
+                .coupling
+                .or(spec.coupling)
+                .ok_or_else(|| Error::InvalidHand {
+                    source_name: format!("hand `{name}`"),
+                    line: None,
+                    field: format!("fingers[{i}].coupling"),
+                    reason:
+                        "the model leaves theta4 free of theta3; give the coupling to plan with \
+                         (2/3 on the BH-4)"
+                            .into(),
+                })?;
+            let drive = crate::finger::JointDrive::default();
+            models.push(crate::hand::FingerModel {
+                name: spec.name.clone(),
+                link_lengths_m: finger.link_lengths_m,
+                tip_radius_m: spec.tip_radius_m,
+                coupling,
+                joint_ranges_rad: finger.joint_ranges_rad.map(Into::into),
+                palm_from_base: crate::hand::pose_to_row_major(&finger.palm_from_base),
+                link_radii_m: spec.link_radii_m,
+                joint_stiffness_nm_per_rad: drive.stiffness_nm_per_rad,
+                joint_damping_nms_per_rad: drive.damping_nms_per_rad,
+            });
+            found.push(finger);
+        }
+        let model = crate::hand::HandModel {
+            name: name.to_string(),
+            palm,
+            fingers: models,
+        };
+        let hand = crate::hand::Hand::from_model(&model, "built from a kinematic tree")?;
+        Ok((hand, found))
+    }
+
     /// The paper's finger on the chain from body `palm` to the point `tip_in_body` of body
     /// `tip` (exactly four hinges between them), within `tolerance` (m for distances, and as
     /// the sine of an angle for directions). Errors say which condition fails, by how much.
