@@ -66,10 +66,35 @@ pub fn load_hand(path: Option<&Path>, json: bool) -> Result<Hand, Failure> {
         None => Ok(Hand::bh4()),
         Some(path) => {
             let text = read_text(path, "hand file", json)?;
+            if handplan::tree::sidecar::is_mjcf_hand(&text) {
+                return load_mjcf_hand(path, &text, json);
+            }
             Hand::from_toml_str(&text, &path.display().to_string())
                 .map_err(|e| Failure::from_error(&e, json))
         }
     }
+}
+
+/// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF model it names (relative to it):
+/// the paper's fingers found on the model's tree.
+fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<Hand, Failure> {
+    let fail = |e: handplan::Error| Failure::from_error(&e, json);
+    let spec = handplan::tree::sidecar::parse_mjcf_hand(text, &path.display().to_string())
+        .map_err(fail)?;
+    let model_path = path.parent().unwrap_or(Path::new(".")).join(&spec.mjcf);
+    let xml = read_text(&model_path, "MJCF model", json)?;
+    let tree = handplan::tree::mjcf::from_mjcf_str(&xml, &model_path.display().to_string())
+        .map_err(fail)?;
+    let (hand, _) = tree
+        .paper_hand(
+            &spec.name,
+            &spec.palm_body,
+            spec.palm.clone(),
+            &spec.fingers,
+            spec.tolerance_m,
+        )
+        .map_err(fail)?;
+    Ok(hand)
 }
 
 /// A task file read, with its hand and the files they came from (the task file, and the hand

@@ -257,3 +257,72 @@ fn the_turning_demo_tasks_plan_clean() {
         }
     }
 }
+
+/// A hand given as an MJCF model and a small MJCF hand file (`handplan.mjcf-hand/1`): the BH-4
+/// exported, then read back through the file; `model` shows its four fingers and a task naming
+/// it plans clean.
+#[test]
+fn an_mjcf_hand_file_is_a_hand_everywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = dir.path().join("bh4.xml");
+    handplan()
+        .args(["export", "--format", "mjcf", "-o"])
+        .arg(&xml)
+        .assert()
+        .success();
+    let hand = handplan::Hand::bh4();
+    let mut sidecar = String::from(
+        "format = \"handplan.mjcf-hand/1\"\nname = \"bh4-from-mjcf\"\nmjcf = \"bh4.xml\"\npalm_body = \"palm\"\n\
+         [palm]\nshape = \"box\"\nhalf_extents_m = [0.11, 0.11, 0.01]\ncenter_m = [0.0, 0.0, -0.01]\n",
+    );
+    for m in &hand.fingers {
+        let g = m.finger.geometry();
+        sidecar.push_str(&format!(
+            "[[fingers]]\nname = \"{n}\"\ntip_body = \"{n}_link4\"\ntip_point_m = [{a4}, 0.0, 0.0]\n\
+             tip_radius_m = {r}\nlink_radii_m = [{r2}, {r3}, {r4}]\n",
+            n = m.finger.name(),
+            a4 = g.link_lengths_m[2],
+            r = g.tip_radius_m,
+            r2 = g.link_radii_m[0],
+            r3 = g.link_radii_m[1],
+            r4 = g.link_radii_m[2],
+        ));
+    }
+    let side = dir.path().join("bh4-mjcf.toml");
+    std::fs::write(&side, &sidecar).unwrap();
+    let out = handplan()
+        .args(["model", "--json", "--hand"])
+        .arg(&side)
+        .assert()
+        .success();
+    let model: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(model["name"], "bh4-from-mjcf");
+    assert_eq!(model["fingers"].as_array().unwrap().len(), 4);
+    let task_text = std::fs::read_to_string(format!(
+        "{}/../../tasks/ball.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+    .replacen("hand = \"bh4\"", "hand = \"bh4-mjcf.toml\"", 1);
+    assert!(task_text.contains("bh4-mjcf.toml"));
+    let task = dir.path().join("task.toml");
+    std::fs::write(&task, task_text).unwrap();
+    let out = handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(dir.path().join("plan.json"))
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
+    assert!(stdout.contains("interference: none (clean)"), "{stdout}");
+    // A tip body the model lacks is named.
+    std::fs::write(&side, sidecar.replacen("thumb_link4", "thumb_link9", 1)).unwrap();
+    let out = handplan()
+        .args(["model", "--hand"])
+        .arg(&side)
+        .assert()
+        .code(1);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("thumb_link9"), "{stderr}");
+}

@@ -9,6 +9,7 @@
 pub mod ik;
 pub mod mjcf;
 pub mod paper_finger;
+pub mod sidecar;
 
 use glam::{DQuat, DVec3};
 use glamx::DPose3;
