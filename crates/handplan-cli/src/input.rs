@@ -64,20 +64,25 @@ pub fn read_text(path: &Path, what: &str, json: bool) -> Result<String, Failure>
 pub fn load_hand(path: Option<&Path>, json: bool) -> Result<Hand, Failure> {
     match path {
         None => Ok(Hand::bh4()),
-        Some(path) => {
-            let text = read_text(path, "hand file", json)?;
-            if handplan::tree::sidecar::is_mjcf_hand(&text) {
-                return load_mjcf_hand(path, &text, json);
-            }
-            Hand::from_toml_str(&text, &path.display().to_string())
-                .map_err(|e| Failure::from_error(&e, json))
-        }
+        Some(path) => Ok(load_hand_file(path, json)?.0),
     }
+}
+
+/// Loads the hand file at `path`, with the files it was read from (the hand file, and the MJCF
+/// model an MJCF hand file names), which a command must not overwrite.
+pub fn load_hand_file(path: &Path, json: bool) -> Result<(Hand, Vec<PathBuf>), Failure> {
+    let text = read_text(path, "hand file", json)?;
+    if handplan::tree::sidecar::is_mjcf_hand(&text) {
+        return load_mjcf_hand(path, &text, json);
+    }
+    let hand = Hand::from_toml_str(&text, &path.display().to_string())
+        .map_err(|e| Failure::from_error(&e, json))?;
+    Ok((hand, vec![path.to_path_buf()]))
 }
 
 /// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF model it names (relative to it):
 /// the paper's fingers found on the model's tree.
-fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<Hand, Failure> {
+fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<PathBuf>), Failure> {
     let fail = |e: handplan::Error| Failure::from_error(&e, json);
     let spec = handplan::tree::sidecar::parse_mjcf_hand(text, &path.display().to_string())
         .map_err(fail)?;
@@ -94,7 +99,7 @@ fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<Hand, Failure> 
             spec.tolerance_m,
         )
         .map_err(fail)?;
-    Ok(hand)
+    Ok((hand, vec![path.to_path_buf(), model_path]))
 }
 
 /// A task file read, with its hand and the files they came from (the task file, and the hand
@@ -128,9 +133,8 @@ pub fn load_task(path: &Path, json: bool) -> Result<LoadedTask, Failure> {
             ))
         }
         HandSource::File(file) => {
-            let hand_path = folder.join(file);
-            let hand = load_hand(Some(&hand_path), json)?;
-            inputs.push(hand_path);
+            let (hand, read) = load_hand_file(&folder.join(file), json)?;
+            inputs.extend(read);
             hand
         }
     };

@@ -316,6 +316,16 @@ fn an_mjcf_hand_file_is_a_hand_everywhere() {
         .success();
     let stdout = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
     assert!(stdout.contains("interference: none (clean)"), "{stdout}");
+    // The model it names is an input: exporting onto it is refused, and it stays as it was.
+    let before = std::fs::read(&xml).unwrap();
+    handplan()
+        .args(["export", "--format", "mjcf", "--hand"])
+        .arg(&side)
+        .arg("-o")
+        .arg(&xml)
+        .assert()
+        .code(2);
+    assert_eq!(std::fs::read(&xml).unwrap(), before);
     // A tip body the model lacks is named.
     std::fs::write(&side, sidecar.replacen("thumb_link4", "thumb_link9", 1)).unwrap();
     let out = handplan()

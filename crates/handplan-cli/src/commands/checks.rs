@@ -262,11 +262,19 @@ pub fn export(
             );
             (hand, Some(ball), setup)
         }
-        None => (
-            crate::input::load_hand(hand_path, json)?,
-            None,
-            handplan::task::PhysicsSetup::default(),
-        ),
+        None => {
+            let hand = match hand_path {
+                Some(path) => {
+                    let (hand, read) = crate::input::load_hand_file(path, json)?;
+                    for input in &read {
+                        outputs.input(input);
+                    }
+                    hand
+                }
+                None => handplan::Hand::bh4(),
+            };
+            (hand, None, handplan::task::PhysicsSetup::default())
+        }
     };
     // MuJoCo's world is the palm frame here: gravity turned into it from the task's palm pose.
     let palm_from_world = handplan::hand::pose_from_row_major(&setup.world_from_palm)
@@ -279,9 +287,6 @@ pub fn export(
             handplan_sim::mjcf::export_with_gravity(&hand, ball, &drives, gravity.to_array())
         }
     };
-    if let Some(hand_path) = hand_path {
-        outputs.input(hand_path);
-    }
     outputs.stage_bytes(output, text.as_bytes())?;
     outputs.commit()?;
     if json {
