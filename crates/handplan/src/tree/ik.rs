@@ -79,6 +79,27 @@ impl KinematicTree {
         options: &TreeIkOptions,
     ) -> Result<TreeIkSolution> {
         crate::error::ensure_finite("target point", &target.to_array())?;
+        if body >= self.bodies.len() {
+            return Err(Error::InvalidHand {
+                source_name: "kinematic tree".into(),
+                line: None,
+                field: "body".into(),
+                reason: format!("is {body}; the tree has {} bodies", self.bodies.len()),
+            });
+        }
+        if q0.len() != self.joints.len() {
+            return Err(Error::InvalidHand {
+                source_name: "kinematic tree".into(),
+                line: None,
+                field: "q0".into(),
+                reason: format!(
+                    "has {} values; the tree has {} joints",
+                    q0.len(),
+                    self.joints.len()
+                ),
+            });
+        }
+        crate::error::ensure_finite("q0", q0)?;
         let chain = self.chain_of(body);
         let path = self.path_to(body);
         let mut columns = Vec::with_capacity(chain.len());
@@ -327,6 +348,22 @@ mod tests {
                 "{tip_name}: {solved} of {trials}"
             );
         }
+    }
+
+    #[test]
+    fn a_start_of_the_wrong_length_is_an_error() {
+        let tree = super::super::mjcf::from_mjcf_str(FEATURES, "features").unwrap();
+        let tip = tree.body("a_tip").unwrap();
+        let e = tree
+            .point_ik(
+                tip,
+                DVec3::ZERO,
+                DVec3::ZERO,
+                &[0.0],
+                &TreeIkOptions::default(),
+            )
+            .unwrap_err();
+        assert!(e.to_string().contains("q0"), "{e}");
     }
 
     #[test]
