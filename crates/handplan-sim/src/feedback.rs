@@ -14,7 +14,7 @@
 //! the corrected stroke left it. Where the correction cannot be rolled (a joint range, a
 //! singular posture, a measured tip off the ball) the stroke runs as planned.
 
-use handplan::glam::{DQuat, DVec3};
+use handplan::glam::DQuat;
 use handplan::glamx::DPose3;
 use handplan::hand::pose_from_row_major;
 use handplan::plan::{PhaseKind, Plan};
@@ -166,14 +166,10 @@ fn rolled_stroke(
     Some(corrected)
 }
 
-/// A ball pose (palm frame) from the simulation's rotation and centre.
-pub(crate) fn pose(rotation: DQuat, centre: DVec3) -> DPose3 {
-    DPose3::from_parts(centre, rotation)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use handplan::glam::DVec3;
     use handplan::planner::plan;
     use handplan::task::Task;
 

@@ -703,7 +703,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
                     executed.to_mut(),
                     hand,
                     phase,
-                    feedback::pose(rotation, centre),
+                    handplan::glamx::DPose3::from_parts(centre, rotation),
                     &world.joint_angles(),
                 ) {
                     feedback_strokes += 1;

@@ -87,19 +87,7 @@ impl KinematicTree {
                 reason: format!("is {body}; the tree has {} bodies", self.bodies.len()),
             });
         }
-        if q0.len() != self.joints.len() {
-            return Err(Error::InvalidHand {
-                source_name: "kinematic tree".into(),
-                line: None,
-                field: "q0".into(),
-                reason: format!(
-                    "has {} values; the tree has {} joints",
-                    q0.len(),
-                    self.joints.len()
-                ),
-            });
-        }
-        crate::error::ensure_finite("q0", q0)?;
+        self.check_joint_vector("q0", q0)?;
         let chain = self.chain_of(body);
         let path = self.path_to(body);
         let mut columns = Vec::with_capacity(chain.len());

@@ -144,19 +144,7 @@ impl KinematicTree {
     /// Every body's frame in the world, and every joint's axis and anchor in the world (where
     /// it turns its body), at `q`.
     pub fn frames(&self, q: &[f64]) -> Result<(Vec<DPose3>, Vec<JointAxis>)> {
-        if q.len() != self.joints.len() {
-            return Err(Error::InvalidHand {
-                source_name: "kinematic tree".into(),
-                line: None,
-                field: "q".into(),
-                reason: format!(
-                    "has {} values; the tree has {} joints",
-                    q.len(),
-                    self.joints.len()
-                ),
-            });
-        }
-        crate::error::ensure_finite("q", q)?;
+        self.check_joint_vector("q", q)?;
         let mut poses: Vec<DPose3> = Vec::with_capacity(self.bodies.len());
         let mut axes = vec![(DVec3::Z, DVec3::ZERO); self.joints.len()];
         for body in &self.bodies {
@@ -177,6 +165,23 @@ impl KinematicTree {
             poses.push(frame);
         }
         Ok((poses, axes))
+    }
+
+    /// That `q` (named `what` in the error) is one finite value per joint.
+    pub(crate) fn check_joint_vector(&self, what: &str, q: &[f64]) -> Result<()> {
+        if q.len() != self.joints.len() {
+            return Err(Error::InvalidHand {
+                source_name: "kinematic tree".into(),
+                line: None,
+                field: what.into(),
+                reason: format!(
+                    "has {} values; the tree has {} joints",
+                    q.len(),
+                    self.joints.len()
+                ),
+            });
+        }
+        crate::error::ensure_finite(what, q)
     }
 
     /// The joints that move body `body`: its own and its ancestors', root first.
