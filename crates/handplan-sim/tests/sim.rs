@@ -69,6 +69,41 @@ fn demo_plan_is_held_palm_up_and_sideways() {
     }
 }
 
+/// The tripod (Cutkosky #14) on three fingers 120 deg apart: every one of them carries its share
+/// of the grip, and the ball is held and turned as commanded palm down, up and sideways.
+#[test]
+fn the_tripod_is_held_whichever_way_the_palm_faces() {
+    let hand = Hand::bh4();
+    let mut task = Task::ball();
+    task.grasp.selection = handplan::task::GraspSelection::Given(
+        handplan::taxonomy::find("tripod").expect("the tripod"),
+    );
+    let plan = plan(&task, &hand).expect("the tripod plan");
+    assert_eq!(plan.grasp.fingers, ["thumb", "index", "ring"]);
+    for (name, pose) in [
+        ("down", SimOptions::default().world_from_palm),
+        ("up", PALM_UP),
+        ("sideways", PALM_SIDEWAYS),
+    ] {
+        let r = simulate(
+            &plan,
+            &hand,
+            &SimOptions {
+                world_from_palm: pose,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        println!("tripod, palm {name}: {}", r.verdict);
+        assert!(r.held, "palm {name}: {}", r.verdict);
+        let operate = &r.forces[1].fingers;
+        for finger in ["thumb", "index", "ring"] {
+            let f = operate.iter().find(|f| f.finger == finger).unwrap();
+            assert!(f.normal_n > 0.3, "palm {name}: {f:?}");
+        }
+    }
+}
+
 /// Rolling contact (the default) turns the ball by the commanded angle; the paper's rigidly
 /// carried contacts (eq. 11) make the round tips roll the ball further, and miss the pose.
 #[test]

@@ -53,9 +53,12 @@ pub struct GraspTargets {
     pub joint_margin_rad: f64,
 }
 
-/// Which fingers a grasp type uses: all for the precision sphere; for the tripod the first three
-/// (on the BH-4: thumb, index, middle).
-pub fn participating_fingers(hand: &Hand, grasp: &GraspType) -> Result<Vec<bool>> {
+/// Which fingers a grasp type uses: all for the precision sphere; for the tripod the three whose
+/// bases stand most evenly around the object (`centre`, palm frame), so that their contacts oppose
+/// each other (on the BH-4: thumb, index and ring, 120 deg apart; thumb, index and middle would
+/// leave the index nothing to carry, as the thumb and middle face each other across the ball).
+/// Ties go to the hand's order (Cutkosky's thumb, index, middle where they are as even).
+pub fn participating_fingers(hand: &Hand, grasp: &GraspType, centre: DVec3) -> Result<Vec<bool>> {
     let count = hand.fingers.len();
     let used = match grasp.id {
         13 => count,
@@ -84,7 +87,71 @@ pub fn participating_fingers(hand: &Hand, grasp: &GraspType) -> Result<Vec<bool>
             ),
         });
     }
-    Ok((0..count).map(|i| i < used).collect())
+    if used == count {
+        return Ok(vec![true; count]);
+    }
+    let base_azimuths: Vec<f64> = hand
+        .fingers
+        .iter()
+        .map(|m| {
+            let base = m.palm_from_base.translation - centre;
+            base.y.atan2(base.x)
+        })
+        .collect();
+    let mut best: Option<(f64, Vec<usize>)> = None;
+    for subset in subsets(count, used) {
+        let azimuths: Vec<f64> = subset.iter().map(|&i| base_azimuths[i]).collect();
+        let gap = smallest_gap(&azimuths);
+        // A strict improvement only (by more than rounding), so that ties keep the hand's order.
+        if best.as_ref().is_none_or(|(g, _)| gap > g + 1e-9) {
+            best = Some((gap, subset));
+        }
+    }
+    let mut chosen = vec![false; count];
+    if let Some((_, subset)) = best {
+        subset.into_iter().for_each(|i| chosen[i] = true);
+    }
+    Ok(chosen)
+}
+
+/// Every `k`-subset of `0..n`, in lexicographic order.
+fn subsets(n: usize, k: usize) -> Vec<Vec<usize>> {
+    let mut all = Vec::new();
+    let mut current: Vec<usize> = (0..k).collect();
+    if k == 0 || k > n {
+        return all;
+    }
+    loop {
+        all.push(current.clone());
+        // The rightmost index that can still move up.
+        let Some(i) = (0..k).rev().find(|&i| current[i] < n - k + i) else {
+            return all;
+        };
+        current[i] += 1;
+        for j in i + 1..k {
+            current[j] = current[j - 1] + 1;
+        }
+    }
+}
+
+/// The smallest angle (rad) between neighbouring directions around a circle. The gaps sum to
+/// `2 pi`, so this is at most `2 pi / k`, reached only by `k` evenly spread directions; it is
+/// small when two directions nearly coincide or when all crowd on one side.
+fn smallest_gap(azimuths: &[f64]) -> f64 {
+    use std::f64::consts::TAU;
+    let mut sorted: Vec<f64> = azimuths.iter().map(|a| a.rem_euclid(TAU)).collect();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    (0..n)
+        .map(|i| {
+            let next = if i + 1 < n {
+                sorted[i + 1]
+            } else {
+                sorted[0] + TAU
+            };
+            next - sorted[i]
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Candidate grasps, best first: one per contact-plane elevation that every finger reaches.
@@ -287,5 +354,51 @@ fn infeasible(finger: &str, which: &str, error: Error) -> Error {
         finger: finger.to_string(),
         time_s: 0.0,
         reason: format!("the {which} target: {error}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{PI, TAU};
+
+    #[test]
+    fn subsets_are_all_the_combinations_in_order() {
+        let all = subsets(4, 3);
+        assert_eq!(all, [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]);
+        assert_eq!(subsets(5, 2).len(), 10);
+        assert_eq!(subsets(3, 3), [[0, 1, 2]]);
+        assert!(subsets(2, 3).is_empty());
+    }
+
+    #[test]
+    fn the_smallest_gap_is_largest_for_an_even_spread() {
+        let even = smallest_gap(&[0.0, TAU / 3.0, -TAU / 3.0]);
+        assert!((even - TAU / 3.0).abs() < 1e-12);
+        // The BH-4's thumb, index and middle: the index 60 deg from the middle.
+        let bh4 = smallest_gap(&[PI, PI / 3.0, 0.0]);
+        assert!((bh4 - PI / 3.0).abs() < 1e-12);
+        assert!(smallest_gap(&[0.1, 0.1, 2.0]) < 1e-12);
+        // Wrapping: -179 and 179 deg are 2 deg apart.
+        let wrapped = smallest_gap(&[(-179f64).to_radians(), 179f64.to_radians(), 0.0]);
+        assert!((wrapped - 2f64.to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_tripod_takes_the_three_fingers_most_evenly_around_the_ball() {
+        let hand = Hand::bh4();
+        let tripod = crate::taxonomy::find("tripod").unwrap();
+        let used = participating_fingers(&hand, &tripod, DVec3::new(0.0, 0.0, 0.1)).unwrap();
+        let names: Vec<&str> = hand
+            .fingers
+            .iter()
+            .zip(&used)
+            .filter(|(_, &u)| u)
+            .map(|(m, _)| m.finger.name())
+            .collect();
+        assert_eq!(names, ["thumb", "index", "ring"]);
+        let sphere = crate::taxonomy::find("precision sphere").unwrap();
+        let all = participating_fingers(&hand, &sphere, DVec3::ZERO).unwrap();
+        assert_eq!(all, [true; 4]);
     }
 }

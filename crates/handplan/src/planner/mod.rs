@@ -108,7 +108,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
             (chosen, "auto")
         }
     };
-    let used = grasp::participating_fingers(hand, &grasp_type)?;
+    let used = grasp::participating_fingers(hand, &grasp_type, task.object.center())?;
     let base_azimuths = grasp::azimuths(hand, task.object.center(), &task.grasp)?;
     let setup = HoldSetup::of_task(task);
     let (axis, angle_deg) = gait::rotation_of(task);

@@ -300,14 +300,18 @@ fn the_plan_round_trips_through_json() {
 }
 
 #[test]
-fn the_tripod_uses_three_fingers_and_leaves_the_fourth_at_rest() {
+fn the_tripod_uses_three_opposing_fingers_and_leaves_the_fourth_at_rest() {
     let task = task_with(|t| t.replace("type = \"auto\"", "type = 14"));
     let plan = plan(&task, &HAND).unwrap();
     assert_eq!(plan.grasp.name, "tripod");
-    assert_eq!(plan.grasp.fingers, ["thumb", "index", "middle"]);
-    assert!(plan.contacts_m[3].is_none());
-    let ring = HAND.fingers[3].finger.initial_joints();
-    assert!(plan.samples.iter().all(|s| s.fingers[3].joints_rad == ring));
+    // The three bases most evenly around the ball: 120 deg apart.
+    assert_eq!(plan.grasp.fingers, ["thumb", "index", "ring"]);
+    assert!(plan.contacts_m[2].is_none());
+    let middle = HAND.fingers[2].finger.initial_joints();
+    assert!(plan
+        .samples
+        .iter()
+        .all(|s| s.fingers[2].joints_rad == middle));
 }
 
 #[track_caller]
