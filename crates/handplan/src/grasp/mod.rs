@@ -194,20 +194,31 @@ pub fn candidates(
     };
 
     let mut found = Vec::new();
-    let mut last_failure: Option<Error> = None;
+    // The reason given when no plane works: that of the plane nearest the equator (the last one
+    // tried, 45 deg up, would name a finger that fails there only for the steep plane).
+    let mut equator_failure: Option<(f64, Error)> = None;
     for elevation in elevations {
         match synthesise(hand, object, spec, used, &azimuths, elevation) {
             Ok(targets) => found.push(targets),
-            Err(e) => last_failure = Some(e),
+            Err(e) => {
+                if equator_failure
+                    .as_ref()
+                    .is_none_or(|(el, _)| elevation.abs() < el.abs())
+                {
+                    equator_failure = Some((elevation, e));
+                }
+            }
         }
     }
     if found.is_empty() {
-        return Err(last_failure.unwrap_or_else(|| Error::Infeasible {
-            phase: "grasp_synthesis".into(),
-            finger: "all".into(),
-            time_s: 0.0,
-            reason: "no contact plane is reachable".into(),
-        }));
+        return Err(equator_failure
+            .map(|(_, e)| e)
+            .unwrap_or_else(|| Error::Infeasible {
+                phase: "grasp_synthesis".into(),
+                finger: "all".into(),
+                time_s: 0.0,
+                reason: "no contact plane is reachable".into(),
+            }));
     }
     // Best margin first; among equals, the plane nearest the equator.
     found.sort_by(|a, b| {
