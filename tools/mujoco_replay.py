@@ -116,6 +116,55 @@ def pose_parts(rows):
     return quat, m[:3, 3].copy()
 
 
+def own_rotation(obj):
+    """The object's own orientation R0 = Rz(yaw) Ry(pitch) Rx(roll) (identity for the ball)."""
+    roll, pitch, yaw = obj.get("rpy_rad", [0.0, 0.0, 0.0])
+    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def local_distance_normal(obj, p):
+    """Signed distance and outward normal (object frame) of the point p (object frame), as
+    handplan's `Object::signed_distance` and `outward_normal`."""
+    shape = obj["shape"]
+    if shape == "sphere":
+        n = float(np.linalg.norm(p))
+        return n - obj["radius_m"], (p / n if n > 0 else np.array([0.0, 0.0, 1.0]))
+    if shape == "cylinder":
+        rho = math.hypot(p[0], p[1])
+        radial = np.array([p[0] / rho, p[1] / rho, 0.0]) if rho > 0 else np.array([1.0, 0.0, 0.0])
+        axial = np.array([0.0, 0.0, math.copysign(1.0, p[2])])
+        dr, dz = rho - obj["radius_m"], abs(p[2]) - obj["length_m"] / 2.0
+        d = math.hypot(max(dr, 0.0), max(dz, 0.0)) + min(max(dr, dz), 0.0)
+        if dr > 0 and dz > 0:
+            v = dr * radial + dz * axial
+            return d, v / np.linalg.norm(v)
+        return d, (radial if dr >= dz else axial)
+    half = np.array(obj["size_m"], dtype=float) / 2.0
+    q = np.abs(p) - half
+    sign = np.where(p >= 0, 1.0, -1.0)
+    d = float(np.linalg.norm(np.maximum(q, 0.0))) + min(float(q.max()), 0.0)
+    if q.max() > 0:
+        v = np.maximum(q, 0.0) * sign
+        return d, v / np.linalg.norm(v)
+    axis = int(np.argmax(q))
+    n = np.zeros(3)
+    n[axis] = sign[axis]
+    return d, n
+
+
+def surface_distance_normal(obj, rotation, position, point):
+    """Distance and outward normal (palm frame) of `point` from the object whose body frame (the
+    plan's object_pose) is at `rotation` (3x3), `position`; the object's own R0 on top of it."""
+    r = rotation @ own_rotation(obj)
+    d, n = local_distance_normal(obj, r.T @ (np.asarray(point, dtype=float) - position))
+    return d, r @ n
+
+
 def quat_angle_deg(q):
     return math.degrees(2.0 * math.acos(min(1.0, abs(float(q[0])))))
 
@@ -164,14 +213,20 @@ def balanced_grip(inward, targets):
     return [float(x) for x in shares]
 
 
-def grip_directions(samples, times, t):
-    """Per finger: the unit vector from the planned tip towards the planned ball centre."""
+def grip_directions(samples, times, t, obj):
+    """Per finger: the inward surface normal at the planned tip (on the ball: the unit vector
+    from the planned tip towards the planned ball centre)."""
     k = min(max(int(np.searchsorted(times, t, side="right")), 1), len(samples)) - 1
     s = samples[k]
-    centre = np.array(s["object_pose"], dtype=float)[:3, 3]
+    pose = np.array(s["object_pose"], dtype=float)
+    centre = pose[:3, 3]
     out = []
     for f in s["fingers"]:
-        d = centre - np.array(f["tip_m"], dtype=float)
+        tip = np.array(f["tip_m"], dtype=float)
+        if obj["shape"] != "sphere":
+            out.append(-surface_distance_normal(obj, pose[:3, :3], centre, tip)[1])
+            continue
+        d = centre - tip
         n = float(np.linalg.norm(d))
         out.append(d / n if n > 0 else np.zeros(3))
     return out
@@ -197,7 +252,7 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         )
     couplings = [f["coupling"] for f in plan["hand"]["fingers"]]
     tip_r = [f["tip_radius_m"] for f in plan["hand"]["fingers"]]
-    radius = plan["object"]["radius_m"]
+    obj = plan["object"]
     plan = upgrade(plan)
     grasping = [any(p["holding"][i] for p in plan["phases"]) for i in range(len(plan["hand"]["fingers"]))]
     grasp_start, grasp_end = phase_span(plan, "grasp")
@@ -279,7 +334,7 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
                 data.qfrc_applied[dof[(i, j)]] += model.dof_damping[dof[(i, j)]] * rate
         weights = grip_weights_at(plan, t)
         if any(w > 0.0 for w in weights) and grip_force > 0.0:
-            directions = [d if weights[i] > 0.0 else np.zeros(3) for i, d in enumerate(grip_directions(samples, times, t))]
+            directions = [d if weights[i] > 0.0 else np.zeros(3) for i, d in enumerate(grip_directions(samples, times, t, obj))]
             shares = balanced_grip(directions, weights)
             for i in range(len(fingers)):
                 if shares[i] > 0.0:
@@ -335,7 +390,8 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
                     for i in range(len(fingers)):
                         if not holding[i]:
                             continue
-                        gap = float(np.linalg.norm(data.site_xpos[tip_site[i]] - ball_p)) - radius - tip_r[i]
+                        body_rotation = data.xmat[ball_body].reshape(3, 3)
+                        gap = surface_distance_normal(obj, body_rotation, ball_p, data.site_xpos[tip_site[i]])[0] - tip_r[i]
                         max_gap = max(max_gap, gap)
                         if gap * 1e3 > contact_tol_mm and gap_failure is None:
                             gap_failure = (s["t"], fingers[i], gap)

@@ -258,6 +258,47 @@ fn the_turning_demo_tasks_plan_clean() {
     }
 }
 
+/// The box and cylinder demo tasks plan clean with the precision prismatic grasp, write the
+/// object's shape into the plan, and `simulate` holds them; the reach map, which is of a rolling
+/// ball, refuses them by name.
+#[test]
+fn the_box_and_cylinder_tasks_plan_clean_and_are_held() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, shape) in [("box", "box"), ("cylinder", "cylinder")] {
+        let task = format!("{}/../../tasks/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let plan = dir.path().join(format!("{name}.json"));
+        let out = handplan()
+            .arg("plan")
+            .arg(&task)
+            .arg("-o")
+            .arg(&plan)
+            .assert()
+            .success();
+        let stdout = String::from_utf8_lossy(&out.get_output().stdout);
+        assert!(stdout.contains("thumb-3 finger"), "{name}: {stdout}");
+        assert!(
+            stdout.contains("interference: none (clean)"),
+            "{name}: {stdout}"
+        );
+        assert!(
+            stdout.contains(&format!("roll on the {shape}")),
+            "{name}: {stdout}"
+        );
+        let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+        assert_eq!(value["object"]["shape"], shape);
+        handplan()
+            .arg("simulate")
+            .arg("--plan")
+            .arg(&plan)
+            .assert()
+            .success()
+            .stdout(predicates::str::contains("HELD"));
+        let refused = handplan().arg("reach").arg(&task).assert().failure();
+        let stderr = String::from_utf8_lossy(&refused.get_output().stderr);
+        assert!(stderr.contains("object.shape"), "{stderr}");
+    }
+}
+
 /// A hand given as an MJCF model and a small MJCF hand file (`handplan.mjcf-hand/1`): the BH-4
 /// exported, then read back through the file; `model` shows its four fingers and a task naming
 /// it plans clean.

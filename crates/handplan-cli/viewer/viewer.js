@@ -604,12 +604,216 @@ function boxGeometry(palm) {
 }
 
 // ---------------------------------------------------------------------------
+// Object shapes: sphere, cylinder (axis along the object frame's z) and box
+// (edges along the object frame's axes). 3x3 rotations are flat row-major
+// arrays of 9, like the model's objRot.
+// ---------------------------------------------------------------------------
+
+/** R = Rz(yaw) Ry(pitch) Rx(roll) (URDF) of [roll, pitch, yaw], flat row-major. */
+function rpyMatrix(rpy) {
+  const [r, p, y] = rpy;
+  const cr = Math.cos(r), sr = Math.sin(r);
+  const cp = Math.cos(p), sp = Math.sin(p);
+  const cy = Math.cos(y), sy = Math.sin(y);
+  return [
+    cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+    sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+    -sp, cp * sr, cp * cr,
+  ];
+}
+
+function m3Mul(a, b) {
+  const out = new Array(9);
+  for (let r = 0; r < 3; r++) {
+    for (let c = 0; c < 3; c++) {
+      out[r * 3 + c] = a[r * 3] * b[c] + a[r * 3 + 1] * b[3 + c] + a[r * 3 + 2] * b[6 + c];
+    }
+  }
+  return out;
+}
+/** m v */
+function m3Apply(m, v) {
+  return [
+    m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
+    m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+    m[6] * v[0] + m[7] * v[1] + m[8] * v[2],
+  ];
+}
+/** m^T v (the inverse of a rotation). */
+function m3ApplyT(m, v) {
+  return [
+    m[0] * v[0] + m[3] * v[1] + m[6] * v[2],
+    m[1] * v[0] + m[4] * v[1] + m[7] * v[2],
+    m[2] * v[0] + m[5] * v[1] + m[8] * v[2],
+  ];
+}
+
+/**
+ * The object's frame at a sample: a sample's object_pose starts at the
+ * identity rotation, the object's own orientation r0 comes on top of it.
+ * Returns {R, c}: palm_from_object's rotation (flat) and translation.
+ */
+function objectFrame(shape, objRot, objCenter) {
+  return { R: m3Mul(objRot, shape.r0), c: objCenter };
+}
+
+function objectToPalm(frame, p) { return vAdd(frame.c, m3Apply(frame.R, p)); }
+
+/**
+ * Nearest surface point and outward unit normal (object frame) of a shape to
+ * a point p (object frame, centre at the origin), inside or out. On an edge or
+ * inside at equal depths, one of the faces' normals.
+ */
+function shapeSurfacePoint(shape, p) {
+  const sgn = (x) => (x < 0 ? -1 : 1);
+  const fromOutside = (s, fallback) => {
+    const d = vSub(p, s);
+    const l = vLen(d);
+    return { point: s, normal: l > 0 ? vScale(d, 1 / l) : fallback };
+  };
+  if (shape.kind === "sphere") {
+    const l = vLen(p);
+    const n = l > 0 ? vScale(p, 1 / l) : [0, 0, 1];
+    return { point: vScale(n, shape.radius), normal: n };
+  }
+  if (shape.kind === "cylinder") {
+    const R = shape.radius;
+    const H = shape.length / 2;
+    const rho = Math.hypot(p[0], p[1]);
+    const u = rho > 0 ? [p[0] / rho, p[1] / rho, 0] : [1, 0, 0];
+    const dr = rho - R;
+    const dz = Math.abs(p[2]) - H;
+    const axial = [0, 0, sgn(p[2])];
+    if (dr > 0 || dz > 0) {
+      const rr = Math.min(rho, R);
+      const s = [u[0] * rr, u[1] * rr, clamp(p[2], -H, H)];
+      return fromOutside(s, dr >= dz ? u : axial);
+    }
+    if (dr >= dz) return { point: [u[0] * R, u[1] * R, p[2]], normal: u };
+    return { point: [p[0], p[1], axial[2] * H], normal: axial };
+  }
+  // Box.
+  const h = shape.half;
+  const q = [Math.abs(p[0]) - h[0], Math.abs(p[1]) - h[1], Math.abs(p[2]) - h[2]];
+  let axis = 0;
+  if (q[1] > q[axis]) axis = 1;
+  if (q[2] > q[axis]) axis = 2;
+  const face = [0, 0, 0];
+  face[axis] = sgn(p[axis]);
+  if (q[axis] > 0) {
+    return fromOutside([clamp(p[0], -h[0], h[0]), clamp(p[1], -h[1], h[1]), clamp(p[2], -h[2], h[2])], face);
+  }
+  const s = p.slice();
+  s[axis] = face[axis] * h[axis];
+  return { point: s, normal: face };
+}
+
+/** Nearest surface point and outward normal (palm frame) of the placed object to p (palm frame). */
+function objectSurfacePoint(shape, frame, p) {
+  const local = shapeSurfacePoint(shape, m3ApplyT(frame.R, vSub(p, frame.c)));
+  return { point: objectToPalm(frame, local.point), normal: m3Apply(frame.R, local.normal) };
+}
+
+/**
+ * Outline points of a box or cylinder in the palm frame: a box's 8 corners
+ * (indexed like boxGeometry's, so its faces and edges apply), a cylinder's
+ * two end circles of `segments` points each (bottom, z = -L/2, first).
+ */
+function objectOutline(shape, frame, segments = 32) {
+  const pts = [];
+  if (shape.kind === "box") {
+    const h = shape.half;
+    for (let i = 0; i < 8; i++) {
+      pts.push(objectToPalm(frame, [i & 1 ? h[0] : -h[0], i & 2 ? h[1] : -h[1], i & 4 ? h[2] : -h[2]]));
+    }
+  } else if (shape.kind === "cylinder") {
+    const H = shape.length / 2;
+    for (const z of [-H, H]) {
+      for (let i = 0; i < segments; i++) {
+        const a = (2 * Math.PI * i) / segments;
+        pts.push(objectToPalm(frame, [shape.radius * Math.cos(a), shape.radius * Math.sin(a), z]));
+      }
+    }
+  }
+  return pts;
+}
+
+/** Convex hull (Andrew's monotone chain) of 2-D points [x, y, ...]: the hull's points in order. */
+function convexHull2D(points) {
+  const p = points.slice().sort((a, b) => a[0] - b[0] || a[1] - b[1]);
+  if (p.length < 3) return p;
+  const cross = (o, a, b) => (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+  const lower = [];
+  for (const q of p) {
+    while (lower.length >= 2 && cross(lower[lower.length - 2], lower[lower.length - 1], q) <= 0) lower.pop();
+    lower.push(q);
+  }
+  const upper = [];
+  for (let i = p.length - 1; i >= 0; i--) {
+    const q = p[i];
+    while (upper.length >= 2 && cross(upper[upper.length - 2], upper[upper.length - 1], q) <= 0) upper.pop();
+    upper.push(q);
+  }
+  lower.pop();
+  upper.pop();
+  return lower.concat(upper);
+}
+
+// ---------------------------------------------------------------------------
 // Plan validation and precomputation.
 // ---------------------------------------------------------------------------
 
 function isNum(x) { return typeof x === "number" && Number.isFinite(x); }
 function isVec(x, n) { return Array.isArray(x) && x.length === n && x.every(isNum); }
 function isMat4(m) { return Array.isArray(m) && m.length >= 3 && m.slice(0, 3).every((r) => isVec(r, 4)); }
+
+/**
+ * The plan's object as a shape the viewer draws: {shape, warnings}, shape
+ * {kind: "sphere", radius} | {kind: "cylinder", radius, length} |
+ * {kind: "box", size, half}, each with r0 (the object's own orientation,
+ * Rz(yaw) Ry(pitch) Rx(roll) of rpy_rad, flat row-major 3x3; identity for a
+ * sphere) and boundingRadius (the smallest ball about the centre holding it).
+ * A missing object gives no shape and no warning; a broken one (an unknown
+ * shape, sizes that are not positive numbers) no shape and a warning. Never throws.
+ */
+function parseObject(obj) {
+  const warnings = [];
+  if (obj === undefined || obj === null) return { shape: null, warnings };
+  if (typeof obj !== "object" || Array.isArray(obj)) {
+    warnings.push("object is not an object; not drawn");
+    return { shape: null, warnings };
+  }
+  const pos = (x) => isNum(x) && x > 0;
+  const kind = obj.shape === undefined ? "sphere" : obj.shape;
+  const identity = [1, 0, 0, 0, 1, 0, 0, 0, 1];
+  let r0 = identity;
+  if (kind === "cylinder" || kind === "box") {
+    if (isVec(obj.rpy_rad, 3)) r0 = rpyMatrix(obj.rpy_rad);
+    else if (obj.rpy_rad !== undefined) warnings.push(`object.rpy_rad must be 3 numbers; ${kind} drawn unrotated`);
+  }
+  let shape = null;
+  if (kind === "sphere") {
+    if (pos(obj.radius_m)) shape = { kind, radius: obj.radius_m, boundingRadius: obj.radius_m };
+    else warnings.push("object (sphere) needs a positive radius_m; not drawn");
+  } else if (kind === "cylinder") {
+    if (pos(obj.radius_m) && pos(obj.length_m)) {
+      shape = { kind, radius: obj.radius_m, length: obj.length_m, boundingRadius: Math.hypot(obj.radius_m, obj.length_m / 2) };
+    } else {
+      warnings.push("object (cylinder) needs a positive radius_m and length_m; not drawn");
+    }
+  } else if (kind === "box") {
+    if (isVec(obj.size_m, 3) && obj.size_m.every(pos)) {
+      const size = obj.size_m.slice();
+      shape = { kind, size, half: size.map((x) => x / 2), boundingRadius: Math.hypot(size[0], size[1], size[2]) / 2 };
+    } else {
+      warnings.push("object (box) needs size_m of 3 positive numbers; not drawn");
+    }
+  } else {
+    warnings.push(`object shape ${JSON.stringify(kind)} is unknown to this viewer; not drawn`);
+  }
+  if (shape) shape.r0 = r0;
+  return { shape, warnings };
+}
 
 /**
  * Check the parts of a plan the viewer needs. Returns {errors, warnings}.
@@ -653,6 +857,7 @@ function validatePlan(plan) {
   }
   const palm = plan.hand && plan.hand.palm;
   if (palm && !isVec(palm.half_extents_m, 3)) warnings.push("palm has no half_extents_m; not drawn");
+  warnings.push(...parseObject(plan.object).warnings);
   if (!Array.isArray(plan.phases) || plan.phases.length === 0) warnings.push("plan has no phases");
   return { errors, warnings };
 }
@@ -709,7 +914,11 @@ function buildModel(plan, opts = {}) {
   const phases = normalizePhases(plan.phases, names);
   const pointList = (arr) => (Array.isArray(arr) ? arr.filter((p) => isVec(p, 3)) : []);
   const palm = plan.hand.palm && isVec(plan.hand.palm.half_extents_m, 3) ? plan.hand.palm : null;
-  const objectRadius = obj && isNum(obj.radius_m) ? obj.radius_m : 0;
+  // objectRadius is the ball's radius (0 for the other shapes, which are
+  // drawn from objectShape); the bounds use the shape's bounding radius.
+  const objectShape = parseObject(plan.object).shape;
+  const objectRadius = objectShape && objectShape.kind === "sphere" ? objectShape.radius : 0;
+  const objectBound = objectShape ? objectShape.boundingRadius : 0;
 
   // Scene bounds for the default camera: palm, bases, traces, object path.
   const pts = [];
@@ -723,7 +932,7 @@ function buildModel(plan, opts = {}) {
     const c = [objPos[i * 3], objPos[i * 3 + 1], objPos[i * 3 + 2]];
     for (let k = 0; k < 3; k++) {
       const d = [0, 0, 0];
-      d[k] = objectRadius;
+      d[k] = objectBound;
       pts.push(vAdd(c, d), vSub(c, d));
     }
   }
@@ -764,7 +973,7 @@ function buildModel(plan, opts = {}) {
 
   return {
     fingers, n, times, joints, tips, objPos, objRot, traces, traceTimes, phases,
-    palm, objectRadius, bounds, checks, events, contactSpans, gripKeys, quality, replanning,
+    palm, objectRadius, objectShape, bounds, checks, events, contactSpans, gripKeys, quality, replanning,
     contacts: pointList(plan.contacts_m),
     pregrasp: pointList(plan.pregrasp_m),
     t0: times[0], t1: times[n - 1],
@@ -1217,6 +1426,12 @@ function startViewer() {
         kind: "ball", c, r: model.objectRadius * s, depth: c[2], color: "#9fb7cc",
         hilite: hiliteOf.get("object"), rot: state.objRot, center: state.objCenter,
       });
+    } else if (model.objectShape) {
+      const c = P(state.objCenter);
+      items.push({
+        kind: "object", c, depth: c[2], color: "#9fb7cc", hilite: hiliteOf.get("object"),
+        frame: objectFrame(model.objectShape, state.objRot, state.objCenter),
+      });
     }
     items.sort((x, y) => x.depth - y.depth);
 
@@ -1229,7 +1444,8 @@ function startViewer() {
     for (const it of items) {
       if (it.kind === "capsule") drawCapsule(ctx, it);
       else if (it.kind === "sphere") drawTip(ctx, it);
-      else drawBall(ctx, it, P, basis);
+      else if (it.kind === "ball") drawBall(ctx, it, P, basis);
+      else drawObject(ctx, it, P, basis);
     }
     if (model.palm && !palmFirst) drawPalm(ctx, P, basis, hiliteOf.get("palm"));
 
@@ -1247,11 +1463,15 @@ function startViewer() {
    * surface point towards the ball centre), larger the more it grips.
    */
   function drawContactMarks(ctx, P, marks, fingerPts, state) {
-    if (!(model.objectRadius > 0)) return;
+    const shape = model.objectShape;
+    if (!shape) return;
+    const frame = shape.kind === "sphere" ? null : objectFrame(shape, state.objRot, state.objCenter);
     marks.holding.forEach((on, k) => {
       if (!on) return;
       const tip = fingerPts[k][3];
-      const d = vSub(state.objCenter, tip);
+      // Into the object: towards the ball's centre, against the outward
+      // normal of the box or cylinder face nearest the tip.
+      const d = frame ? vScale(objectSurfacePoint(shape, frame, tip).normal, -1) : vSub(state.objCenter, tip);
       const len = vLen(d) || 1;
       const c = P(vAdd(tip, vScale(d, model.fingers[k].tip_radius_m / len)));
       const w = marks.weights ? clamp(marks.weights[k], 0, 1) : 1;
@@ -1379,6 +1599,83 @@ function startViewer() {
     ctx.fill();
   }
 
+  /** A box (shaded visible faces) or a cylinder (its silhouette and end caps). */
+  function drawObject(ctx, it, P, basis) {
+    const shape = model.objectShape;
+    const pts = objectOutline(shape, it.frame, 32);
+    const sc = pts.map(P);
+    const path = (idx, close) => {
+      ctx.beginPath();
+      idx.forEach((i, j) => (j ? ctx.lineTo(sc[i][0], sc[i][1]) : ctx.moveTo(sc[i][0], sc[i][1])));
+      if (close) ctx.closePath();
+    };
+    const dark = shade(it.color, -0.5);
+    const light = [0.3, -0.5, 0.8];
+    const ll = vLen(light);
+    const hull = convexHull2D(sc);
+    // Slightly translucent, like the ball, so contacts behind it stay readable.
+    ctx.globalAlpha = 0.82;
+    if (shape.kind === "box") {
+      const g = boxGeometry({ half_extents_m: [1, 1, 1] });
+      const hidden = [];
+      for (const face of g.faces) {
+        const n = m3Apply(it.frame.R, face.n);
+        if (vDot(n, basis.eye) <= 1e-9) { hidden.push(face); continue; }
+        path(face.idx, true);
+        ctx.fillStyle = shade(it.color, 0.45 * Math.max(0, vDot(n, light) / ll) - 0.15);
+        ctx.fill();
+      }
+      ctx.globalAlpha = 1;
+      // Visible edges solid, hidden ones faint.
+      const isHidden = (i, j) => hidden.length > 0 && g.faces.every((f) =>
+        !(f.idx.includes(i) && f.idx.includes(j)) || hidden.includes(f));
+      ctx.lineWidth = 1;
+      ctx.lineCap = "round";
+      for (const back of [true, false]) {
+        ctx.beginPath();
+        for (const [i, j] of g.edges) {
+          if (isHidden(i, j) !== back) continue;
+          ctx.moveTo(sc[i][0], sc[i][1]);
+          ctx.lineTo(sc[j][0], sc[j][1]);
+        }
+        ctx.strokeStyle = back ? "rgba(60,80,100,0.25)" : dark;
+        ctx.stroke();
+      }
+    } else {
+      const n = pts.length / 2;
+      const ring = (k) => Array.from({ length: n }, (_, i) => k * n + i);
+      ctx.beginPath();
+      hull.forEach((q, j) => (j ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1])));
+      ctx.closePath();
+      ctx.fillStyle = it.color;
+      ctx.fill();
+      // The end cap facing the viewer, lighter; the other one faint.
+      const axis = m3Apply(it.frame.R, [0, 0, 1]);
+      const front = vDot(axis, basis.eye) >= 0 ? 1 : 0;
+      path(ring(front), true);
+      ctx.fillStyle = shade(it.color, 0.3);
+      ctx.fill();
+      ctx.globalAlpha = 1;
+      ctx.lineWidth = 1;
+      path(ring(1 - front), true);
+      ctx.strokeStyle = "rgba(60,80,100,0.25)";
+      ctx.stroke();
+      path(ring(front), true);
+      ctx.strokeStyle = dark;
+      ctx.stroke();
+    }
+    ctx.globalAlpha = 1;
+    // The silhouette: the check colour when a check highlights the object.
+    if (hull.length >= 3) {
+      ctx.beginPath();
+      hull.forEach((q, j) => (j ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1])));
+      ctx.closePath();
+      ctx.lineWidth = it.hilite ? 4 : 1;
+      ctx.strokeStyle = it.hilite || dark;
+      ctx.stroke();
+    }
+  }
+
   function drawTraces(ctx, P, t) {
     // The part already travelled is drawn stronger than the part to come.
     const split = indexAtOrBefore(model.traceTimes, t);
@@ -1466,15 +1763,35 @@ function startViewer() {
     if (part.kind === "object" && model.objectRadius > 0) {
       return { p: state.objCenter, q: state.objCenter, r: model.objectRadius };
     }
+    // A box or cylinder: resolved against the other part (objectSegmentTowards).
+    if (part.kind === "object" && model.objectShape) return { object: true };
     return null;
+  }
+
+  /**
+   * A box's or cylinder's point nearest another part's axis segment, as a
+   * zero-radius segment: alternating projections between the segment and the
+   * object's surface (a few steps are plenty for a drawn line).
+   */
+  function objectSegmentTowards(other, state) {
+    const shape = model.objectShape;
+    const frame = objectFrame(shape, state.objRot, state.objCenter);
+    let s = state.objCenter;
+    for (let i = 0; i < 4; i++) {
+      const cp = closestSegmentPoints(other.p, other.q, s, s);
+      s = objectSurfacePoint(shape, frame, cp.a).point;
+    }
+    return { p: s, q: s, r: 0 };
   }
 
   function drawCheckOverlay(ctx, P, active, fingerPts, state) {
     ctx.font = "12px system-ui, sans-serif";
     for (const e of active) {
-      const A = partSegment(e.partA, fingerPts, state);
-      const B = partSegment(e.partB, fingerPts, state);
-      if (!A || !B) continue;
+      let A = partSegment(e.partA, fingerPts, state);
+      let B = partSegment(e.partB, fingerPts, state);
+      if (!A || !B || (A.object && B.object)) continue;
+      if (A.object) A = objectSegmentTowards(B, state);
+      if (B.object) B = objectSegmentTowards(A, state);
       // Connect the surfaces, not the axes: move each closest axis point by
       // its radius towards the other part.
       const cp = closestSegmentPoints(A.p, A.q, B.p, B.q);
@@ -1874,6 +2191,8 @@ if (typeof module !== "undefined") {
     PHASE_KINDS, phaseKind, normalizePhases, phaseTitle, groupPhases, phaseShortNames, phaseBandLabels,
     inSpans, gripWeightsAt, holdingAt, fmtNum, qualityRows,
     closestSegmentPoints, parsePartName, boxGeometry,
+    rpyMatrix, m3Mul, m3Apply, objectFrame, shapeSurfacePoint, objectSurfacePoint, objectOutline, convexHull2D,
+    parseObject,
     validatePlan, buildModel, stateAt, activeEvents, checkWindow,
   };
 }

@@ -2,7 +2,6 @@
 //! `tools/mujoco_replay.py`; prints rapier's report of the same plan as JSON on stdout.
 //!
 //! `cargo run --release --example export_demo -- PLAN.json MODEL.xml [RAPIER_REPORT.json]`
-use handplan::object::Object;
 use handplan::{planner::plan, task::Task, Hand};
 use handplan_sim::{mjcf, simulate, SimOptions};
 
@@ -15,11 +14,10 @@ fn main() {
     let hand = Hand::bh4();
     let plan = plan(&Task::ball(), &hand).expect("the demo plan");
     let o = SimOptions::default();
-    let Object::Sphere { radius_m, center_m } = plan.object;
     std::fs::write(&args[0], serde_json::to_string(&plan).unwrap()).expect("write the plan");
     let xml = mjcf::export(
         &hand,
-        Some((radius_m, center_m, o.ball_mass_kg, o.ball_friction)),
+        Some((plan.object, o.ball_mass_kg, o.ball_friction)),
         &o.drives(&hand),
     );
     std::fs::write(&args[1], xml).expect("write the model");

@@ -99,7 +99,8 @@ fn rolled_stroke(
     if p.kind != PhaseKind::Operate || measured_joints.len() != hand.fingers.len() {
         return None;
     }
-    let handplan::object::Object::Sphere { radius_m, .. } = plan.object;
+    // Rolling is modelled on the ball only (other objects are moved by translations).
+    let radius_m = plan.object.ball_radius_m()?;
     let samples = &plan.samples;
     let first = samples.partition_point(|s| s.t <= p.start_s);
     let last = samples.partition_point(|s| s.t <= p.end_s + 1e-9);
@@ -138,6 +139,7 @@ fn rolled_stroke(
             hand,
             index: i,
             ball_radius_m: radius_m,
+            shape: None,
         };
         states.push(Some((rolling, RollState::new(start, measured_ball))));
     }

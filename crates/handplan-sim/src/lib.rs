@@ -25,10 +25,10 @@ use std::time::Instant;
 use glam::{DMat3, DMat4, DQuat, DVec3};
 use handplan::grasp::grip::balanced_grip;
 use handplan::hand::RowMajor4;
-use handplan::object::Object;
 use handplan::plan::schedule::phase_at_time;
 use handplan::plan::{PhaseKind, Plan};
 use handplan::{Hand, JointDrive};
+use rapier3d_f64::glamx::DPose3;
 use serde::{Deserialize, Serialize};
 
 pub use world::{BodyRole, SimWorld};
@@ -569,23 +569,28 @@ pub fn joints_at(plan: &Plan, t: f64) -> Vec<[f64; 4]> {
         .collect()
 }
 
-/// The grip force of every finger at `t` (palm frame): along the inward normal, from the planned
-/// semi-ball centre towards the planned ball centre, for the fingers the plan's grip schedule
+/// The grip force of every finger at `t` (palm frame): along the inward surface normal at the
+/// planned semi-ball centre (on the ball: towards the planned ball centre), for the fingers the plan's grip schedule
 /// weighs at `t`; `magnitude` is the mean of a fully pressing finger, the shares from
 /// [`balanced_grip`] (the closest to the weights that squeezes without pushing).
 fn grip_forces_at(plan: &Plan, t: f64, magnitude: f64) -> Vec<DVec3> {
     let s = &plan.samples;
     let k = s.partition_point(|x| x.t <= t).clamp(1, s.len()) - 1;
     let sample = &s[k];
-    let (_, centre) = split_pose(&sample.object_pose);
+    let (rotation, centre) = split_pose(&sample.object_pose);
+    let pose = DPose3::from_parts(centre, rotation);
     let weights = plan.grip.weights_at(t, sample.fingers.len());
     let inward: Vec<DVec3> = sample
         .fingers
         .iter()
         .zip(&weights)
         .map(|(f, &w)| {
-            if w > 0.0 {
+            if w > 0.0 && plan.object.is_sphere() {
                 (centre - DVec3::from_array(f.tip_m)).normalize_or_zero()
+            } else if w > 0.0 {
+                -plan
+                    .object
+                    .surface_normal(&pose, DVec3::from_array(f.tip_m))
             } else {
                 DVec3::ZERO
             }
@@ -611,10 +616,6 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     let started = Instant::now();
     check_options(options)?;
     check_plan(plan, hand)?;
-    let Object::Sphere {
-        radius_m: ball_radius,
-        ..
-    } = plan.object;
     let (grasp_start, grasp_end) = phase_span(plan, "grasp");
     let (operate_start, operate_end) = phase_span(plan, "operate");
     let end_time = phase_span(plan, &options.until_phase)
@@ -831,7 +832,10 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
                             continue;
                         }
                         let r_tip = hand.fingers[i].finger.geometry().tip_radius_m;
-                        let gap = (*tip - ball_p).length() - ball_radius - r_tip;
+                        let gap = plan
+                            .object
+                            .surface_distance(&DPose3::from_parts(ball_p, ball_q), *tip)
+                            - r_tip;
                         max_gap = max_gap.max(gap);
                         min_gap = min_gap.min(gap);
                         if gap > options.contact_tolerance_m && gap_failure.is_none() {
@@ -853,7 +857,11 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
                     .enumerate()
                     .map(|(i, tip)| {
                         let r_tip = hand.fingers[i].finger.geometry().tip_radius_m;
-                        ((*tip - ball_p).length() - ball_radius - r_tip) * 1e3
+                        (plan
+                            .object
+                            .surface_distance(&DPose3::from_parts(ball_p, ball_q), *tip)
+                            - r_tip)
+                            * 1e3
                     })
                     .collect();
                 final_tracking = tips

@@ -22,14 +22,16 @@
 use std::fmt::Write;
 
 use handplan::hand::Palm;
+use handplan::object::Object;
 use handplan::{Hand, JointDrive};
 
 /// The armature (reflected rotor inertia, kg m^2) of every hinge in the export; see the module
 /// documentation.
 pub const ARMATURE_KG_M2: f64 = 1e-4;
 
-/// The ball of [`export`]: `(radius_m, center_m (palm frame), mass_kg, friction)`.
-pub type BallSpec = (f64, [f64; 3], f64, f64);
+/// The object of [`export`] (ball, cylinder or box, at its initial pose in the palm frame), its
+/// mass (kg) and friction. The body is named `ball` whatever its shape (the replay's name).
+pub type BallSpec = (Object, f64, f64);
 
 /// The hand (and the ball) as MJCF, gravity along palm +z (palm facing down). `drives`: one per
 /// finger, as [`crate::SimOptions::drives`] gives them (the hand file's, with overrides).
@@ -209,15 +211,30 @@ pub fn export_with_gravity(
         let _ = writeln!(x, "      </body>");
     }
     let _ = writeln!(x, "    </body>");
-    if let Some((radius, center, mass, friction)) = ball {
+    if let Some((object, mass, friction)) = ball {
+        let center = object.center().to_array();
         let _ = writeln!(x, r#"    <body name="ball" pos="{}">"#, v3(center));
         let _ = writeln!(x, r#"      <freejoint name="ball"/>"#);
+        // MuJoCo's sizes: a sphere's radius, a cylinder's radius and half length (along the
+        // geom's z, as the object's axis), a box's half edges. The geom carries the object's
+        // own orientation, so that the body's frame is the plan's `object_pose`.
+        let (kind, size) = match object {
+            Object::Sphere { radius_m, .. } => ("sphere", f(radius_m)),
+            Object::Cylinder {
+                radius_m, length_m, ..
+            } => ("cylinder", format!("{} {}", f(radius_m), f(length_m / 2.0))),
+            Object::Box { size_m, .. } => ("box", v3(size_m.map(|s| s / 2.0))),
+        };
+        let q = object.orientation();
         let _ = writeln!(
             x,
             // priority: the ball's friction governs its contacts, as the smaller coefficient does
             // in handplan-sim (MuJoCo would otherwise mix by the larger).
-            r#"      <geom name="ball" type="sphere" size="{}" mass="{}" friction="{} 0.005 0.0001" priority="1"/>"#,
-            f(radius),
+            r#"      <geom name="ball" type="{kind}" size="{size}" quat="{} {} {} {}" mass="{}" friction="{} 0.005 0.0001" priority="1"/>"#,
+            f(q.w),
+            f(q.x),
+            f(q.y),
+            f(q.z),
             f(mass),
             f(friction)
         );
@@ -314,7 +331,18 @@ mod tests {
         let hand = Hand::bh4();
         let mut drives = SimOptions::default().drives(&hand);
         drives[1].stiffness_nm_per_rad[1] = 12.5;
-        let xml = export(&hand, Some((0.035, [0.0, 0.0, 0.115], 0.1, 1.0)), &drives);
+        let xml = export(
+            &hand,
+            Some((
+                Object::Sphere {
+                    radius_m: 0.035,
+                    center_m: [0.0, 0.0, 0.115],
+                },
+                0.1,
+                1.0,
+            )),
+            &drives,
+        );
         let tags = check_well_formed(&xml).unwrap();
         let count = |t: &str| tags.iter().filter(|x| *x == t).count();
         assert_eq!(count("mujoco"), 1);

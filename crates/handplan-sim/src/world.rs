@@ -350,7 +350,6 @@ impl SimWorld {
 
         // The ball: kinematic (held by the support) until released.
         let ball = if o.with_ball {
-            let Object::Sphere { radius_m, .. } = plan.object;
             let (q, p) = crate::split_pose(&initial.object_pose);
             let pose = world_from_palm * DPose3::from_parts(p, q);
             let body = world.insert_body(
@@ -359,7 +358,7 @@ impl SimWorld {
                     .can_sleep(false),
             );
             world.insert_collider(
-                ColliderBuilder::ball(radius_m)
+                object_collider(&plan.object)
                     .mass(o.ball_mass_kg)
                     .friction(o.ball_friction)
                     .friction_combine_rule(CoefficientCombineRule::Min)
@@ -583,5 +582,25 @@ impl SimWorld {
             }
         }
         out
+    }
+}
+
+/// The object's collider on its body: the body follows the plan's `object_pose` (the identity
+/// rotation at the start), and the collider carries the object's own orientation on top (a
+/// cylinder stands along rapier's y axis, the object's along its z).
+fn object_collider(object: &Object) -> ColliderBuilder {
+    let rotation = object.orientation();
+    match *object {
+        Object::Sphere { radius_m, .. } => ColliderBuilder::ball(radius_m),
+        Object::Cylinder {
+            radius_m, length_m, ..
+        } => ColliderBuilder::cylinder(length_m / 2.0, radius_m).position(DPose3::from_parts(
+            DVec3::ZERO,
+            rotation * DQuat::from_rotation_x(FRAC_PI_2),
+        )),
+        Object::Box { size_m, .. } => {
+            ColliderBuilder::cuboid(size_m[0] / 2.0, size_m[1] / 2.0, size_m[2] / 2.0)
+                .position(DPose3::from_parts(DVec3::ZERO, rotation))
+        }
     }
 }

@@ -8,7 +8,6 @@ use std::path::Path;
 use std::process::Command;
 
 use handplan::motion::ContactModel;
-use handplan::object::Object;
 use handplan::plan::Plan;
 use handplan::{planner::plan, task::Task, Hand};
 use handplan_sim::{mjcf, simulate, SimOptions, SimReport};
@@ -33,13 +32,12 @@ fn both_engines(
     name: &str,
 ) -> (Value, SimReport) {
     let o = options(friction);
-    let Object::Sphere { radius_m, center_m } = plan.object;
     let plan_path = dir.join(format!("{name}.json"));
     let model_path = dir.join("model.xml");
     std::fs::write(&plan_path, serde_json::to_string(plan).unwrap()).unwrap();
     let xml = mjcf::export(
         hand,
-        Some((radius_m, center_m, o.ball_mass_kg, o.ball_friction)),
+        Some((plan.object, o.ball_mass_kg, o.ball_friction)),
         &o.drives(hand),
     );
     std::fs::write(&model_path, xml).unwrap();
@@ -147,14 +145,13 @@ fn both_engines_for_task(name: &str, dir: &Path) -> (Value, SimReport) {
     let hand = Hand::bh4();
     let plan = plan(&task, &hand).unwrap();
     let o = SimOptions::for_plan(&plan);
-    let Object::Sphere { radius_m, center_m } = plan.object;
     let palm_from_world = handplan::hand::pose_from_row_major(&o.world_from_palm)
         .unwrap()
         .inverse();
     let gravity = palm_from_world.transform_vector(handplan::glam::DVec3::new(0.0, 0.0, -9.81));
     let xml = mjcf::export_with_gravity(
         &hand,
-        Some((radius_m, center_m, o.ball_mass_kg, o.ball_friction)),
+        Some((plan.object, o.ball_mass_kg, o.ball_friction)),
         &o.drives(&hand),
         gravity.to_array(),
     );
@@ -208,5 +205,29 @@ fn mujoco_agrees_on_the_turning_demos() {
 
     let (mj, rapier) = both_engines_for_task("ball-turn", &dir);
     assert_eq!(mj["held"].as_bool(), Some(rapier.held), "{mj}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The box and the cylinder demos (palm down, the semi-balls rolling on their faces while they
+/// are lifted and shifted): both engines hold them and end within 1 mm of the planned pose and
+/// within 1 mm of each other.
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn mujoco_agrees_on_the_box_and_the_cylinder() {
+    let dir =
+        std::env::temp_dir().join(format!("handplan-sim-mujoco-shapes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["box", "cylinder"] {
+        let (mj, rapier) = both_engines_for_task(name, &dir);
+        assert!(rapier.held, "{name}: {}", rapier.verdict);
+        assert_eq!(mj["held"].as_bool(), Some(true), "{name}: {mj}");
+        let mj_mm = mj["final_position_error_mm"].as_f64().unwrap();
+        assert!(mj_mm < 1.0, "{name}: mujoco ends {mj_mm} mm off");
+        assert!(
+            (mj_mm - rapier.final_position_error_mm).abs() <= 1.0,
+            "{name}: mujoco {mj_mm} mm, rapier {} mm",
+            rapier.final_position_error_mm
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -104,6 +104,41 @@ fn the_tripod_is_held_whichever_way_the_palm_faces() {
     }
 }
 
+/// The box and the cylinder demos (`tasks/box.toml`, `tasks/cylinder.toml`): lifted and
+/// shifted with the semi-balls rolling on their faces, held palm down and up, within 1 mm of the
+/// planned pose, every finger pressing, no finger touching another or the palm.
+#[test]
+fn the_box_and_the_cylinder_are_held_and_moved_as_planned() {
+    let hand = Hand::bh4();
+    for name in ["box", "cylinder"] {
+        let path = format!("{}/../../tasks/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let task = Task::from_toml_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+        let plan = plan(&task, &hand).expect("the plan");
+        assert!(!plan.object.is_sphere());
+        for (palm, pose) in [
+            ("down", SimOptions::for_plan(&plan).world_from_palm),
+            ("up", PALM_UP),
+        ] {
+            let r = simulate(
+                &plan,
+                &hand,
+                &SimOptions {
+                    world_from_palm: pose,
+                    ..SimOptions::for_plan(&plan)
+                },
+            )
+            .unwrap();
+            println!("{name}, palm {palm}: {}", r.verdict);
+            assert!(r.held, "{name}, palm {palm}: {}", r.verdict);
+            assert!(r.final_position_error_mm < 1.0, "{name}: {}", r.verdict);
+            assert!(r.interference.is_empty(), "{name}: {:?}", r.interference);
+            for f in &r.forces[1].fingers {
+                assert!(f.normal_n > 0.2, "{name}, palm {palm}: {f:?}");
+            }
+        }
+    }
+}
+
 /// Rolling contact (the default) turns the ball by the commanded angle; the paper's rigidly
 /// carried contacts (eq. 11) make the round tips roll the ball further, and miss the pose.
 #[test]

@@ -19,6 +19,7 @@ use glamx::DPose3;
 use crate::error::{Error, Result};
 use crate::finger::{inverse_with_rcond, FingerJoints, SINGULAR_RCOND};
 use crate::hand::Hand;
+use crate::object::Object;
 
 /// The largest rotation (rad) of one integration sub-step.
 pub const MAX_SUBSTEP_ROTATION_RAD: f64 = 2e-3;
@@ -72,6 +73,10 @@ pub struct RollingFinger<'a> {
     pub index: usize,
     /// The ball's radius (m).
     pub ball_radius_m: f64,
+    /// `None`: the ball of `ball_radius_m`. A cylinder or a box (at its initial orientation,
+    /// [`Object::orientation`]): the semi-ball rolls on its surface while it is translated (the
+    /// same equation with the surface's normal at the contact and `w = 0`; a rotation is refused).
+    pub shape: Option<Object>,
 }
 
 impl RollingFinger<'_> {
@@ -103,7 +108,7 @@ impl RollingFinger<'_> {
         let finger = &self.hand.fingers[self.index].finger;
         let r_tip = finger.geometry().tip_radius_m;
         let (tip, jp, jw) = finger.tip_and_jacobians(joints);
-        let normal = (tip - centre).normalize();
+        let normal = self.normal(tip, centre);
         let contact = jp + r_tip * skew(normal) * jw;
         let inverse = self.inverse(&contact)?;
         Ok((
@@ -116,7 +121,39 @@ impl RollingFinger<'_> {
 
     /// The ball surface point's displacement at the contact under the semi-ball at `tip`.
     fn surface_step(&self, tip: DVec3, centre: DVec3, dc: DVec3, dw: DVec3) -> DVec3 {
-        dc + dw.cross(self.ball_radius_m * (tip - centre).normalize())
+        match self.shape {
+            None => dc + dw.cross(self.ball_radius_m * (tip - centre).normalize()),
+            // Translated only (`advance` refuses a rotation).
+            Some(_) => dc,
+        }
+    }
+
+    /// The object's outward normal (base frame) nearest the semi-ball centre `tip`, the object
+    /// centred at `centre` (base frame).
+    fn normal(&self, tip: DVec3, centre: DVec3) -> DVec3 {
+        match &self.shape {
+            None => (tip - centre).normalize(),
+            Some(object) => {
+                let palm_from_base = self.hand.fingers[self.index].palm_from_base;
+                let pose = DPose3::from_translation(palm_from_base * centre);
+                palm_from_base
+                    .inverse()
+                    .transform_vector(object.surface_normal(&pose, palm_from_base * tip))
+            }
+        }
+    }
+
+    /// How far (m) the semi-ball centre `tip` is off the surface it rolls on, less its radius
+    /// (base frame, the object centred at `centre`): zero in contact.
+    fn contact_gap(&self, tip: DVec3, centre: DVec3, r_tip: f64) -> f64 {
+        match &self.shape {
+            None => (tip - centre).length() - (self.ball_radius_m + r_tip),
+            Some(object) => {
+                let palm_from_base = self.hand.fingers[self.index].palm_from_base;
+                let pose = DPose3::from_translation(palm_from_base * centre);
+                object.surface_distance(&pose, palm_from_base * tip) - r_tip
+            }
+        }
     }
 
     /// The joints after the ball moves from the pose `from` to the pose `to` (palm frame; the
@@ -139,7 +176,7 @@ impl RollingFinger<'_> {
     /// let hand = Hand::bh4();
     /// let plan = plan(&Task::ball(), &hand).unwrap();
     /// let centre = plan.object.center();
-    /// let finger = RollingFinger { hand: &hand, index: 1, ball_radius_m: 0.035 };
+    /// let finger = RollingFinger { hand: &hand, index: 1, ball_radius_m: 0.035, shape: None };
     /// let from = DPose3::from_translation(centre);
     /// let to = DPose3::from_parts(centre, DQuat::from_rotation_z(0.05));
     /// let grasped = plan.contacts_m[1].unwrap();
@@ -174,6 +211,18 @@ impl RollingFinger<'_> {
         let start = base_from_palm * state.ball.translation;
         let end = base_from_palm * to.translation;
         let travel = end - start;
+        if self.shape.is_some() && angle.abs() > 1e-12 {
+            return Err(Error::Infeasible {
+                phase: "operate".into(),
+                finger: mounted.finger.name().to_string(),
+                time_s: 0.0,
+                reason: format!(
+                    "the object turns by {:.3} deg; rolling on a cylinder or a box is modelled \
+                     for translations only",
+                    angle.to_degrees()
+                ),
+            });
+        }
         let steps = (angle.abs() / MAX_SUBSTEP_ROTATION_RAD)
             .max(travel.length() / MAX_SUBSTEP_TRANSLATION_M)
             .ceil()
@@ -204,8 +253,8 @@ impl RollingFinger<'_> {
         // the Jacobian's age (half a sub-step) leaves a second-order error.
         let r_tip = mounted.finger.geometry().tip_radius_m;
         let (tip, tip_jacobian, _) = mounted.finger.tip_and_jacobians(&q);
-        let normal = (tip - end).normalize();
-        let drift = (tip - end).length() - (self.ball_radius_m + r_tip);
+        let normal = self.normal(tip, end);
+        let drift = self.contact_gap(tip, end, r_tip);
         let step = contact_inverse * (-drift * normal);
         let q = self.coupled(std::array::from_fn(|j| q[j] + step[j]));
         self.check(&q, end, drift)?;
@@ -227,7 +276,9 @@ impl RollingFinger<'_> {
             finger: finger.name().to_string(),
             stop,
         };
-        if let Some(stop) = roll_stop(finger, joints, centre) {
+        let tip = finger.forward(joints);
+        let inward = -self.normal(tip, centre);
+        if let Some(stop) = roll_stop_inward(finger, joints, inward) {
             return Err(stopped(stop));
         }
         if drift.is_nan() || drift.abs() > CONTACT_TOLERANCE_M {
@@ -350,6 +401,17 @@ pub fn roll_stop(
     joints: &FingerJoints,
     centre: DVec3,
 ) -> Option<RollStop> {
+    let inward = (centre - finger.forward(joints)).normalize();
+    roll_stop_inward(finger, joints, inward)
+}
+
+/// [`roll_stop`] on any surface: `inward` is the surface's inward unit normal at the contact
+/// (base frame).
+pub fn roll_stop_inward(
+    finger: &crate::finger::Finger,
+    joints: &FingerJoints,
+    inward: DVec3,
+) -> Option<RollStop> {
     let g = finger.geometry();
     for (j, (q, range)) in joints.iter().zip(&g.joint_ranges_rad).enumerate() {
         if !q.is_finite() || !range.contains(*q) {
@@ -381,7 +443,6 @@ pub fn roll_stop(
     }
     let points = finger.joint_points(joints);
     let axis = (points[3] - points[2]).normalize();
-    let inward = (centre - points[3]).normalize();
     let angle_deg = axis.dot(inward).clamp(-1.0, 1.0).acos().to_degrees();
     if angle_deg.is_nan() || angle_deg > ROLL_RIM_ANGLE_DEG {
         return Some(RollStop::Rim { angle_deg });

@@ -158,7 +158,11 @@ struct TaskFile {
 struct ObjectFile {
     shape: Spanned<String>,
     radius_m: Option<Spanned<f64>>,
+    length_m: Option<Spanned<f64>>,
+    size_m: Option<Spanned<Triple>>,
     center_m: Spanned<Triple>,
+    rpy_deg: Option<Spanned<Triple>>,
+    rpy_rad: Option<Spanned<Triple>>,
     mass_kg: Option<Spanned<f64>>,
     friction: Option<Spanned<f64>>,
     restitution: Option<Spanned<f64>>,
@@ -325,31 +329,124 @@ impl Task {
 
 fn parse_object(cx: &Context<'_>, object: &Spanned<ObjectFile>) -> Result<Object> {
     let o = object.get_ref();
-    match o.shape.get_ref().as_str() {
+    let shape = o.shape.get_ref().as_str();
+    // A size every shape's fields share the rule of: positive, under a metre.
+    let size = |value: Option<&Spanned<f64>>, field: &str, what: &str| -> Result<f64> {
+        let value = value.ok_or_else(|| {
+            cx.error(
+                Some(object.span()),
+                field,
+                format!("is missing; a {shape} needs its {what}"),
+            )
+        })?;
+        cx.number(
+            Some(value),
+            field,
+            0.0,
+            |r| r > 0.0 && r < 1.0,
+            "give a size between 0 and 1 m",
+        )
+    };
+    // Fields of the other shapes are an error, not silently ignored.
+    let refuse = |present: bool, field: &str, span: Option<std::ops::Range<usize>>| {
+        if present {
+            Err(cx.error(
+                span.or(Some(object.span())),
+                field,
+                format!("is not a field of a {shape}; remove it"),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    let center_m = cx.vector(&o.center_m, "object.center_m", MAX_EXTENT_M)?;
+    let orientation = || -> Result<[f64; 3]> {
+        match (&o.rpy_rad, &o.rpy_deg) {
+            (Some(_), Some(deg)) => Err(cx.error(
+                Some(deg.span()),
+                "object.rpy_deg",
+                "both rpy_rad and rpy_deg are given; keep one".to_string(),
+            )),
+            (Some(rad), None) => cx.vector(rad, "object.rpy_rad", 4.0 * std::f64::consts::PI),
+            (None, Some(deg)) => Ok(cx
+                .vector(deg, "object.rpy_deg", 720.0)?
+                .map(f64::to_radians)),
+            (None, None) => Ok([0.0; 3]),
+        }
+    };
+    match shape {
         "sphere" => {
-            let radius = o.radius_m.as_ref().ok_or_else(|| {
+            refuse(
+                o.length_m.is_some(),
+                "object.length_m",
+                o.length_m.as_ref().map(|v| v.span()),
+            )?;
+            refuse(
+                o.size_m.is_some(),
+                "object.size_m",
+                o.size_m.as_ref().map(|v| v.span()),
+            )?;
+            let turned = o.rpy_deg.as_ref().or(o.rpy_rad.as_ref());
+            refuse(turned.is_some(), "object.rpy_deg", turned.map(|v| v.span()))?;
+            Ok(Object::Sphere {
+                radius_m: size(o.radius_m.as_ref(), "object.radius_m", "radius")?,
+                center_m,
+            })
+        }
+        "cylinder" => {
+            refuse(
+                o.size_m.is_some(),
+                "object.size_m",
+                o.size_m.as_ref().map(|v| v.span()),
+            )?;
+            Ok(Object::Cylinder {
+                radius_m: size(o.radius_m.as_ref(), "object.radius_m", "radius")?,
+                length_m: size(o.length_m.as_ref(), "object.length_m", "length")?,
+                center_m,
+                rpy_rad: orientation()?,
+            })
+        }
+        "box" => {
+            refuse(
+                o.radius_m.is_some(),
+                "object.radius_m",
+                o.radius_m.as_ref().map(|v| v.span()),
+            )?;
+            refuse(
+                o.length_m.is_some(),
+                "object.length_m",
+                o.length_m.as_ref().map(|v| v.span()),
+            )?;
+            let sizes = o.size_m.as_ref().ok_or_else(|| {
                 cx.error(
                     Some(object.span()),
-                    "object.radius_m",
-                    "is missing; a sphere needs its radius".to_string(),
+                    "object.size_m",
+                    "is missing; a box needs its three edge lengths".to_string(),
                 )
             })?;
-            let radius_m = cx.number(
-                Some(radius),
-                "object.radius_m",
-                0.0,
-                |r| r > 0.0 && r < 1.0,
-                "give a radius between 0 and 1 m",
-            )?;
-            Ok(Object::Sphere {
-                radius_m,
-                center_m: cx.vector(&o.center_m, "object.center_m", MAX_EXTENT_M)?,
+            let size_m = cx.vector(sizes, "object.size_m", 1.0)?;
+            if size_m.iter().any(|&s| s <= 0.0) {
+                return Err(cx.error(
+                    Some(sizes.span()),
+                    "object.size_m",
+                    format!(
+                        "is [{}, {}, {}]; give three edge lengths between 0 and 1 m",
+                        num(size_m[0]),
+                        num(size_m[1]),
+                        num(size_m[2])
+                    ),
+                ));
+            }
+            Ok(Object::Box {
+                size_m,
+                center_m,
+                rpy_rad: orientation()?,
             })
         }
         other => Err(cx.error(
             Some(o.shape.span()),
             "object.shape",
-            format!("is `{other}`; handplan plans spheres (`sphere`) so far"),
+            format!("is `{other}`; handplan plans `sphere`, `cylinder` and `box`"),
         )),
     }
 }
@@ -601,6 +698,71 @@ mod tests {
 
     fn err_of(text: &str) -> String {
         Task::from_toml_str(text, "t.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn cylinders_and_boxes_are_read_with_their_sizes_and_pose() {
+        let tasks = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tasks/");
+        let read = |name: &str| {
+            let path = format!("{tasks}{name}.toml");
+            Task::from_toml_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap()
+        };
+        assert!(matches!(
+            read("box").object,
+            Object::Box {
+                size_m: [0.05, 0.04, 0.06],
+                ..
+            }
+        ));
+        assert!(matches!(
+            read("cylinder").object,
+            Object::Cylinder {
+                radius_m: 0.025,
+                length_m: 0.08,
+                ..
+            }
+        ));
+        let bare = "format = \"handplan.task/1\"\n[object]\ncenter_m = [0.0, 0.0, 0.1]\n";
+        let turned = Task::from_toml_str(
+            &format!("{bare}shape = \"box\"\nsize_m = [0.05, 0.04, 0.06]\nrpy_deg = [0, 0, 90]\n"),
+            "t.toml",
+        )
+        .unwrap();
+        let x = turned.object.orientation() * glam::DVec3::X;
+        assert!((x - glam::DVec3::Y).length() < 1e-12);
+        // Bad sizes and fields of another shape are named.
+        for (text, field) in [
+            (
+                "shape = \"box\"\nsize_m = [0.05, 0.0, 0.06]\n",
+                "object.size_m",
+            ),
+            ("shape = \"box\"\n", "object.size_m"),
+            (
+                "shape = \"box\"\nsize_m = [0.05, 0.04, 0.06]\nradius_m = 0.02\n",
+                "object.radius_m",
+            ),
+            ("shape = \"cylinder\"\nradius_m = 0.02\n", "object.length_m"),
+            (
+                "shape = \"cylinder\"\nradius_m = 0.02\nlength_m = -1\n",
+                "object.length_m",
+            ),
+            (
+                "shape = \"cylinder\"\nradius_m = 0.02\nlength_m = 0.1\nrpy_deg = [0, 0, 1e9]\n",
+                "object.rpy_deg",
+            ),
+            (
+                "shape = \"sphere\"\nradius_m = 0.02\nlength_m = 0.1\n",
+                "object.length_m",
+            ),
+            (
+                "shape = \"sphere\"\nradius_m = 0.02\nrpy_deg = [0, 0, 0]\n",
+                "object.rpy_deg",
+            ),
+            ("shape = \"cone\"\n", "object.shape"),
+        ] {
+            let e = err_of(&format!("{bare}{text}"));
+            assert!(e.contains(field), "{text}: {e}");
+        }
     }
 
     #[test]

@@ -207,8 +207,18 @@ pub fn choose(request: &GraspRequest) -> Result<GraspType, String> {
             "a precision grasp of a sphere needs at least 3 fingers; the hand has {}",
             request.hand_fingers
         )),
+        // Precision prismatic: the thumb opposing four, three, two fingers or the index alone
+        // (#6-#9), as many as the hand has.
+        ShapeClass::Prismatic if request.hand_fingers >= 2 => {
+            Ok(TAXONOMY[10 - request.hand_fingers.min(5)])
+        }
+        ShapeClass::Prismatic => Err(format!(
+            "a precision prismatic grasp needs the thumb and at least one finger; the hand has {}",
+            request.hand_fingers
+        )),
         other => Err(format!(
-            "grasps of {other:?} objects are not planned yet; handplan plans spheres"
+            "grasps of {other:?} objects are not planned yet; handplan plans spheres, cylinders \
+             and boxes"
         )),
     }
 }
@@ -216,6 +226,21 @@ pub fn choose(request: &GraspRequest) -> Result<GraspType, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cylinders_and_boxes_get_the_precision_prismatic_type_for_the_hand() {
+        for (fingers, id) in [(5, 6), (6, 6), (4, 7), (3, 8), (2, 9)] {
+            let request = GraspRequest {
+                shape: ShapeClass::Prismatic,
+                size_m: 0.1,
+                hand_fingers: fingers,
+                in_hand_motion: true,
+            };
+            let g = choose(&request).unwrap();
+            assert_eq!(g.id, id, "{fingers} fingers");
+            assert_eq!(g.fingers as usize, fingers.min(5));
+        }
+    }
 
     #[test]
     fn sixteen_types_numbered_in_order() {

@@ -252,14 +252,8 @@ pub fn export(
             for input in &inputs {
                 outputs.input(input);
             }
-            let handplan::object::Object::Sphere { radius_m, center_m } = task.object;
             let setup = task.physics;
-            let ball = (
-                radius_m,
-                center_m,
-                setup.object_mass_kg,
-                setup.object_friction,
-            );
+            let ball = (task.object, setup.object_mass_kg, setup.object_friction);
             (hand, Some(ball), setup)
         }
         None => {

@@ -62,15 +62,26 @@ pub fn write_joints_csv(out: &mut dyn Write, plan: &Plan, json: bool) -> Result<
 pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
     let mut out = String::new();
     let g = &plan.grasp;
+    let plane = if plan.object.is_sphere() {
+        format!(
+            " ({:.1} deg above the ball's equator)",
+            g.plane_elevation_rad.to_degrees()
+        )
+    } else {
+        format!(
+            " ({:+.1} mm from the {}'s centre)",
+            (g.plane_height_m - plan.object.center().z) * 1e3,
+            plan.object.shape_name()
+        )
+    };
     let _ = writeln!(
         out,
-        "grasp: Cutkosky #{} {} ({}), fingers {}, contact plane at z = {:.4} m ({:.1} deg above the ball's equator)",
+        "grasp: Cutkosky #{} {} ({}), fingers {}, contact plane at z = {:.4} m{plane}",
         g.id,
         g.name,
         g.chosen_by,
         g.fingers.join(", "),
         g.plane_height_m,
-        g.plane_elevation_rad.to_degrees()
     );
     if let Some(q) = &g.quality {
         let _ = writeln!(
@@ -117,11 +128,15 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
     }
     let _ = writeln!(
         out,
-        "operate: {} (contacts {})",
+        "operate: the semi-balls {} the {} (contacts {})",
         match plan.operation.contact {
-            handplan::motion::ContactModel::Rolling => "the semi-balls roll on the ball",
-            handplan::motion::ContactModel::Fixed =>
-                "the semi-balls move rigidly with the ball (eq. 11)",
+            handplan::motion::ContactModel::Rolling => "roll on",
+            handplan::motion::ContactModel::Fixed => "move rigidly (eq. 11) with",
+        },
+        if plan.object.is_sphere() {
+            "ball"
+        } else {
+            plan.object.shape_name()
         },
         plan.operation.contact.name()
     );

@@ -103,6 +103,18 @@ pub fn run(args: &ReachArgs) -> CommandResult {
         }
     }
     let loaded = load_task(&args.task, json)?;
+    if !loaded.task.object.is_sphere() {
+        return Err(Failure::new(
+            "infeasible",
+            format!(
+                "{}: object.shape = {}: the reach map is of a rolling ball (a cylinder or a box \
+                 is moved by translations with its contacts carried rigidly); give a sphere",
+                args.task.display(),
+                loaded.task.object.shape_name()
+            ),
+            json,
+        ));
+    }
     // The grasp the planner takes for this task, whatever its operation.
     let mut task = loaded.task.clone();
     task.operation.rotation_xyz_rad = [0.0; 3];
@@ -284,9 +296,7 @@ fn reach_map(rotation: &[AxisReach], plan: &Plan) -> Result<String, Box<dyn std:
                 format!(
                     "Largest rotation of the held ball about each axis (deg), {} grasp, ball {:.0} mm",
                     plan.grasp.name,
-                    2e3 * match plan.object {
-                        handplan::object::Object::Sphere { radius_m, .. } => radius_m,
-                    }
+                    1e3 * plan.object.size_m()
                 ),
                 ("sans-serif", 22),
             )

@@ -3,7 +3,7 @@
 use glam::DVec3;
 use glamx::DPose3;
 use parry3d_f64::query;
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, Shape};
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape};
 
 use crate::hand::{Hand, Palm};
 use crate::object::Object;
@@ -25,6 +25,10 @@ pub(super) enum Geometry {
     Capsule(DVec3, DVec3, f64),
     Ball(DVec3, f64),
     Box(DVec3, DVec3),
+    /// A cylinder (its pose puts parry's y axis along the cylinder's), half height, radius.
+    Cylinder(DPose3, f64, f64),
+    /// A box at a pose, half extents.
+    OrientedBox(DPose3, DVec3),
 }
 
 impl Geometry {
@@ -33,6 +37,10 @@ impl Geometry {
             Geometry::Capsule(a, b, r) => (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r)),
             Geometry::Ball(c, r) => (c - DVec3::splat(r), c + DVec3::splat(r)),
             Geometry::Box(c, h) => (c - h, c + h),
+            Geometry::Cylinder(..) | Geometry::OrientedBox(..) => self.with_shape(|pose, shape| {
+                let aabb = shape.compute_aabb(pose);
+                (aabb.mins, aabb.maxs)
+            }),
         }
     }
 
@@ -42,6 +50,8 @@ impl Geometry {
             Geometry::Capsule(a, b, r) => f(&DPose3::IDENTITY, &Capsule::new(a, b, r)),
             Geometry::Ball(c, r) => f(&DPose3::from_translation(c), &Ball::new(r)),
             Geometry::Box(c, h) => f(&DPose3::from_translation(c), &Cuboid::new(h)),
+            Geometry::Cylinder(pose, half_height, r) => f(&pose, &Cylinder::new(half_height, r)),
+            Geometry::OrientedBox(pose, h) => f(&pose, &Cuboid::new(h)),
         }
     }
 }
@@ -73,7 +83,8 @@ pub(super) struct Scene<'a> {
     pub(super) names: Vec<String>,
     /// `R_j` per finger: the farthest a surface point of the finger is from joint j's axis.
     pub(super) levers: Vec<[f64; 4]>,
-    pub(super) radius: f64,
+    /// The object (its orientation is kept: only the ball turns in an operation).
+    pub(super) object: Object,
 }
 
 impl<'a> Scene<'a> {
@@ -98,13 +109,35 @@ impl<'a> Scene<'a> {
         names.push("palm".to_string());
         parts.push(Part::Object);
         names.push("object".to_string());
-        let Object::Sphere { radius_m, .. } = *object;
         Scene {
             hand,
             parts,
             names,
             levers,
-            radius: radius_m,
+            object: *object,
+        }
+    }
+
+    /// The object's geometry with its centre at `centre`.
+    pub(super) fn object_at(&self, centre: DVec3) -> Geometry {
+        let rotation = self.object.orientation();
+        match self.object {
+            Object::Sphere { radius_m, .. } => Geometry::Ball(centre, radius_m),
+            Object::Cylinder {
+                radius_m, length_m, ..
+            } => Geometry::Cylinder(
+                // parry's cylinder stands along its y axis; the object's along its z.
+                DPose3::from_parts(
+                    centre,
+                    rotation * glam::DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
+                ),
+                length_m / 2.0,
+                radius_m,
+            ),
+            Object::Box { size_m, .. } => Geometry::OrientedBox(
+                DPose3::from_parts(centre, rotation),
+                DVec3::from_array(size_m) / 2.0,
+            ),
         }
     }
 
@@ -128,7 +161,7 @@ impl<'a> Scene<'a> {
                 let (points, g) = finger_points(i);
                 Geometry::Ball(points[3], g.tip_radius_m)
             }
-            Part::Object => Geometry::Ball(object_centre, self.radius),
+            Part::Object => self.object_at(object_centre),
             Part::Palm => {
                 let Palm::Box {
                     half_extents_m,
@@ -168,7 +201,7 @@ impl<'a> Scene<'a> {
             DVec3::from_array(center_m),
             DVec3::from_array(half_extents_m),
         ));
-        out.push(Geometry::Ball(object_centre, self.radius));
+        out.push(self.object_at(object_centre));
     }
 
     /// How far any point of body `part` can move between two instants.

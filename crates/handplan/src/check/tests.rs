@@ -42,7 +42,9 @@ fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f64 {
 /// The body's axis segment (a ball is a zero-length segment) and radius, at a sample.
 fn axis_of(name: &str, sample: &Sample, plan: &Plan) -> Option<(DVec3, DVec3, f64)> {
     if name == "object" {
-        let Object::Sphere { radius_m, .. } = plan.object;
+        let Object::Sphere { radius_m, .. } = plan.object else {
+            panic!("a ball")
+        };
         let p = &sample.object_pose;
         let centre = DVec3::new(p[0][3], p[1][3], p[2][3]);
         return Some((centre, centre, radius_m));

@@ -43,10 +43,14 @@ pub const GRAVITY_M_S2: f64 = 9.81;
 /// What the holding test needs of a task.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HoldSetup {
-    /// The ball's centre (palm frame, m).
+    /// The object's centre (palm frame, m).
     pub centre: DVec3,
-    /// Its radius (m).
+    /// The torque scale (m): the ball's radius; for another object the radius of its bounding
+    /// ball about the centre (GraspIt!'s convention: the object's largest radius).
     pub radius_m: f64,
+    /// The object's shape and orientation (its centre is `centre`): where the fingertips touch
+    /// a cylinder or a box, and the surface normal there.
+    pub object: Object,
     /// The contacts' Coulomb coefficient.
     pub friction: f64,
     /// The mean grip force of a pressing finger (N).
@@ -63,13 +67,17 @@ pub struct HoldSetup {
 impl HoldSetup {
     /// The task's ball, friction, grip and gravity (the palm's pose from `[world]`).
     pub fn of_task(task: &Task) -> HoldSetup {
-        let Object::Sphere { radius_m, .. } = task.object;
+        let radius_m = task
+            .object
+            .ball_radius_m()
+            .unwrap_or_else(|| task.object.bounding_radius_m());
         let palm_from_world = pose_from_row_major(&task.physics.world_from_palm)
             .map_or(glamx::DPose3::IDENTITY, |p| p.inverse());
         let gravity = palm_from_world.transform_vector(DVec3::new(0.0, 0.0, -GRAVITY_M_S2));
         HoldSetup {
             centre: task.object.center(),
             radius_m,
+            object: task.object,
             friction: task.physics.object_friction.min(FINGER_FRICTION),
             grip_force_n: task.grasp.grip_force_n,
             gravity_m_s2: gravity,
@@ -106,11 +114,12 @@ impl HoldSetup {
             if *u == DVec3::ZERO {
                 continue;
             }
-            contacts.push(Contact::point(
-                self.centre - self.radius_m * *u,
-                *u,
-                self.friction,
-            ));
+            let point = match self.object {
+                Object::Sphere { .. } => self.centre - self.radius_m * *u,
+                // The semi-ball touches the surface one tip radius in from its centre.
+                _ => hand.tip_in_palm(i, &q) + hand.fingers[i].finger.geometry().tip_radius_m * *u,
+            };
+            contacts.push(Contact::point(point, *u, self.friction));
             grips[i] = share * self.grip_force_n;
             most.push(grips[i] + normal_stiffness(hand, i, &q, *u) * self.give_m);
             fingers.push(i);
@@ -125,7 +134,16 @@ impl HoldSetup {
             .enumerate()
             .map(|(i, q)| {
                 q.map_or(DVec3::ZERO, |q| {
-                    (self.centre - hand.tip_in_palm(i, &q)).normalize_or_zero()
+                    let tip = hand.tip_in_palm(i, &q);
+                    match self.object {
+                        Object::Sphere { .. } => (self.centre - tip).normalize_or_zero(),
+                        // Against the outward surface normal nearest the tip.
+                        _ => {
+                            let orientation = self.object.orientation();
+                            let local = orientation.inverse() * (tip - self.centre);
+                            -(orientation * self.object.outward_normal(local))
+                        }
+                    }
                 })
             })
             .collect()

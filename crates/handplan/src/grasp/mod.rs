@@ -53,8 +53,9 @@ pub struct GraspTargets {
     pub joint_margin_rad: f64,
 }
 
-/// Which fingers a grasp type uses: all for the precision sphere; for the tripod the three whose
-/// bases stand most evenly around the object (`centre`, palm frame), so that their contacts oppose
+/// Which fingers a grasp type uses: all for the precision sphere; for the tripod (and the
+/// precision prismatic types with fewer fingers than the hand has) the three (as many as the type
+/// has) whose bases stand most evenly around the object (`centre`, palm frame), so that their contacts oppose
 /// each other (on the BH-4: thumb, index and ring, 120 deg apart; thumb, index and middle would
 /// leave the index nothing to carry, as the thumb and middle face each other across the ball).
 /// Ties go to the hand's order (Cutkosky's thumb, index, middle where they are as even).
@@ -62,15 +63,17 @@ pub fn participating_fingers(hand: &Hand, grasp: &GraspType, centre: DVec3) -> R
     let count = hand.fingers.len();
     let used = match grasp.id {
         13 => count,
-        14 => 3,
+        // The tripod and the precision prismatic types (the thumb opposing 4, 3, 2 fingers or
+        // the index): the taxonomy's finger count.
+        6..=9 | 14 => grasp.fingers as usize,
         other => {
             return Err(Error::Infeasible {
                 phase: "grasp_synthesis".into(),
                 finger: "all".into(),
                 time_s: 0.0,
                 reason: format!(
-                    "grasp type {other} ({}) is not planned for a sphere; use 13 (precision \
-                     sphere) or 14 (tripod)",
+                    "grasp type {other} ({}) is not planned (handplan plans fingertip grasps); \
+                     use 13 (precision sphere), 14 (tripod) or 6-9 (precision prismatic)",
                     grasp.name
                 ),
             })
@@ -166,9 +169,11 @@ pub fn candidates(
     spec: &GraspSpec,
     used: &[bool],
 ) -> Result<Vec<GraspTargets>> {
-    let Object::Sphere { radius_m, .. } = *object;
     let centre = object.center();
     let azimuths = azimuths(hand, centre, spec)?;
+    let Some(radius_m) = object.ball_radius_m() else {
+        return surface_candidates(hand, object, spec, used, &azimuths);
+    };
     let elevations: Vec<f64> = match spec.plane_height_m {
         Some(height) => {
             let tip = max_tip_radius(hand, used);
@@ -229,6 +234,149 @@ pub fn candidates(
     Ok(found)
 }
 
+/// How far (m) a contact on a cylinder or a box keeps from an edge of the face it is on.
+pub const EDGE_MARGIN_M: f64 = 0.004;
+
+/// The steepest turn of the surface normal within [`EDGE_MARGIN_M`] of a contact: more means
+/// the contact is on or next to an edge.
+const EDGE_NORMAL_COS: f64 = 0.866;
+
+/// Planar grasps of a cylinder or a box (thumb opposing the fingers for the prismatic types):
+/// in each plane of constant palm z through the object (2.5 mm apart, or the task's
+/// `plane_height_m`), finger `i`'s contact is where the ray from the plane's point above the
+/// centre along azimuth `a_i` leaves the surface; the semi-ball's centre is one tip radius out
+/// along the surface normal there, and the pre-grasp the clearance farther. Contacts within
+/// [`EDGE_MARGIN_M`] of an edge are refused. Best margin first; among equals, the plane nearest
+/// the centre.
+fn surface_candidates(
+    hand: &Hand,
+    object: &Object,
+    spec: &GraspSpec,
+    used: &[bool],
+    azimuths: &[f64],
+) -> Result<Vec<GraspTargets>> {
+    let centre = object.center();
+    let palm_from_object = object.palm_from_object();
+    let to_object = |v: DVec3| palm_from_object.rotation.inverse() * v;
+    let extent = |up: DVec3| object.ray_exit(DVec3::ZERO, to_object(up)).unwrap_or(0.0);
+    let margin = max_tip_radius(hand, used).max(EDGE_MARGIN_M);
+    let (below, above) = (extent(-DVec3::Z) - margin, extent(DVec3::Z) - margin);
+    let heights: Vec<f64> = match spec.plane_height_m {
+        Some(height) => {
+            let offset = height - centre.z;
+            if !(offset > -below && offset < above) {
+                return Err(Error::Infeasible {
+                    phase: "grasp_synthesis".into(),
+                    finger: "all".into(),
+                    time_s: 0.0,
+                    reason: format!(
+                        "grasp.plane_height_m = {height} m does not cut the {} with room for the \
+                         fingertips (give a height between {:.4} and {:.4} m)",
+                        object.shape_name(),
+                        centre.z - below,
+                        centre.z + above
+                    ),
+                });
+            }
+            vec![height]
+        }
+        None => {
+            let step = 0.0025;
+            let low = -(below / step).floor() as i64;
+            let high = (above / step).floor() as i64;
+            (low..=high).map(|k| centre.z + k as f64 * step).collect()
+        }
+    };
+    let mut found = Vec::new();
+    let mut central_failure: Option<(f64, Error)> = None;
+    for height in heights {
+        let label = format!("in the plane z = {height:.4} m");
+        let attempt = synthesise_with(hand, used, 0.0, &label, |i, name| {
+            let tip = hand.fingers[i].finger.geometry().tip_radius_m;
+            let (sa, ca) = azimuths[i].sin_cos();
+            let origin = to_object(DVec3::new(0.0, 0.0, height - centre.z));
+            let direction = to_object(DVec3::new(ca, sa, 0.0));
+            let refuse = |reason: String| Error::Infeasible {
+                phase: "grasp_synthesis".into(),
+                finger: name.to_string(),
+                time_s: 0.0,
+                reason,
+            };
+            let t = object.ray_exit(origin, direction).ok_or_else(|| {
+                refuse(format!(
+                    "{label} does not pass through the {}",
+                    object.shape_name()
+                ))
+            })?;
+            let surface = origin + t * direction;
+            let normal = object.outward_normal(surface);
+            if !away_from_edges(object, surface, normal) {
+                return Err(refuse(format!(
+                    "{label} the contact at azimuth {:.1} deg lies within {} mm of an edge of \
+                     the {}",
+                    azimuths[i].to_degrees(),
+                    EDGE_MARGIN_M * 1e3,
+                    object.shape_name()
+                )));
+            }
+            let normal_palm = palm_from_object.rotation * normal;
+            let surface_palm = palm_from_object.transform_point(surface);
+            Ok(Placement {
+                contact: surface_palm + tip * normal_palm,
+                pregrasp: surface_palm + (tip + spec.pregrasp_clearance_m) * normal_palm,
+                normal: normal_palm,
+            })
+        });
+        match attempt {
+            Ok(mut targets) => {
+                targets.plane_height_m = height;
+                found.push(targets);
+            }
+            Err(e) => {
+                let off = (height - centre.z).abs();
+                if central_failure.as_ref().is_none_or(|(o, _)| off < *o) {
+                    central_failure = Some((off, e));
+                }
+            }
+        }
+    }
+    if found.is_empty() {
+        return Err(central_failure
+            .map(|(_, e)| e)
+            .unwrap_or_else(|| Error::Infeasible {
+                phase: "grasp_synthesis".into(),
+                finger: "all".into(),
+                time_s: 0.0,
+                reason: format!(
+                "the {} is too thin along the palm normal for a contact plane clear of its edges",
+                object.shape_name()
+            ),
+            }));
+    }
+    found.sort_by(|a, b| {
+        b.joint_margin_rad.total_cmp(&a.joint_margin_rad).then(
+            (a.plane_height_m - centre.z)
+                .abs()
+                .total_cmp(&(b.plane_height_m - centre.z).abs()),
+        )
+    });
+    Ok(found)
+}
+
+/// Whether the surface around `surface` (object frame, outward `normal`) stays within
+/// [`EDGE_NORMAL_COS`] of `normal` for [`EDGE_MARGIN_M`] every way along it.
+fn away_from_edges(object: &Object, surface: DVec3, normal: DVec3) -> bool {
+    let first = normal.any_orthonormal_vector();
+    let second = normal.cross(first);
+    [first, -first, second, -second].iter().all(|&t| {
+        let probe = surface + EDGE_MARGIN_M * t;
+        let near = object.outward_normal(probe);
+        // The surface point nearest the probe, and the normal there.
+        let foot = probe - object.signed_distance(probe) * near;
+        object.outward_normal(foot).dot(normal) >= EDGE_NORMAL_COS
+    })
+}
+
 fn max_tip_radius(hand: &Hand, used: &[bool]) -> f64 {
     hand.fingers
         .iter()
@@ -264,6 +412,7 @@ pub fn azimuths(hand: &Hand, centre: DVec3, spec: &GraspSpec) -> Result<Vec<f64>
     }
 }
 
+/// A planar grasp of the ball in the plane `elevation` above its equator.
 fn synthesise(
     hand: &Hand,
     object: &Object,
@@ -272,11 +421,45 @@ fn synthesise(
     azimuths: &[f64],
     elevation: f64,
 ) -> Result<GraspTargets> {
-    let Object::Sphere { radius_m, .. } = *object;
+    let radius_m = object.ball_radius_m().unwrap_or(0.0);
     let centre = object.center();
+    let (se, ce) = elevation.sin_cos();
+    let label = format!("at {:.1} deg above the equator", elevation.to_degrees());
+    let mut targets = synthesise_with(hand, used, elevation, &label, |i, _| {
+        let tip = hand.fingers[i].finger.geometry().tip_radius_m;
+        let (sa, ca) = azimuths[i].sin_cos();
+        let normal = DVec3::new(ce * ca, ce * sa, se);
+        Ok(Placement {
+            contact: centre + (radius_m + tip) * normal,
+            pregrasp: centre + (radius_m + tip + spec.pregrasp_clearance_m) * normal,
+            normal,
+        })
+    })?;
+    if let Some(f) = targets.fingers.iter().flatten().last() {
+        targets.plane_height_m = f.contact.z;
+    }
+    Ok(targets)
+}
+
+/// Where one finger's semi-ball goes: its centre at the contact and at the pre-grasp, and the
+/// object's outward normal at the contact (palm frame).
+struct Placement {
+    contact: DVec3,
+    pregrasp: DVec3,
+    normal: DVec3,
+}
+
+/// The targets of the fingers `used`, each placed by `place(finger, name)`: IK at the contact
+/// and the pre-grasp, the branch that reaches both, faces the object and keeps the most margin.
+fn synthesise_with(
+    hand: &Hand,
+    used: &[bool],
+    elevation: f64,
+    plane_label: &str,
+    place: impl Fn(usize, &str) -> Result<Placement>,
+) -> Result<GraspTargets> {
     let mut fingers = Vec::with_capacity(hand.fingers.len());
     let mut margin = f64::INFINITY;
-    let mut plane_height = centre.z;
     for (i, mounted) in hand.fingers.iter().enumerate() {
         if !used[i] {
             fingers.push(None);
@@ -284,13 +467,11 @@ fn synthesise(
         }
         let finger = &mounted.finger;
         let name = finger.name();
-        let tip = finger.geometry().tip_radius_m;
-        let (sa, ca) = azimuths[i].sin_cos();
-        let (se, ce) = elevation.sin_cos();
-        let normal = DVec3::new(ce * ca, ce * sa, se);
-        let contact = centre + (radius_m + tip) * normal;
-        let pregrasp = centre + (radius_m + tip + spec.pregrasp_clearance_m) * normal;
-        plane_height = contact.z;
+        let Placement {
+            contact,
+            pregrasp,
+            normal,
+        } = place(i, name)?;
         let at_contact = hand
             .inverse_in_palm(i, contact, None)
             .map_err(|e| infeasible(name, "contact", e))?;
@@ -321,9 +502,8 @@ fn synthesise(
                 finger: name.to_string(),
                 time_s: 0.0,
                 reason: format!(
-                    "at {:.1} deg above the equator no posture reaching contact and pre-grasp faces \
-                     the ball with the semi-ball (link 4 within 60 deg of the contact normal)",
-                    elevation.to_degrees()
+                    "{plane_label} no posture reaching contact and pre-grasp faces the object \
+                     with the semi-ball (link 4 within 60 deg of the contact normal)"
                 ),
             });
         };
@@ -340,7 +520,7 @@ fn synthesise(
     Ok(GraspTargets {
         fingers,
         elevation_rad: elevation,
-        plane_height_m: plane_height,
+        plane_height_m: 0.0,
         joint_margin_rad: margin,
     })
 }

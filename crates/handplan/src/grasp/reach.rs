@@ -196,6 +196,7 @@ impl Searcher<'_> {
                 hand: self.hand,
                 index: i,
                 ball_radius_m: self.radius,
+                shape: None,
             };
             rolling
                 .advance(state, to)
@@ -302,7 +303,11 @@ pub fn rotation_reach(
     axis: DVec3,
     options: &ReachOptions,
 ) -> AxisReach {
-    let Object::Sphere { radius_m, .. } = *object;
+    // The ball's (rolling is modelled on the ball only; the planner and the CLI ask for the
+    // reach of a ball alone).
+    let radius_m = object
+        .ball_radius_m()
+        .unwrap_or_else(|| object.bounding_radius_m());
     let searcher = Searcher {
         hand,
         object,
@@ -335,7 +340,11 @@ pub fn translation_reach(
     direction: DVec3,
     options: &ReachOptions,
 ) -> DirectionReach {
-    let Object::Sphere { radius_m, .. } = *object;
+    // The ball's (rolling is modelled on the ball only; the planner and the CLI ask for the
+    // reach of a ball alone).
+    let radius_m = object
+        .ball_radius_m()
+        .unwrap_or_else(|| object.bounding_radius_m());
     let searcher = Searcher {
         hand,
         object,

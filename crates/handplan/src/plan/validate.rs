@@ -117,16 +117,49 @@ impl Plan {
         })?;
         let fingers = hand.fingers.len();
 
-        let Object::Sphere { radius_m, center_m } = self.object;
-        if !(radius_m.is_finite() && radius_m > 0.0 && radius_m < 1.0) {
-            return Err(invalid(
-                "object.radius_m".into(),
-                format!(
-                    "is {} m; a ball's radius lies between 0 and 1 m",
-                    num(radius_m)
-                ),
-            ));
-        }
+        let size = |field: &str, value: f64| {
+            if value.is_finite() && value > 0.0 && value < 1.0 {
+                Ok(())
+            } else {
+                Err(invalid(
+                    format!("object.{field}"),
+                    format!(
+                        "is {} m; an object's sizes lie between 0 and 1 m",
+                        num(value)
+                    ),
+                ))
+            }
+        };
+        let center_m = match self.object {
+            Object::Sphere { radius_m, center_m } => {
+                size("radius_m", radius_m)?;
+                center_m
+            }
+            Object::Cylinder {
+                radius_m,
+                length_m,
+                center_m,
+                rpy_rad,
+            } => {
+                size("radius_m", radius_m)?;
+                size("length_m", length_m)?;
+                finite_within("object.rpy_rad", &rpy_rad, 4.0 * std::f64::consts::PI)
+                    .map_err(pair)?;
+                center_m
+            }
+            Object::Box {
+                size_m,
+                center_m,
+                rpy_rad,
+            } => {
+                for (k, s) in size_m.iter().enumerate() {
+                    size(&format!("size_m[{k}]"), *s)?;
+                }
+                finite_within("object.rpy_rad", &rpy_rad, 4.0 * std::f64::consts::PI)
+                    .map_err(pair)?;
+                center_m
+            }
+        };
         finite_within("object.center_m", &center_m, MAX_EXTENT_M).map_err(pair)?;
 
         let (low, high) = PLAN_RATE_RANGE_HZ;

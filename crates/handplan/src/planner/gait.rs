@@ -35,7 +35,6 @@ use crate::grasp::reach::{rotation_reach, Grasped, ReachOptions};
 use crate::grasp::GraspTargets;
 use crate::hand::Hand;
 use crate::motion::CompoundMotion;
-use crate::object::Object;
 use crate::plan::{Phase, PhaseKind};
 use crate::rolling::RollingFinger;
 use crate::task::{Task, MAX_SAMPLES};
@@ -149,6 +148,7 @@ impl Roller<'_> {
             hand: self.hand,
             index: self.index,
             ball_radius_m: self.radius,
+            shape: None,
         };
         let from = DPose3::from_translation(self.centre);
         let to = DPose3::from_parts(
@@ -176,7 +176,15 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
         holds,
     } = *input;
     let centre = task.object.center();
-    let Object::Sphere { radius_m, .. } = task.object;
+    let Some(radius_m) = task.object.ball_radius_m() else {
+        return Err(infeasible(
+            "all",
+            format!(
+                "a gait turns a ball; a {} is moved by translations only",
+                task.object.shape_name()
+            ),
+        ));
+    };
     let pivot = DVec3::from_array(task.operation.base_point_m);
     if pivot.distance(centre) > 1e-9 {
         return Err(infeasible(

@@ -82,6 +82,30 @@ pub fn plan(task: &Task, hand: &Hand) -> Result<Plan> {
     plan_with(task, hand, &PlanOptions::default())
 }
 
+/// A cylinder or a box is moved by translations, the semi-balls rolling on its surface (a
+/// finger's last link turns as the finger follows the object, so rigidly carried contacts would
+/// slip): the task with `contact = rolling`, or the reason a rotation cannot be planned (rolling
+/// while the object turns is modelled on the ball only).
+fn translation_task(task: &Task) -> Result<Task> {
+    let (_, angle_deg) = gait::rotation_of(task);
+    if angle_deg > 1e-9 {
+        return Err(Error::Infeasible {
+            phase: "operation".into(),
+            finger: "all".into(),
+            time_s: 0.0,
+            reason: format!(
+                "the operation turns the {} by {angle_deg:.2} deg; a cylinder or a box is moved by \
+                 translations only (the fingertips rolling on it while it turns is modelled on the \
+                 ball); set operation.rotation_xyz_deg to [0, 0, 0]",
+                task.object.shape_name()
+            ),
+        });
+    }
+    let mut rolling = task.clone();
+    rolling.contact = ContactModel::Rolling;
+    Ok(rolling)
+}
+
 /// [`plan`] with options.
 ///
 /// The re-planner walks the free choices in order: the contact plane's elevation (best joint
@@ -90,6 +114,13 @@ pub fn plan(task: &Task, hand: &Hand) -> Result<Plan> {
 /// candidate is taken when it carries the whole motion within the limits and (when checking)
 /// without interference; what was rejected and why is in the plan's `checks.replanning`.
 pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan> {
+    let translated_only;
+    let task = if task.object.is_sphere() {
+        task
+    } else {
+        translated_only = translation_task(task)?;
+        &translated_only
+    };
     let (grasp_type, chosen_by) = match task.grasp.selection {
         GraspSelection::Given(g) => (g, "given"),
         GraspSelection::Auto => {

@@ -55,7 +55,7 @@ pub(crate) fn pre_rolled(
     back_deg: f64,
     clearance_m: f64,
 ) -> Option<PreRolled> {
-    let Object::Sphere { radius_m, .. } = *object;
+    let radius_m = object.ball_radius_m()?;
     let centre = object.center();
     let from = DPose3::from_translation(centre);
     let to = DPose3::from_parts(centre, DQuat::from_axis_angle(axis, -back_deg.to_radians()));
@@ -70,6 +70,7 @@ pub(crate) fn pre_rolled(
             hand,
             index: i,
             ball_radius_m: radius_m,
+            shape: None,
         };
         let contact_joints = rolling.roll(&f.contact_joints, &from, &to).ok()?;
         let contact = hand.tip_in_palm(i, &contact_joints);
@@ -177,7 +178,7 @@ mod tests {
         let axis = DVec3::Z;
         let back =
             pre_rolled(&hand, &task.object, &targets, axis, 20.0, 0.015).expect("rolls back");
-        let Object::Sphere { radius_m, .. } = task.object;
+        let radius_m = task.object.ball_radius_m().unwrap();
         let centre = task.object.center();
         for (i, (a, b)) in back
             .targets
@@ -198,6 +199,7 @@ mod tests {
                 hand: &hand,
                 index: i,
                 ball_radius_m: radius_m,
+                shape: None,
             };
             let turned =
                 DPose3::from_parts(centre, DQuat::from_axis_angle(axis, 20f64.to_radians()));

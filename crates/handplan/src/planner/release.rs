@@ -149,6 +149,7 @@ mod tests {
             hand: &hand,
             index: 1,
             ball_radius_m: 0.035,
+            shape: None,
         };
         rolling.advance(&mut state, &to).unwrap();
         let finger = &hand.fingers[1].finger;

@@ -167,6 +167,8 @@ struct FingerPath<'a> {
     clearance: f64,
     contact: ContactModel,
     ball_radius_m: f64,
+    /// The object (the ball, or a cylinder or a box translated only).
+    shape: crate::object::Object,
 }
 
 /// A finger walking the timeline: its path and what the samples so far left it with, so that
@@ -220,6 +222,15 @@ impl<'a> FingerCursor<'a> {
         }
     }
 
+    /// The object's outward normal nearest the semi-ball centre `tip` with the object at `pose`.
+    fn outward_at(&self, tip: DVec3, pose: DPose3) -> DVec3 {
+        if self.path.shape.is_sphere() {
+            (tip - pose.translation).normalize()
+        } else {
+            self.path.shape.surface_normal(&pose, tip)
+        }
+    }
+
     fn name(&self) -> &str {
         self.path.hand.fingers[self.path.index].finger.name()
     }
@@ -230,6 +241,8 @@ impl<'a> FingerCursor<'a> {
             hand: self.path.hand,
             index: self.path.index,
             ball_radius_m: self.path.ball_radius_m,
+            // Cylinders and boxes are translated only: the semi-balls roll on their faces.
+            shape: (!self.path.shape.is_sphere()).then_some(self.path.shape),
         };
         rolling
             .advance(&mut self.rolled, &to)
@@ -252,7 +265,7 @@ impl<'a> FingerCursor<'a> {
             ContactModel::Rolling if self.rolled.ball != to => {
                 let tip = self.roll_to(to, t)?;
                 self.previous = self.rolled.joints;
-                self.last_tip = (tip, (tip - to.translation).normalize());
+                self.last_tip = (tip, self.outward_at(tip, to));
             }
             ContactModel::Rolling => {}
             // Carried rigidly: the contact moved with the ball.
@@ -442,7 +455,7 @@ impl<'a> FingerCursor<'a> {
                 }
                 let tip = self.roll_to(to, t)?;
                 self.previous = self.rolled.joints;
-                self.last_tip = (tip, (tip - to.translation).normalize());
+                self.last_tip = (tip, self.outward_at(tip, to));
                 Ok(FingerSample {
                     joints_rad: self.rolled.joints,
                     tip_m: tip.to_array(),
@@ -780,9 +793,11 @@ fn sample_unchecked(
     let times = timeline(&phases, task.timing.rate_hz);
     let held_pose = DPose3::from_translation(task.object.center());
     let poses = stroke_poses(held_pose, &program.strokes);
-    let ball_radius_m = match task.object {
-        crate::object::Object::Sphere { radius_m, .. } => radius_m,
-    };
+    // Transfers (gaits) turn the ball only; elsewhere the bounding ball keeps a transfer clear.
+    let ball_radius_m = task
+        .object
+        .ball_radius_m()
+        .unwrap_or_else(|| task.object.bounding_radius_m());
     let mut tracks: Vec<FingerTrack> = (0..hand.fingers.len())
         .map(|i| match &targets.fingers[i] {
             None => {
@@ -801,6 +816,7 @@ fn sample_unchecked(
                 clearance: task.grasp.pregrasp_clearance_m,
                 contact: task.contact,
                 ball_radius_m,
+                shape: task.object,
             }))),
         })
         .collect();

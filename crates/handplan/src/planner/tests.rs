@@ -38,7 +38,9 @@ fn v(a: [f64; 3]) -> DVec3 {
 #[test]
 fn contacts_pregrasps_and_the_grasp_plane() {
     let plan = ball_plan();
-    let Object::Sphere { radius_m, center_m } = plan.object;
+    let Object::Sphere { radius_m, center_m } = plan.object else {
+        panic!("a ball")
+    };
     let centre = v(center_m);
     assert_eq!(plan.grasp.id, 13);
     assert_eq!(plan.grasp.chosen_by, "auto");
@@ -510,7 +512,9 @@ fn link4_rotation(finger: usize, q: &crate::finger::FingerJoints) -> glam::DQuat
 /// fingers holding the ball in each): how far the semi-ball's material point at the contact ends
 /// from the ball's surface point it touched (m), and the largest surface displacement, for scale.
 fn operate_slip(plan: &Plan) -> (f64, f64) {
-    let Object::Sphere { radius_m, .. } = plan.object;
+    let Object::Sphere { radius_m, .. } = plan.object else {
+        panic!("a ball")
+    };
     let pose = |s: &Sample| DMat4::from_cols_array_2d(&s.object_pose).transpose();
     let (mut slip, mut travel) = (0.0f64, 0.0f64);
     for phase in plan.phases.iter().filter(|p| p.kind == PhaseKind::Operate) {
@@ -630,7 +634,9 @@ proptest! {
         };
         let (slip, travel) = operate_slip(&plan);
         prop_assert!(slip <= second_order(travel) + 1e-12, "slip {slip} per step {travel}");
-        let Object::Sphere { radius_m, .. } = plan.object;
+        let Object::Sphere { radius_m, .. } = plan.object else {
+        panic!("a ball")
+    };
         // Every stroke (a turn beyond one grasp's reach is a gait of several).
         let strokes: Vec<&Phase> = plan.phases.iter().filter(|p| p.kind == PhaseKind::Operate).collect();
         prop_assert!(!strokes.is_empty());
@@ -673,4 +679,37 @@ fn a_version_1_plan_file_reads_as_the_plan_of_today() {
     assert_eq!(back.contact_spans[0][0][0], grasp.0);
     let w = back.grip.weights_at(grasp.1 - 0.1 * (grasp.1 - grasp.0), 4);
     assert!(w.iter().all(|x| (x - 0.5).abs() < 1e-9), "{w:?}");
+}
+
+/// A cylinder or a box is moved by translations; a rotation is refused with the reason, before
+/// any grasp is tried.
+#[test]
+fn a_box_plans_its_translation_and_refuses_a_rotation() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tasks/box.toml");
+    let task = Task::from_toml_str(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+    let planned = plan(&task, &HAND).unwrap();
+    assert_eq!(planned.grasp.name, "thumb-3 finger");
+    assert_eq!(planned.operation.contact, ContactModel::Rolling);
+    // Every holding tip stays on the box's surface (one tip radius off it) through operate.
+    let (start, end) = planned.manipulation_span().unwrap();
+    for s in planned
+        .samples
+        .iter()
+        .filter(|s| s.t >= start && s.t <= end)
+    {
+        let pose = crate::hand::pose_from_row_major(&s.object_pose).unwrap();
+        for (i, f) in s.fingers.iter().enumerate() {
+            let r = HAND.fingers[i].finger.geometry().tip_radius_m;
+            let gap = planned
+                .object
+                .surface_distance(&pose, DVec3::from_array(f.tip_m))
+                - r;
+            assert!(gap.abs() < 1e-6, "t = {}: finger {i} off by {gap}", s.t);
+        }
+    }
+    let mut turned = task.clone();
+    turned.operation.rotation_xyz_rad = [0.0, 0.0, 0.1];
+    let (phase, reason) = infeasible_phase(&turned);
+    assert_eq!(phase, "operation");
+    assert!(reason.contains("translations only"), "{reason}");
 }

@@ -53,7 +53,7 @@ proptest! {
         let (hand, centre, joints) = grasped();
         let q0 = joints[finger];
         let r_tip = hand.fingers[finger].finger.geometry().tip_radius_m;
-        let rolling = RollingFinger { hand: &hand, index: finger, ball_radius_m: RADIUS };
+        let rolling = RollingFinger { hand: &hand, index: finger, ball_radius_m: RADIUS, shape: None };
         let (dc, dw) = (DVec3::from_array(dc) * 1e-6, DVec3::from_array(dw) * 1e-5);
         let from = DPose3::from_translation(centre);
         let turn = DQuat::from_scaled_axis(dw);
@@ -79,7 +79,7 @@ proptest! {
     #[test]
     fn rolling_back_returns(finger in 0usize..4, angle in -0.2f64..0.2, lift in -0.005f64..0.005) {
         let (hand, centre, joints) = grasped();
-        let rolling = RollingFinger { hand: &hand, index: finger, ball_radius_m: RADIUS };
+        let rolling = RollingFinger { hand: &hand, index: finger, ball_radius_m: RADIUS, shape: None };
         let from = DPose3::from_translation(centre);
         let to = DPose3::from_parts(centre + DVec3::new(0.0, 0.0, lift), DQuat::from_rotation_z(angle));
         let there = rolling.roll(&joints[finger], &from, &to).unwrap();
@@ -99,6 +99,7 @@ fn rolling_differs_from_the_rigid_carry() {
         hand: &hand,
         index: 1,
         ball_radius_m: RADIUS,
+        shape: None,
     };
     let from = DPose3::from_translation(centre);
     let turn = DQuat::from_rotation_z(10f64.to_radians());
