@@ -354,6 +354,25 @@ impl Finger {
         (tip, self.jacobian_of(&chain), self.angular_of((s1, c1)))
     }
 
+    /// [`Finger::tip_and_jacobians`] and link 4's unit axis (from the middle of the finger towards
+    /// the semi-ball), from the same evaluation of the chain.
+    pub(crate) fn tip_jacobians_and_axis(
+        &self,
+        joints: &FingerJoints,
+    ) -> (DVec3, DMat3, DMat3, DVec3) {
+        let chain = self.chain(joints);
+        let (s1, c1) = chain.abduction;
+        let tip = DVec3::new(chain.radial * c1, chain.radial * s1, chain.height);
+        let (_, _, s234, c234) = chain.distal;
+        let axis = DVec3::new(c234 * c1, c234 * s1, s234);
+        (
+            tip,
+            self.jacobian_of(&chain),
+            self.angular_of((s1, c1)),
+            axis,
+        )
+    }
+
     /// The angular Jacobian from `(sin, cos)` of `theta1`.
     fn angular_of(&self, (s1, c1): (f64, f64)) -> DMat3 {
         let flexion = DVec3::new(s1, -c1, 0.0);

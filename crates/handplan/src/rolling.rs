@@ -130,6 +130,7 @@ impl RollingFinger<'_> {
 
     /// The object's outward normal (base frame) nearest the semi-ball centre `tip`, the object
     /// centred at `centre` (base frame).
+    #[inline]
     fn normal(&self, tip: DVec3, centre: DVec3) -> DVec3 {
         match &self.shape {
             None => (tip - centre).normalize(),
@@ -252,15 +253,22 @@ impl RollingFinger<'_> {
         // the joint step. The drift is of third order in the sub-step, so the step is tiny and
         // the Jacobian's age (half a sub-step) leaves a second-order error.
         let r_tip = mounted.finger.geometry().tip_radius_m;
-        let (tip, tip_jacobian, _) = mounted.finger.tip_and_jacobians(&q);
+        let (tip, tip_jacobian, _, link4_axis) = mounted.finger.tip_jacobians_and_axis(&q);
         let normal = self.normal(tip, end);
         let drift = self.contact_gap(tip, end, r_tip);
         let step = contact_inverse * (-drift * normal);
         let q = self.coupled(std::array::from_fn(|j| q[j] + step[j]));
-        self.check(&q, end, drift)?;
         // The step also turns the semi-ball about the contact, so its centre moves by J_p step,
         // with J_p at these joints: exact to second order in the step (~1e-15 m).
         let tip = tip + tip_jacobian * step;
+        // The stop tests take the kinematics before the step (off by the step, ~1e-12 rad: far
+        // below any margin they test) instead of evaluating the finger again.
+        let at = Kinematics {
+            tip,
+            jacobian: tip_jacobian,
+            link4_axis,
+        };
+        self.check(&q, &at, -normal, drift)?;
         state.joints = q;
         state.ball = *to;
         state.last = Some((contact_inverse, tip));
@@ -270,15 +278,19 @@ impl RollingFinger<'_> {
     /// The rolled posture must lie in the joint ranges, stay clear of singular postures, touch
     /// the ball with the semi-ball's face and keep the contact; `centre` is the ball's centre in
     /// the base frame.
-    fn check(&self, joints: &FingerJoints, centre: DVec3, drift: f64) -> Result<()> {
+    fn check(
+        &self,
+        joints: &FingerJoints,
+        at: &Kinematics,
+        inward: DVec3,
+        drift: f64,
+    ) -> Result<()> {
         let finger = &self.hand.fingers[self.index].finger;
         let stopped = |stop: RollStop| Error::RollStopped {
             finger: finger.name().to_string(),
             stop,
         };
-        let tip = finger.forward(joints);
-        let inward = -self.normal(tip, centre);
-        if let Some(stop) = roll_stop_inward(finger, joints, inward) {
+        if let Some(stop) = roll_stop_at(finger, joints, at, inward) {
             return Err(stopped(stop));
         }
         if drift.is_nan() || drift.abs() > CONTACT_TOLERANCE_M {
@@ -412,6 +424,30 @@ pub fn roll_stop_inward(
     joints: &FingerJoints,
     inward: DVec3,
 ) -> Option<RollStop> {
+    let (tip, jacobian, _, link4_axis) = finger.tip_jacobians_and_axis(joints);
+    let at = Kinematics {
+        tip,
+        jacobian,
+        link4_axis,
+    };
+    roll_stop_at(finger, joints, &at, inward)
+}
+
+/// What the stop tests need of a finger's posture (base frame): the semi-ball centre, the tip
+/// Jacobian and link 4's unit axis.
+struct Kinematics {
+    tip: DVec3,
+    jacobian: DMat3,
+    link4_axis: DVec3,
+}
+
+/// [`roll_stop_inward`] with the posture's kinematics already evaluated.
+fn roll_stop_at(
+    finger: &crate::finger::Finger,
+    joints: &FingerJoints,
+    at: &Kinematics,
+    inward: DVec3,
+) -> Option<RollStop> {
     let g = finger.geometry();
     for (j, (q, range)) in joints.iter().zip(&g.joint_ranges_rad).enumerate() {
         if !q.is_finite() || !range.contains(*q) {
@@ -423,10 +459,9 @@ pub fn roll_stop_inward(
             });
         }
     }
-    let rcond = finger.jacobian_rcond(joints);
+    let rcond = crate::finger::rcond(&at.jacobian);
     if rcond.is_nan() || rcond < ROLL_SINGULAR_RCOND {
-        let tip = finger.forward(joints);
-        let radial = tip.truncate().length();
+        let radial = at.tip.truncate().length();
         // Which singular posture: the straight finger, or the tip over the abduction axis.
         let extended = joints[2].abs() < 0.2 || radial > 0.25 * g.link_lengths_m[0];
         return Some(if extended {
@@ -441,10 +476,10 @@ pub fn roll_stop_inward(
             }
         });
     }
-    let points = finger.joint_points(joints);
-    let axis = (points[3] - points[2]).normalize();
-    let angle_deg = axis.dot(inward).clamp(-1.0, 1.0).acos().to_degrees();
-    if angle_deg.is_nan() || angle_deg > ROLL_RIM_ANGLE_DEG {
+    // The rim test on the cosine (the angle only for the report).
+    let cosine = at.link4_axis.dot(inward);
+    if cosine.is_nan() || cosine < ROLL_RIM_ANGLE_DEG.to_radians().cos() {
+        let angle_deg = cosine.clamp(-1.0, 1.0).acos().to_degrees();
         return Some(RollStop::Rim { angle_deg });
     }
     None
