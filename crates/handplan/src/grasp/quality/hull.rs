@@ -377,8 +377,11 @@ pub(crate) fn determinant(mut rows: [[f64; DIM]; DIM]) -> f64 {
     det
 }
 
+#[inline]
 pub(crate) fn dot(a: &Point6, b: &Point6) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    // Three independent pairs summed as a tree: the hull's hottest line (a sequential sum makes
+    // every add wait for the previous one).
+    (a[0] * b[0] + a[1] * b[1]) + (a[2] * b[2] + a[3] * b[3]) + (a[4] * b[4] + a[5] * b[5])
 }
 
 pub(crate) fn sub(a: &Point6, b: &Point6) -> Point6 {
