@@ -80,16 +80,21 @@ pub fn load_hand_file(path: &Path, json: bool) -> Result<(Hand, Vec<PathBuf>), F
     Ok((hand, vec![path.to_path_buf()]))
 }
 
-/// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF model it names (relative to it):
+/// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF or URDF model it names (relative to it):
 /// the paper's fingers found on the model's tree.
 fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<PathBuf>), Failure> {
     let fail = |e: handplan::Error| Failure::from_error(&e, json);
     let spec = handplan::tree::sidecar::parse_mjcf_hand(text, &path.display().to_string())
         .map_err(fail)?;
     let model_path = path.parent().unwrap_or(Path::new(".")).join(&spec.mjcf);
-    let xml = read_text(&model_path, "MJCF model", json)?;
-    let tree = handplan::tree::mjcf::from_mjcf_str(&xml, &model_path.display().to_string())
-        .map_err(fail)?;
+    let name = model_path.display().to_string();
+    let tree = if spec.urdf {
+        let xml = read_text(&model_path, "URDF model", json)?;
+        handplan::tree::urdf::from_urdf_str(&xml, &name).map_err(fail)?
+    } else {
+        let xml = read_text(&model_path, "MJCF model", json)?;
+        handplan::tree::mjcf::from_mjcf_str(&xml, &name).map_err(fail)?
+    };
     let (hand, _) = tree
         .paper_hand(
             &spec.name,

@@ -304,17 +304,26 @@ fn the_box_and_cylinder_tasks_plan_clean_and_are_held() {
 /// it plans clean.
 #[test]
 fn an_mjcf_hand_file_is_a_hand_everywhere() {
+    for (format, file) in [("mjcf", "bh4.xml"), ("urdf", "bh4.urdf")] {
+        a_model_hand_file_is_a_hand_everywhere(format, file);
+    }
+}
+
+/// The BH-4 exported as `format` into `file`, read back through a hand file naming it.
+fn a_model_hand_file_is_a_hand_everywhere(format: &str, file: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let xml = dir.path().join("bh4.xml");
+    let xml = dir.path().join(file);
     handplan()
-        .args(["export", "--format", "mjcf", "-o"])
+        .args(["export", "--format", format, "-o"])
         .arg(&xml)
         .assert()
         .success();
     let hand = handplan::Hand::bh4();
     let mut sidecar = String::from(
-        "format = \"handplan.mjcf-hand/1\"\nname = \"bh4-from-mjcf\"\nmjcf = \"bh4.xml\"\npalm_body = \"palm\"\n\
-         [palm]\nshape = \"box\"\nhalf_extents_m = [0.11, 0.11, 0.01]\ncenter_m = [0.0, 0.0, -0.01]\n",
+        &format!(
+            "format = \"handplan.mjcf-hand/1\"\nname = \"bh4-from-mjcf\"\n{format} = \"{file}\"\npalm_body = \"palm\"\n\
+             [palm]\nshape = \"box\"\nhalf_extents_m = [0.11, 0.11, 0.01]\ncenter_m = [0.0, 0.0, -0.01]\n"
+        ),
     );
     for m in &hand.fingers {
         let g = m.finger.geometry();
@@ -360,7 +369,7 @@ fn an_mjcf_hand_file_is_a_hand_everywhere() {
     // The model it names is an input: exporting onto it is refused, and it stays as it was.
     let before = std::fs::read(&xml).unwrap();
     handplan()
-        .args(["export", "--format", "mjcf", "--hand"])
+        .args(["export", "--format", format, "--hand"])
         .arg(&side)
         .arg("-o")
         .arg(&xml)

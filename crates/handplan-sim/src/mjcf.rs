@@ -54,30 +54,13 @@ fn v3(v: [f64; 3]) -> String {
 }
 
 fn xml_name(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
+    handplan::tree::urdf::xml_name(name)
 }
 
 /// Every finger's name in the model: XML-safe, and unique even where two names become one
 /// (`a b` and `a_b`): a later finger whose safe name is taken gets its index appended.
 pub fn finger_names(hand: &Hand) -> Vec<String> {
-    let mut names: Vec<String> = Vec::with_capacity(hand.fingers.len());
-    for (i, m) in hand.fingers.iter().enumerate() {
-        let mut name = xml_name(m.finger.name());
-        // The palm and the ball are bodies too.
-        while name.is_empty() || name == "palm" || name == "ball" || names.contains(&name) {
-            name = format!("{name}_{i}");
-        }
-        names.push(name);
-    }
-    names
+    handplan::tree::urdf::finger_names(hand)
 }
 
 /// [`export`] with gravity given in the palm frame (m/s^2).

@@ -234,6 +234,9 @@ pub enum ExportFormat {
     /// MuJoCo's MJCF: the hand, the ball as a free body, position actuators, the coupling as a
     /// joint equality.
     Mjcf,
+    /// URDF: the hand's links and revolute joints (the coupling as a `<mimic>`), cylinders and
+    /// spheres for its collision geometry; the object is not part of it.
+    Urdf,
 }
 
 /// `handplan export`.
@@ -280,6 +283,7 @@ pub fn export(
         ExportFormat::Mjcf => {
             handplan_sim::mjcf::export_with_gravity(&hand, ball, &drives, gravity.to_array())
         }
+        ExportFormat::Urdf => handplan::tree::urdf::hand_to_urdf(&hand),
     };
     outputs.stage_bytes(output, text.as_bytes())?;
     outputs.commit()?;

@@ -85,12 +85,12 @@ pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
 }
 
 /// The deepest element nesting read.
-const MAX_DEPTH: usize = 200;
+pub(super) const MAX_DEPTH: usize = 200;
 
 /// Where the element nesting of `text` first passes [`MAX_DEPTH`] (a byte offset), by a scan of
 /// its tags (comments, declarations and processing instructions skipped; an estimate that never
 /// undercounts well-formed XML).
-fn too_deep(text: &str) -> Option<usize> {
+pub(super) fn too_deep(text: &str) -> Option<usize> {
     let bytes = text.as_bytes();
     let mut depth = 0usize;
     let mut i = 0;
@@ -120,13 +120,13 @@ fn too_deep(text: &str) -> Option<usize> {
     None
 }
 
-struct Context<'a, 'input> {
-    doc: &'a Document<'input>,
-    source_name: &'a str,
+pub(super) struct Context<'a, 'input> {
+    pub(super) doc: &'a Document<'input>,
+    pub(super) source_name: &'a str,
 }
 
 impl Context<'_, '_> {
-    fn error(&self, node: Node<'_, '_>, field: &str, reason: String) -> Error {
+    pub(super) fn error(&self, node: Node<'_, '_>, field: &str, reason: String) -> Error {
         let what = match node.attribute("name") {
             Some(name) => format!("<{} name=\"{name}\">", node.tag_name().name()),
             None => format!("<{}>", node.tag_name().name()),
@@ -144,7 +144,11 @@ impl Context<'_, '_> {
     }
 
     /// `count` finite numbers from attribute `attr` of `node`, if present.
-    fn numbers<const N: usize>(&self, node: Node<'_, '_>, attr: &str) -> Result<Option<[f64; N]>> {
+    pub(super) fn numbers<const N: usize>(
+        &self,
+        node: Node<'_, '_>,
+        attr: &str,
+    ) -> Result<Option<[f64; N]>> {
         let Some(text) = node.attribute(attr) else {
             return Ok(None);
         };
@@ -154,7 +158,7 @@ impl Context<'_, '_> {
     }
 }
 
-fn parse_numbers<const N: usize>(text: &str) -> std::result::Result<[f64; N], String> {
+pub(super) fn parse_numbers<const N: usize>(text: &str) -> std::result::Result<[f64; N], String> {
     let parts: Vec<&str> = text.split_whitespace().collect();
     if parts.len() != N {
         return Err(format!(

@@ -10,6 +10,7 @@ pub mod ik;
 pub mod mjcf;
 pub mod paper_finger;
 pub mod sidecar;
+pub mod urdf;
 
 use glam::{DQuat, DVec3};
 use glamx::DPose3;

@@ -1,5 +1,5 @@
-//! The MJCF hand file (`format = "handplan.mjcf-hand/1"`): a small TOML beside an MJCF model
-//! that says what the model does not: which body is the palm and its shape, which bodies carry
+//! The MJCF hand file (`format = "handplan.mjcf-hand/1"`): a small TOML beside an MJCF model (key
+//! `mjcf`) or a URDF model (key `urdf`, instead) that says what the model does not: which body is the palm and its shape, which bodies carry
 //! the fingertips and where, the tips' radii, and the planning coupling where the model has
 //! none. The command line reads the MJCF file it names (relative to it) and builds the hand with
 //! [`KinematicTree::paper_hand`](super::KinematicTree::paper_hand).
@@ -51,7 +51,8 @@ struct File {
     #[serde(default)]
     #[allow(dead_code)]
     description: String,
-    mjcf: String,
+    mjcf: Option<String>,
+    urdf: Option<String>,
     palm_body: String,
     palm: Palm,
     tolerance_m: Option<f64>,
@@ -63,8 +64,10 @@ struct File {
 pub struct MjcfHandFile {
     /// The hand's name.
     pub name: String,
-    /// The MJCF model's path, relative to the hand file's folder unless absolute.
+    /// The model's path, relative to the hand file's folder unless absolute.
     pub mjcf: String,
+    /// Whether the model is URDF (the file's `urdf` key) rather than MJCF (`mjcf`).
+    pub urdf: bool,
     /// The body whose frame is the palm frame.
     pub palm_body: String,
     /// The palm's shape in that frame.
@@ -118,10 +121,26 @@ pub fn parse_mjcf_hand(text: &str, source_name: &str) -> Result<MjcfHandFile> {
             ),
         ));
     }
-    if file.mjcf.trim().is_empty() {
+    let (model, urdf) =
+        match (&file.mjcf, &file.urdf) {
+            (Some(m), None) => (m.clone(), false),
+            (None, Some(u)) => (u.clone(), true),
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "urdf".into(),
+                    "both mjcf and urdf are given; name one model file".into(),
+                ))
+            }
+            (None, None) => return Err(invalid(
+                "mjcf".into(),
+                "is missing; name the model file (`mjcf = \"hand.xml\"` or `urdf = \"hand.urdf\"`)"
+                    .into(),
+            )),
+        };
+    if model.trim().is_empty() {
         return Err(invalid(
-            "mjcf".into(),
-            "is empty; name the MJCF model file".into(),
+            if urdf { "urdf" } else { "mjcf" }.into(),
+            "is empty; name the model file".into(),
         ));
     }
     if file.fingers.is_empty() {
@@ -182,7 +201,8 @@ pub fn parse_mjcf_hand(text: &str, source_name: &str) -> Result<MjcfHandFile> {
     }
     Ok(MjcfHandFile {
         name: file.name,
-        mjcf: file.mjcf,
+        mjcf: model,
+        urdf,
         palm_body: file.palm_body,
         palm: file.palm,
         tolerance_m,

@@ -1,0 +1,719 @@
+//! URDF in: the kinematic tree of a robot description.
+//!
+//! Read: `<link name>`; `<joint name type>` with `<parent link>`, `<child link>`, `<origin xyz
+//! rpy>` (the child's frame in the parent's at `q = 0`; `R = Rz(y) Ry(p) Rx(r)`), `<axis xyz>`
+//! (in the child's frame, through its origin; default x), `<limit lower upper>`, and `<mimic
+//! joint multiplier offset>` (a coupling `follower = offset + multiplier * leader`). Revolute
+//! and continuous joints are hinges, fixed joints join links rigidly. Geometry, inertia,
+//! transmissions and the rest do not move links and are skipped. Refused with the element, its
+//! line and what to change: prismatic, floating and planar joints (a hand's fingers turn), a
+//! link with two parents, more than one root link, a cycle, a joint naming a link that is not
+//! there, malformed or non-finite numbers, zero axes, a mimic of a joint that is not a hinge.
+//!
+//! ```
+//! use handplan::tree::urdf::from_urdf_str;
+//! let tree = from_urdf_str(r#"<robot name="two">
+//!     <link name="base"/><link name="link"/><link name="tip"/>
+//!     <joint name="j" type="revolute">
+//!       <parent link="base"/><child link="link"/>
+//!       <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-1" upper="1"/>
+//!     </joint>
+//!     <joint name="end" type="fixed">
+//!       <parent link="link"/><child link="tip"/><origin xyz="0.05 0 0"/>
+//!     </joint>
+//!   </robot>"#, "two.urdf").unwrap();
+//! let poses = tree.body_poses(&[std::f64::consts::FRAC_PI_2]).unwrap();
+//! let tip = poses[tree.body("tip").unwrap()].translation;
+//! assert!((tip - handplan::glam::DVec3::new(0.0, 0.05, 0.1)).length() < 1e-15);
+//! ```
+
+use std::collections::HashMap;
+
+use glam::{DQuat, DVec3, EulerRot};
+use glamx::DPose3;
+use roxmltree::{Document, Node};
+
+use super::mjcf::{too_deep, Context, MAX_DEPTH};
+use super::{JointCoupling, KinematicTree, TreeBody, TreeJoint};
+use crate::error::{Error, Result};
+use crate::finger::JointRange;
+use crate::hand::{Hand, Palm};
+
+/// One `<joint>` as read.
+struct UrdfJoint<'a, 'input> {
+    node: Node<'a, 'input>,
+    name: String,
+    hinge: bool,
+    parent: usize,
+    child: usize,
+    origin: DPose3,
+    axis: DVec3,
+    range: Option<JointRange>,
+    /// `(leader's name, multiplier, offset)`.
+    mimic: Option<(String, f64, f64)>,
+}
+
+/// Parses the kinematic tree of a URDF model; `source_name` (a path) names it in errors.
+pub fn from_urdf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
+    if let Some(at) = too_deep(text) {
+        return Err(Error::InvalidHand {
+            source_name: source_name.to_string(),
+            line: Some(crate::toml_path::line_of(text, at)),
+            field: "(document)".into(),
+            reason: format!("elements are nested more than {MAX_DEPTH} deep; no robot model is"),
+        });
+    }
+    let doc = Document::parse(text).map_err(|e| Error::InvalidHand {
+        source_name: source_name.to_string(),
+        line: Some(e.pos().row as usize),
+        field: "(document)".into(),
+        reason: format!("not well-formed XML: {e}"),
+    })?;
+    let cx = Context {
+        doc: &doc,
+        source_name,
+    };
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(cx.error(
+            root,
+            "(document)",
+            format!(
+                "the root element is <{}>; a URDF model's is <robot>",
+                root.tag_name().name()
+            ),
+        ));
+    }
+    let mut links: Vec<(String, Node)> = Vec::new();
+    let mut link_index: HashMap<String, usize> = HashMap::new();
+    for node in root.children().filter(|n| n.has_tag_name("link")) {
+        let name = required(&cx, node, "name")?.to_string();
+        if link_index.insert(name.clone(), links.len()).is_some() {
+            return Err(cx.error(
+                node,
+                "name",
+                format!("a second link is named `{name}`; give every link its own name"),
+            ));
+        }
+        links.push((name, node));
+    }
+    if links.is_empty() {
+        return Err(cx.error(
+            root,
+            "(document)",
+            "has no <link>; a URDF model has at least one".to_string(),
+        ));
+    }
+    let mut joints: Vec<UrdfJoint> = Vec::new();
+    for node in root.children().filter(|n| n.has_tag_name("joint")) {
+        joints.push(read_joint(&cx, node, &link_index)?);
+    }
+    // Every link but the root has exactly one parent joint.
+    let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
+    for (k, j) in joints.iter().enumerate() {
+        if let Some(first) = parent_joint[j.child] {
+            return Err(cx.error(
+                j.node,
+                "child",
+                format!(
+                    "link `{}` is already the child of joint `{}`; a link has one parent",
+                    links[j.child].0, joints[first].name
+                ),
+            ));
+        }
+        parent_joint[j.child] = Some(k);
+    }
+    let roots: Vec<usize> = (0..links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
+    let [root_link] = roots[..] else {
+        let names: Vec<&str> = roots.iter().map(|&l| links[l].0.as_str()).collect();
+        return Err(cx.error(
+            root,
+            "(document)",
+            if names.is_empty() {
+                "every link has a parent: the joints form a cycle".to_string()
+            } else {
+                format!(
+                    "has {} root links ({}); a URDF model is one tree: join them by joints",
+                    names.len(),
+                    names.join(", ")
+                )
+            },
+        ));
+    };
+    // Bodies parents first: a walk from the root (links in document order under each parent).
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
+    for (k, j) in joints.iter().enumerate() {
+        children[j.parent].push(k);
+    }
+    let mut tree = KinematicTree::default();
+    let mut body_of_link: Vec<Option<usize>> = vec![None; links.len()];
+    let mut joint_of: HashMap<String, usize> = HashMap::new();
+    let mut stack = vec![(root_link, None::<usize>)];
+    body_of_link[root_link] = Some(0);
+    tree.bodies.push(TreeBody {
+        name: links[root_link].0.clone(),
+        parent: None,
+        parent_from_body: DPose3::IDENTITY,
+        joints: Vec::new(),
+    });
+    while let Some((link, _)) = stack.pop() {
+        let body = body_of_link[link].unwrap_or(0);
+        for &k in children[link].iter().rev() {
+            let j = &joints[k];
+            let index = tree.bodies.len();
+            body_of_link[j.child] = Some(index);
+            let mut moved_by = Vec::new();
+            if j.hinge {
+                joint_of.insert(j.name.clone(), tree.joints.len());
+                moved_by.push(tree.joints.len());
+                tree.joints.push(TreeJoint {
+                    name: j.name.clone(),
+                    body: index,
+                    axis: j.axis,
+                    anchor_m: DVec3::ZERO,
+                    range_rad: j.range,
+                    reference_rad: 0.0,
+                });
+            }
+            tree.bodies.push(TreeBody {
+                name: links[j.child].0.clone(),
+                parent: Some(body),
+                parent_from_body: j.origin,
+                joints: moved_by,
+            });
+            stack.push((j.child, Some(index)));
+        }
+    }
+    if let Some(unreached) = (0..links.len()).find(|&l| body_of_link[l].is_none()) {
+        return Err(cx.error(
+            links[unreached].1,
+            "",
+            "is on a cycle of joints, not reached from the root link".to_string(),
+        ));
+    }
+    // Mimics become couplings, leaders' before their followers' (a leader may itself mimic).
+    let mut couplings: Vec<(usize, JointCoupling, Node)> = Vec::new();
+    for j in &joints {
+        let Some((leader, multiplier, offset)) = &j.mimic else {
+            continue;
+        };
+        if !j.hinge {
+            return Err(cx.error(
+                j.node,
+                "mimic",
+                "a fixed joint cannot mimic another; remove the <mimic>".to_string(),
+            ));
+        }
+        let Some(&leader_index) = joint_of.get(leader) else {
+            return Err(cx.error(
+                j.node,
+                "mimic joint",
+                format!(
+                    "names `{leader}`, which is not a revolute or continuous joint of the model"
+                ),
+            ));
+        };
+        let follower = joint_of[&j.name];
+        couplings.push((
+            follower,
+            JointCoupling {
+                follower,
+                leader: Some(leader_index),
+                polycoef: [*offset, *multiplier, 0.0, 0.0, 0.0],
+            },
+            j.node,
+        ));
+    }
+    let mut ordered: Vec<JointCoupling> = Vec::new();
+    while !couplings.is_empty() {
+        let before = couplings.len();
+        let mut k = 0;
+        while k < couplings.len() {
+            let leader = couplings[k].1.leader;
+            let leader_pending = couplings.iter().any(|(f, _, _)| Some(*f) == leader);
+            if leader_pending {
+                k += 1;
+            } else {
+                ordered.push(couplings.remove(k).1);
+            }
+        }
+        if couplings.len() == before {
+            return Err(cx.error(
+                couplings[0].2,
+                "mimic",
+                "the mimics form a cycle (a joint that, through others, follows itself)"
+                    .to_string(),
+            ));
+        }
+    }
+    tree.couplings = ordered;
+    Ok(tree)
+}
+
+fn required<'a>(cx: &Context<'_, '_>, node: Node<'a, '_>, attr: &str) -> Result<&'a str> {
+    node.attribute(attr)
+        .filter(|s| !s.trim().is_empty())
+        .ok_or_else(|| cx.error(node, attr, format!("is missing; give the {attr}")))
+}
+
+fn read_joint<'a, 'input>(
+    cx: &Context<'_, '_>,
+    node: Node<'a, 'input>,
+    link_index: &HashMap<String, usize>,
+) -> Result<UrdfJoint<'a, 'input>> {
+    let name = required(cx, node, "name")?.to_string();
+    let kind = required(cx, node, "type")?;
+    let hinge = match kind {
+        "revolute" | "continuous" => true,
+        "fixed" => false,
+        other => {
+            return Err(cx.error(
+                node,
+                "type",
+                format!(
+                    "is `{other}`; handplan reads revolute, continuous and fixed joints (a hand's \
+                     fingers turn)"
+                ),
+            ))
+        }
+    };
+    let element = |tag: &str| node.children().find(|n| n.has_tag_name(tag));
+    let link_of = |tag: &str| -> Result<usize> {
+        let e = element(tag).ok_or_else(|| {
+            cx.error(node, tag, format!("is missing; give <{tag} link=\"...\"/>"))
+        })?;
+        let link = required(cx, e, "link")?;
+        link_index.get(link).copied().ok_or_else(|| {
+            cx.error(
+                e,
+                "link",
+                format!("names `{link}`, which is not a <link> of the model"),
+            )
+        })
+    };
+    let parent = link_of("parent")?;
+    let child = link_of("child")?;
+    if parent == child {
+        return Err(cx.error(
+            node,
+            "child",
+            "is its own parent; a joint joins two links".to_string(),
+        ));
+    }
+    let origin = match element("origin") {
+        None => DPose3::IDENTITY,
+        Some(o) => {
+            let xyz = cx.numbers::<3>(o, "xyz")?.unwrap_or([0.0; 3]);
+            let [roll, pitch, yaw] = cx.numbers::<3>(o, "rpy")?.unwrap_or([0.0; 3]);
+            DPose3::from_parts(
+                DVec3::from_array(xyz),
+                DQuat::from_euler(EulerRot::ZYX, yaw, pitch, roll),
+            )
+        }
+    };
+    let axis = match element("axis") {
+        None => DVec3::X,
+        Some(a) => {
+            let v = DVec3::from_array(cx.numbers::<3>(a, "xyz")?.unwrap_or([1.0, 0.0, 0.0]));
+            if v.length() < 1e-9 {
+                return Err(cx.error(
+                    a,
+                    "xyz",
+                    "is a zero vector; give the joint's axis".to_string(),
+                ));
+            }
+            v.normalize()
+        }
+    };
+    let range = match (kind, element("limit")) {
+        ("revolute", Some(l)) => {
+            let bound = |attr: &str| -> Result<f64> {
+                let Some(text) = l.attribute(attr) else {
+                    return Ok(0.0); // URDF's default
+                };
+                let [v] = super::mjcf::parse_numbers::<1>(text)
+                    .map_err(|reason| cx.error(l, attr, reason))?;
+                Ok(v)
+            };
+            let (lower, upper) = (bound("lower")?, bound("upper")?);
+            if lower > upper {
+                return Err(cx.error(
+                    l,
+                    "lower",
+                    format!("is {lower}, above upper = {upper}; give lower <= upper"),
+                ));
+            }
+            Some(JointRange {
+                min: lower,
+                max: upper,
+            })
+        }
+        _ => None,
+    };
+    let mimic = match element("mimic") {
+        None => None,
+        Some(m) => {
+            let leader = required(cx, m, "joint")?.to_string();
+            let scalar = |attr: &str, default: f64| -> Result<f64> {
+                match m.attribute(attr) {
+                    None => Ok(default),
+                    Some(text) => super::mjcf::parse_numbers::<1>(text)
+                        .map(|[v]| v)
+                        .map_err(|reason| cx.error(m, attr, reason)),
+                }
+            };
+            Some((leader, scalar("multiplier", 1.0)?, scalar("offset", 0.0)?))
+        }
+    };
+    Ok(UrdfJoint {
+        node,
+        name,
+        hinge,
+        parent,
+        child,
+        origin,
+        axis,
+        range,
+        mimic,
+    })
+}
+
+/// `name` with every character but ASCII letters, digits, `_` and `-` made `_` (safe in XML
+/// attributes and as link names).
+pub fn xml_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Every finger's name in an exported model: XML-safe, and unique even where two names become
+/// one (`a b` and `a_b`): a later finger whose safe name is taken gets its index appended. (The
+/// palm and the object are named `palm` and `ball`.)
+pub fn finger_names(hand: &Hand) -> Vec<String> {
+    let mut names: Vec<String> = Vec::with_capacity(hand.fingers.len());
+    for (i, m) in hand.fingers.iter().enumerate() {
+        let mut name = xml_name(m.finger.name());
+        while name.is_empty() || name == "palm" || name == "ball" || names.contains(&name) {
+            name = format!("{name}_{i}");
+        }
+        names.push(name);
+    }
+    names
+}
+
+fn number(v: f64) -> String {
+    // Shortest text that reads back to the same f64.
+    format!("{v:?}")
+}
+
+fn triple(v: [f64; 3]) -> String {
+    format!("{} {} {}", number(v[0]), number(v[1]), number(v[2]))
+}
+
+/// The hand as a URDF model: link `palm` (a box), and per finger `F`: `F_base` (fixed at the
+/// paper's `T_i^P`), `F_link1` .. `F_link4` moved by revolute joints `F_theta1` (axis z) and
+/// `F_theta2..4` (axis -y: positive angles turn +x towards +z, as in the paper) with their
+/// ranges, `F_theta4` a `<mimic>` of `F_theta3` (multiplier: the coupling), and `F_tip` fixed at
+/// the semi-ball's centre. Collision and visual geometry: cylinders along the links (URDF has no
+/// capsule), a sphere at the tip, the palm's box. Read back with [`from_urdf_str`], the fingers
+/// are the paper's again (the forward kinematics agree to rounding).
+pub fn hand_to_urdf(hand: &Hand) -> String {
+    use std::fmt::Write;
+    let mut x = String::new();
+    let names = finger_names(hand);
+    let _ = writeln!(x, r#"<?xml version="1.0"?>"#);
+    let _ = writeln!(x, r#"<robot name="{}">"#, xml_name(&hand.name));
+    let _ = writeln!(
+        x,
+        "  <!-- Written by handplan (tree::urdf::hand_to_urdf). Base link = palm frame. -->"
+    );
+    let geometry = |x: &mut String, name: &str, origin: &str, shape: &str| {
+        let _ = writeln!(x, r#"  <link name="{name}">"#);
+        for kind in ["visual", "collision"] {
+            let _ = writeln!(
+                x,
+                r#"    <{kind}><origin {origin}/><geometry>{shape}</geometry></{kind}>"#
+            );
+        }
+        let _ = writeln!(x, "  </link>");
+    };
+    let Palm::Box {
+        half_extents_m,
+        center_m,
+    } = hand.palm;
+    geometry(
+        &mut x,
+        "palm",
+        &format!(r#"xyz="{}" rpy="0 0 0""#, triple(center_m)),
+        &format!(
+            r#"<box size="{}"/>"#,
+            triple(half_extents_m.map(|h| 2.0 * h))
+        ),
+    );
+    let joint = |x: &mut String,
+                 name: &str,
+                 kind: &str,
+                 parent: &str,
+                 child: &str,
+                 xyz: [f64; 3],
+                 rpy: [f64; 3],
+                 extra: &str| {
+        let _ = writeln!(x, r#"  <joint name="{name}" type="{kind}">"#);
+        let _ = writeln!(x, r#"    <parent link="{parent}"/><child link="{child}"/>"#);
+        let _ = writeln!(
+            x,
+            r#"    <origin xyz="{}" rpy="{}"/>"#,
+            triple(xyz),
+            triple(rpy)
+        );
+        if !extra.is_empty() {
+            let _ = writeln!(x, "    {extra}");
+        }
+        let _ = writeln!(x, "  </joint>");
+    };
+    for (m, n) in hand.fingers.iter().zip(&names) {
+        let g = m.finger.geometry();
+        let (yaw, pitch, roll) = m.palm_from_base.rotation.to_euler(EulerRot::ZYX);
+        let _ = writeln!(x, r#"  <link name="{n}_base"/>"#);
+        joint(
+            &mut x,
+            &format!("{n}_base"),
+            "fixed",
+            "palm",
+            &format!("{n}_base"),
+            m.palm_from_base.translation.to_array(),
+            [roll, pitch, yaw],
+            "",
+        );
+        let _ = writeln!(x, r#"  <link name="{n}_link1"/>"#);
+        let [a2, a3, a4] = g.link_lengths_m;
+        let lengths = [0.0, a2, a3];
+        let limit = |j: usize| {
+            let r = g.joint_ranges_rad[j];
+            format!(
+                r#"<limit lower="{}" upper="{}" effort="1" velocity="10"/>"#,
+                number(r.min),
+                number(r.max)
+            )
+        };
+        joint(
+            &mut x,
+            &format!("{n}_theta1"),
+            "revolute",
+            &format!("{n}_base"),
+            &format!("{n}_link1"),
+            [0.0; 3],
+            [0.0; 3],
+            &format!(r#"<axis xyz="0 0 1"/>{}"#, limit(0)),
+        );
+        for (k, &a) in [a2, a3, a4].iter().enumerate() {
+            let link = format!("{n}_link{}", k + 2);
+            let radius = g.link_radii_m[k].max(1e-4);
+            geometry(
+                &mut x,
+                &link,
+                // A URDF cylinder stands along its z: turned onto the link's x.
+                &format!(
+                    r#"xyz="{} 0 0" rpy="0 {} 0""#,
+                    number(a / 2.0),
+                    number(std::f64::consts::FRAC_PI_2)
+                ),
+                &format!(
+                    r#"<cylinder radius="{}" length="{}"/>"#,
+                    number(radius),
+                    number(a)
+                ),
+            );
+            let parent = format!("{n}_link{}", k + 1);
+            let mut extra = format!(r#"<axis xyz="0 -1 0"/>{}"#, limit(k + 1));
+            if k == 2 {
+                let _ = write!(
+                    extra,
+                    r#"<mimic joint="{n}_theta3" multiplier="{}" offset="0"/>"#,
+                    number(g.coupling)
+                );
+            }
+            joint(
+                &mut x,
+                &format!("{n}_theta{}", k + 2),
+                "revolute",
+                &parent,
+                &link,
+                [lengths[k], 0.0, 0.0],
+                [0.0; 3],
+                &extra,
+            );
+        }
+        geometry(
+            &mut x,
+            &format!("{n}_tip"),
+            r#"xyz="0 0 0" rpy="0 0 0""#,
+            &format!(r#"<sphere radius="{}"/>"#, number(g.tip_radius_m.max(1e-4))),
+        );
+        joint(
+            &mut x,
+            &format!("{n}_tip"),
+            "fixed",
+            &format!("{n}_link4"),
+            &format!("{n}_tip"),
+            [a4, 0.0, 0.0],
+            [0.0; 3],
+            "",
+        );
+    }
+    let _ = writeln!(x, "</robot>");
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The BH-4 written out as URDF and read back: every finger is the paper's again, with the
+    /// hand's link lengths, base placement, ranges and coupling (the `<mimic>`), and the paper's
+    /// forward kinematics of the mapped angles puts the tip where the tree does (1e-12 m).
+    #[test]
+    fn the_bh4_round_trips_through_urdf() {
+        let hand = Hand::bh4();
+        let text = hand_to_urdf(&hand);
+        let tree = from_urdf_str(&text, "bh4.urdf").unwrap();
+        assert_eq!(tree.joints.len(), 16);
+        assert_eq!(tree.couplings.len(), 4);
+        let palm = tree.body("palm").unwrap();
+        let mut seed = 7u64;
+        for (mounted, name) in hand.fingers.iter().zip(finger_names(&hand)) {
+            let g = mounted.finger.geometry();
+            let tip = tree.body(&format!("{name}_tip")).unwrap();
+            let found = tree.paper_finger(palm, tip, DVec3::ZERO, 1e-9).unwrap();
+            for (a, b) in found.link_lengths_m.iter().zip(&g.link_lengths_m) {
+                assert!((a - b).abs() < 1e-12, "{name}: {:?}", found.link_lengths_m);
+            }
+            let expected = mounted.palm_from_base;
+            assert!((found.palm_from_base.translation - expected.translation).length() < 1e-12);
+            assert!(found.palm_from_base.rotation.dot(expected.rotation).abs() > 1.0 - 1e-12);
+            for (r, e) in found.joint_ranges_rad.iter().zip(&g.joint_ranges_rad) {
+                assert!((r.min - e.min).abs() < 1e-12 && (r.max - e.max).abs() < 1e-12);
+            }
+            assert!((found.coupling.unwrap() - g.coupling).abs() < 1e-15);
+            for _ in 0..200 {
+                let mut q: Vec<f64> = (0..tree.joints.len())
+                    .map(|_| {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 7;
+                        seed ^= seed << 17;
+                        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+                    })
+                    .collect();
+                tree.apply_couplings(&mut q);
+                let theta = found.paper_angles(&tree, &q);
+                let ours = found
+                    .palm_from_base
+                    .transform_point(mounted.finger.forward(&theta));
+                let theirs = tree.body_poses(&q).unwrap()[tip].translation;
+                assert!((ours - theirs).length() < 1e-12, "{name}");
+            }
+        }
+    }
+
+    #[test]
+    fn mimics_of_mimics_are_ordered_leaders_first() {
+        let tree = from_urdf_str(
+            r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+              <joint name="late" type="continuous"><parent link="c"/><child link="d"/>
+                <mimic joint="middle" multiplier="2" offset="0.1"/></joint>
+              <joint name="first" type="continuous"><parent link="a"/><child link="b"/></joint>
+              <joint name="middle" type="continuous"><parent link="b"/><child link="c"/>
+                <mimic joint="first" multiplier="0.5"/></joint>
+            </robot>"#,
+            "m.urdf",
+        )
+        .unwrap();
+        let mut q = vec![0.0; 3];
+        q[tree.joint("first").unwrap()] = 1.0;
+        tree.apply_couplings(&mut q);
+        assert!((q[tree.joint("middle").unwrap()] - 0.5).abs() < 1e-15);
+        assert!((q[tree.joint("late").unwrap()] - 1.1).abs() < 1e-15);
+        assert_eq!(tree.free_joints(), vec![tree.joint("first").unwrap()]);
+    }
+
+    #[test]
+    fn bad_models_are_refused_with_the_element_and_line() {
+        let two = |joints: &str| {
+            format!(
+                r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/>{joints}</robot>"#
+            )
+        };
+        let j = |name: &str, kind: &str, parent: &str, child: &str, extra: &str| {
+            format!(
+                r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>{extra}</joint>"#
+            )
+        };
+        let ok = j("j1", "revolute", "a", "b", "") + &j("j2", "fixed", "b", "c", "");
+        assert!(from_urdf_str(&two(&ok), "ok.urdf").is_ok());
+        for (text, expect) in [
+            (
+                two(&(j("j1", "prismatic", "a", "b", "") + &j("j2", "fixed", "b", "c", ""))),
+                "prismatic",
+            ),
+            (two(&j("j1", "revolute", "a", "b", "")), "root links"),
+            (
+                two(&(j("j1", "revolute", "a", "b", "") + &j("j2", "fixed", "a", "b", ""))),
+                "one parent",
+            ),
+            (
+                two(&(j("j1", "revolute", "a", "x", "") + &j("j2", "fixed", "b", "c", ""))),
+                "`x`",
+            ),
+            (
+                two(&(j("j1", "revolute", "a", "b", r#"<axis xyz="0 0 0"/>"#)
+                    + &j("j2", "fixed", "b", "c", ""))),
+                "zero vector",
+            ),
+            (
+                two(
+                    &(j("j1", "revolute", "a", "b", r#"<origin xyz="0 nan 0"/>"#)
+                        + &j("j2", "fixed", "b", "c", "")),
+                ),
+                "finite",
+            ),
+            (
+                two(&(j(
+                    "j1",
+                    "revolute",
+                    "a",
+                    "b",
+                    r#"<limit lower="1" upper="0"/>"#,
+                ) + &j("j2", "fixed", "b", "c", ""))),
+                "lower",
+            ),
+            (
+                two(&(j("j1", "revolute", "a", "b", r#"<mimic joint="nope"/>"#)
+                    + &j("j2", "fixed", "b", "c", ""))),
+                "nope",
+            ),
+            (
+                two(&(j("j1", "revolute", "b", "c", "") + &j("j2", "fixed", "c", "b", ""))),
+                "cycle",
+            ),
+            ("<mujoco/>".to_string(), "<robot>"),
+            (
+                "<robot name=\"r\"><link name=\"a\"/>".to_string(),
+                "well-formed",
+            ),
+        ] {
+            let e = from_urdf_str(&text, "bad.urdf").unwrap_err().to_string();
+            assert!(
+                e.contains(expect) && e.contains("bad.urdf"),
+                "{expect}: {e}"
+            );
+        }
+    }
+}
