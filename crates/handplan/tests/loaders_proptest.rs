@@ -190,4 +190,19 @@ proptest! {
             prop_assert!(poses.iter().all(|p| p.translation.is_finite() && p.rotation.is_finite()));
         }
     }
+
+    /// URDF (the BH-4 written out): what loads has finite forward kinematics at any joint vector.
+    #[test]
+    fn mutated_urdf_models_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..12000, len in 1usize..40, pick in 0usize..100,
+    ) {
+        let original = handplan::tree::urdf::hand_to_urdf(&Hand::bh4());
+        let text = mutate(&original, kind, at, len, pick);
+        if let Ok(tree) = handplan::tree::urdf::from_urdf_str(&text, "mutated.urdf") {
+            let mut q = vec![0.3; tree.joints.len()];
+            tree.apply_couplings(&mut q);
+            let poses = tree.body_poses(&q).unwrap();
+            prop_assert!(poses.iter().all(|p| p.translation.is_finite() && p.rotation.is_finite()));
+        }
+    }
 }
