@@ -260,12 +260,26 @@ fn export_mjcf_writes_a_model_with_the_coupling() {
     assert_eq!(xml.matches("polycoef=").count(), 4);
     assert!(xml.contains("cone=\"elliptic\"") && xml.contains("impratio=\"10\""));
     assert!(xml.contains("freejoint") || xml.contains("<joint type=\"free\""));
-    let bad = handplan()
+    // URDF: the hand alone, the coupling as a mimic per finger.
+    let urdf = dir.path().join("hand.urdf");
+    handplan()
         .args(["export", "--format", "urdf", "-o"])
+        .arg(&urdf)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&urdf).unwrap();
+    assert!(text.contains("<robot") && !text.contains("ball"));
+    assert_eq!(text.matches("<mimic").count(), 4);
+    let bad = handplan()
+        .args(["export", "--format", "sdf", "-o"])
         .arg(&model)
         .assert()
         .failure();
-    assert!(String::from_utf8_lossy(&bad.get_output().stderr).contains("mjcf"));
+    let stderr = String::from_utf8_lossy(&bad.get_output().stderr).into_owned();
+    assert!(
+        stderr.contains("mjcf") && stderr.contains("urdf"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -172,10 +172,10 @@ pub fn flag_cases(dir: &Path) -> Vec<Case> {
         "TASK",
     );
     add(
-        "export --format urdf",
-        &["export", "--format", "urdf", "-o", "m.urdf"],
+        "export --format sdf",
+        &["export", "--format", "sdf", "-o", "m.sdf"],
         &[2],
-        "urdf",
+        "sdf",
     );
     add(
         "export --hand and --task",
