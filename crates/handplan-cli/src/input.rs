@@ -72,12 +72,40 @@ pub fn load_hand(path: Option<&Path>, json: bool) -> Result<Hand, Failure> {
 /// model an MJCF hand file names), which a command must not overwrite.
 pub fn load_hand_file(path: &Path, json: bool) -> Result<(Hand, Vec<PathBuf>), Failure> {
     let text = read_text(path, "hand file", json)?;
+    if is_urdf(path, &text) {
+        let (hand, skipped) = handplan::tree::urdf::hand_from_urdf_str(
+            &text,
+            &path.display().to_string(),
+            URDF_TOLERANCE_M,
+        )
+        .map_err(|e| Failure::from_error(&e, json))?;
+        for note in skipped {
+            eprintln!("note: {}: not a finger: {note}", path.display());
+        }
+        return Ok((hand, vec![path.to_path_buf()]));
+    }
     if handplan::tree::sidecar::is_mjcf_hand(&text) {
         return load_mjcf_hand(path, &text, json);
     }
     let hand = Hand::from_toml_str(&text, &path.display().to_string())
         .map_err(|e| Failure::from_error(&e, json))?;
     Ok((hand, vec![path.to_path_buf()]))
+}
+
+/// How far (m, and as a sine for directions) a URDF's chain may be from the paper's finger
+/// structure to be read as one (the MJCF hand file's default).
+const URDF_TOLERANCE_M: f64 = 1e-6;
+
+/// Whether a hand path is a URDF model read alone: a `.urdf` file, or XML whose root is `<robot>`.
+fn is_urdf(path: &Path, text: &str) -> bool {
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+    extension || {
+        let start = text.trim_start();
+        start.starts_with("<robot") || (start.starts_with("<?xml") && start.contains("<robot"))
+    }
 }
 
 /// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF or URDF model it names (relative to it):

@@ -299,6 +299,67 @@ fn the_box_and_cylinder_tasks_plan_clean_and_are_held() {
     }
 }
 
+/// A URDF named directly (`--hand bh4.urdf`, a task's `hand = "bh4.urdf"`): the BH-4 exported
+/// as URDF is its four fingers and plans the paper's task clean; a URDF whose palm has no box is
+/// refused naming the palm link and the fix.
+#[test]
+fn a_urdf_alone_is_a_hand_everywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = dir.path().join("bh4.urdf");
+    handplan()
+        .args(["export", "--format", "urdf", "-o"])
+        .arg(&urdf)
+        .assert()
+        .success();
+    let out = handplan()
+        .args(["model", "--json", "--hand"])
+        .arg(&urdf)
+        .assert()
+        .success();
+    let model: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    let names: Vec<&str> = model["fingers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["thumb", "index", "middle", "ring"]);
+    let task_text = std::fs::read_to_string(format!(
+        "{}/../../tasks/ball.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+    .replacen("hand = \"bh4\"", "hand = \"bh4.urdf\"", 1);
+    let task = dir.path().join("task.toml");
+    std::fs::write(&task, task_text).unwrap();
+    let out = handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(dir.path().join("plan.json"))
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
+    assert!(stdout.contains("interference: none (clean)"), "{stdout}");
+    let text = std::fs::read_to_string(&urdf).unwrap();
+    let boxless: String = text
+        .lines()
+        .filter(|l| !(l.contains("<collision>") && l.contains("<box")))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&urdf, boxless).unwrap();
+    let out = handplan()
+        .args(["model", "--hand"])
+        .arg(&urdf)
+        .assert()
+        .code(1);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(
+        stderr.contains("palm") && stderr.contains("collision box"),
+        "{stderr}"
+    );
+}
+
 /// A hand given as an MJCF model and a small MJCF hand file (`handplan.mjcf-hand/1`): the BH-4
 /// exported, then read back through the file; `model` shows its four fingers and a task naming
 /// it plans clean.

@@ -573,6 +573,201 @@ pub fn hand_to_urdf(hand: &Hand) -> String {
     x
 }
 
+/// The collision shapes of one link that a hand is read from: its first sphere (centre in the
+/// link frame, radius), its first unrotated box (centre, half extents) and its largest cylinder
+/// radius.
+#[derive(Debug, Clone, Copy, Default)]
+struct LinkShapes {
+    sphere: Option<(DVec3, f64)>,
+    cuboid: Option<(DVec3, DVec3)>,
+    cylinder_radius: Option<f64>,
+}
+
+fn link_shapes(cx: &Context<'_, '_>, link: Node<'_, '_>) -> Result<LinkShapes> {
+    let mut shapes = LinkShapes::default();
+    for collision in link.children().filter(|n| n.has_tag_name("collision")) {
+        let (xyz, rpy) = match collision.children().find(|n| n.has_tag_name("origin")) {
+            Some(o) => (
+                cx.numbers::<3>(o, "xyz")?.unwrap_or([0.0; 3]),
+                cx.numbers::<3>(o, "rpy")?.unwrap_or([0.0; 3]),
+            ),
+            None => ([0.0; 3], [0.0; 3]),
+        };
+        let Some(geometry) = collision.children().find(|n| n.has_tag_name("geometry")) else {
+            continue;
+        };
+        for shape in geometry.children().filter(Node::is_element) {
+            match shape.tag_name().name() {
+                "sphere" if shapes.sphere.is_none() => {
+                    if let Some([r]) = cx.numbers::<1>(shape, "radius")? {
+                        shapes.sphere = Some((DVec3::from_array(xyz), r));
+                    }
+                }
+                "box" if shapes.cuboid.is_none() && rpy.iter().all(|a| a.abs() < 1e-12) => {
+                    if let Some(size) = cx.numbers::<3>(shape, "size")? {
+                        shapes.cuboid =
+                            Some((DVec3::from_array(xyz), DVec3::from_array(size) / 2.0));
+                    }
+                }
+                "cylinder" => {
+                    if let Some([r]) = cx.numbers::<1>(shape, "radius")? {
+                        shapes.cylinder_radius =
+                            Some(shapes.cylinder_radius.map_or(r, |m| m.max(r)));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(shapes)
+}
+
+/// A hand read from a URDF model alone (`--hand hand.urdf`): the fingers are the chains from
+/// the palm to the leaf links, the palm the deepest link all of them hang from. A leaf whose
+/// chain is the paper's finger (see [`KinematicTree::paper_finger`], within `tolerance`) and
+/// that carries a collision sphere is a finger: its semi-ball is that sphere, its links' radii
+/// the cylinders of the three links before it (the sphere's radius where a link has none), its
+/// name the leaf's without a trailing `_tip`, its coupling the model's `<mimic>`. The palm's
+/// shape is its link's (unrotated) collision box. Returns the hand and a note per leaf that is
+/// not a finger, with the reason. A model that leaves any of this out needs an MJCF hand file
+/// (`urdf = "..."`, [`super::sidecar`]): the errors say what is missing.
+pub fn hand_from_urdf_str(
+    text: &str,
+    source_name: &str,
+    tolerance: f64,
+) -> Result<(Hand, Vec<String>)> {
+    let tree = from_urdf_str(text, source_name)?;
+    // Parsed once more for the collision shapes (the tree keeps only kinematics).
+    let doc = Document::parse(text).map_err(|e| Error::InvalidHand {
+        source_name: source_name.to_string(),
+        line: Some(e.pos().row as usize),
+        field: "(document)".into(),
+        reason: format!("not well-formed XML: {e}"),
+    })?;
+    let cx = Context {
+        doc: &doc,
+        source_name,
+    };
+    let mut shapes: HashMap<&str, LinkShapes> = HashMap::new();
+    for link in doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("link"))
+    {
+        if let Some(name) = link.attribute("name") {
+            shapes.insert(name, link_shapes(&cx, link)?);
+        }
+    }
+    let invalid = |field: &str, reason: String| Error::InvalidHand {
+        source_name: source_name.to_string(),
+        line: None,
+        field: field.to_string(),
+        reason,
+    };
+    let has_children: Vec<bool> = (0..tree.bodies.len())
+        .map(|b| tree.bodies.iter().any(|c| c.parent == Some(b)))
+        .collect();
+    let leaves: Vec<usize> = (0..tree.bodies.len())
+        .filter(|&b| !has_children[b])
+        .collect();
+    let ancestors = |mut b: usize| {
+        let mut chain = vec![b];
+        while let Some(p) = tree.bodies[b].parent {
+            chain.push(p);
+            b = p;
+        }
+        chain.reverse();
+        chain
+    };
+    let chains: Vec<Vec<usize>> = leaves.iter().map(|&l| ancestors(l)).collect();
+    let common = (0..)
+        .take_while(|&k| chains.iter().all(|c| c.len() > k && c[k] == chains[0][k]))
+        .count();
+    if leaves.len() < 2 || common == 0 {
+        return Err(invalid(
+            "(document)",
+            format!(
+                "has {} leaf link(s); a hand has fingers branching from a palm",
+                leaves.len()
+            ),
+        ));
+    }
+    let palm_body = chains[0][common - 1];
+    let palm_name = tree.bodies[palm_body].name.clone();
+    let Some((center, half_extents)) = shapes.get(palm_name.as_str()).and_then(|s| s.cuboid) else {
+        return Err(invalid(
+            &format!("<link name=\"{palm_name}\">"),
+            "the palm link has no (unrotated) collision box, which handplan takes as the palm's \
+             shape; add one, or give an MJCF hand file (urdf = \"...\") with its [palm]"
+                .into(),
+        ));
+    };
+    let palm = Palm::Box {
+        half_extents_m: half_extents.to_array(),
+        center_m: center.to_array(),
+    };
+    let mut specs = Vec::new();
+    let mut skipped = Vec::new();
+    for (&leaf, chain) in leaves.iter().zip(&chains) {
+        let leaf_name = &tree.bodies[leaf].name;
+        let Some((tip_point, tip_radius)) = shapes.get(leaf_name.as_str()).and_then(|s| s.sphere)
+        else {
+            skipped.push(format!(
+                "`{leaf_name}`: no collision sphere for the fingertip"
+            ));
+            continue;
+        };
+        if let Err(e) = tree.paper_finger(palm_body, leaf, tip_point, tolerance) {
+            skipped.push(format!("`{leaf_name}`: not the paper's finger: {e}"));
+            continue;
+        }
+        // The three moving links before the tip: link 4, 3, 2.
+        let moving: Vec<usize> = chain
+            .iter()
+            .rev()
+            .copied()
+            .filter(|&b| !tree.bodies[b].joints.is_empty())
+            .take(3)
+            .collect();
+        let radius_of = |k: usize| {
+            moving
+                .get(k)
+                .and_then(|&b| shapes.get(tree.bodies[b].name.as_str()))
+                .and_then(|s| s.cylinder_radius)
+                .unwrap_or(tip_radius)
+        };
+        let name = leaf_name
+            .strip_suffix("_tip")
+            .filter(|n| !n.is_empty())
+            .unwrap_or(leaf_name)
+            .to_string();
+        specs.push(super::paper_finger::TreeFingerSpec {
+            name,
+            tip_body: leaf_name.clone(),
+            tip_point_m: tip_point,
+            tip_radius_m: tip_radius,
+            coupling: None,
+            link_radii_m: [radius_of(2), radius_of(1), radius_of(0)],
+        });
+    }
+    if specs.is_empty() {
+        return Err(invalid(
+            "(document)",
+            format!(
+                "no leaf link is a fingertip of the paper's finger: {}",
+                skipped.join("; ")
+            ),
+        ));
+    }
+    let name = doc
+        .root_element()
+        .attribute("name")
+        .unwrap_or("urdf-hand")
+        .to_string();
+    let (hand, _) = tree.paper_hand(&name, &palm_name, palm, &specs, tolerance)?;
+    Ok((hand, skipped))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -715,5 +910,38 @@ mod tests {
                 "{expect}: {e}"
             );
         }
+    }
+
+    /// The exported BH-4 read as a URDF alone: the same four fingers, palm and radii as the
+    /// built-in hand; a model without the palm's box says so.
+    #[test]
+    fn a_urdf_alone_is_a_hand() {
+        let hand = Hand::bh4();
+        let text = hand_to_urdf(&hand);
+        let (read, skipped) = hand_from_urdf_str(&text, "bh4.urdf", 1e-9).unwrap();
+        assert!(skipped.is_empty(), "{skipped:?}");
+        assert_eq!(read.palm, hand.palm);
+        assert_eq!(read.fingers.len(), 4);
+        for (a, b) in read.fingers.iter().zip(&hand.fingers) {
+            assert_eq!(a.finger.name(), b.finger.name());
+            let (ga, gb) = (a.finger.geometry(), b.finger.geometry());
+            assert!((ga.tip_radius_m - gb.tip_radius_m).abs() < 1e-15);
+            assert!((ga.coupling - gb.coupling).abs() < 1e-15);
+            for k in 0..3 {
+                assert!((ga.link_lengths_m[k] - gb.link_lengths_m[k]).abs() < 1e-12);
+                assert!((ga.link_radii_m[k] - gb.link_radii_m[k]).abs() < 1e-15);
+            }
+            assert!((a.palm_from_base.translation - b.palm_from_base.translation).length() < 1e-12);
+        }
+        let boxless: String = text
+            .lines()
+            .filter(|l| !(l.contains("<collision>") && l.contains("<box")))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let e = hand_from_urdf_str(&boxless, "boxless.urdf", 1e-9)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("collision box") && e.contains("palm"), "{e}");
     }
 }
