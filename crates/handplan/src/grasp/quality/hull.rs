@@ -45,7 +45,6 @@
 use crate::error::{ensure_finite, Result};
 
 mod builder;
-mod ridges;
 #[cfg(test)]
 mod tests;
 

@@ -1,13 +1,13 @@
 //! The quickhull machinery behind [`super::convex_hull`] and [`super::nearest_facet_offset`]:
 //! facets with neighbours and outside sets, the visible region of an apex, the cone over its
-//! horizon, and the repartition of outside points. No allocation per facet: facets live in one
+//! horizon (its facets paired by walking around the faces they share), and the repartition of
+//! outside points. No allocation per facet: facets live in one
 //! vector (dead ones recycled), outside sets are lists threaded through one per-point array,
 //! and the scratch lists are kept between insertions.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use super::ridges::{apex_ridges, Paired, RidgeTable};
 use super::{determinant, dot, hyperplane_through, sub, Point6, DIM, DISTANCE_TOLERANCE};
 
 /// The visibility thresholds tried in turn while the cone of an apex cannot be built (a new
@@ -60,7 +60,9 @@ pub(super) struct Builder {
     visible: Vec<u32>,
     horizon: Vec<(u32, usize)>,
     created: Vec<u32>,
-    ridges: RidgeTable,
+    /// Per visible facet (by id, valid for the current insertion): the new facet built on each
+    /// of its horizon ridges (by slot).
+    cone_child: Vec<[u32; DIM]>,
     /// Facets by offset, nearest the origin first (the lazy mode only).
     nearest: BinaryHeap<ByOffset>,
 }
@@ -78,7 +80,7 @@ impl Builder {
             visible: Vec::with_capacity(256),
             horizon: Vec::with_capacity(256),
             created: Vec::with_capacity(256),
-            ridges: RidgeTable::default(),
+            cone_child: Vec::new(),
             nearest: BinaryHeap::new(),
         }
     }
@@ -386,7 +388,6 @@ impl Builder {
     fn build_cone(&mut self, points: &[Point6], apex: u32, stamp: u32) -> bool {
         let p = &points[apex as usize];
         self.created.clear();
-        self.ridges.reset(5 * self.horizon.len());
         for h in 0..self.horizon.len() {
             let (v, slot) = self.horizon[h];
             let visible = &self.facets[v as usize];
@@ -445,18 +446,71 @@ impl Builder {
             {
                 return false;
             }
-            for (ridge, i) in apex_ridges(&vertices, slot) {
-                match self.ridges.insert(ridge, id, i) {
-                    Some(Paired::First) => {}
-                    Some(Paired::With(other, other_slot)) => {
-                        self.facets[id as usize].neighbours[i] = other;
-                        self.facets[other as usize].neighbours[other_slot] = id;
-                    }
-                    None => return false,
+        }
+        self.pair_cone(stamp)
+    }
+
+    /// Links the new facets to each other across their ridges through the apex. The ridge of
+    /// the facet built on horizon ridge `(v, s)` opposite `v[i]` holds the apex and the four
+    /// vertices `R = v \ {v[s], v[i]}`; the facets around `R` form a cycle, the visible ones an
+    /// arc whose two ends are horizon ridges. Walking the arc from `v` (across the ridge
+    /// opposite `v[i]`, then on around `R` through visible facets) finds the other end, and the
+    /// facet built there is the neighbour. False where a walk does not end on a horizon ridge
+    /// (a visible region whose boundary is not a manifold).
+    fn pair_cone(&mut self, stamp: u32) -> bool {
+        if self.cone_child.len() < self.facets.len() {
+            self.cone_child.resize(self.facets.len(), [NONE; DIM]);
+        }
+        for h in 0..self.horizon.len() {
+            let (v, slot) = self.horizon[h];
+            self.cone_child[v as usize][slot] = self.created[h];
+        }
+        let limit = self.visible.len() + 2;
+        for h in 0..self.horizon.len() {
+            let (v, s) = self.horizon[h];
+            let child = self.created[h];
+            for i in 0..DIM {
+                if i == s || self.facets[child as usize].neighbours[i] != NONE {
+                    continue;
                 }
+                let start = &self.facets[v as usize];
+                let (mut c, mut leave, mut other) = (v, start.vertices[i], start.vertices[s]);
+                let mut found = None;
+                for _ in 0..limit {
+                    let facet = &self.facets[c as usize];
+                    let Some(at) = facet.vertices.iter().position(|&x| x == leave) else {
+                        return false;
+                    };
+                    let next = facet.neighbours[at];
+                    let n = &self.facets[next as usize];
+                    if !(n.stamp == stamp && n.visible) {
+                        let Some(back) = facet.vertices.iter().position(|&x| x == other) else {
+                            return false;
+                        };
+                        found = Some((self.cone_child[c as usize][at], back));
+                        break;
+                    }
+                    let Some(k) = n.neighbours.iter().position(|&x| x == c) else {
+                        return false;
+                    };
+                    let d = n.vertices[k];
+                    (c, leave, other) = (next, other, d);
+                }
+                let Some((partner, back)) = found else {
+                    return false;
+                };
+                if partner == NONE || partner == child {
+                    return false;
+                }
+                self.facets[child as usize].neighbours[i] = partner;
+                let across = &mut self.facets[partner as usize].neighbours[back];
+                if *across != NONE && *across != child {
+                    return false;
+                }
+                *across = child;
             }
         }
-        self.ridges.unpaired == 0
+        true
     }
 
     /// Whether the simplex `vertices` (orientation `positive`) is turned inside out as seen from
