@@ -21,21 +21,7 @@ use crate::finger::JointRange;
 
 /// Parses the kinematic tree of an MJCF model; `source_name` (a path) names it in errors.
 pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
-    // The XML parser recurses on nesting: a hostile depth is refused before it runs.
-    if let Some(at) = too_deep(text) {
-        return Err(Error::InvalidHand {
-            source_name: source_name.to_string(),
-            line: Some(crate::toml_path::line_of(text, at)),
-            field: "(document)".into(),
-            reason: format!("elements are nested more than {MAX_DEPTH} deep; no robot model is"),
-        });
-    }
-    let doc = Document::parse(text).map_err(|e| Error::InvalidHand {
-        source_name: source_name.to_string(),
-        line: Some(e.pos().row as usize),
-        field: "(document)".into(),
-        reason: format!("not well-formed XML: {e}"),
-    })?;
+    let doc = parse_document(text, source_name)?;
     let cx = Context {
         doc: &doc,
         source_name,
@@ -84,13 +70,35 @@ pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
     Ok(tree)
 }
 
+/// An XML robot model's document; `source_name` names it in errors. The XML parser recurses on
+/// nesting, so a hostile depth is refused before it runs.
+pub(super) fn parse_document<'input>(
+    text: &'input str,
+    source_name: &str,
+) -> Result<Document<'input>> {
+    if let Some(at) = too_deep(text) {
+        return Err(Error::InvalidHand {
+            source_name: source_name.to_string(),
+            line: Some(crate::toml_path::line_of(text, at)),
+            field: "(document)".into(),
+            reason: format!("elements are nested more than {MAX_DEPTH} deep; no robot model is"),
+        });
+    }
+    Document::parse(text).map_err(|e| Error::InvalidHand {
+        source_name: source_name.to_string(),
+        line: Some(e.pos().row as usize),
+        field: "(document)".into(),
+        reason: format!("not well-formed XML: {e}"),
+    })
+}
+
 /// The deepest element nesting read.
-pub(super) const MAX_DEPTH: usize = 200;
+const MAX_DEPTH: usize = 200;
 
 /// Where the element nesting of `text` first passes [`MAX_DEPTH`] (a byte offset), by a scan of
 /// its tags (comments, declarations and processing instructions skipped; an estimate that never
 /// undercounts well-formed XML).
-pub(super) fn too_deep(text: &str) -> Option<usize> {
+fn too_deep(text: &str) -> Option<usize> {
     let bytes = text.as_bytes();
     let mut depth = 0usize;
     let mut i = 0;

@@ -31,9 +31,9 @@ use std::collections::HashMap;
 
 use glam::{DQuat, DVec3, EulerRot};
 use glamx::DPose3;
-use roxmltree::{Document, Node};
+use roxmltree::Node;
 
-use super::mjcf::{too_deep, Context, MAX_DEPTH};
+use super::mjcf::{parse_document, Context};
 use super::{JointCoupling, KinematicTree, TreeBody, TreeJoint};
 use crate::error::{Error, Result};
 use crate::finger::JointRange;
@@ -55,20 +55,7 @@ struct UrdfJoint<'a, 'input> {
 
 /// Parses the kinematic tree of a URDF model; `source_name` (a path) names it in errors.
 pub fn from_urdf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
-    if let Some(at) = too_deep(text) {
-        return Err(Error::InvalidHand {
-            source_name: source_name.to_string(),
-            line: Some(crate::toml_path::line_of(text, at)),
-            field: "(document)".into(),
-            reason: format!("elements are nested more than {MAX_DEPTH} deep; no robot model is"),
-        });
-    }
-    let doc = Document::parse(text).map_err(|e| Error::InvalidHand {
-        source_name: source_name.to_string(),
-        line: Some(e.pos().row as usize),
-        field: "(document)".into(),
-        reason: format!("not well-formed XML: {e}"),
-    })?;
+    let doc = parse_document(text, source_name)?;
     let cx = Context {
         doc: &doc,
         source_name,
@@ -638,12 +625,7 @@ pub fn hand_from_urdf_str(
 ) -> Result<(Hand, Vec<String>)> {
     let tree = from_urdf_str(text, source_name)?;
     // Parsed once more for the collision shapes (the tree keeps only kinematics).
-    let doc = Document::parse(text).map_err(|e| Error::InvalidHand {
-        source_name: source_name.to_string(),
-        line: Some(e.pos().row as usize),
-        field: "(document)".into(),
-        reason: format!("not well-formed XML: {e}"),
-    })?;
+    let doc = parse_document(text, source_name)?;
     let cx = Context {
         doc: &doc,
         source_name,
