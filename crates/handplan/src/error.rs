@@ -16,22 +16,7 @@ impl fmt::Display for PointM {
     }
 }
 
-/// A number for a message: as written (shortest round trip) in the everyday range, in exponent
-/// form beyond it, so that `1e308` is not printed as 309 digits.
-pub fn num(value: f64) -> impl fmt::Display {
-    struct Compact(f64);
-    impl fmt::Display for Compact {
-        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-            let v = self.0;
-            if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&v.abs()) {
-                write!(f, "{v}")
-            } else {
-                write!(f, "{v:e}")
-            }
-        }
-    }
-    Compact(value)
-}
+pub use crate::message::num;
 
 /// A text given by the user (a name, a value), fit for a message: control characters escaped
 /// (an ESC from a file must not reach the terminal) and long texts cut to their first 40
@@ -240,7 +225,7 @@ pub enum Error {
         /// Finger name.
         finger: String,
         /// Why it stopped.
-        stop: crate::rolling::RollStop,
+        stop: crate::rolling::stop::RollStop,
     },
 
     /// A grasp contact given to the grasp-quality computations, or one of their options, is

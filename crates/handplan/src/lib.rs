@@ -26,6 +26,7 @@ pub mod error;
 pub mod finger;
 pub mod grasp;
 pub mod hand;
+mod message;
 pub mod motion;
 pub mod object;
 pub mod plan;

@@ -451,13 +451,19 @@ fn parse_object(cx: &Context<'_>, object: &Spanned<ObjectFile>) -> Result<Object
     }
 }
 
+/// The largest mean grip force (N) a plan or a task may ask of a finger.
+pub const MAX_GRIP_FORCE_N: f64 = 100.0;
+
+/// The grip of a task that says none (N per finger, on average).
+pub const DEFAULT_GRIP_FORCE_N: f64 = 1.0;
+
 fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<GraspSpec> {
     let mut spec = GraspSpec {
         selection: GraspSelection::Auto,
         pregrasp_clearance_m: 0.015,
         plane_height_m: None,
         finger_azimuths_rad: None,
-        grip_force_n: crate::plan::schedule::DEFAULT_GRIP_FORCE_N,
+        grip_force_n: DEFAULT_GRIP_FORCE_N,
     };
     let Some(grasp) = grasp else {
         return Ok(spec);
@@ -506,7 +512,7 @@ fn parse_grasp(cx: &Context<'_>, grasp: Option<&Spanned<GraspFile>>) -> Result<G
         g.grip_force_n.as_ref(),
         "grasp.grip_force_n",
         spec.grip_force_n,
-        |f| (0.0..=crate::plan::MAX_GRIP_FORCE_N).contains(&f),
+        |f| (0.0..=MAX_GRIP_FORCE_N).contains(&f),
         "give a mean grip force per finger between 0 and 100 N",
     )?;
     if let Some(h) = &g.plane_height_m {

@@ -74,8 +74,7 @@ impl Default for GripSchedule {
     }
 }
 
-/// The grip of a task that says none (N per finger, on average).
-pub const DEFAULT_GRIP_FORCE_N: f64 = 1.0;
+pub use crate::task::DEFAULT_GRIP_FORCE_N;
 
 /// The shares of a re-placement phase: unload (the finger's grip ramps down), lift (its tip
 /// leaves the ball), transfer (joint space to above where it lands), touch (down onto the ball),

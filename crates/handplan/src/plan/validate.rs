@@ -17,8 +17,7 @@ pub const PLAN_JOINT_TOLERANCE_RAD: f64 = 1e-6;
 /// How far (m) a sample's `tip_m` may lie from the forward kinematics of its joints.
 pub const PLAN_TIP_TOLERANCE_M: f64 = 1e-6;
 
-/// The largest mean grip force (N) a plan or a task may ask of a finger.
-pub const MAX_GRIP_FORCE_N: f64 = 100.0;
+pub use crate::task::MAX_GRIP_FORCE_N;
 
 /// The control rates (Hz) a plan may have, as in a task file.
 pub const PLAN_RATE_RANGE_HZ: (f64, f64) = (1.0, 100_000.0);
