@@ -209,6 +209,8 @@ impl Checker<'_> {
                     .collect()
             }
         };
+        // Each body's box once per instant, not once per pair it is in.
+        let boxes: Vec<(DVec3, DVec3)> = geometry.iter().map(Geometry::aabb).collect();
         let mut values = vec![0.0; self.pairs.len()];
         let mut to_refine = Vec::new();
         for (p, value) in values.iter_mut().enumerate() {
@@ -221,7 +223,7 @@ impl Checker<'_> {
                 None => now,
                 Some(_) => 0.5 * (before + now - moved),
             };
-            let gap = aabb_gap(geometry[a].aabb(), geometry[b].aabb());
+            let gap = aabb_gap(boxes[a], boxes[b]);
             let cheap = gap.max(before - moved);
             if interval_bound(cheap) >= threshold {
                 *value = cheap;

@@ -45,7 +45,7 @@ impl Geometry {
     }
 
     /// parry's shape and its pose.
-    fn with_shape<T>(&self, f: impl FnOnce(&DPose3, &dyn Shape) -> T) -> T {
+    pub(super) fn with_shape<T>(&self, f: impl FnOnce(&DPose3, &dyn Shape) -> T) -> T {
         match *self {
             Geometry::Capsule(a, b, r) => f(&DPose3::IDENTITY, &Capsule::new(a, b, r)),
             Geometry::Ball(c, r) => f(&DPose3::from_translation(c), &Ball::new(r)),
@@ -57,6 +57,7 @@ impl Geometry {
 }
 
 /// A lower bound on the distance of two boxes (0 when they overlap).
+#[inline]
 pub(super) fn aabb_gap(a: (DVec3, DVec3), b: (DVec3, DVec3)) -> f64 {
     let gap = (b.0 - a.1).max(a.0 - b.1).max(DVec3::ZERO);
     gap.length()
@@ -64,7 +65,38 @@ pub(super) fn aabb_gap(a: (DVec3, DVec3), b: (DVec3, DVec3)) -> f64 {
 
 /// The signed distance of two bodies (negative: penetration depth), or `None` when they are
 /// farther apart than `prediction`.
+///
+/// Capsules and balls (the fingers) in closed form: the distance of their core segments (a ball's
+/// is a point) less both radii, which is also the penetration depth where they overlap (the
+/// Minkowski difference of two segments is flat, so a core crossing is left by the sum of the
+/// radii). Everything else through parry's GJK/EPA.
 pub(super) fn signed_distance(a: &Geometry, b: &Geometry, prediction: f64) -> Option<f64> {
+    let core = |g: &Geometry| match *g {
+        Geometry::Capsule(p, q, r) => Some((p, q, r)),
+        Geometry::Ball(c, r) => Some((c, c, r)),
+        _ => None,
+    };
+    if let (Some((p1, q1, r1)), Some((p2, q2, r2))) = (core(a), core(b)) {
+        let d = segment_distance(p1, q1, p2, q2) - r1 - r2;
+        return (d <= prediction).then_some(d);
+    }
+    // A capsule or ball clear of a box (the palm): the core's distance to it less the radius.
+    // Where the core reaches into the box, parry's EPA gives the depth.
+    let boxed = |g: &Geometry| match *g {
+        Geometry::Box(c, h) => Some((c, h)),
+        _ => None,
+    };
+    let pair = match (core(a), boxed(b), core(b), boxed(a)) {
+        (Some(s), Some(bx), _, _) | (_, _, Some(s), Some(bx)) => Some((s, bx)),
+        _ => None,
+    };
+    if let Some(((p, q, r), (c, h))) = pair {
+        let d = segment_box_distance(p - c, q - c, h);
+        if d > 0.0 {
+            let d = d - r;
+            return (d <= prediction).then_some(d);
+        }
+    }
     a.with_shape(|pa, sa| {
         b.with_shape(|pb, sb| {
             // Capsules, balls and boxes are all supported by parry's dispatcher.
@@ -74,6 +106,104 @@ pub(super) fn signed_distance(a: &Geometry, b: &Geometry, prediction: f64) -> Op
                 .map(|c| c.dist)
         })
     })
+}
+
+/// The distance between the segments `p1 q1` and `p2 q2` (either may be a point): the closest
+/// points by clamping the two segment parameters in turn (Ericson, Real-Time Collision Detection,
+/// 5.1.9).
+pub(super) fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f64 {
+    // A core shorter than 1e-15 m is a point.
+    const EPS: f64 = 1e-30;
+    let d1 = q1 - p1;
+    let d2 = q2 - p2;
+    let r = p1 - p2;
+    let a = d1.length_squared();
+    let e = d2.length_squared();
+    let f = d2.dot(r);
+    let (s, t) = if a <= EPS && e <= EPS {
+        (0.0, 0.0)
+    } else if a <= EPS {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(r);
+        if e <= EPS {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(d2);
+            let denom = a * e - b * b;
+            // Parallel segments: any s; 0 is as good.
+            let mut s = if denom > 1e-14 * a * e {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let mut t = (b * s + f) / e;
+            if t < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            (s, t)
+        }
+    };
+    ((p1 + d1 * s) - (p2 + d2 * t)).length()
+}
+
+/// The distance from the segment `p q` to the box `[-h, h]` (both relative to the box's
+/// centre); 0 where the segment touches or enters it. The squared distance along the segment is
+/// convex and quadratic between the parameters where the segment crosses a face's plane, so its
+/// minimum is at an end, at such a crossing, or at a piece's stationary point: all are tried.
+pub(super) fn segment_box_distance(p: DVec3, q: DVec3, h: DVec3) -> f64 {
+    let d = q - p;
+    let squared = |t: f64| {
+        let x = p + d * t;
+        (x.abs() - h).max(DVec3::ZERO).length_squared()
+    };
+    let mut cuts = [0.0f64; 8];
+    let mut n = 0;
+    cuts[n] = 0.0;
+    n += 1;
+    for k in 0..3 {
+        if d[k] != 0.0 {
+            for plane in [h[k], -h[k]] {
+                let t = (plane - p[k]) / d[k];
+                if t > 0.0 && t < 1.0 {
+                    cuts[n] = t;
+                    n += 1;
+                }
+            }
+        }
+    }
+    cuts[n] = 1.0;
+    n += 1;
+    let cuts = &mut cuts[..n];
+    cuts.sort_by(f64::total_cmp);
+    let mut best = f64::INFINITY;
+    for w in cuts.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        best = best.min(squared(t0)).min(squared(t1));
+        // The piece's quadratic: the coordinates outside their slab at its middle.
+        let mid = p + d * (0.5 * (t0 + t1));
+        let (mut a, mut b) = (0.0, 0.0);
+        for k in 0..3 {
+            let face = if mid[k] > h[k] {
+                h[k]
+            } else if mid[k] < -h[k] {
+                -h[k]
+            } else {
+                continue;
+            };
+            a += d[k] * d[k];
+            b += d[k] * (p[k] - face);
+        }
+        if a > 0.0 {
+            let t = (-b / a).clamp(t0, t1);
+            best = best.min(squared(t));
+        }
+    }
+    best.sqrt()
 }
 
 /// The bodies of the hand and the object, and how to place them at an instant.

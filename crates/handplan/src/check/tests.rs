@@ -1,6 +1,8 @@
+use super::scene::segment_box_distance;
 use super::*;
 use crate::planner::plan;
 use crate::task::{Task, BALL_TASK_TOML};
+use proptest::prelude::*;
 use std::sync::LazyLock;
 
 static HAND: LazyLock<Hand> = LazyLock::new(Hand::bh4);
@@ -156,5 +158,120 @@ fn a_ball_through_the_palm_interferes_with_pair_time_and_depth() {
             .interference
             .iter()
             .all(|e| e.depth_m > 0.0 && e.t >= e.first_t));
+    }
+}
+
+/// parry's answer for two capsules or balls, for the closed form to be held against.
+fn parry_distance(a: &Geometry, b: &Geometry) -> Option<f64> {
+    use parry3d_f64::query;
+    use parry3d_f64::shape::{Ball, Capsule};
+    let shape = |g: &Geometry| -> (glamx::DPose3, Box<dyn parry3d_f64::shape::Shape>) {
+        match *g {
+            Geometry::Capsule(p, q, r) => {
+                (glamx::DPose3::IDENTITY, Box::new(Capsule::new(p, q, r)))
+            }
+            Geometry::Ball(c, r) => (glamx::DPose3::from_translation(c), Box::new(Ball::new(r))),
+            _ => unreachable!("capsules and balls only"),
+        }
+    };
+    let ((pa, sa), (pb, sb)) = (shape(a), shape(b));
+    query::contact(&pa, sa.as_ref(), &pb, sb.as_ref(), 1.0)
+        .ok()
+        .flatten()
+        .map(|c| c.dist)
+}
+
+fn core_shape() -> impl Strategy<Value = Geometry> {
+    let point = || {
+        (-0.05..0.05f64, -0.05..0.05f64, -0.05..0.05f64).prop_map(|(x, y, z)| DVec3::new(x, y, z))
+    };
+    (point(), point(), 0.001..0.015f64, 0u8..4).prop_map(|(p, q, r, kind)| match kind {
+        0 => Geometry::Ball(p, r),
+        // A capsule whose core is nearly a point, and parallel ones, as well as any.
+        1 => Geometry::Capsule(p, p + (q - p) * 1e-7, r),
+        _ => Geometry::Capsule(p, q, r),
+    })
+}
+
+proptest! {
+    /// The closed form of capsule and ball distances is parry's GJK/EPA answer (separated,
+    /// touching and overlapping alike), and the distance of parallel cores is exact too.
+    #[test]
+    fn capsule_and_ball_distances_are_parrys(a in core_shape(), b in core_shape(), shift in -0.03..0.03f64) {
+        let ours = signed_distance(&a, &b, 1.0).unwrap();
+        // parry's GJK stops at its own tolerance (up to a few 1e-5 m here).
+        let theirs = parry_distance(&a, &b).unwrap();
+        prop_assert!((ours - theirs).abs() < 1e-4, "{a:?} {b:?}: {ours} vs {theirs}");
+        // Exact: a ternary search of the convex distance along one core, the nearest point of
+        // the other in closed form.
+        let core = |g: &Geometry| match *g {
+            Geometry::Capsule(p, q, r) => (p, q, r),
+            Geometry::Ball(c, r) => (c, c, r),
+            _ => unreachable!(),
+        };
+        let ((p1, q1, r1), (p2, q2, r2)) = (core(&a), core(&b));
+        let to_second = |x: DVec3| {
+            let d = q2 - p2;
+            let t = if d.length_squared() > 0.0 { ((x - p2).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+            (x - (p2 + d * t)).length()
+        };
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..200 {
+            let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+            if to_second(p1.lerp(q1, m1)) <= to_second(p1.lerp(q1, m2)) { hi = m2 } else { lo = m1 }
+        }
+        let exact = to_second(p1.lerp(q1, 0.5 * (lo + hi))) - r1 - r2;
+        prop_assert!((ours - exact).abs() < 1e-12, "{a:?} {b:?}: {ours} vs {exact}");
+        // Parallel: the same capsule moved across its axis.
+        if let Geometry::Capsule(p, q, r) = a {
+            let across = (q - p).normalize_or(DVec3::X).any_orthonormal_vector() * shift;
+            let moved = Geometry::Capsule(p + across, q + across, r);
+            let d = signed_distance(&a, &moved, 1.0).unwrap();
+            prop_assert!((d - (shift.abs() - 2.0 * r)).abs() < 1e-9, "{d} {shift}");
+        }
+    }
+}
+
+proptest! {
+    /// A capsule or ball and a box: the core's distance in closed form is a ternary search's
+    /// (exactly), and the signed distance parry's (to its GJK tolerance) where they are apart;
+    /// where the core reaches into the box the closed form says 0 and parry's depth is used.
+    #[test]
+    fn capsule_and_box_distances_are_parrys(a in core_shape(), cx in -0.03..0.03f64, hx in 0.002..0.04f64, hy in 0.002..0.04f64, hz in 0.002..0.04f64) {
+        let centre = DVec3::new(cx, -cx / 2.0, 0.01);
+        let half = DVec3::new(hx, hy, hz);
+        let (p, q, r) = match a {
+            Geometry::Capsule(p, q, r) => (p, q, r),
+            Geometry::Ball(c, r) => (c, c, r),
+            _ => unreachable!(),
+        };
+        let core = segment_box_distance(p - centre, q - centre, half);
+        let point_box = |x: DVec3| ((x - centre).abs() - half).max(DVec3::ZERO).length();
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..200 {
+            let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+            if point_box(p.lerp(q, m1)) <= point_box(p.lerp(q, m2)) { hi = m2 } else { lo = m1 }
+        }
+        let exact = point_box(p.lerp(q, 0.5 * (lo + hi)));
+        prop_assert!((core - exact).abs() < 1e-12, "{core} vs {exact}");
+        let ours = signed_distance(&a, &Geometry::Box(centre, half), 1.0).unwrap();
+        let boxed = Geometry::Box(centre, half);
+        let theirs = boxed.with_shape(|pb, sb| {
+            let (pa, sa): (glamx::DPose3, Box<dyn parry3d_f64::shape::Shape>) = match a {
+                Geometry::Capsule(p, q, r) => (glamx::DPose3::IDENTITY, Box::new(parry3d_f64::shape::Capsule::new(p, q, r))),
+                Geometry::Ball(c, r) => (glamx::DPose3::from_translation(c), Box::new(parry3d_f64::shape::Ball::new(r))),
+                _ => unreachable!(),
+            };
+            parry3d_f64::query::contact(&pa, sa.as_ref(), pb, sb, 1.0).ok().flatten().map(|c| c.dist)
+        }).unwrap();
+        // Separated, or the core inside (parry's depth is then ours). A shallow overlap is
+        // `core - r` exactly (the core's distance is 1-Lipschitz in a translation), where
+        // parry's EPA can be off on a core lying along a face.
+        if core == 0.0 || core > r {
+            prop_assert!((ours - theirs).abs() < 1e-4, "{a:?}: {ours} vs {theirs}");
+        }
+        if core > 0.0 {
+            prop_assert!((ours - (core - r)).abs() < 1e-15);
+        }
     }
 }
