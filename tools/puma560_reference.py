@@ -3,13 +3,15 @@
 
     pip install roboticstoolbox-python==1.5.0
     python3 tools/puma560_reference.py > crates/handplan/tests/data/puma560_rtb.json
+    python3 tools/puma560_reference.py --ik-only 10000 --seed 2    # the live CI cross-check
 
 Peter Corke's Robotics Toolbox for Python, `rtb.models.DH.Puma560()` (standard DH, the
 toolbox's own joint limits, no base or tool transform): the flange pose of the named postures
 qz, qr, qs, qn and of 200 random postures within the joint limits, and for 300 flange poses
 (forward kinematics of random postures within the limits) `ikine_a` in each of its eight
 configurations (l/r shoulder, u/d elbow, n/f wrist); a configuration that does not reach the
-pose is null. Seeded: the file is reproducible.
+pose is null. Seeded: the file is reproducible. With `--ik-only N [--seed S]`: only `ik`, for N
+flange poses (the live cross-check of `crates/handplan/tests/puma560.rs`, too large to keep).
 """
 
 import json
@@ -19,7 +21,9 @@ import numpy as np
 import roboticstoolbox as rtb
 
 robot = rtb.models.DH.Puma560()
-rng = np.random.default_rng(1)
+ik_only = int(sys.argv[sys.argv.index("--ik-only") + 1]) if "--ik-only" in sys.argv else None
+seed = int(sys.argv[sys.argv.index("--seed") + 1]) if "--seed" in sys.argv else 1
+rng = np.random.default_rng(seed)
 lo, hi = robot.qlim[0], robot.qlim[1]
 
 
@@ -35,11 +39,11 @@ out = {
     "fk": [],
     "ik": [],
 }
-for _ in range(200):
+for _ in range(0 if ik_only else 200):
     q = rng.uniform(lo, hi)
     out["fk"].append({"q": q.tolist(), "pose": pose(q)})
 configs = [s + e + w for s in "lr" for e in "ud" for w in "nf"]
-for _ in range(300):
+for _ in range(ik_only or 300):
     q = rng.uniform(lo, hi)
     T = robot.fkine(q)
     solutions = {}

@@ -64,12 +64,11 @@ fn forward_kinematics_equals_the_toolbox_on_named_and_random_postures() {
     }
 }
 
-#[test]
-fn every_configuration_the_toolbox_finds_is_found_under_its_name() {
+/// Every configuration the toolbox finds for each pose of `cases` is found under its name, with
+/// the same joints up to whole turns, and reproduces the pose to 1e-10 m / 1e-10 rad. Returns
+/// how many solutions were compared.
+fn compare_ik(cases: &[Value]) -> usize {
     let puma = Arm::puma560();
-    let data = reference();
-    let cases = data["ik"].as_array().expect("poses");
-    assert_eq!(cases.len(), 300);
     let mut compared = 0;
     for (k, case) in cases.iter().enumerate() {
         let (rotation, translation) = matrix(&case["pose"]);
@@ -93,8 +92,55 @@ fn every_configuration_the_toolbox_finds_is_found_under_its_name() {
                     j + 1
                 );
             }
+            let reached = puma.forward(&mine.joints);
+            assert!(
+                (reached.translation - pose.translation).length() < 1e-10,
+                "pose {k} `{code}`: {} m off",
+                (reached.translation - pose.translation).length()
+            );
+            let angle = (reached.rotation * pose.rotation.inverse())
+                .to_axis_angle()
+                .1;
+            let angle = angle.min(std::f64::consts::TAU - angle);
+            assert!(angle < 1e-10, "pose {k} `{code}`: {angle} rad off");
             compared += 1;
         }
     }
-    assert_eq!(compared, 300 * 8);
+    compared
+}
+
+#[test]
+fn every_configuration_the_toolbox_finds_is_found_under_its_name() {
+    let data = reference();
+    let cases = data["ik"].as_array().expect("poses");
+    assert_eq!(cases.len(), 300);
+    assert_eq!(compare_ik(cases), 300 * 8);
+}
+
+/// The 10,000 poses, against the toolbox run live (`pip install
+/// roboticstoolbox-python==1.5.0`; HANDPLAN_PYTHON names the interpreter): every configuration
+/// `ikine_a` finds is found and reproduces the pose to 1e-10.
+#[test]
+#[ignore = "needs python3 with roboticstoolbox-python 1.5.0"]
+fn every_configuration_the_toolbox_finds_is_found_for_10000_poses() {
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tools/puma560_reference.py"
+    );
+    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = std::process::Command::new(python)
+        .args([script, "--ik-only", "10000", "--seed", "2"])
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let data: Value = serde_json::from_slice(&out.stdout).expect("the toolbox's answer");
+    let cases = data["ik"].as_array().expect("poses");
+    assert_eq!(cases.len(), 10_000);
+    let compared = compare_ik(cases);
+    println!("{compared} toolbox solutions found and checked");
+    assert!(compared >= 10_000 * 8 * 9 / 10, "{compared}");
 }
