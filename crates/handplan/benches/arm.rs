@@ -46,5 +46,36 @@ fn arm_kinematics(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, arm_kinematics);
+/// The arm's part of a pick-and-place of the demo ball (24 palm yaws, every configuration, the
+/// Cartesian lines at 5 mm / 0.02 rad steps): issue 14's whole pick-operate-place plan has a
+/// 20 ms budget at 100 Hz.
+fn arm_pick_place(c: &mut Criterion) {
+    use handplan::arm::path::LineLimits;
+    use handplan::arm::pick::{plan_pick_place, PickPlace};
+    use handplan::glam::DVec3;
+    use std::f64::consts::{FRAC_PI_4, PI};
+    let arm = Arm::puma560().with_mounts(Default::default(), handplan::arm::bh4_on_puma560());
+    let task = PickPlace {
+        pick_m: DVec3::new(0.45, -0.25, 0.1),
+        place_m: DVec3::new(0.45, 0.2, 0.1),
+        approach_m: 0.08,
+        lift_m: 0.1,
+        home: [0.0, FRAC_PI_4, -PI, 0.0, FRAC_PI_4, 0.0],
+        yaws: 24,
+    };
+    let object = DVec3::new(0.0, 0.0, 0.115);
+    c.bench_function("puma560_pick_place_arm_plan", |b| {
+        b.iter(|| {
+            black_box(plan_pick_place(
+                &arm,
+                object,
+                black_box(&task),
+                &LineLimits::default(),
+            ))
+            .expect("planned")
+        })
+    });
+}
+
+criterion_group!(benches, arm_kinematics, arm_pick_place);
 criterion_main!(benches);

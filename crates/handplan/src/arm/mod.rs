@@ -11,6 +11,7 @@
 pub mod file;
 pub mod ik;
 pub mod path;
+pub mod pick;
 
 use glam::{DMat3, DQuat, DVec3};
 use glamx::DPose3;
