@@ -13,8 +13,9 @@ As in handplan-sim: the position actuators of theta1..theta3 follow the plan's j
 interpolated between samples, at a 1 ms step (theta4 follows theta3 through the model's equality);
 the damping gets the plan's joint rates as feedforward (as handplan-sim's velocity targets);
 the ball is held at its planned pose by a kinematic support (its free joint reset every step) until
-the end of `grasp`, then released. The grip: every grasping finger pushes its semi-ball towards the
-planned ball centre, `--grip-force` N on average, shared so that the grip does not push the ball
+the end of `grasp`, then released (the body is named `ball` whatever the object's shape). The grip:
+every grasping finger pushes its semi-ball along the object's inward surface normal at its planned
+tip (on a ball: towards the planned centre), `--grip-force` N on average, shared so that the grip does not push the ball
 sideways (the joint torque J^T f, applied at the tip site), ramped
 in over the last 20% of `grasp`, held through `operate`, ramped out over the first 20% of `return`.
 Prints one JSON report on stdout: held (and why not), the
