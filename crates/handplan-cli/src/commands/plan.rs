@@ -86,7 +86,7 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
     if let Some(q) = &g.quality {
         let _ = writeln!(
             out,
-            "grasp quality: holds {:.2} times the ball's weight under the task's gravity (least \
+            "grasp quality: holds {:.2} times the object's weight under the task's gravity (least \
              friction {}), epsilon {:.3}, {}force closure; grip {} N",
             q.holding_alpha,
             q.least_friction

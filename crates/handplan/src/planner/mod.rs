@@ -259,7 +259,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 if candidate.alpha < MIN_GRASP_ALPHA {
                     let quality = grasp_quality(&setup, hand, &candidate.contact_joints())?;
                     let why = format!(
-                        "holds only {:.2} times the ball's weight under the task's gravity \
+                        "holds only {:.2} times the object's weight under the task's gravity \
                          (friction {}, grip {} N per finger{})",
                         candidate.alpha,
                         setup.friction,
@@ -365,7 +365,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                 };
                 let mut plan = assemble(&varied, hand, targets, choice, sampled);
                 let taken = format!(
-                    "{label}: holds {:.2} times the ball's weight; {}",
+                    "{label}: holds {:.2} times the object's weight; {}",
                     candidate.alpha,
                     if one_stroke {
                         "the operation in one stroke".to_string()
