@@ -45,7 +45,8 @@ pub struct FingerTargets {
 pub struct GraspTargets {
     /// Per finger, in the hand's order.
     pub fingers: Vec<Option<FingerTargets>>,
-    /// The elevation (rad) of the contacts above the ball's equator (the plane's offset).
+    /// The elevation (rad) of the contacts above the ball's equator (the plane's offset); 0 for
+    /// a cylinder or a box.
     pub elevation_rad: f64,
     /// The height of the contact plane (palm z, m).
     pub plane_height_m: f64,

@@ -91,7 +91,8 @@ pub struct GraspChoice {
     pub chosen_by: String,
     /// Which fingers hold the object.
     pub fingers: Vec<String>,
-    /// The elevation of the contact plane above the ball's equator (rad).
+    /// The elevation of the contact plane above the ball's equator (rad); 0 for a cylinder or a
+    /// box (their plane is `plane_height_m`).
     pub plane_elevation_rad: f64,
     /// The height of the contact plane (palm z, m).
     pub plane_height_m: f64,
