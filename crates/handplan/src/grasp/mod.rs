@@ -94,14 +94,7 @@ pub fn participating_fingers(hand: &Hand, grasp: &GraspType, centre: DVec3) -> R
     if used == count {
         return Ok(vec![true; count]);
     }
-    let base_azimuths: Vec<f64> = hand
-        .fingers
-        .iter()
-        .map(|m| {
-            let base = m.palm_from_base.translation - centre;
-            base.y.atan2(base.x)
-        })
-        .collect();
+    let base_azimuths = base_azimuths(hand, centre);
     let mut best: Option<(f64, Vec<usize>)> = None;
     for subset in subsets(count, used) {
         let azimuths: Vec<f64> = subset.iter().map(|&i| base_azimuths[i]).collect();
@@ -402,15 +395,19 @@ pub fn azimuths(hand: &Hand, centre: DVec3, spec: &GraspSpec) -> Result<Vec<f64>
         }),
         Some(given) => Ok(given.clone()),
         // Each finger meets the ball on the side facing its base.
-        None => Ok(hand
-            .fingers
-            .iter()
-            .map(|m| {
-                let base = m.palm_from_base.translation - centre;
-                base.y.atan2(base.x)
-            })
-            .collect()),
+        None => Ok(base_azimuths(hand, centre)),
     }
+}
+
+/// Each finger base's direction (rad, about the palm's z) seen from `centre`.
+fn base_azimuths(hand: &Hand, centre: DVec3) -> Vec<f64> {
+    hand.fingers
+        .iter()
+        .map(|m| {
+            let base = m.palm_from_base.translation - centre;
+            base.y.atan2(base.x)
+        })
+        .collect()
 }
 
 /// A planar grasp of the ball in the plane `elevation` above its equator.

@@ -166,9 +166,18 @@ struct FingerPath<'a> {
     poses: &'a [DPose3],
     clearance: f64,
     contact: ContactModel,
-    ball_radius_m: f64,
     /// The object (the ball, or a cylinder or a box translated only).
     shape: crate::object::Object,
+}
+
+impl FingerPath<'_> {
+    /// The ball's radius; a cylinder's or box's bounding ball's (transfers, gaits, turn the ball
+    /// only; elsewhere the bounding ball keeps a transfer clear).
+    fn ball_radius_m(&self) -> f64 {
+        self.shape
+            .ball_radius_m()
+            .unwrap_or_else(|| self.shape.bounding_radius_m())
+    }
 }
 
 /// A finger walking the timeline: its path and what the samples so far left it with, so that
@@ -240,7 +249,7 @@ impl<'a> FingerCursor<'a> {
         let rolling = RollingFinger {
             hand: self.path.hand,
             index: self.path.index,
-            ball_radius_m: self.path.ball_radius_m,
+            ball_radius_m: self.path.ball_radius_m(),
             // Cylinders and boxes are translated only: the semi-balls roll on their faces.
             shape: (!self.path.shape.is_sphere()).then_some(self.path.shape),
         };
@@ -640,8 +649,8 @@ impl<'a> FingerCursor<'a> {
     /// when no way found keeps off (the check then says where it does not).
     fn way_clear_of(&self, from: &FingerJoints, to: &FingerJoints, arc: &Arc) -> Vec<FingerJoints> {
         let hand = self.path.hand;
-        let touching =
-            self.path.ball_radius_m + hand.fingers[self.path.index].finger.geometry().tip_radius_m;
+        let touching = self.path.ball_radius_m()
+            + hand.fingers[self.path.index].finger.geometry().tip_radius_m;
         let floor_m = ((arc.from - arc.centre)
             .length()
             .min((arc.to - arc.centre).length())
@@ -793,11 +802,6 @@ fn sample_unchecked(
     let times = timeline(&phases, task.timing.rate_hz);
     let held_pose = DPose3::from_translation(task.object.center());
     let poses = stroke_poses(held_pose, &program.strokes);
-    // Transfers (gaits) turn the ball only; elsewhere the bounding ball keeps a transfer clear.
-    let ball_radius_m = task
-        .object
-        .ball_radius_m()
-        .unwrap_or_else(|| task.object.bounding_radius_m());
     let mut tracks: Vec<FingerTrack> = (0..hand.fingers.len())
         .map(|i| match &targets.fingers[i] {
             None => {
@@ -815,7 +819,6 @@ fn sample_unchecked(
                 poses: &poses,
                 clearance: task.grasp.pregrasp_clearance_m,
                 contact: task.contact,
-                ball_radius_m,
                 shape: task.object,
             }))),
         })

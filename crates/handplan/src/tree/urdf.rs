@@ -56,10 +56,15 @@ struct UrdfJoint<'a, 'input> {
 /// Parses the kinematic tree of a URDF model; `source_name` (a path) names it in errors.
 pub fn from_urdf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
     let doc = parse_document(text, source_name)?;
-    let cx = Context {
+    tree_of(&Context {
         doc: &doc,
         source_name,
-    };
+    })
+}
+
+/// The kinematic tree of a parsed URDF document.
+fn tree_of(cx: &Context<'_, '_>) -> Result<KinematicTree> {
+    let doc = cx.doc;
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
         return Err(cx.error(
@@ -74,7 +79,7 @@ pub fn from_urdf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
     let mut links: Vec<(String, Node)> = Vec::new();
     let mut link_index: HashMap<String, usize> = HashMap::new();
     for node in root.children().filter(|n| n.has_tag_name("link")) {
-        let name = required(&cx, node, "name")?.to_string();
+        let name = required(cx, node, "name")?.to_string();
         if link_index.insert(name.clone(), links.len()).is_some() {
             return Err(cx.error(
                 node,
@@ -93,7 +98,7 @@ pub fn from_urdf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
     }
     let mut joints: Vec<UrdfJoint> = Vec::new();
     for node in root.children().filter(|n| n.has_tag_name("joint")) {
-        joints.push(read_joint(&cx, node, &link_index)?);
+        joints.push(read_joint(cx, node, &link_index)?);
     }
     // Every link but the root has exactly one parent joint.
     let mut parent_joint: Vec<Option<usize>> = vec![None; links.len()];
@@ -623,13 +628,12 @@ pub fn hand_from_urdf_str(
     source_name: &str,
     tolerance: f64,
 ) -> Result<(Hand, Vec<String>)> {
-    let tree = from_urdf_str(text, source_name)?;
-    // Parsed once more for the collision shapes (the tree keeps only kinematics).
     let doc = parse_document(text, source_name)?;
     let cx = Context {
         doc: &doc,
         source_name,
     };
+    let tree = tree_of(&cx)?;
     let mut shapes: HashMap<&str, LinkShapes> = HashMap::new();
     for link in doc
         .root_element()
