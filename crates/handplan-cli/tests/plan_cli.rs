@@ -447,3 +447,37 @@ fn a_model_hand_file_is_a_hand_everywhere(format: &str, file: &str) {
     let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
     assert!(stderr.contains("thumb_link9"), "{stderr}");
 }
+
+/// A turn the synthesised grasp's gait cannot do (its thumb cannot be lifted: 90 deg about
+/// [-0.75, 0.44, -0.49], palm up): the planner moves the thumb towards the axis, prints it and
+/// records it in the plan file.
+#[test]
+fn plan_says_which_fingers_were_moved_towards_the_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = format!("{}/../../tasks/ball-turn.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(base).unwrap().replace(
+        "rotation_xyz_deg = [0.0, 0.0, 180.0]",
+        "rotation_xyz_deg = [-76.0165, 4.1252, -55.5204]",
+    );
+    let task = dir.path().join("turn.toml");
+    std::fs::write(&task, text).unwrap();
+    let plan = dir.path().join("turn.json");
+    let out = handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&plan)
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout);
+    assert!(
+        stdout.contains("moved towards the operation's axis: thumb"),
+        "{stdout}"
+    );
+    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    assert_eq!(
+        value["grasp"]["moved_to_axis"][0], "thumb",
+        "{}",
+        value["grasp"]
+    );
+}

@@ -113,6 +113,14 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
             g.reach_deg.unwrap_or(0.0)
         );
     }
+    if !g.moved_to_axis.is_empty() {
+        let _ = writeln!(
+            out,
+            "moved towards the operation's axis: {} (the gait could not lift it; there it rolls \
+             through the whole turn)",
+            g.moved_to_axis.join(", ")
+        );
+    }
     if replacements > 0 {
         let strokes = plan
             .phases

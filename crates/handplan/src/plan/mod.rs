@@ -107,6 +107,11 @@ pub struct GraspChoice {
     /// was taken, so that one stroke reaches the whole rotation (none: taken as synthesised).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rolled_back_deg: Option<f64>,
+    /// The fingers whose contact was moved towards the operation's axis, in that order: a gait
+    /// from the grasp as synthesised could not lift them, so they touch where they roll through
+    /// the whole turn instead (empty: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moved_to_axis: Vec<String>,
 }
 
 /// How well a grasp holds the ball, at its grasped state: the grasp-quality metrics and the

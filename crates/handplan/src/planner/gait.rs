@@ -21,7 +21,9 @@
 //! while every lift leaves the others holding the ball under the task's gravity, at least
 //! [`MIN_HOLDING_ALPHA`] times its weight, the highest such margin among equals. On the BH-4 the
 //! thumb faces three fingers: lifting it needs the index and the ring spread to the ends of their
-//! reach first, so that the three hold the ball between them.
+//! reach first, so that the three hold the ball between them. Where no order works, the failure
+//! names the finger that could not be lifted, and the planner tries the grasp again with that
+//! finger touching nearer the axis, where it rolls through the whole turn ([`super::pivot`]).
 
 use std::collections::HashMap;
 
@@ -70,6 +72,22 @@ pub(crate) struct GaitInput<'a> {
     pub hand: &'a Hand,
     pub targets: &'a GraspTargets,
     pub holds: &'a HoldingTest<'a>,
+}
+
+/// Why no gait: the error, and the finger that cannot be lifted where that is what stopped it.
+#[derive(Debug)]
+pub(crate) struct GaitFailure {
+    pub error: Error,
+    pub unliftable: Option<usize>,
+}
+
+impl From<Error> for GaitFailure {
+    fn from(error: Error) -> Self {
+        GaitFailure {
+            error,
+            unliftable: None,
+        }
+    }
 }
 
 /// A gait and why it is so.
@@ -159,6 +177,34 @@ impl Roller<'_> {
     }
 }
 
+/// The interval of virtual angles (deg, with the margin [`GAIT_MARGIN`]) over which finger
+/// `finger`, alone, rolls the ball about `axis` from `joints` (every finger's): searched far enough
+/// to tell whether it rolls through a turn of `total_deg`.
+pub(crate) fn interval_alone(
+    hand: &Hand,
+    object: &crate::object::Object,
+    joints: &[FingerJoints],
+    finger: usize,
+    axis: DVec3,
+    total_deg: f64,
+) -> (f64, f64) {
+    let options = ReachOptions {
+        check: None,
+        max_angle_deg: (total_deg / GAIT_MARGIN + 1.0).max(ReachOptions::default().max_angle_deg),
+        ..ReachOptions::default()
+    };
+    let alone = Grasped {
+        joints: joints.to_vec(),
+        holding: (0..joints.len()).map(|k| k == finger).collect(),
+    };
+    let ahead = rotation_reach(hand, object, &alone, axis, &options);
+    let behind = rotation_reach(hand, object, &alone, -axis, &options);
+    (
+        -GAIT_MARGIN * behind.max_angle_deg,
+        GAIT_MARGIN * ahead.max_angle_deg,
+    )
+}
+
 /// The largest joint change between two postures (rad).
 fn travel(a: &FingerJoints, b: &FingerJoints) -> f64 {
     a.iter()
@@ -168,7 +214,7 @@ fn travel(a: &FingerJoints, b: &FingerJoints) -> f64 {
 }
 
 /// Plans the gait that turns the ball by the task's rotation with the grasp `targets`.
-pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
+pub(crate) fn plan_gait(input: &GaitInput<'_>) -> std::result::Result<Gait, GaitFailure> {
     let GaitInput {
         task,
         hand,
@@ -177,24 +223,24 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
     } = *input;
     let centre = task.object.center();
     let Some(radius_m) = task.object.ball_radius_m() else {
-        return Err(infeasible(
+        return Err(GaitFailure::from(infeasible(
             "all",
             format!(
                 "a gait turns a ball; a {} is moved by translations only",
                 task.object.shape_name()
             ),
-        ));
+        )));
     };
     let pivot = DVec3::from_array(task.operation.base_point_m);
     if pivot.distance(centre) > 1e-9 {
-        return Err(infeasible(
+        return Err(GaitFailure::from(infeasible(
             "all",
             format!(
                 "a gait turns the ball about its centre; the operation's base point {pivot} is \
                  elsewhere: set operation.base_point_m to the ball's centre, or turn the ball \
                  less (within one grasp's reach)"
             ),
-        ));
+        )));
     }
     let (axis, total) = rotation_of(task);
     let name = |i: usize| hand.fingers[i].finger.name().to_string();
@@ -217,35 +263,21 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
         .collect();
 
     // Each finger's interval along the axis, alone, with the margin.
-    let options = ReachOptions {
-        check: None,
-        ..ReachOptions::default()
-    };
     let mut interval: Vec<(f64, f64)> = vec![(0.0, 0.0); hand.fingers.len()];
     for (i, slot) in interval.iter_mut().enumerate() {
-        if !holding[i] {
-            continue;
+        if holding[i] {
+            *slot = interval_alone(hand, &task.object, &home, i, axis, total);
         }
-        let alone = Grasped {
-            joints: home.clone(),
-            holding: (0..holding.len()).map(|k| k == i).collect(),
-        };
-        let ahead = rotation_reach(hand, &task.object, &alone, axis, &options);
-        let behind = rotation_reach(hand, &task.object, &alone, -axis, &options);
-        *slot = (
-            -GAIT_MARGIN * behind.max_angle_deg,
-            GAIT_MARGIN * ahead.max_angle_deg,
-        );
     }
     let (through, replaced): (Vec<usize>, Vec<usize>) = (0..holding.len())
         .filter(|&i| holding[i])
         .partition(|&i| interval[i].1 >= total);
     if replaced.is_empty() {
-        return Err(infeasible(
+        return Err(GaitFailure::from(infeasible(
             "all",
             "every finger reaches the whole rotation: the operation is one stroke, not a gait"
                 .into(),
-        ));
+        )));
     }
     let (first, first_finger) = replaced
         .iter()
@@ -253,14 +285,14 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .unwrap_or((0.0, replaced[0]));
     if first < MIN_STROKE_DEG {
-        return Err(infeasible(
+        return Err(GaitFailure::from(infeasible(
             &name(first_finger),
             format!(
                 "can roll the ball only {first:.1} deg about {axis:.3} from the grasp; a gait \
                  needs strokes of at least {MIN_STROKE_DEG} deg (another grasp, or the other \
                  sense of the axis)"
             ),
-        ));
+        )));
     }
     let (longest, narrowest) = replaced
         .iter()
@@ -270,13 +302,13 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
     let rest = total - first;
     let count = (rest / longest).ceil() as usize;
     if longest < MIN_STROKE_DEG || count + 1 > MAX_STROKES {
-        return Err(infeasible(
+        return Err(GaitFailure::from(infeasible(
             &name(narrowest),
             format!(
                 "rolls over only {longest:.1} deg about {axis:.3}: {total:.1} deg would take more \
                  than {MAX_STROKES} strokes"
             ),
-        ));
+        )));
     }
     let stroke = rest / count as f64;
     // Where each re-placed finger lands for a stroke: its interval's middle less half a stroke,
@@ -343,10 +375,13 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
             holds,
             clear: &clear,
         };
-        let moves = search.run(&mut posture).map_err(|(finger, alpha)| {
-            infeasible(
-                &name(finger),
-                format!(
+        let moves = search
+            .run(&mut posture)
+            .map_err(|(finger, alpha)| GaitFailure {
+                unliftable: Some(finger),
+                error: infeasible(
+                    &name(finger),
+                    format!(
                     "no order of re-placements keeps the ball held in round {} of the gait: the \
                      best lift that fails ({} lifted) leaves the others holding {alpha:.2} times \
                      the ball's weight under the task's gravity, less than {MIN_HOLDING_ALPHA} (0: \
@@ -355,8 +390,8 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
                     round + 1,
                     name(finger)
                 ),
-            )
-        })?;
+                ),
+            })?;
         rounds.push(moves);
     }
 
@@ -497,7 +532,7 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
         String::new(),
     );
     if clock * t.rate_hz > MAX_SAMPLES {
-        return Err(infeasible(
+        return Err(GaitFailure::from(infeasible(
             "all",
             format!(
                 "the gait lasts {clock:.1} s, {:.0} samples at {} Hz, more than the \
@@ -506,7 +541,7 @@ pub(crate) fn plan_gait(input: &GaitInput<'_>) -> Result<Gait> {
                 clock * t.rate_hz,
                 t.rate_hz
             ),
-        ));
+        )));
     }
 
     let mut notes = vec![format!(

@@ -240,12 +240,16 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                             .total_cmp(&a.targets.joint_margin_rad),
                     )
             });
-            for candidate in &scored {
+            // A candidate whose gait cannot lift a finger is followed at once by the same grasp
+            // with that finger moved towards the axis, where it rolls through the whole turn.
+            let mut queue: std::collections::VecDeque<Scored> = scored.into();
+            while let Some(candidate) = queue.pop_front() {
+                let candidate = &candidate;
                 let targets = &candidate.targets;
                 tried += 1;
                 let label = format!(
                     "contact plane {:.1} deg above the equator, azimuths shifted by {shift_deg} deg, \
-                     pre-grasp clearance {clearance} m{}",
+                     pre-grasp clearance {clearance} m{}{}",
                     targets.elevation_rad.to_degrees(),
                     if candidate.back_deg > 0.0 {
                         format!(
@@ -254,7 +258,15 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         )
                     } else {
                         String::new()
-                    }
+                    },
+                    candidate
+                        .moved
+                        .iter()
+                        .map(|&k| format!(
+                            ", {} moved towards the axis",
+                            hand.fingers[k].finger.name()
+                        ))
+                        .collect::<String>()
                 );
                 if candidate.alpha < MIN_GRASP_ALPHA {
                     let quality = grasp_quality(&setup, hand, &candidate.contact_joints())?;
@@ -286,7 +298,11 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                             "{label}: rejected, interference at the {} state: {} - {} by {:.4} m",
                             event.phase, event.a, event.b, event.depth_m
                         ));
-                        first_interference.get_or_insert(vec![event]);
+                        // A finger moved towards the axis is a second try at a grasp whose gait
+                        // failed: that failure, not the try's interference, is what to report.
+                        if candidate.moved.is_empty() {
+                            first_interference.get_or_insert(vec![event]);
+                        }
                         continue;
                     }
                 }
@@ -314,13 +330,33 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                             gait_notes = g.notes;
                             g.program
                         }
-                        Err(e) => {
+                        Err(failure) => {
+                            let e = failure.error;
                             notes.push(format!(
                                 "{label}: reaches {:.1} deg of {angle_deg:.1} in one stroke; \
                                  rejected, {e}",
                                 candidate.reach_deg
                             ));
                             first_error.get_or_insert(e);
+                            let retry = failure.unliftable.and_then(|stuck| {
+                                pivot::next_move(&pivot::Retry {
+                                    hand,
+                                    object: &task.object,
+                                    targets,
+                                    moved: &candidate.moved,
+                                    stuck,
+                                    axis,
+                                    total_deg: angle_deg,
+                                    clearance_m: clearance,
+                                })
+                            });
+                            if let Some((k, moved)) = retry {
+                                let mut variant = score(&varied, hand, &setup, moved, Some(axis))?;
+                                variant.back_deg = candidate.back_deg;
+                                variant.moved = candidate.moved.clone();
+                                variant.moved.push(k);
+                                queue.push_front(variant);
+                            }
                             continue;
                         }
                     }
@@ -362,6 +398,11 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         }
                     }),
                     rolled_back_deg: (candidate.back_deg > 0.0).then_some(candidate.back_deg),
+                    moved_to_axis: candidate
+                        .moved
+                        .iter()
+                        .map(|&k| hand.fingers[k].finger.name().to_string())
+                        .collect(),
                 };
                 let mut plan = assemble(&varied, hand, targets, choice, sampled);
                 let taken = format!(
@@ -402,7 +443,9 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     })
                     .unwrap_or_default();
                 notes.push(format!("{taken}; rejected, interference {worst}"));
-                first_interference.get_or_insert(report.interference);
+                if candidate.moved.is_empty() {
+                    first_interference.get_or_insert(report.interference);
+                }
             }
         }
     }
@@ -456,6 +499,8 @@ struct Scored {
     /// How far it rolls the ball about the operation's axis (deg; infinite when the task does
     /// not turn it).
     reach_deg: f64,
+    /// The fingers moved towards the operation's axis ([`pivot`]), in the order they were.
+    moved: Vec<usize>,
 }
 
 fn score(
@@ -483,6 +528,7 @@ fn score(
         alpha,
         targets,
         reach_deg,
+        moved: Vec::new(),
     })
 }
 
@@ -741,6 +787,7 @@ fn assemble(
 
 mod clearway;
 mod gait;
+mod pivot;
 mod preroll;
 mod release;
 mod sampling;

@@ -116,7 +116,7 @@ const PREGRASP_HEADINGS: usize = 8;
 
 /// The pre-grasp `clearance_m` from `contact`: along the normal where the finger reaches it on
 /// `branch`, else tilted from it (the least tilt, then the most joint margin).
-fn pregrasp_for(
+pub(crate) fn pregrasp_for(
     hand: &Hand,
     finger: usize,
     contact: DVec3,

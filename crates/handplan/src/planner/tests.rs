@@ -616,6 +616,88 @@ fn gait_strokes_do_not_slip_between_samples() {
     }
 }
 
+/// The demo ball, palm up, turned `angle_deg` about `axis` (palm frame), planned with the check.
+fn turned(axis: [f64; 3], angle_deg: f64) -> Plan {
+    let mut task = task_with(|t| {
+        t.replace(
+            "translation_m = [0.0, 0.0, 0.005]",
+            "translation_m = [0.0, 0.0, 0.0]",
+        )
+        .replace(
+            "palm_rpy_deg = [180.0, 0.0, 0.0]",
+            "palm_rpy_deg = [0.0, 0.0, 0.0]",
+        )
+    });
+    let rotation = glam::DQuat::from_axis_angle(v(axis).normalize(), angle_deg.to_radians());
+    let (z, y, x) = rotation.to_euler(glam::EulerRot::ZYX);
+    task.operation.rotation_xyz_rad = [x, y, z];
+    plan(&task, &HAND).unwrap_or_else(|e| panic!("{angle_deg} deg about {axis:?}: {e}"))
+}
+
+fn lifted(plan: &Plan, finger: &str) -> bool {
+    plan.phases
+        .iter()
+        .any(|p| p.kind == PhaseKind::Replace && p.finger.as_deref() == Some(finger))
+}
+
+fn replanning_notes(plan: &Plan) -> &[String] {
+    &plan
+        .checks
+        .as_ref()
+        .expect("planned with the check")
+        .replanning
+}
+
+/// A finger that cannot be lifted (the BH-4's thumb: the three fingers facing it cannot balance
+/// the grip alone) must roll through the whole turn. Half a turn about the palm's x axis: the
+/// thumb touches near the axis, rolls through (the reach searched past 180 deg) and is never
+/// lifted, while index and ring are re-placed. 90 deg about an axis whose end the synthesised
+/// thumb contact is far from: the planner moves the thumb towards the axis first (then the
+/// ring, which the gait could not lift either) and says so; it becomes one stroke. Both clean,
+/// without slip, the ball turned by the operation.
+#[test]
+fn a_finger_that_cannot_lift_rolls_through_near_the_axis() {
+    for (axis, angle, gait) in [
+        ([1.0, 0.0, 0.0], 180.0, true),
+        ([-0.75, 0.44, -0.49], 90.0, false),
+    ] {
+        let plan = turned(axis, angle);
+        let notes = replanning_notes(&plan);
+        assert!(!lifted(&plan, "thumb"), "{axis:?}: {notes:#?}");
+        let taken = notes.iter().find(|n| n.contains("taken")).unwrap();
+        let moved = &plan.grasp.moved_to_axis;
+        for finger in moved {
+            assert!(
+                taken.contains(&format!("{finger} moved towards the axis")),
+                "{taken}"
+            );
+        }
+        if gait {
+            assert!(
+                lifted(&plan, "index") && lifted(&plan, "ring"),
+                "{notes:#?}"
+            );
+            assert!(
+                notes
+                    .iter()
+                    .any(|n| n.starts_with("thumb rolls over") && n.ends_with("never lifted")),
+                "{notes:#?}"
+            );
+        } else {
+            assert_eq!(moved.first().map(String::as_str), Some("thumb"), "{taken}");
+            let operates = plan.phases.iter().filter(|p| p.kind == PhaseKind::Operate);
+            assert_eq!(operates.count(), 1, "{taken}");
+        }
+        assert!(plan.checks.as_ref().unwrap().interference.clean);
+        let (slip, travel) = operate_slip(&plan);
+        assert!(slip < second_order(travel), "{axis:?}: slips {slip} m");
+        let end =
+            crate::hand::pose_from_row_major(&plan.samples.last().unwrap().object_pose).unwrap();
+        let want = glam::DQuat::from_axis_angle(v(axis).normalize(), angle.to_radians());
+        assert!(end.rotation.angle_between(want) < 1e-9);
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
