@@ -481,3 +481,53 @@ fn plan_says_which_fingers_were_moved_towards_the_axis() {
         value["grasp"]
     );
 }
+
+/// Palm down, a gait whose re-placements leave the ball free to turn between two fingers: `plan`
+/// warns where it is not held still and the plan file records it (`unsettled`); the demo task
+/// has no such warning.
+#[test]
+fn plan_warns_where_the_ball_is_not_held_still() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = format!("{}/../../tasks/ball-turn.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(base)
+        .unwrap()
+        .replace(
+            "rotation_xyz_deg = [0.0, 0.0, 180.0]",
+            "rotation_xyz_deg = [34.9795, -30.1455, -13.0223]",
+        )
+        .replace(
+            "palm_rpy_deg = [0.0, 0.0, 0.0]",
+            "palm_rpy_deg = [180.0, 0.0, 0.0]",
+        );
+    let task = dir.path().join("down.toml");
+    std::fs::write(&task, text).unwrap();
+    let plan = dir.path().join("down.json");
+    let out = handplan()
+        .arg("plan")
+        .arg(&task)
+        .arg("-o")
+        .arg(&plan)
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout);
+    assert!(
+        stdout.contains("warning: the ball is not held still at t = ")
+            && stdout.contains("(re-place"),
+        "{stdout}"
+    );
+    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    let first = &value["unsettled"][0];
+    assert!(
+        first["t"].as_f64().unwrap() > 0.0 && first["reason"].is_string(),
+        "{first}"
+    );
+    let demo = format!("{}/../../tasks/ball.toml", env!("CARGO_MANIFEST_DIR"));
+    let out = handplan()
+        .arg("plan")
+        .arg(&demo)
+        .arg("-o")
+        .arg(dir.path().join("demo.json"))
+        .assert()
+        .success();
+    assert!(!String::from_utf8_lossy(&out.get_output().stdout).contains("warning"));
+}

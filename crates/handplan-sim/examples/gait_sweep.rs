@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release -p handplan-sim --example gait_sweep [-- AXES [PALM] [--no-physics]
 //! [--feedback] [--angles A,B,..]]` (AXES random axes per angle, default 20; PALM up, down or
-//! sideways, default up; `--feedback` simulates with ball-pose feedback).
+//! sideways, default up; `--feedback` simulates with ball-pose feedback). The `warned` column is
+//! the planner's own warning (`plan.unsettled`) that the ball is not held still somewhere.
 
 use std::time::Instant;
 
@@ -59,19 +60,20 @@ fn main() {
     for (name, a) in [("x", DVec3::X), ("y", DVec3::Y), ("z", DVec3::Z)] {
         cases.push((format!("180 deg about {name}"), a, 180.0));
     }
-    println!("| case | axis | plans | plan ms | strokes | re-placements | held | final mm | final deg | why not |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    let (mut planned, mut held_count) = (0, 0);
-    // Per set (an angle's random axes, or one named axis): cases, planned, held.
-    let mut sets: Vec<(String, usize, usize, usize)> = Vec::new();
+    println!("| case | axis | plans | plan ms | strokes | re-placements | warned | held | final mm | final deg | why not |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let (mut planned, mut held_count, mut unwarned_falls) = (0, 0, 0);
+    // Per set (an angle's random axes, or one named axis): cases, planned, held, dropped
+    // without the planner's warning.
+    let mut sets: Vec<(String, usize, usize, usize, usize)> = Vec::new();
     for (name, a, angle) in &cases {
         let set = name.split(", axis").next().unwrap_or(name).to_string();
         if sets.last().is_none_or(|s| s.0 != set) {
-            sets.push((set, 0, 0, 0));
+            sets.push((set, 0, 0, 0, 0));
         }
         let tally = sets.last_mut().expect("pushed above");
         tally.1 += 1;
-        let (planned_before, held_before) = (planned, held_count);
+        let (planned_before, held_before, unwarned_before) = (planned, held_count, unwarned_falls);
         let mut task = Task::ball();
         task.operation.translation_m = [0.0; 3];
         let (z, y, x) = DQuat::from_axis_angle(*a, angle.to_radians()).to_euler(EulerRot::ZYX);
@@ -85,7 +87,7 @@ fn main() {
             Err(e) => {
                 let why = e.to_string();
                 println!(
-                    "| {name} | {axis_text} | no | {ms:.0} | | | | | | {} |",
+                    "| {name} | {axis_text} | no | {ms:.0} | | | | | | | {} |",
                     why.chars().take(160).collect::<String>()
                 );
             }
@@ -101,8 +103,14 @@ fn main() {
                     .iter()
                     .filter(|ph| ph.kind == handplan::plan::PhaseKind::Replace)
                     .count();
+                // The planner's warning that the ball is not held still somewhere.
+                let warned = if p.unsettled.is_empty() {
+                    "-"
+                } else {
+                    "warned"
+                };
                 if !physics {
-                    println!("| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | | | | |");
+                    println!("| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | {warned} | | | | |");
                     sets.last_mut().expect("pushed above").2 += 1;
                     continue;
                 }
@@ -116,32 +124,42 @@ fn main() {
                     Ok(r) => {
                         let held = r.held && r.interference.is_empty();
                         held_count += usize::from(held);
+                        let fell = r.held_failures.iter().any(|f| f.contains("fell"));
+                        if fell && p.unsettled.is_empty() {
+                            unwarned_falls += 1;
+                        }
                         println!(
-                            "| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | {} | {:.2} | {:.2} | {} |",
+                            "| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | {warned} | {} | {:.2} | {:.2} | {} |",
                             if held { "yes" } else { "NO" },
                             r.final_position_error_mm,
                             r.final_rotation_error_deg,
                             r.held_failures.join("; ").chars().take(160).collect::<String>()
                         );
                     }
-                    Err(e) => println!("| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | error | | | {e} |"),
+                    Err(e) => println!("| {name} | {axis_text} | yes | {ms:.0} | {strokes} | {replacements} | {warned} | error | | | {e} |"),
                 }
             }
         }
         let tally = sets.last_mut().expect("pushed above");
         tally.2 += planned - planned_before;
         tally.3 += held_count - held_before;
+        tally.4 += unwarned_falls - unwarned_before;
     }
     let mode = if pose_feedback { ", pose feedback" } else { "" };
-    println!("\n| rotation | cases | plan | held (palm {palm}{mode}) |\n|---|---|---|---|");
-    for (set, n, p, h) in &sets {
-        println!(
-            "| {set} | {n} | {p} | {} |",
-            if physics { h.to_string() } else { "-".into() }
-        );
+    println!(
+        "\n| rotation | cases | plan | held (palm {palm}{mode}) | dropped unwarned |\n|---|---|---|---|---|"
+    );
+    for (set, n, p, h, u) in &sets {
+        let (h, u) = if physics {
+            (h.to_string(), u.to_string())
+        } else {
+            ("-".into(), "-".into())
+        };
+        println!("| {set} | {n} | {p} | {h} | {u} |");
     }
     println!(
-        "\n{planned} of {} plan; {held_count} held ({palm})",
+        "\n{planned} of {} plan; {held_count} held ({palm}); {unwarned_falls} dropped without the \
+         planner's warning",
         cases.len()
     );
 }

@@ -7,7 +7,7 @@ use handplan::object::Object;
 use handplan::plan::Plan;
 use handplan::planner::plan;
 use handplan::{task::Task, Hand};
-use handplan_sim::{simulate, SimOptions, SimReport, PALM_SIDEWAYS, PALM_UP};
+use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};
 
 fn demo() -> (Hand, Plan) {
     let hand = Hand::bh4();
@@ -427,4 +427,52 @@ fn lifting_without_the_holding_test_drops_the_ball() {
     let r = simulate(&unchecked, &hand, &SimOptions::for_plan(&unchecked)).unwrap();
     println!("{}", r.verdict);
     assert!(!r.held, "{}", r.verdict);
+}
+
+/// Palm down, the ball hangs from the fingers: the planner knows before physics where it will
+/// not stay. 45 deg about [0.68, -0.73, -0.07] is a gait whose re-placements leave two fingers
+/// pinching the ball (the third slides or lets go): the plan says where it is not held still,
+/// and rapier drops it. 45 deg about [-0.75, 0.44, -0.49] is one stroke on four fingers: no
+/// warning, and rapier holds it.
+#[test]
+fn the_planner_warns_before_physics_drops_the_ball_palm_down() {
+    use handplan::glam::{DQuat, DVec3, EulerRot};
+    let hand = Hand::bh4();
+    for (axis, warned) in [([0.68, -0.73, -0.07], true), ([-0.75, 0.44, -0.49], false)] {
+        let mut task = Task::ball();
+        task.operation.translation_m = [0.0; 3];
+        let rotation =
+            DQuat::from_axis_angle(DVec3::from_array(axis).normalize(), 45f64.to_radians());
+        let (z, y, x) = rotation.to_euler(EulerRot::ZYX);
+        task.operation.rotation_xyz_rad = [x, y, z];
+        task.physics.world_from_palm = PALM_DOWN;
+        let plan = handplan::planner::plan(&task, &hand).expect("plans");
+        assert_eq!(
+            !plan.unsettled.is_empty(),
+            warned,
+            "{axis:?}: {:?}",
+            plan.unsettled
+        );
+        let r = simulate(&plan, &hand, &SimOptions::for_plan(&plan)).unwrap();
+        println!("{axis:?}: {}", r.verdict);
+        if warned {
+            assert!(replacements(&plan) >= 1);
+            assert!(!r.held && r.verdict.contains("fell"), "{}", r.verdict);
+            // The warning comes before the fall.
+            let fell_at: f64 = r
+                .verdict
+                .split("planned position at t = ")
+                .nth(1)
+                .and_then(|rest| rest.split(' ').next())
+                .and_then(|t| t.parse().ok())
+                .expect("the fall's time");
+            assert!(
+                plan.unsettled[0].t <= fell_at,
+                "{:?} {fell_at}",
+                plan.unsettled
+            );
+        } else {
+            assert!(r.held, "{}", r.verdict);
+        }
+    }
 }

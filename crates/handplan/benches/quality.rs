@@ -1,7 +1,7 @@
 //! Grasp quality on the BH-4's demo grasp (four contacts on the 35 mm ball at azimuths 180, 60,
 //! 0, -60 deg, 7.5 deg above the equator, mu = 1, 8-edge pyramids) and on a random four-contact
 //! grasp: force closure, the L1 epsilon and volume, leave-one-out, the holding LP, the least
-//! friction, the L-infinity epsilon.
+//! friction, the L-infinity epsilon; and where the ball settles on the demo's compliant fingers.
 //!
 //! `cargo bench -p handplan --bench quality`.
 
@@ -101,5 +101,26 @@ fn quality(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, quality);
+/// Where the ball settles on the demo's compliant fingers (grasp stiffness, palm down): what the
+/// planner runs at every fifth sample of a stroke or a re-placement.
+fn settle(c: &mut Criterion) {
+    use handplan::grasp::holds::HoldSetup;
+    use handplan::task::Task;
+    let hand = handplan::Hand::bh4();
+    let task = Task::ball();
+    let targets = handplan::grasp::candidates(&hand, &task.object, &task.grasp, &[true; 4])
+        .expect("the demo grasp")
+        .remove(0);
+    let joints: Vec<_> = targets
+        .fingers
+        .iter()
+        .map(|f| f.map(|f| f.contact_joints))
+        .collect();
+    let setup = HoldSetup::of_task(&task);
+    c.bench_function("settle_demo_grasp", |b| {
+        b.iter(|| handplan::grasp::settle::settle(black_box(&setup), &hand, black_box(&joints)))
+    });
+}
+
+criterion_group!(benches, quality, settle);
 criterion_main!(benches);

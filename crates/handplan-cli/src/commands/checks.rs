@@ -219,6 +219,15 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
         printed["wall_time_s"] = serde_json::json!(report.wall_time_s);
         println!("{printed}");
     } else {
+        // The planner's own warnings hold for the gravity it planned under.
+        if args.palm.is_none() {
+            for u in &plan.unsettled {
+                println!(
+                    "the planner warned: the ball is not held still at t = {:.3} s ({}): {}",
+                    u.t, u.phase, u.reason
+                );
+            }
+        }
         print!("{}", report_text(&report));
     }
     Ok(if report.held && report.interference.is_empty() {

@@ -121,6 +121,14 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
             g.moved_to_axis.join(", ")
         );
     }
+    for u in &plan.unsettled {
+        let _ = writeln!(
+            out,
+            "warning: the ball is not held still at t = {:.3} s ({}): {}; in physics it drifts \
+             and may fall (turn the palm, grip harder, or turn the ball less)",
+            u.t, u.phase, u.reason
+        );
+    }
     if replacements > 0 {
         let strokes = plan
             .phases

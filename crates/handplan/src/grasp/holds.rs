@@ -128,7 +128,7 @@ impl HoldSetup {
     }
 
     /// Every finger's unit inward normal (zero for a finger not touching).
-    fn inward(&self, hand: &Hand, joints: &[Option<FingerJoints>]) -> Vec<DVec3> {
+    pub(crate) fn inward(&self, hand: &Hand, joints: &[Option<FingerJoints>]) -> Vec<DVec3> {
         joints
             .iter()
             .enumerate()
@@ -160,12 +160,9 @@ impl HoldSetup {
 /// `theta3`'s: `k3 + c^2 k4`). Zero where the servos give no stiffness.
 pub fn normal_stiffness(hand: &Hand, finger: usize, joints: &FingerJoints, normal: DVec3) -> f64 {
     let mounted = &hand.fingers[finger];
-    let g = mounted.finger.geometry();
-    let k = g.drive.stiffness_nm_per_rad;
-    let folded = [k[0], k[1], k[2] + g.coupling * g.coupling * k[3]];
-    if folded.iter().any(|&s| s <= 0.0) {
+    let Some(folded) = folded_stiffness(hand, finger) else {
         return 0.0;
-    }
+    };
     let n = mounted.palm_from_base.inverse_transform_vector(normal);
     let jt_n = mounted.finger.jacobian(joints).transpose() * n;
     let compliance: f64 = (0..3).map(|j| jt_n[j] * jt_n[j] / folded[j]).sum();
@@ -174,6 +171,15 @@ pub fn normal_stiffness(hand: &Hand, finger: usize, joints: &FingerJoints, norma
     } else {
         0.0
     }
+}
+
+/// Finger `finger`'s servo stiffness (N m/rad) on its three actuated joints, the coupled
+/// `theta4`'s folded into `theta3`'s (`k3 + c^2 k4`); `None` where one gives none.
+pub(crate) fn folded_stiffness(hand: &Hand, finger: usize) -> Option<[f64; 3]> {
+    let g = hand.fingers[finger].finger.geometry();
+    let k = g.drive.stiffness_nm_per_rad;
+    let folded = [k[0], k[1], k[2] + g.coupling * g.coupling * k[3]];
+    folded.iter().all(|&s| s > 0.0).then_some(folded)
 }
 
 /// The largest multiple of the ball's weight the fingers at `joints` (`None`: not touching)

@@ -211,6 +211,11 @@ pub struct Plan {
     /// The checks made on the plan (interference; physics when simulated).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub checks: Option<Checks>,
+    /// Where the fingers holding the object are not expected to hold it still under the task's
+    /// gravity ([`crate::grasp::settle`]): the first such instant of each phase (empty: held
+    /// still throughout). Physics drops the ball at most of them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unsettled: Vec<Unsettled>,
 }
 
 /// The checks section of a plan file.
@@ -224,6 +229,17 @@ pub struct Checks {
     /// The physics check's report, when the plan was simulated (`handplan simulate`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub physics: Option<serde_json::Value>,
+}
+
+/// An instant where the grasp is not expected to hold the object still.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Unsettled {
+    /// The phase.
+    pub phase: String,
+    /// The time (s).
+    pub t: f64,
+    /// Why: how far the object settles, or that it is free to turn.
+    pub reason: String,
 }
 
 /// The name of the phase holding time `t` (the last phase for its end time).

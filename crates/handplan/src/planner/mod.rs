@@ -20,7 +20,7 @@ use crate::motion::CompoundMotion;
 use crate::motion::ContactModel;
 use crate::plan::{
     phase_at, Checks, GraspChoice, GripSchedule, Operation, Phase, PhaseKind, PhaseSummary, Plan,
-    Sample, PHASE_NAMES, PLAN_FORMAT,
+    Sample, Unsettled, PHASE_NAMES, PLAN_FORMAT,
 };
 use crate::task::{GraspSelection, Task};
 use crate::taxonomy::{self, GraspRequest};
@@ -417,6 +417,10 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                         )
                     }
                 );
+                // Where the grasp does not hold the ball still, the plan says so (searching on
+                // for a candidate that does would cost every gait several times its time, and
+                // on the demo's half turn none does).
+                plan.unsettled = unsettled_along(&plan, hand, &setup);
                 let Some(check) = &options.check else {
                     return Ok(plan);
                 };
@@ -778,11 +782,64 @@ fn assemble(
         summary,
         samples,
         checks: None,
+        unsettled: Vec::new(),
         contact_spans: Vec::new(),
         grip: GripSchedule::default(),
     };
     plan.derive_schedule(task.grasp.grip_force_n);
     plan
+}
+
+/// How often (samples) [`unsettled_along`] looks at a phase.
+const SETTLE_EVERY: usize = 5;
+
+/// The most instants of one phase [`unsettled_along`] looks at.
+const SETTLE_LOOKS: usize = 200;
+
+/// The first instant of each phase in which the object is held (the strokes and the
+/// re-placements) where the fingers holding it do not hold it still
+/// ([`crate::grasp::settle::settle`]), looked at every [`SETTLE_EVERY`] samples (at most
+/// [`SETTLE_LOOKS`] instants) and at the phase's last.
+fn unsettled_along(plan: &Plan, hand: &Hand, setup: &HoldSetup) -> Vec<Unsettled> {
+    let mut found = Vec::new();
+    for phase in plan
+        .phases
+        .iter()
+        .filter(|p| matches!(p.kind, PhaseKind::Operate | PhaseKind::Replace))
+    {
+        let inside: Vec<&Sample> = plan
+            .samples
+            .iter()
+            .filter(|s| s.t >= phase.start_s - 1e-12 && s.t <= phase.end_s + 1e-12)
+            .collect();
+        let last = inside.len().saturating_sub(1);
+        // A long phase at a high rate is looked at in at most SETTLE_LOOKS instants.
+        let every = SETTLE_EVERY.max(inside.len() / SETTLE_LOOKS);
+        for (k, sample) in inside.iter().enumerate() {
+            if k % every != 0 && k != last {
+                continue;
+            }
+            let joints: Vec<Option<FingerJoints>> = sample
+                .fingers
+                .iter()
+                .zip(&phase.holding)
+                .map(|(f, &holds)| holds.then_some(f.joints_rad))
+                .collect();
+            let mut at = *setup;
+            if let Some(pose) = crate::hand::pose_from_row_major(&sample.object_pose) {
+                at.centre = pose.translation;
+            }
+            if let Some(reason) = crate::grasp::settle::settle(&at, hand, &joints).why_not() {
+                found.push(Unsettled {
+                    phase: phase.name.clone(),
+                    t: sample.t,
+                    reason,
+                });
+                break;
+            }
+        }
+    }
+    found
 }
 
 mod clearway;
