@@ -176,6 +176,7 @@ async function main() {
         phases: plan.phases,
         quality: (plan.grasp && plan.grasp.quality) || null,
         pairs: (plan.checks && plan.checks.pairs) || [],
+        unsettled: plan.unsettled || [],
         hasPhysics: !!(plan.checks && plan.checks.physics),
       };
     });
@@ -298,6 +299,18 @@ async function main() {
           assert(v.startsWith("physics:"), `verdict line "${v}"`);
         }
         return active.join(", ");
+      });
+    }
+
+    if (info.unsettled.length > 0) {
+      await check("the planner's warnings that the ball is not held still are listed", async () => {
+        const listed = await page.locator("#checks .event.unsettled").count();
+        assert(listed === info.unsettled.length, `${listed} listed of ${info.unsettled.length}`);
+        const u = info.unsettled[0];
+        await page.evaluate((t) => window.handplanViewer.seek(t), u.t);
+        const active = await page.evaluate(() => window.handplanViewer.activeChecks());
+        assert(active.some((a) => a.startsWith("unsettled:")), `active: ${active}`);
+        return `${listed} warnings`;
       });
     }
 

@@ -676,3 +676,22 @@ test("make_page.py escapes every < of the plan JSON as \\u003c", () => {
     fs.rmSync(dir, { recursive: true, force: true });
   }
 });
+
+test("buildModel lists the planner's warnings that the ball is not held still", () => {
+  const p = tinyPlan();
+  p.unsettled = [
+    { phase: "operate", t: 0.7, reason: "free to turn" },
+    { phase: "bad", t: "soon" },
+    null,
+  ];
+  const m = V.buildModel(p);
+  const u = m.events.filter((e) => e.kind === "unsettled");
+  assert.equal(u.length, 1);
+  assert.equal(u[0].t, 0.7);
+  assert.equal(u[0].phase, "operate");
+  assert.equal(u[0].reason, "free to turn");
+  assert.equal(u[0].partA.kind, "object");
+  assert.ok(V.activeEvents(m, 0.7).some((e) => e.kind === "unsettled"));
+  // A plan without them has none.
+  assert.equal(V.buildModel(tinyPlan()).events.filter((e) => e.kind === "unsettled").length, 0);
+});

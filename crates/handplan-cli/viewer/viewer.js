@@ -958,6 +958,21 @@ function buildModel(plan, opts = {}) {
     add(checks.pairs, "pair");
     add(checks.interference, "interference");
   }
+  // Where the planner warns that the grasp does not hold the ball still (plan.unsettled).
+  if (Array.isArray(plan.unsettled)) {
+    for (const u of plan.unsettled) {
+      if (!u || typeof u !== "object" || !isNum(u.t)) continue;
+      events.push({
+        kind: "unsettled",
+        a: "object", b: "",
+        partA: { kind: "object" }, partB: { kind: "unknown" },
+        t: u.t,
+        value: null,
+        phase: typeof u.phase === "string" ? u.phase : "",
+        reason: typeof u.reason === "string" ? u.reason : "",
+      });
+    }
+  }
 
   // plan/2 schedule: when each tip may touch, and the grip weights over time.
   const contactSpans = Array.isArray(plan.contact_spans) && plan.contact_spans.length === nf
@@ -1071,7 +1086,7 @@ function qualityRows(q, fingerNames) {
 
 const FINGER_COLORS = ["#d9822b", "#2a9d8f", "#5b6fd6", "#c2417f", "#7a9a2e", "#8d6e63"];
 const JOINT_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"];
-const HILITE = { pair: "#f4b400", interference: "#e53935" };
+const HILITE = { pair: "#f4b400", interference: "#e53935", unsettled: "#8e24aa" };
 // The finger lifted in a re-placement (a colour no finger or check uses), and
 // the contact markers of the fingers that hold the ball.
 const LIFTED = "#8e24aa";
@@ -1307,9 +1322,11 @@ function startViewer() {
       const btn = document.createElement("button");
       btn.type = "button";
       const what = e.kind === "pair" ? `closest ${fmtMm(e.value)}` : `interference ${fmtMm(e.value)} deep`;
-      btn.textContent = `${e.a} \u2194 ${e.b}: ${what}` +
+      const head = e.kind === "unsettled" ? "ball not held still" : `${e.a} \u2194 ${e.b}: ${what}`;
+      btn.textContent = head +
         (e.t !== null ? ` @ ${fmtTime(e.t)}` : "") + (e.phase ? ` (${e.phase})` : "");
-      btn.title = e.t !== null ? "Go to this time" : "";
+      if (e.reason) btn.title = e.reason;
+      if (!e.reason) btn.title = e.t !== null ? "Go to this time" : "";
       btn.disabled = e.t === null;
       btn.addEventListener("click", () => { setPlaying(false); seek(e.t); });
       li.append(btn);
