@@ -448,20 +448,23 @@ fn a_model_hand_file_is_a_hand_everywhere(format: &str, file: &str) {
     assert!(stderr.contains("thumb_link9"), "{stderr}");
 }
 
-/// A turn the synthesised grasp's gait cannot do (its thumb cannot be lifted: 90 deg about
-/// [-0.75, 0.44, -0.49], palm up): the planner moves the thumb towards the axis, prints it and
-/// records it in the plan file.
-#[test]
-fn plan_says_which_fingers_were_moved_towards_the_axis() {
-    let dir = tempfile::tempdir().unwrap();
+/// `tasks/ball-turn.toml` turned by `rotation_xyz_deg` with the palm at `palm_rpy_deg`, planned
+/// through the CLI: its stdout and its plan file.
+fn plan_turn(dir: &std::path::Path, rotation_xyz_deg: &str, palm_rpy_deg: &str) -> (String, Value) {
     let base = format!("{}/../../tasks/ball-turn.toml", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(base).unwrap().replace(
-        "rotation_xyz_deg = [0.0, 0.0, 180.0]",
-        "rotation_xyz_deg = [-76.0165, 4.1252, -55.5204]",
-    );
-    let task = dir.path().join("turn.toml");
+    let text = std::fs::read_to_string(base)
+        .unwrap()
+        .replace(
+            "rotation_xyz_deg = [0.0, 0.0, 180.0]",
+            &format!("rotation_xyz_deg = {rotation_xyz_deg}"),
+        )
+        .replace(
+            "palm_rpy_deg = [0.0, 0.0, 0.0]",
+            &format!("palm_rpy_deg = {palm_rpy_deg}"),
+        );
+    let task = dir.join("turn.toml");
     std::fs::write(&task, text).unwrap();
-    let plan = dir.path().join("turn.json");
+    let plan = dir.join("turn.json");
     let out = handplan()
         .arg("plan")
         .arg(&task)
@@ -469,12 +472,26 @@ fn plan_says_which_fingers_were_moved_towards_the_axis() {
         .arg(&plan)
         .assert()
         .success();
-    let stdout = String::from_utf8_lossy(&out.get_output().stdout);
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
+    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    (stdout, value)
+}
+
+/// A turn the synthesised grasp's gait cannot do (its thumb cannot be lifted: 90 deg about
+/// [-0.75, 0.44, -0.49], palm up): the planner moves the thumb towards the axis, prints it and
+/// records it in the plan file.
+#[test]
+fn plan_says_which_fingers_were_moved_towards_the_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let (stdout, value) = plan_turn(
+        dir.path(),
+        "[-76.0165, 4.1252, -55.5204]",
+        "[0.0, 0.0, 0.0]",
+    );
     assert!(
         stdout.contains("moved towards the operation's axis: thumb"),
         "{stdout}"
     );
-    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     assert_eq!(
         value["grasp"]["moved_to_axis"][0], "thumb",
         "{}",
@@ -488,34 +505,16 @@ fn plan_says_which_fingers_were_moved_towards_the_axis() {
 #[test]
 fn plan_warns_where_the_ball_is_not_held_still() {
     let dir = tempfile::tempdir().unwrap();
-    let base = format!("{}/../../tasks/ball-turn.toml", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(base)
-        .unwrap()
-        .replace(
-            "rotation_xyz_deg = [0.0, 0.0, 180.0]",
-            "rotation_xyz_deg = [34.9795, -30.1455, -13.0223]",
-        )
-        .replace(
-            "palm_rpy_deg = [0.0, 0.0, 0.0]",
-            "palm_rpy_deg = [180.0, 0.0, 0.0]",
-        );
-    let task = dir.path().join("down.toml");
-    std::fs::write(&task, text).unwrap();
-    let plan = dir.path().join("down.json");
-    let out = handplan()
-        .arg("plan")
-        .arg(&task)
-        .arg("-o")
-        .arg(&plan)
-        .assert()
-        .success();
-    let stdout = String::from_utf8_lossy(&out.get_output().stdout);
+    let (stdout, value) = plan_turn(
+        dir.path(),
+        "[34.9795, -30.1455, -13.0223]",
+        "[180.0, 0.0, 0.0]",
+    );
     assert!(
         stdout.contains("warning: the ball is not held still at t = ")
             && stdout.contains("(re-place"),
         "{stdout}"
     );
-    let value: Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     let first = &value["unsettled"][0];
     assert!(
         first["t"].as_f64().unwrap() > 0.0 && first["reason"].is_string(),
