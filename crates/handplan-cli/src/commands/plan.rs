@@ -116,8 +116,9 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
     if !g.moved_to_axis.is_empty() {
         let _ = writeln!(
             out,
-            "moved towards the operation's axis: {} (the gait could not lift it; there it rolls \
-             through the whole turn)",
+            "moved towards the operation's axis: {} (a finger the gait could not lift, or one \
+             that holds the ball on the axis while it lifts; there each rolls through the whole \
+             turn)",
             g.moved_to_axis.join(", ")
         );
     }

@@ -107,9 +107,9 @@ pub struct GraspChoice {
     /// was taken, so that one stroke reaches the whole rotation (none: taken as synthesised).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rolled_back_deg: Option<f64>,
-    /// The fingers whose contact was moved towards the operation's axis, in that order: a gait
-    /// from the grasp as synthesised could not lift them, so they touch where they roll through
-    /// the whole turn instead (empty: none).
+    /// The fingers whose contact was moved towards the operation's axis, in that order: one a
+    /// gait from the grasp as synthesised could not lift, or one that holds the ball on the axis
+    /// while that one lifts; each touches where it rolls through the whole turn (empty: none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub moved_to_axis: Vec<String>,
 }

@@ -698,6 +698,27 @@ fn a_finger_that_cannot_lift_rolls_through_near_the_axis() {
     }
 }
 
+/// The half turn about the palm normal (`tasks/ball-turn.toml`'s) leaves the ball free to turn
+/// between two fingers during three of its re-placements: the plan records each, inside its
+/// phase, and the records survive the plan file (JSON round trip). The demo's plan has none.
+#[test]
+fn a_plan_records_where_the_ball_is_not_held_still() {
+    let plan = turned([0.0, 0.0, 1.0], 180.0);
+    assert!(!plan.unsettled.is_empty(), "{:?}", plan.phases);
+    for u in &plan.unsettled {
+        let phase = plan.phases.iter().find(|p| p.name == u.phase).unwrap();
+        assert_eq!(phase.kind, PhaseKind::Replace, "{u:?}");
+        assert!(
+            u.t >= phase.start_s - 1e-9 && u.t <= phase.end_s + 1e-9,
+            "{u:?}"
+        );
+        assert!(u.reason.contains("free to turn"), "{u:?}");
+    }
+    let back: Plan = serde_json::from_str(&serde_json::to_string(&plan).unwrap()).unwrap();
+    assert_eq!(back.unsettled, plan.unsettled);
+    assert!(ball_plan().unsettled.is_empty());
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
