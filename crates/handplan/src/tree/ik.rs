@@ -89,8 +89,7 @@ impl KinematicTree {
         }
         self.check_joint_vector("q0", q0)?;
         let chain = self.chain_of(body);
-        let path = self.path_to(body);
-        let mut columns = Vec::with_capacity(chain.len());
+        let links = self.compile_chain(&self.path_to(body));
         let ranges: Vec<(f64, f64)> = chain
             .iter()
             .map(|&j| {
@@ -101,51 +100,64 @@ impl KinematicTree {
                     })
             })
             .collect();
+        // The chain's own joint values, root first: the rest of q is never touched.
+        let solution = |values: &[f64], error_m: f64, start: usize, iterations: usize| {
+            let mut q = q0.to_vec();
+            for (k, &j) in chain.iter().enumerate() {
+                q[j] = values[k];
+            }
+            TreeIkSolution {
+                q,
+                error_m,
+                start,
+                iterations,
+            }
+        };
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut best = f64::INFINITY;
+        let mut columns: Values<DVec3> = Values::new();
+        let mut trial_columns: Values<DVec3> = Values::new();
         for start in 0..options.max_starts.max(1) {
-            let mut q = q0.to_vec();
-            if start > 0 {
-                for (k, &j) in chain.iter().enumerate() {
+            let mut values: Values<f64> = chain
+                .iter()
+                .enumerate()
+                .map(|(k, &j)| {
                     let (lo, hi) = ranges[k];
-                    q[j] = lo + next_unit(&mut seed) * (hi - lo);
-                }
-            }
-            for (k, &j) in chain.iter().enumerate() {
-                q[j] = q[j].clamp(ranges[k].0, ranges[k].1);
-            }
-            let mut point = self.chain_point(&path, &q, point_in_body, &mut columns);
+                    let v = if start > 0 {
+                        lo + next_unit(&mut seed) * (hi - lo)
+                    } else {
+                        q0[j]
+                    };
+                    v.clamp(lo, hi)
+                })
+                .collect();
+            let mut point = chain_point(&links, &values, point_in_body, &mut columns);
             let mut error = target - point;
-            let mut trial_columns = Vec::with_capacity(chain.len());
             let mut lambda = 1e-6;
             let mut slow = 0;
             for iteration in 0..options.max_iterations {
                 let e = error.length();
                 best = best.min(e);
                 if e <= options.tolerance_m {
-                    return Ok(TreeIkSolution {
-                        q,
-                        error_m: e,
-                        start,
-                        iterations: iteration,
-                    });
+                    return Ok(solution(&values, e, start, iteration));
                 }
                 let Some(step) = damped_step(&columns, error, lambda) else {
                     break;
                 };
-                let mut trial = q.clone();
-                for (k, &j) in chain.iter().enumerate() {
-                    trial[j] = (q[j] + step[k]).clamp(ranges[k].0, ranges[k].1);
-                }
-                let trial_point =
-                    self.chain_point(&path, &trial, point_in_body, &mut trial_columns);
+                let trial: Values<f64> = values
+                    .iter()
+                    .zip(&step)
+                    .zip(&ranges)
+                    .map(|((v, d), (lo, hi))| (v + d).clamp(*lo, *hi))
+                    .collect();
+                let trial_point = chain_point(&links, &trial, point_in_body, &mut trial_columns);
                 let trial_error = target - trial_point;
                 if trial_error.length() < e {
                     // Crawling (a joint held at its limit, or a local minimum off the
                     // target): another start will do better than more steps here.
                     let crawling = trial_error.length() > 0.5 * e && e > 1e3 * options.tolerance_m;
                     slow = if crawling { slow + 1 } else { 0 };
-                    q = trial;
+                    values = trial;
                     point = trial_point;
                     std::mem::swap(&mut columns, &mut trial_columns);
                     error = trial_error;
@@ -163,12 +175,7 @@ impl KinematicTree {
             let e = (target - point).length();
             best = best.min(e);
             if e <= options.tolerance_m {
-                return Ok(TreeIkSolution {
-                    q,
-                    error_m: e,
-                    start,
-                    iterations: options.max_iterations,
-                });
+                return Ok(solution(&values, e, start, options.max_iterations));
             }
         }
         Err(Error::Infeasible {
@@ -202,49 +209,92 @@ impl KinematicTree {
         path
     }
 
-    /// The point fixed in the last body of `path` at `q` (world frame), and its Jacobian
-    /// columns (the chain's joints, root first) into `columns`: forward kinematics along the
-    /// path only.
-    fn chain_point(
-        &self,
-        path: &[usize],
-        q: &[f64],
-        point_in_body: DVec3,
-        columns: &mut Vec<DVec3>,
-    ) -> DVec3 {
-        let mut frame = glamx::DPose3::IDENTITY;
-        let mut axes: smallvec::SmallVec<[(DVec3, DVec3); 8]> = smallvec::SmallVec::new();
+    /// The path's bodies and joints as the solver walks them: each body's fixed placement
+    /// folded into the steps, one step per joint.
+    fn compile_chain(&self, path: &[usize]) -> Vec<Link> {
+        let mut links = Vec::new();
+        let mut fixed = glamx::DPose3::IDENTITY;
         for &b in path {
             let body = &self.bodies[b];
-            frame *= body.parent_from_body;
+            fixed *= body.parent_from_body;
             for &j in &body.joints {
                 let joint = &self.joints[j];
-                axes.push((
-                    frame.rotation * joint.axis,
-                    frame.transform_point(joint.anchor_m),
-                ));
-                let turn = glam::DQuat::from_axis_angle(joint.axis, q[j] - joint.reference_rad);
-                frame *= glamx::DPose3::from_parts(joint.anchor_m - turn * joint.anchor_m, turn);
+                links.push(Link {
+                    before: fixed,
+                    axis: joint.axis,
+                    anchor: joint.anchor_m,
+                    reference: joint.reference_rad,
+                });
+                fixed = glamx::DPose3::IDENTITY;
             }
         }
-        let point = frame.transform_point(point_in_body);
-        columns.clear();
-        columns.extend(
-            axes.iter()
-                .map(|(axis, anchor)| axis.cross(point - *anchor)),
-        );
-        point
+        links.push(Link {
+            before: fixed,
+            axis: DVec3::ZERO,
+            anchor: DVec3::ZERO,
+            reference: 0.0,
+        });
+        links
     }
+}
+
+/// Up to this many chain joints live on the stack.
+const STACK_JOINTS: usize = 8;
+
+/// A chain's joint values, Jacobian columns or step.
+type Values<T> = smallvec::SmallVec<[T; STACK_JOINTS]>;
+
+/// One joint of a compiled chain: the fixed placement before it, its axis and anchor (in the
+/// frame after that placement) and its reference; the last link is only the placement of the
+/// body carrying the point.
+struct Link {
+    before: glamx::DPose3,
+    axis: DVec3,
+    anchor: DVec3,
+    reference: f64,
+}
+
+/// The point fixed in the chain's last body at the joint `values` (world frame), and its
+/// Jacobian columns (the chain's joints, root first) into `columns`: forward kinematics along
+/// the chain only.
+fn chain_point(
+    links: &[Link],
+    values: &[f64],
+    point_in_body: DVec3,
+    columns: &mut Values<DVec3>,
+) -> DVec3 {
+    let mut frame = glamx::DPose3::IDENTITY;
+    let mut axes: Values<(DVec3, DVec3)> = Values::new();
+    let (last, joints) = links
+        .split_last()
+        .expect("a compiled chain ends in its body");
+    for (link, &value) in joints.iter().zip(values) {
+        frame *= link.before;
+        axes.push((
+            frame.rotation * link.axis,
+            frame.transform_point(link.anchor),
+        ));
+        let turn = glam::DQuat::from_axis_angle(link.axis, value - link.reference);
+        frame *= glamx::DPose3::from_parts(link.anchor - turn * link.anchor, turn);
+    }
+    frame *= last.before;
+    let point = frame.transform_point(point_in_body);
+    columns.clear();
+    columns.extend(
+        axes.iter()
+            .map(|(axis, anchor)| axis.cross(point - *anchor)),
+    );
+    point
 }
 
 /// `(J^T J + lambda (1 + diag)) dq = J^T e` for the chain's columns (Marquardt's scaling), by
 /// Cholesky; `None` when it fails.
-fn damped_step(columns: &[DVec3], error: DVec3, lambda: f64) -> Option<Vec<f64>> {
+fn damped_step(columns: &[DVec3], error: DVec3, lambda: f64) -> Option<Values<f64>> {
     let n = columns.len();
-    let mut a = vec![0.0; n * n];
-    let mut b = vec![0.0; n];
+    let mut a: smallvec::SmallVec<[f64; STACK_JOINTS * STACK_JOINTS]> =
+        smallvec::smallvec![0.0; n * n];
+    let mut y: Values<f64> = columns.iter().map(|c| c.dot(error)).collect();
     for i in 0..n {
-        b[i] = columns[i].dot(error);
         for k in 0..n {
             a[i * n + k] = columns[i].dot(columns[k]);
         }
@@ -268,7 +318,6 @@ fn damped_step(columns: &[DVec3], error: DVec3, lambda: f64) -> Option<Vec<f64>>
         }
     }
     // L y = b, then L^T x = y.
-    let mut y = b;
     for i in 0..n {
         for m in 0..i {
             y[i] -= a[i * n + m] * y[m];
