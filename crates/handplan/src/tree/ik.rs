@@ -4,9 +4,10 @@
 //!
 //! Levenberg-Marquardt on the position error with the joints clamped to their ranges after
 //! every step: `(J^T J + lambda I) dq = J^T e`, `lambda` shrunk after a step that helps and grown
-//! after one that does not. It starts from the given posture and, where that fails, from
-//! seeded postures spread over the ranges (multi-start), and returns the first solution it
-//! finds. With more joints than the three the point needs, the damped steps move the joints as
+//! after one that does not. It starts from the given posture and, where that fails, from the
+//! middle of the ranges, then from seeded postures spread over them (multi-start), and returns
+//! the first solution it finds; a start that crawls (three steps in a row that do not halve the
+//! error) gives way to the next. With more joints than the three the point needs, the damped steps move the joints as
 //! little as they can from where they start: the redundancy is resolved by staying near the
 //! start (the range centre when no start is given).
 
@@ -123,10 +124,12 @@ impl KinematicTree {
                 .enumerate()
                 .map(|(k, &j)| {
                     let (lo, hi) = ranges[k];
-                    let v = if start > 0 {
-                        lo + next_unit(&mut seed) * (hi - lo)
-                    } else {
-                        q0[j]
+                    // The given posture, then the middle of the ranges (a bent finger, away
+                    // from the straight one's singularity), then seeded ones.
+                    let v = match start {
+                        0 => q0[j],
+                        1 => 0.5 * (lo + hi),
+                        _ => lo + next_unit(&mut seed) * (hi - lo),
                     };
                     v.clamp(lo, hi)
                 })
@@ -162,7 +165,7 @@ impl KinematicTree {
                     std::mem::swap(&mut columns, &mut trial_columns);
                     error = trial_error;
                     lambda = (lambda / 3.0).max(1e-12);
-                    if slow >= 4 {
+                    if slow >= 3 {
                         break;
                     }
                 } else {
@@ -220,7 +223,7 @@ impl KinematicTree {
             for &j in &body.joints {
                 let joint = &self.joints[j];
                 links.push(Link {
-                    before: fixed,
+                    before: affine(&fixed),
                     axis: joint.axis,
                     anchor: joint.anchor_m,
                     reference: joint.reference_rad,
@@ -229,7 +232,7 @@ impl KinematicTree {
             }
         }
         links.push(Link {
-            before: fixed,
+            before: affine(&fixed),
             axis: DVec3::ZERO,
             anchor: DVec3::ZERO,
             reference: 0.0,
@@ -238,17 +241,22 @@ impl KinematicTree {
     }
 }
 
+fn affine(pose: &glamx::DPose3) -> glam::DAffine3 {
+    glam::DAffine3::from_rotation_translation(pose.rotation, pose.translation)
+}
+
 /// Up to this many chain joints live on the stack.
 const STACK_JOINTS: usize = 8;
 
 /// A chain's joint values, Jacobian columns or step.
 type Values<T> = smallvec::SmallVec<[T; STACK_JOINTS]>;
 
-/// One joint of a compiled chain: the fixed placement before it, its axis and anchor (in the
-/// frame after that placement) and its reference; the last link is only the placement of the
-/// body carrying the point.
+/// One joint of a compiled chain: the fixed placement before it (as a matrix and a
+/// translation: composing those needs no renormalisation, unlike quaternions), its axis and
+/// anchor (in the frame after that placement) and its reference; the last link is only the
+/// placement of the body carrying the point.
 struct Link {
-    before: glamx::DPose3,
+    before: glam::DAffine3,
     axis: DVec3,
     anchor: DVec3,
     reference: f64,
@@ -263,22 +271,20 @@ fn chain_point(
     point_in_body: DVec3,
     columns: &mut Values<DVec3>,
 ) -> DVec3 {
-    let mut frame = glamx::DPose3::IDENTITY;
+    let mut frame = glam::DAffine3::IDENTITY;
     let mut axes: Values<(DVec3, DVec3)> = Values::new();
     let (last, joints) = links
         .split_last()
         .expect("a compiled chain ends in its body");
     for (link, &value) in joints.iter().zip(values) {
         frame *= link.before;
-        axes.push((
-            frame.rotation * link.axis,
-            frame.transform_point(link.anchor),
-        ));
-        let turn = glam::DQuat::from_axis_angle(link.axis, value - link.reference);
-        frame *= glamx::DPose3::from_parts(link.anchor - turn * link.anchor, turn);
+        // The joint turns the frame about its axis through its anchor, which stays put.
+        let anchor = frame.transform_point3(link.anchor);
+        axes.push((frame.matrix3 * link.axis, anchor));
+        frame.matrix3 *= glam::DMat3::from_axis_angle(link.axis, value - link.reference);
+        frame.translation = anchor - frame.matrix3 * link.anchor;
     }
-    frame *= last.before;
-    let point = frame.transform_point(point_in_body);
+    let point = (frame * last.before).transform_point3(point_in_body);
     columns.clear();
     columns.extend(
         axes.iter()
@@ -291,6 +297,21 @@ fn chain_point(
 /// Cholesky; `None` when it fails.
 fn damped_step(columns: &[DVec3], error: DVec3, lambda: f64) -> Option<Values<f64>> {
     let n = columns.len();
+    if let [c0, c1, c2] = columns {
+        // The fingers' usual three joints: the 3 x 3 normal equations in closed form.
+        let jacobian = glam::DMat3::from_cols(*c0, *c1, *c2);
+        let mut normal = jacobian.transpose() * jacobian;
+        for k in 0..3 {
+            let d = normal.col(k)[k];
+            normal.col_mut(k)[k] = d + lambda * (1.0 + d);
+        }
+        let determinant = normal.determinant();
+        if !(determinant.is_finite() && determinant > 0.0) {
+            return None;
+        }
+        let step = normal.inverse() * (jacobian.transpose() * error);
+        return Some(step.to_array().into_iter().collect());
+    }
     let mut a: smallvec::SmallVec<[f64; STACK_JOINTS * STACK_JOINTS]> =
         smallvec::smallvec![0.0; n * n];
     let mut y: Values<f64> = columns.iter().map(|c| c.dot(error)).collect();
@@ -380,6 +401,7 @@ mod tests {
                     solved += 1;
                 }
             }
+            println!("{tip_name}: {solved} of {trials}");
             assert!(
                 solved * 1000 >= trials * 999,
                 "{tip_name}: {solved} of {trials}"
