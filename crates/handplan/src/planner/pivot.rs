@@ -9,15 +9,13 @@
 //! at the reachable point nearest the axis (on the axis's end on its side of the ball), the
 //! others where they were.
 
-use glam::{DQuat, DVec3};
-use glamx::DPose3;
+use glam::DVec3;
 
 use super::gait::{interval_alone, GAIT_MARGIN};
-use super::preroll::pregrasp_for;
+use super::preroll::{finger_rolled_back, pregrasp_for};
 use crate::grasp::{joint_margin, FingerTargets, GraspTargets, MIN_FACING_COS};
 use crate::hand::Hand;
 use crate::object::Object;
-use crate::rolling::RollingFinger;
 
 /// The step (deg) in the contact's angle from the axis, searched from the axis outwards.
 pub const AXIS_STEP_DEG: f64 = 2.5;
@@ -129,7 +127,7 @@ pub(crate) fn toward_axis(
             // interval's ends are the margin's share of it).
             let back_deg = 0.5 * (total_deg - hi - lo) / GAIT_MARGIN;
             let Some(rolled) =
-                rolled_back(hand, object, finger, &moved, axis, back_deg, clearance_m)
+                finger_rolled_back(hand, object, finger, &moved, axis, back_deg, clearance_m)
             else {
                 continue;
             };
@@ -161,48 +159,6 @@ pub(crate) fn toward_axis(
         ));
     }
     None
-}
-
-/// The finger's targets `at` rolled back by `back_deg` about `axis`: where rolling the ball by
-/// `-back_deg` takes it, with a pre-grasp on the same branch.
-fn rolled_back(
-    hand: &Hand,
-    object: &Object,
-    finger: usize,
-    at: &FingerTargets,
-    axis: DVec3,
-    back_deg: f64,
-    clearance_m: f64,
-) -> Option<FingerTargets> {
-    let centre = object.center();
-    let rolling = RollingFinger {
-        hand,
-        index: finger,
-        ball_radius_m: object.ball_radius_m()?,
-        shape: None,
-    };
-    let from = DPose3::from_translation(centre);
-    let to = DPose3::from_parts(centre, DQuat::from_axis_angle(axis, -back_deg.to_radians()));
-    let contact_joints = rolling.roll(&at.contact_joints, &from, &to).ok()?;
-    let contact = hand.tip_in_palm(finger, &contact_joints);
-    let normal = (contact - centre).normalize();
-    let (pregrasp, pregrasp_joints) = pregrasp_for(
-        hand,
-        finger,
-        contact,
-        normal,
-        &contact_joints,
-        at.branch,
-        clearance_m,
-    )?;
-    Some(FingerTargets {
-        contact,
-        pregrasp,
-        normal,
-        contact_joints,
-        pregrasp_joints,
-        branch: at.branch,
-    })
 }
 
 /// The finger's targets with its semi-ball's centre at `contact` (outward normal `normal`): the

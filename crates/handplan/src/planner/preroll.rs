@@ -55,10 +55,7 @@ pub(crate) fn pre_rolled(
     back_deg: f64,
     clearance_m: f64,
 ) -> Option<PreRolled> {
-    let radius_m = object.ball_radius_m()?;
-    let centre = object.center();
-    let from = DPose3::from_translation(centre);
-    let to = DPose3::from_parts(centre, DQuat::from_axis_angle(axis, -back_deg.to_radians()));
+    object.ball_radius_m()?;
     let mut margin = f64::INFINITY;
     let mut fingers = Vec::with_capacity(targets.fingers.len());
     for (i, finger) in targets.fingers.iter().enumerate() {
@@ -66,35 +63,11 @@ pub(crate) fn pre_rolled(
             fingers.push(None);
             continue;
         };
-        let rolling = RollingFinger {
-            hand,
-            index: i,
-            ball_radius_m: radius_m,
-            shape: None,
-        };
-        let contact_joints = rolling.roll(&f.contact_joints, &from, &to).ok()?;
-        let contact = hand.tip_in_palm(i, &contact_joints);
-        let normal = (contact - centre).normalize();
-        let (pregrasp, pregrasp_joints) = pregrasp_for(
-            hand,
-            i,
-            contact,
-            normal,
-            &contact_joints,
-            f.branch,
-            clearance_m,
-        )?;
+        let rolled = finger_rolled_back(hand, object, i, f, axis, back_deg, clearance_m)?;
         margin = margin
-            .min(joint_margin(hand, i, &contact_joints))
-            .min(joint_margin(hand, i, &pregrasp_joints));
-        fingers.push(Some(FingerTargets {
-            contact,
-            pregrasp,
-            normal,
-            contact_joints,
-            pregrasp_joints,
-            branch: f.branch,
-        }));
+            .min(joint_margin(hand, i, &rolled.contact_joints))
+            .min(joint_margin(hand, i, &rolled.pregrasp_joints));
+        fingers.push(Some(rolled));
     }
     Some(PreRolled {
         targets: GraspTargets {
@@ -103,6 +76,50 @@ pub(crate) fn pre_rolled(
             ..*targets
         },
         back_deg,
+    })
+}
+
+/// One finger's targets `at` rolled back by `back_deg` about `axis` through the ball's centre:
+/// its contact joints rolled (no slip) with the ball turned by `-back_deg`, its contact and
+/// normal where its tip then is, a pre-grasp `clearance_m` out on the same branch
+/// ([`pregrasp_for`]). `None` when it cannot roll so far or reach a pre-grasp.
+pub(crate) fn finger_rolled_back(
+    hand: &Hand,
+    object: &Object,
+    finger: usize,
+    at: &FingerTargets,
+    axis: DVec3,
+    back_deg: f64,
+    clearance_m: f64,
+) -> Option<FingerTargets> {
+    let centre = object.center();
+    let rolling = RollingFinger {
+        hand,
+        index: finger,
+        ball_radius_m: object.ball_radius_m()?,
+        shape: None,
+    };
+    let from = DPose3::from_translation(centre);
+    let to = DPose3::from_parts(centre, DQuat::from_axis_angle(axis, -back_deg.to_radians()));
+    let contact_joints = rolling.roll(&at.contact_joints, &from, &to).ok()?;
+    let contact = hand.tip_in_palm(finger, &contact_joints);
+    let normal = (contact - centre).normalize();
+    let (pregrasp, pregrasp_joints) = pregrasp_for(
+        hand,
+        finger,
+        contact,
+        normal,
+        &contact_joints,
+        at.branch,
+        clearance_m,
+    )?;
+    Some(FingerTargets {
+        contact,
+        pregrasp,
+        normal,
+        contact_joints,
+        pregrasp_joints,
+        branch: at.branch,
     })
 }
 
