@@ -5,33 +5,22 @@
 //! Needs python3 with mujoco (as tests/mujoco.rs; HANDPLAN_PYTHON names another interpreter).
 //! Run: `cargo test -p handplan-sim --test mjcf_fk -- --ignored`.
 
+#[path = "../../handplan/tests/common/python.rs"]
+mod python;
+use python::run_tool;
+
 use std::path::Path;
-use std::process::Command;
 
 use handplan::glam::DQuat;
 use handplan::tree::mjcf::from_mjcf_str;
 use handplan::Hand;
 use handplan_sim::{mjcf, SimOptions};
-use serde_json::Value;
 
 /// MuJoCo's body poses of the model at `path` over `count` random joint vectors, against ours.
 fn agree_with_mujoco(path: &Path, count: usize) -> usize {
     let text = std::fs::read_to_string(path).unwrap();
     let tree = from_mjcf_str(&text, &path.display().to_string()).expect("handplan reads it");
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tools/mjcf_fk.py");
-    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
-    let out = Command::new(python)
-        .arg(script)
-        .arg(path)
-        .arg(count.to_string())
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let reference: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let reference = run_tool("mjcf_fk.py", [path.as_os_str(), count.to_string().as_ref()]);
     // MuJoCo's joint order is the tree's.
     let names: Vec<&str> = reference["joints"]
         .as_array()

@@ -4,8 +4,11 @@
 //! HANDPLAN_PYTHON to that interpreter). Run: `cargo test --release -p handplan-sim --test mujoco
 //! -- --ignored --nocapture`.
 
+#[path = "../../handplan/tests/common/python.rs"]
+mod python;
+use python::run_tool;
+
 use std::path::Path;
-use std::process::Command;
 
 use handplan::motion::ContactModel;
 use handplan::plan::Plan;
@@ -41,22 +44,15 @@ fn both_engines(
         &o.drives(hand),
     );
     std::fs::write(&model_path, xml).unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tools/mujoco_replay.py");
-    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
-    let out = Command::new(python)
-        .arg(script)
-        .arg(&model_path)
-        .arg(&plan_path)
-        .arg("--grip-force")
-        .arg(o.grip_force_n.to_string())
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let mj = run_tool(
+        "mujoco_replay.py",
+        [
+            model_path.as_os_str(),
+            plan_path.as_os_str(),
+            "--grip-force".as_ref(),
+            o.grip_force_n.to_string().as_ref(),
+        ],
     );
-    let mj: Value = serde_json::from_slice(&out.stdout).unwrap();
     let rapier = simulate(plan, hand, &o).unwrap();
     println!(
         "[{name}] mujoco: held {} final {:.2} mm rotation {:.2} deg; rapier: {}",
@@ -161,20 +157,7 @@ fn both_engines_for_task(name: &str, dir: &Path) -> (Value, SimReport) {
     );
     std::fs::write(&plan_path, serde_json::to_string(&plan).unwrap()).unwrap();
     std::fs::write(&model_path, xml).unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tools/mujoco_replay.py");
-    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
-    let out = Command::new(python)
-        .arg(script)
-        .arg(&model_path)
-        .arg(&plan_path)
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let mj: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mj = run_tool("mujoco_replay.py", [&model_path, &plan_path]);
     let rapier = simulate(&plan, &hand, &o).unwrap();
     println!(
         "[{name}] mujoco: held {} final {:.2} mm {:.2} deg; rapier: {}",

@@ -2,6 +2,11 @@
 //! `rtb.models.DH.Puma560()`): `tests/data/puma560_rtb.json`, made by
 //! `tools/puma560_reference.py` (seeded; its docstring says how).
 
+mod common {
+    pub mod python;
+}
+use common::python::run_tool;
+
 use handplan::arm::{Arm, ArmJoints};
 use handplan::glam::{DMat3, DVec3};
 use handplan::glamx::DPose3;
@@ -123,21 +128,10 @@ fn every_configuration_the_toolbox_finds_is_found_under_its_name() {
 #[test]
 #[ignore = "needs python3 with roboticstoolbox-python 1.5.0"]
 fn every_configuration_the_toolbox_finds_is_found_for_10000_poses() {
-    let script = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../tools/puma560_reference.py"
+    let data = run_tool(
+        "puma560_reference.py",
+        ["--ik-only", "10000", "--seed", "2"],
     );
-    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
-    let out = std::process::Command::new(python)
-        .args([script, "--ik-only", "10000", "--seed", "2"])
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let data: Value = serde_json::from_slice(&out.stdout).expect("the toolbox's answer");
     let cases = data["ik"].as_array().expect("poses");
     assert_eq!(cases.len(), 10_000);
     let compared = compare_ik(cases);

@@ -8,14 +8,17 @@
 //! HANDPLAN_PYTHON to that interpreter). Run: `cargo test --release -p handplan --test
 //! quality_qhull -- --ignored --nocapture`.
 
-use std::process::Command;
+mod common {
+    pub mod python;
+}
+use common::python::run_tool;
 
 use handplan::glam::DVec3;
 use handplan::grasp::quality::hull::{convex_hull, Hull};
 use handplan::grasp::quality::{
     epsilon_l1, epsilon_linf, primitive_wrenches, volume_l1, Contact, Wrench, WrenchSpaceOptions,
 };
-use serde_json::{json, Value};
+use serde_json::json;
 
 /// Absolute agreement of epsilon and volume (wrenches are of order one: unit normal forces,
 /// torques over the object's radius).
@@ -176,19 +179,7 @@ fn epsilon_and_volume_agree_with_qhull() {
         serde_json::to_string(&json!({ "cases": cases })).unwrap(),
     )
     .unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tools/quality_qhull.py");
-    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
-    let out = Command::new(python)
-        .arg(script)
-        .arg(&path)
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let qhull: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let qhull = run_tool("quality_qhull.py", [&path]);
     let results = qhull["results"].as_array().unwrap();
     assert_eq!(results.len(), cases.len());
 
