@@ -142,8 +142,22 @@ pub struct LoadedTask {
     pub task: Task,
     /// Its hand.
     pub hand: Hand,
+    /// The arm it is on (the task's `[arm]`), with the task's palm mount.
+    pub arm: Option<handplan::arm::Arm>,
     /// The files read.
     pub inputs: Vec<PathBuf>,
+}
+
+/// Reads an arm file, or gives the built-in PUMA560 without one.
+pub fn load_arm(path: Option<&Path>, json: bool) -> Result<handplan::arm::Arm, Failure> {
+    match path {
+        None => Ok(handplan::arm::Arm::puma560()),
+        Some(path) => {
+            let text = read_text(path, "arm file", json)?;
+            handplan::arm::Arm::from_toml_str(&text, &path.display().to_string())
+                .map_err(|e| Failure::from_error(&e, json))
+        }
+    }
 }
 
 /// Reads a task file and the hand it names (a hand path is relative to the task file's folder).
@@ -171,7 +185,34 @@ pub fn load_task(path: &Path, json: bool) -> Result<LoadedTask, Failure> {
             hand
         }
     };
-    Ok(LoadedTask { task, hand, inputs })
+    let arm = match task.arm.as_ref().map(|a| &a.source) {
+        None => None,
+        Some(handplan::task::ArmSource::Builtin(name)) if name == "puma560" => {
+            Some(load_arm(None, json)?)
+        }
+        Some(handplan::task::ArmSource::Builtin(name)) => {
+            return Err(Failure::new(
+                "invalid_task",
+                format!(
+                    "arm `{}` is not built in; give `puma560` or an arm file path",
+                    handplan::error::shown(name)
+                ),
+                json,
+            ))
+        }
+        Some(handplan::task::ArmSource::File(file)) => {
+            let path = folder.join(file);
+            let arm = load_arm(Some(&path), json)?;
+            inputs.push(path);
+            Some(arm)
+        }
+    };
+    Ok(LoadedTask {
+        task,
+        hand,
+        arm,
+        inputs,
+    })
 }
 
 /// Reads a plan file into the typed plan and the hand it embeds, validated once for every

@@ -37,6 +37,7 @@ pub mod taxonomy;
 mod toml_path;
 pub mod trajectory;
 pub mod tree;
+pub mod world;
 
 pub use error::{Error, Result};
 pub use finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointDrive, JointRange};

@@ -18,8 +18,10 @@ use crate::motion::{CompoundMotion, ContactModel};
 use crate::object::Object;
 use crate::taxonomy::{self, GraspType};
 
+mod arm;
 mod physics;
 
+pub use arm::{ArmSource, ArmTask, DEFAULT_HOME_DEG};
 pub use physics::{PhysicsSetup, PALM_DOWN};
 
 /// The `format` value a task file carries.
@@ -28,6 +30,10 @@ pub const TASK_FORMAT: &str = "handplan.task/1";
 /// The paper's task: a ball grasped in a planar precision grasp by the four fingers of the BH-4,
 /// then turned and shifted in the hand (`tasks/ball.toml`).
 pub const BALL_TASK_TOML: &str = include_str!("../../../tasks/ball.toml");
+
+/// The paper's last experiment: the BH-4 on a PUMA560 picks the ball up from a table, turns it
+/// in the hand and puts it down elsewhere (`tasks/pick-place.toml`).
+pub const PICK_PLACE_TASK_TOML: &str = include_str!("../../../tasks/pick-place.toml");
 
 /// Where the hand comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -124,6 +130,11 @@ pub struct Task {
     pub physics: PhysicsSetup,
     /// Timing.
     pub timing: Timing,
+    /// The arm the hand is on, picking the object up and putting it down (`[arm]`); `None`:
+    /// the palm stays where `[world]` puts it.
+    pub arm: Option<ArmTask>,
+    /// The table and the obstacles (`[[world.boxes]]`, world frame).
+    pub world_boxes: Vec<crate::world::WorldBox>,
 }
 
 /// The largest translation (m, per axis) of an in-hand operation: a hand moves what it holds by
@@ -151,6 +162,8 @@ struct TaskFile {
     timing: Option<Spanned<TimingFile>>,
     #[serde(default)]
     world: Option<Spanned<physics::WorldFile>>,
+    #[serde(default)]
+    arm: Option<Spanned<arm::ArmFile>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -266,6 +279,13 @@ impl Task {
         Task::from_toml_str(BALL_TASK_TOML, "built-in ball task").expect("tasks/ball.toml is valid")
     }
 
+    /// The pick-and-place of the BH-4 on the PUMA560 (`tasks/pick-place.toml`).
+    pub fn pick_place() -> Task {
+        // The embedded file is checked by this crate's tests; failing here is a build defect.
+        Task::from_toml_str(PICK_PLACE_TASK_TOML, "built-in pick-and-place task")
+            .expect("tasks/pick-place.toml is valid")
+    }
+
     /// Parses and validates a task file; `source_name` names it in error messages.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Task> {
         let cx = Context { text, source_name };
@@ -315,6 +335,33 @@ impl Task {
             },
             file.world.as_ref(),
         )?;
+        let world_boxes = match &file.world {
+            Some(w) => arm::parse_boxes(&cx, &w.get_ref().boxes)?,
+            None => Vec::new(),
+        };
+        let arm = match &file.arm {
+            Some(a) => {
+                if let Some(w) = &file.world {
+                    let w = w.get_ref();
+                    let placed = [
+                        ("world.palm_xyz_m", w.palm_xyz_m.as_ref()),
+                        ("world.palm_rpy_deg", w.palm_rpy_deg.as_ref()),
+                        ("world.palm_rpy_rad", w.palm_rpy_rad.as_ref()),
+                    ];
+                    if let Some((field, v)) = placed.iter().find_map(|(f, v)| v.map(|v| (f, v))) {
+                        return Err(cx.error(
+                            Some(v.span()),
+                            field,
+                            "places the palm, which the [arm] moves; remove it (the arm's \
+                             pick_m and place_m say where the object is)"
+                                .into(),
+                        ));
+                    }
+                }
+                Some(arm::parse_arm(&cx, a)?)
+            }
+            None => None,
+        };
         Ok(Task {
             hand,
             object,
@@ -323,6 +370,8 @@ impl Task {
             contact,
             physics,
             timing,
+            arm,
+            world_boxes,
         })
     }
 }

@@ -5,12 +5,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
-use handplan::arm::Arm;
 use handplan::glam::{DMat3, DQuat, DVec3, EulerRot};
 use handplan::glamx::DPose3;
 use serde::Serialize;
 
-use crate::input::read_text;
 use crate::output::{parse_numbers, CommandResult, Failure};
 
 /// Arguments of `handplan arm`.
@@ -67,17 +65,6 @@ fn print_all(text: &str) {
         .and_then(|()| stdout.flush());
 }
 
-fn load_arm(path: Option<&Path>, json: bool) -> Result<Arm, Failure> {
-    match path {
-        None => Ok(Arm::puma560()),
-        Some(path) => {
-            let text = read_text(path, "arm file", json)?;
-            Arm::from_toml_str(&text, &path.display().to_string())
-                .map_err(|e| Failure::from_error(&e, json))
-        }
-    }
-}
-
 #[derive(Serialize)]
 struct FkOutput<'a> {
     arm: &'a str,
@@ -122,7 +109,7 @@ pub fn run(args: &ArmArgs) -> CommandResult {
 }
 
 fn fk(joints: &str, deg: bool, arm: Option<&Path>, json: bool) -> CommandResult {
-    let arm = load_arm(arm, json)?;
+    let arm = crate::input::load_arm(arm, json)?;
     let mut q = parse_numbers::<6>("--joints", joints, json)?;
     if deg {
         q = q.map(f64::to_radians);
@@ -182,7 +169,7 @@ struct SolutionOutput {
 }
 
 fn ik(pose: &str, deg: bool, arm: Option<&Path>, json: bool) -> CommandResult {
-    let arm = load_arm(arm, json)?;
+    let arm = crate::input::load_arm(arm, json)?;
     let p = parse_numbers::<6>("--pose", pose, json)?;
     let [roll, pitch, yaw] = if deg {
         [p[3], p[4], p[5]].map(f64::to_radians)

@@ -146,7 +146,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
         (Some(task), None) => {
             let loaded = crate::input::load_task(task, json)?;
             (
-                crate::commands::plan::make_plan(&loaded.task, &loaded.hand, json, true)?,
+                crate::commands::plan::make_plan(
+                    &loaded.task,
+                    &loaded.hand,
+                    loaded.arm.as_ref(),
+                    json,
+                    true,
+                )?,
                 loaded.hand,
             )
         }
@@ -259,8 +265,9 @@ pub fn export(
     let mut outputs = Outputs::new(json);
     let (hand, ball, setup) = match task_path {
         Some(task_path) => {
-            let crate::input::LoadedTask { task, hand, inputs } =
-                crate::input::load_task(task_path, json)?;
+            let crate::input::LoadedTask {
+                task, hand, inputs, ..
+            } = crate::input::load_task(task_path, json)?;
             for input in &inputs {
                 outputs.input(input);
             }

@@ -13,9 +13,15 @@ use handplan::Hand;
 
 use crate::output::{CommandResult, Failure, Outputs};
 
-/// Plans (with the interference check and re-planning when `check`); the core's error becomes
-/// a failure.
-pub fn make_plan(task: &Task, hand: &Hand, json: bool, check: bool) -> Result<Plan, Failure> {
+/// Plans (with the interference check and re-planning when `check`), on the arm when the task
+/// has one; the core's error becomes a failure.
+pub fn make_plan(
+    task: &Task,
+    hand: &Hand,
+    arm: Option<&handplan::arm::Arm>,
+    json: bool,
+    check: bool,
+) -> Result<Plan, Failure> {
     let options = if check {
         PlanOptions::default()
     } else {
@@ -24,7 +30,11 @@ pub fn make_plan(task: &Task, hand: &Hand, json: bool, check: bool) -> Result<Pl
             ..Default::default()
         }
     };
-    plan_with(task, hand, &options).map_err(|e| Failure::from_error(&e, json))
+    match (arm, &task.arm) {
+        (Some(arm), Some(_)) => handplan::planner::arm::plan_on_arm(task, hand, arm, &options),
+        _ => plan_with(task, hand, &options),
+    }
+    .map_err(|e| Failure::from_error(&e, json))
 }
 
 /// Writes the plan file's JSON to `out`, streamed (a plan of a million samples is never held
@@ -157,15 +167,48 @@ pub fn summary_text(plan: &Plan, written: &[PathBuf]) -> String {
         },
         plan.operation.contact.name()
     );
+    if let Some(arm) = &plan.arm {
+        let [px, py, pz] = arm.pick_m;
+        let [qx, qy, qz] = arm.place_m;
+        let _ = writeln!(
+            out,
+            "arm: {} picks the {} up at ({px:.3}, {py:.3}, {pz:.3}) m and puts it down at \
+             ({qx:.3}, {qy:.3}, {qz:.3}) m (world frame); configuration {} at palm yaw {:.0} deg, \
+             joint margin {:.3} rad{}",
+            arm.model.name,
+            plan.object.shape_name(),
+            arm.config,
+            arm.yaw_rad.to_degrees(),
+            arm.joint_margin_rad,
+            if plan.world.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; world: {}",
+                    plan.world
+                        .iter()
+                        .map(|b| b.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            }
+        );
+    }
+    // The arm's phases and a gait's have longer names than the paper's four.
+    let width = plan
+        .summary
+        .iter()
+        .map(|s| s.name.chars().count())
+        .fold(10, usize::max);
     let _ = writeln!(
         out,
-        "{:<10} {:>10} {:>22} {:>24}",
+        "{:<width$} {:>10} {:>22} {:>24}",
         "phase", "duration", "max joint speed", "min margin to limits"
     );
     for s in &plan.summary {
         let _ = writeln!(
             out,
-            "{:<10} {:>8.3} s {:>16.3} rad/s {:>20.3} rad",
+            "{:<width$} {:>8.3} s {:>16.3} rad/s {:>20.3} rad",
             s.name, s.duration_s, s.max_joint_speed_rad_s, s.min_joint_margin_rad
         );
     }
@@ -203,7 +246,7 @@ pub fn run(
     for input in &loaded.inputs {
         outputs.input(input);
     }
-    let plan = make_plan(&loaded.task, &loaded.hand, json, check)?;
+    let plan = make_plan(&loaded.task, &loaded.hand, loaded.arm.as_ref(), json, check)?;
     // Everything is staged before anything is put in place, so that a failure writes nothing.
     outputs.stage(output, |w| write_plan_json(w, &plan, json))?;
     if let Some(path) = csv {
@@ -239,7 +282,7 @@ pub fn demo(out: &Path, json: bool) -> Result<std::process::ExitCode, Failure> {
     let task = Task::from_toml_str(BALL_TASK_TOML, "tasks/ball.toml")
         .map_err(|e| Failure::from_error(&e, json))?;
     let hand = Hand::bh4();
-    let mut plan = make_plan(&task, &hand, json, true)?;
+    let mut plan = make_plan(&task, &hand, None, json, true)?;
     let physics = handplan_sim::simulate(&plan, &hand, &handplan_sim::SimOptions::for_plan(&plan))
         .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
     let held = physics.held && physics.interference.is_empty();

@@ -119,7 +119,7 @@ pub fn run(args: &ReachArgs) -> CommandResult {
     let mut task = loaded.task.clone();
     task.operation.rotation_xyz_rad = [0.0; 3];
     task.operation.translation_m = [0.0; 3];
-    let plan = crate::commands::plan::make_plan(&task, &loaded.hand, json, true)?;
+    let plan = crate::commands::plan::make_plan(&task, &loaded.hand, None, json, true)?;
     let grasped = Grasped::at_start_of(&plan)
         .ok_or_else(|| Failure::new("infeasible", "the plan has no grasped state", json))?;
     let options = ReachOptions::default();

@@ -23,6 +23,9 @@ struct JointEntry {
     d_m: Spanned<f64>,
     offset_deg: Option<Spanned<f64>>,
     range_deg: Spanned<Exact<f64, 2>>,
+    /// The radius of the body this link moves (the capsule from its frame's origin to the
+    /// previous one's).
+    link_radius_m: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -43,6 +46,8 @@ struct ArmFile {
     #[allow(dead_code)]
     description: String,
     joints: Spanned<Vec<JointEntry>>,
+    /// The radius of the body from the flange to the tool.
+    tool_radius_m: Option<Spanned<f64>>,
     #[serde(default)]
     mount: MountEntry,
 }
@@ -126,7 +131,26 @@ impl Arm {
             offset_rad: 0.0,
         }; 6];
         let mut ranges = [JointRange { min: 0.0, max: 0.0 }; 6];
+        let mut radii = [super::DEFAULT_LINK_RADIUS_M; 7];
+        let radius = |value: &Spanned<f64>, field: String| {
+            let r = *value.get_ref();
+            if r.is_finite() && (0.0..=1.0).contains(&r) {
+                Ok(r)
+            } else {
+                Err(error(
+                    Some(value.span()),
+                    field,
+                    format!("is {}; give a radius in m between 0 and 1", num(r)),
+                ))
+            }
+        };
+        if let Some(r) = &file.tool_radius_m {
+            radii[6] = radius(r, "tool_radius_m".into())?;
+        }
         for (i, joint) in joints.iter().enumerate() {
+            if let Some(r) = &joint.link_radius_m {
+                radii[i] = radius(r, format!("joints[{i}].link_radius_m"))?;
+            }
             let field = |name: &str| format!("joints[{i}].{name}");
             links[i] = DhLink {
                 a_m: finite(&joint.a_m, field("a_m"), 100.0)?,
@@ -194,6 +218,7 @@ impl Arm {
             "flange_from_tool",
         )?;
         Ok(Arm::new(source_name, name, links, ranges)?
+            .with_link_radii(radii)?
             .with_mounts(world_from_base, flange_from_tool))
     }
 }
@@ -216,6 +241,7 @@ mod tests {
         assert_eq!(arm.links(), Arm::puma560().links());
         assert_eq!(arm.joint_ranges_rad(), Arm::puma560().joint_ranges_rad());
         assert_eq!(arm.name(), "puma560");
+        assert_eq!(arm.link_radii_m(), Arm::puma560().link_radii_m());
     }
 
     #[test]
@@ -272,6 +298,10 @@ mod tests {
             (
                 text.replacen("alpha_deg = 90.0", "alpha = 90.0", 1),
                 "joints[0]",
+            ),
+            (
+                text.replacen("link_radius_m = 0.05", "link_radius_m = -0.05", 1),
+                "joints[3].link_radius_m",
             ),
         ];
         for (bad, field) in cases {

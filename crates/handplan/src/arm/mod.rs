@@ -10,6 +10,7 @@
 
 pub mod file;
 pub mod ik;
+mod model;
 pub mod path;
 pub mod pick;
 
@@ -21,6 +22,7 @@ use crate::error::{num, Error, Result};
 use crate::finger::{sin_cos, JointRange};
 
 pub use ik::{ArmConfig, ArmIkSolution, Elbow, Shoulder, SingularityMargins, Wrist};
+pub use model::{ArmBody, ArmModel, ARM_BODY_NAMES};
 
 /// The six joint angles of an arm (rad).
 pub type ArmJoints = [f64; 6];
@@ -46,11 +48,23 @@ pub struct Arm {
     joint_ranges_rad: [JointRange; 6],
     world_from_base: DPose3,
     flange_from_tool: DPose3,
+    /// The radius (m) of each of the arm's bodies ([`ARM_BODY_NAMES`]): capsules from each
+    /// frame's origin to the next one's, the last from the flange to the tool.
+    link_radii_m: [f64; 7],
     /// `(cos alpha, sin alpha)` of every link, computed once.
     twists: [(f64, f64); 6],
     /// Whether a mount is not the identity (else forward kinematics skips them).
     pub(crate) mounted: bool,
 }
+
+/// The radius (m) of an arm body a file gives none for.
+pub const DEFAULT_LINK_RADIUS_M: f64 = 0.05;
+
+/// The PUMA560's bodies as capsules on its DH frames (an assumption, from its published outline:
+/// the pedestal about 0.2 m across, the upper arm 0.16 m, the forearm 0.1 m, the wrist and the
+/// tool plate 0.08 m): pedestal, upper arm, elbow offset, forearm, wrist (two points), the flange
+/// to the palm.
+pub const PUMA560_LINK_RADII_M: [f64; 7] = [0.1, 0.08, 0.08, 0.05, 0.04, 0.04, 0.04];
 
 /// The PUMA560 of Peter Corke's Robotics Toolbox (`rtb.models.DH.Puma560()`, standard DH; the
 /// toolbox's joint limits): `(a, alpha, d)` per link and the ranges in degrees.
@@ -133,6 +147,7 @@ impl Arm {
             joint_ranges_rad,
             world_from_base: DPose3::IDENTITY,
             flange_from_tool: DPose3::IDENTITY,
+            link_radii_m: [DEFAULT_LINK_RADIUS_M; 7],
             mounted: false,
         })
     }
@@ -158,7 +173,33 @@ impl Arm {
             min: min.to_radians(),
             max: max.to_radians(),
         });
-        Arm::new("built-in puma560", "puma560", links, ranges).expect("the built-in arm is valid")
+        Arm::new("built-in puma560", "puma560", links, ranges)
+            .and_then(|arm| arm.with_link_radii(PUMA560_LINK_RADII_M))
+            .expect("the built-in arm is valid")
+    }
+
+    /// The arm with the radii (m) of its bodies ([`ARM_BODY_NAMES`]), each finite and in
+    /// `[0, 1]`.
+    pub fn with_link_radii(mut self, radii_m: [f64; 7]) -> Result<Arm> {
+        if let Some((i, r)) = radii_m
+            .iter()
+            .enumerate()
+            .find(|(_, r)| !(r.is_finite() && (0.0..=1.0).contains(*r)))
+        {
+            return Err(Error::InvalidArm {
+                source_name: self.name.clone(),
+                line: None,
+                field: format!("link_radius_m of {}", ARM_BODY_NAMES[i]),
+                reason: format!("{} m must be finite, between 0 and 1", num(*r)),
+            });
+        }
+        self.link_radii_m = radii_m;
+        Ok(self)
+    }
+
+    /// The radii (m) of the arm's bodies ([`ARM_BODY_NAMES`]).
+    pub fn link_radii_m(&self) -> &[f64; 7] {
+        &self.link_radii_m
     }
 
     /// The arm placed in the world and carrying a tool.

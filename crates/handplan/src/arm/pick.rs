@@ -87,13 +87,31 @@ pub fn plan_pick_place(
     task: &PickPlace,
     limits: &LineLimits,
 ) -> Result<ArmPickPlan> {
+    let mut options = pick_place_options(arm, [object_in_palm; 2], task, limits)?;
+    Ok(options.swap_remove(0))
+}
+
+/// Every yaw and configuration that carries the whole pick-and-place, the largest joint margin
+/// first (never empty: else the error of [`plan_pick_place`]); the first one's notes say why it
+/// was preferred and what blocked the others. `objects_in_palm` is where the hand holds the
+/// object's centre (palm frame) when it is picked up and when it is put down (the hand may have
+/// moved it in between).
+pub fn pick_place_options(
+    arm: &Arm,
+    objects_in_palm: [DVec3; 2],
+    task: &PickPlace,
+    limits: &LineLimits,
+) -> Result<Vec<ArmPickPlan>> {
     for (what, v) in [("pick_m", task.pick_m), ("place_m", task.place_m)] {
         crate::error::ensure_finite(what, &v.to_array())?;
     }
-    crate::error::ensure_finite("object_in_palm", &object_in_palm.to_array())?;
+    for v in objects_in_palm {
+        crate::error::ensure_finite("object_in_palm", &v.to_array())?;
+    }
+    let [object_in_palm, placed_in_palm] = objects_in_palm;
     crate::error::ensure_finite("home", &task.home)?;
     let up = DVec3::Z;
-    let mut best: Option<ArmPickPlan> = None;
+    let mut found: Vec<ArmPickPlan> = Vec::new();
     let mut notes = Vec::new();
     let mut reached_pick = false;
     let mut reached_place = false;
@@ -102,7 +120,7 @@ pub fn plan_pick_place(
         let yaw =
             -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / task.yaws.max(1) as f64;
         let grasp = palm_over(task.pick_m, object_in_palm, yaw);
-        let place = palm_over(task.place_m, object_in_palm, yaw);
+        let place = palm_over(task.place_m, placed_in_palm, yaw);
         let shifted =
             |pose: DPose3, by: DVec3| DPose3::from_parts(pose.translation + by, pose.rotation);
         let pregrasp = shifted(grasp, up * task.approach_m);
@@ -170,15 +188,13 @@ pub fn plan_pick_place(
                         .flat_map(|s| s.joints.iter())
                         .map(|q| joint_margin(arm, q))
                         .fold(f64::INFINITY, f64::min);
-                    if best.as_ref().is_none_or(|b| margin > b.joint_margin_rad) {
-                        best = Some(ArmPickPlan {
-                            config: config.code(),
-                            yaw_rad: yaw,
-                            joint_margin_rad: margin,
-                            notes: Vec::new(),
-                            segments,
-                        });
-                    }
+                    found.push(ArmPickPlan {
+                        config: config.code(),
+                        yaw_rad: yaw,
+                        joint_margin_rad: margin,
+                        notes: Vec::new(),
+                        segments,
+                    });
                 }
                 Err(e) => {
                     notes.push(format!(
@@ -191,8 +207,10 @@ pub fn plan_pick_place(
             }
         }
     }
-    match best {
-        Some(mut plan) => {
+    // The largest margin first; among equals, the earlier yaw (a stable order).
+    found.sort_by(|a, b| b.joint_margin_rad.total_cmp(&a.joint_margin_rad));
+    match found.first_mut() {
+        Some(plan) => {
             plan.notes.insert(
                 0,
                 format!(
@@ -205,7 +223,7 @@ pub fn plan_pick_place(
                 ),
             );
             plan.notes.extend(notes);
-            Ok(plan)
+            Ok(found)
         }
         None if !reached_pick || !reached_place => {
             let (what, at) = if !reached_pick {

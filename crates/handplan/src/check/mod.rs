@@ -25,8 +25,11 @@ use crate::plan::{phase_at, Plan, Sample};
 use crate::trajectory::lerp4;
 
 mod scene;
+mod world;
 
+pub use scene::segment_box_distance;
 use scene::{aabb_gap, signed_distance, Geometry, Part, Scene};
+pub use world::check_arm_world;
 
 /// The body pairs that must not touch, with whether the pair is an expected contact.
 fn pairs(scene: &Scene<'_>, grasping: &[bool]) -> Vec<(usize, usize, bool)> {
@@ -317,7 +320,9 @@ impl Instant {
     }
 }
 
-/// Checks a plan for interference along its whole motion.
+/// Checks a plan for interference along its whole motion: the hand and the object in the palm
+/// frame; when the hand is on an arm (`plan.arm`), also the arm, the hand, the object and the
+/// world's boxes in the world frame ([`check_arm_world`]).
 ///
 /// ```
 /// use handplan::{check::{check_plan, CheckOptions}, planner::plan, task::Task, Hand};
@@ -327,6 +332,20 @@ impl Instant {
 /// assert!(report.clean && report.min_clearance_m > 0.0);
 /// ```
 pub fn check_plan(plan: &Plan, hand: &Hand, options: &CheckOptions) -> CheckReport {
+    let mut report = check_hand(plan, hand, options);
+    // A plan read back was validated, its arm model with it; one that is not is the caller's.
+    if let Some(arm) = plan
+        .arm
+        .as_ref()
+        .and_then(|a| crate::arm::Arm::from_model(&a.model, "the plan's arm").ok())
+    {
+        report.merge(check_arm_world(plan, hand, &arm, options));
+    }
+    report
+}
+
+/// The hand and the object in the palm frame.
+fn check_hand(plan: &Plan, hand: &Hand, options: &CheckOptions) -> CheckReport {
     let scene = Scene::new(hand, &plan.object);
     // A finger with any contact span is one whose tip may meet the object; when, the spans say.
     let grasping: Vec<bool> = (0..hand.fingers.len())

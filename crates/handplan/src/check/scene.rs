@@ -155,7 +155,16 @@ pub(super) fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f6
 /// centre); 0 where the segment touches or enters it. The squared distance along the segment is
 /// convex and quadratic between the parameters where the segment crosses a face's plane, so its
 /// minimum is at an end, at such a crossing, or at a piece's stationary point: all are tried.
-pub(super) fn segment_box_distance(p: DVec3, q: DVec3, h: DVec3) -> f64 {
+///
+/// ```
+/// use handplan::check::segment_box_distance;
+/// use handplan::glam::DVec3;
+/// let h = DVec3::splat(1.0);
+/// // A segment 2 m above the box's top face, parallel to it.
+/// let d = segment_box_distance(DVec3::new(-3.0, 0.0, 3.0), DVec3::new(3.0, 0.0, 3.0), h);
+/// assert!((d - 2.0).abs() < 1e-12);
+/// ```
+pub fn segment_box_distance(p: DVec3, q: DVec3, h: DVec3) -> f64 {
     let d = q - p;
     let squared = |t: f64| {
         let x = p + d * t;

@@ -11,9 +11,12 @@ use crate::motion::ContactModel;
 use crate::object::Object;
 use crate::task::PhysicsSetup;
 
+mod arm;
 pub mod report;
 pub mod schedule;
 mod validate;
+
+pub use arm::PlanArm;
 
 pub use report::{CheckOptions, CheckReport, InterferenceEvent, PairClearance};
 pub use schedule::{GripKey, GripSchedule, PhaseKind};
@@ -23,6 +26,10 @@ pub use validate::{
 
 /// The `format` value of a plan file as written now.
 pub const PLAN_FORMAT: &str = "handplan.plan/2";
+
+/// The `format` value of a plan of a hand on an arm (`handplan.plan/2` with the arm's joints in
+/// every sample, `arm` and `world`); a plan without an arm is written as `handplan.plan/2`.
+pub const PLAN_FORMAT_ARM: &str = "handplan.plan/3";
 
 /// The `format` value of the first plan files (four phases, no grip schedule), still read.
 pub const PLAN_FORMAT_V1: &str = "handplan.plan/1";
@@ -78,6 +85,9 @@ pub struct Sample {
     pub fingers: SampleFingers,
     /// The object's pose (palm frame), row-major 4x4.
     pub object_pose: RowMajor4,
+    /// The arm's joints (rad), when the hand is on an arm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arm_rad: Option<crate::arm::ArmJoints>,
 }
 
 /// The chosen grasp type.
@@ -216,6 +226,13 @@ pub struct Plan {
     /// still throughout). Physics drops the ball at most of them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub unsettled: Vec<Unsettled>,
+    /// The arm the hand is on (`handplan.plan/3`): its model, the choices made, when the object
+    /// rests on the table.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arm: Option<PlanArm>,
+    /// The table and the obstacles (world frame).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub world: Vec<crate::world::WorldBox>,
 }
 
 /// The checks section of a plan file.

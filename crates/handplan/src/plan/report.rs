@@ -81,3 +81,20 @@ pub struct CheckReport {
     /// Intervals split for soundness.
     pub refinements: usize,
 }
+
+impl CheckReport {
+    /// Joins the report of another check of the same plan (the arm and the world's, say) into
+    /// this one: clean when both are, the smaller clearance, the closest pairs of both.
+    pub fn merge(&mut self, other: CheckReport) {
+        self.clean &= other.clean;
+        self.min_clearance_m = self.min_clearance_m.min(other.min_clearance_m);
+        self.pairs.extend(other.pairs);
+        self.pairs
+            .sort_by(|x, y| x.min_distance_m.total_cmp(&y.min_distance_m));
+        self.pairs.truncate(self.options.closest_pairs);
+        self.interference.extend(other.interference);
+        self.max_contact_depth_m = self.max_contact_depth_m.max(other.max_contact_depth_m);
+        self.queries += other.queries;
+        self.refinements += other.refinements;
+    }
+}

@@ -22,6 +22,9 @@ pub enum PhaseKind {
     Replace,
     /// Release and back to the initial pose (sub-process 4).
     Return,
+    /// The arm moves the hand (to the pick, along a straight line, home); the fingers keep
+    /// their posture, holding the object or not as the phase's `holding` says.
+    Arm,
 }
 
 impl PhaseKind {

@@ -5,7 +5,7 @@
 use glam::DVec3;
 use serde::Deserialize;
 
-use super::{Plan, PLAN_FORMAT, PLAN_FORMAT_V1};
+use super::{Plan, PLAN_FORMAT, PLAN_FORMAT_ARM, PLAN_FORMAT_V1};
 use crate::error::{num, shown, Error, Result};
 use crate::finger::JOINT_NAMES;
 use crate::hand::{pose_from_row_major, Hand, MAX_EXTENT_M};
@@ -67,13 +67,14 @@ impl Plan {
             )
         })?;
         match head.format {
-            Some(serde_json::Value::String(f)) if f == PLAN_FORMAT || f == PLAN_FORMAT_V1 => {}
+            Some(serde_json::Value::String(f))
+                if f == PLAN_FORMAT || f == PLAN_FORMAT_V1 || f == PLAN_FORMAT_ARM => {}
             other => {
                 return Err(invalid(
                     "format".into(),
                     format!(
-                        "is {}; give a `{PLAN_FORMAT}` (or `{PLAN_FORMAT_V1}`) file written by \
-                         `handplan plan`",
+                        "is {}; give a `{PLAN_FORMAT}` (or `{PLAN_FORMAT_ARM}`, \
+                         `{PLAN_FORMAT_V1}`) file written by `handplan plan`",
                         other.map_or("missing".to_string(), |f| shown(&f.to_string()))
                     ),
                 ))
@@ -214,7 +215,70 @@ impl Plan {
         self.validate_physics().map_err(pair)?;
         self.validate_schedule(fingers).map_err(pair)?;
         self.validate_samples(&hand).map_err(pair)?;
+        self.validate_arm(source_name).map_err(pair)?;
         Ok(hand)
+    }
+
+    /// The arm's model valid, the world's boxes sane, and every sample with the arm's joints
+    /// (inside their ranges) exactly when the plan has an arm.
+    fn validate_arm(&self, source_name: &str) -> std::result::Result<(), (String, String)> {
+        for (i, b) in self.world.iter().enumerate() {
+            finite_within(&format!("world[{i}].center_m"), &b.center_m, 100.0)?;
+            finite_within(&format!("world[{i}].size_m"), &b.size_m, 100.0)?;
+            if b.size_m.iter().any(|&s| s <= 0.0) {
+                return Err((
+                    format!("world[{i}].size_m"),
+                    "give three sizes > 0 (m)".into(),
+                ));
+            }
+        }
+        let Some(plan_arm) = &self.arm else {
+            return match self.samples.iter().position(|s| s.arm_rad.is_some()) {
+                Some(k) => Err((
+                    format!("samples[{k}].arm_rad"),
+                    "is given, but the plan has no `arm`".into(),
+                )),
+                None => Ok(()),
+            };
+        };
+        let arm =
+            crate::arm::Arm::from_model(&plan_arm.model, source_name).map_err(|e| match e {
+                Error::InvalidArm { field, reason, .. } => (format!("arm.model.{field}"), reason),
+                other => ("arm.model".into(), other.to_string()),
+            })?;
+        finite_within("arm.pick_m", &plan_arm.pick_m, 100.0)?;
+        finite_within("arm.place_m", &plan_arm.place_m, 100.0)?;
+        for (j, span) in plan_arm.resting_s.iter().enumerate() {
+            if !(span[0].is_finite() && span[1].is_finite() && span[0] <= span[1]) {
+                return Err((
+                    format!("arm.resting_s[{j}]"),
+                    format!("[{}, {}] is not a time span", num(span[0]), num(span[1])),
+                ));
+            }
+        }
+        for (k, s) in self.samples.iter().enumerate() {
+            let Some(q) = s.arm_rad else {
+                return Err((
+                    format!("samples[{k}].arm_rad"),
+                    "is missing; a plan with an arm gives its joints in every sample".into(),
+                ));
+            };
+            for (j, (x, range)) in q.iter().zip(arm.joint_ranges_rad()).enumerate() {
+                if !(x.is_finite() && range.violation(*x) <= PLAN_JOINT_TOLERANCE_RAD) {
+                    return Err((
+                        format!("samples[{k}].arm_rad[{j}]"),
+                        format!(
+                            "q{} = {} rad is outside its range [{}, {}] rad",
+                            j + 1,
+                            num(*x),
+                            num(range.min),
+                            num(range.max)
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn validate_phases(&self) -> std::result::Result<(), (String, String)> {
@@ -254,12 +318,22 @@ impl Plan {
     }
 
     fn validate_schedule(&self, fingers: usize) -> std::result::Result<(), (String, String)> {
-        if self.format != PLAN_FORMAT {
+        let expected = if self.arm.is_some() {
+            PLAN_FORMAT_ARM
+        } else {
+            PLAN_FORMAT
+        };
+        if self.format != expected {
             return Err((
                 "format".into(),
                 format!(
-                    "is `{}`; a plan in memory is `{PLAN_FORMAT}`",
-                    shown(&self.format)
+                    "is `{}`; a plan {} an arm is `{expected}`",
+                    shown(&self.format),
+                    if self.arm.is_some() {
+                        "with"
+                    } else {
+                        "without"
+                    }
                 ),
             ));
         }

@@ -785,6 +785,8 @@ fn assemble(
         unsettled: Vec::new(),
         contact_spans: Vec::new(),
         grip: GripSchedule::default(),
+        arm: None,
+        world: Vec::new(),
     };
     plan.derive_schedule(task.grasp.grip_force_n);
     plan
@@ -842,6 +844,7 @@ fn unsettled_along(plan: &Plan, hand: &Hand, setup: &HoldSetup) -> Vec<Unsettled
     found
 }
 
+pub mod arm;
 mod clearway;
 mod gait;
 mod pivot;

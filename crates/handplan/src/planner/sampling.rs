@@ -124,6 +124,8 @@ fn timeline(phases: &[Phase], rate: f64) -> Vec<(f64, Segment, f64)> {
                 segments.push((Segment::Release, a, release_end));
                 segments.push((Segment::Home, release_end, b));
             }
+            // The hand's planner makes no arm phases; the arm's planner adds them around these.
+            PhaseKind::Arm => {}
         }
     }
     let mut times = Vec::new();
@@ -881,6 +883,7 @@ fn sample_unchecked(
                         Segment::Replace { strokes_done, .. } => resting_rows[strokes_done],
                         Segment::Release | Segment::Home => resting_rows[poses.len() - 1],
                     },
+                    arm_rad: None,
                 }),
         );
     }

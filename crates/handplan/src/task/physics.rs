@@ -51,9 +51,12 @@ impl Default for PhysicsSetup {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct WorldFile {
-    palm_xyz_m: Option<Spanned<Triple>>,
-    palm_rpy_deg: Option<Spanned<Triple>>,
-    palm_rpy_rad: Option<Spanned<Triple>>,
+    pub(super) palm_xyz_m: Option<Spanned<Triple>>,
+    pub(super) palm_rpy_deg: Option<Spanned<Triple>>,
+    pub(super) palm_rpy_rad: Option<Spanned<Triple>>,
+    /// The table and the obstacles.
+    #[serde(default)]
+    pub(super) boxes: Vec<Spanned<super::arm::BoxFile>>,
 }
 
 /// The material fields of `[object]`.
