@@ -695,3 +695,53 @@ test("buildModel lists the planner's warnings that the ball is not held still", 
   // A plan without them has none.
   assert.equal(V.buildModel(tinyPlan()).events.filter((e) => e.kind === "unsettled").length, 0);
 });
+
+// The PUMA560 of the plan file's `arm.model` (standard DH, the Rust `Arm::puma560`).
+const PUMA = {
+  name: "puma560",
+  links: [
+    [0.0, Math.PI / 2, 0.67183], [0.4318, 0, 0], [0.0203, -Math.PI / 2, 0.15005],
+    [0, Math.PI / 2, 0.4318], [0, -Math.PI / 2, 0], [0, 0, 0],
+  ].map(([a, alpha, d]) => ({ a_m: a, alpha_rad: alpha, d_m: d, offset_rad: 0 })),
+  link_radii_m: [0.1, 0.08, 0.08, 0.05, 0.04, 0.04, 0.04],
+  world_from_base: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+  flange_from_tool: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.1], [0, 0, 0, 1]],
+};
+
+test("arm frames: the PUMA560's flange at qz where the toolbox puts it, the palm 0.1 m out", () => {
+  const f = V.armFrames(PUMA, [0, 0, 0, 0, 0, 0]);
+  assert.equal(f.length, 8);
+  closeVec(f[6].t, [0.4521, -0.15005, 1.10363], 1e-12);
+  // The flange's z at qz points up; the tool sits 0.1 m along it.
+  closeVec(f[7].t, [0.4521, -0.15005, 1.20363], 1e-12);
+  const bodies = V.armBodies(PUMA, [0, 0, 0, 0, 0, 0]);
+  assert.equal(bodies.length, 7);
+  closeVec(bodies[0].a, [0, 0, 0]);
+  closeVec(bodies[0].b, [0, 0, 0.67183], 1e-12);
+  assert.equal(bodies[3].r, 0.05);
+});
+
+test("arm frames are rotations for any posture, and the waist turns everything about z", () => {
+  const q = [0.3, 0.7, -2.0, 0.4, 0.9, -0.5];
+  const f = V.armFrames(PUMA, q);
+  for (const x of f) {
+    const R = x.R;
+    for (let i = 0; i < 3; i++) {
+      for (let j = 0; j < 3; j++) {
+        const dot = R[i] * R[j] + R[3 + i] * R[3 + j] + R[6 + i] * R[6 + j];
+        close(dot, i === j ? 1 : 0, 1e-12);
+      }
+    }
+  }
+  const turned = V.armFrames(PUMA, [q[0] + 0.5, ...q.slice(1)])[7].t;
+  const [x, y, z] = f[7].t;
+  closeVec(turned, [x * Math.cos(0.5) - y * Math.sin(0.5), x * Math.sin(0.5) + y * Math.cos(0.5), z], 1e-12);
+});
+
+test("an arm's body and a world box are parts by name", () => {
+  const world = ["puma560.link4", "table"];
+  assert.deepEqual(V.parsePartName("puma560.link4", ["thumb"], world), { kind: "world", name: "puma560.link4" });
+  assert.deepEqual(V.parsePartName("table", ["thumb"], world), { kind: "world", name: "table" });
+  assert.deepEqual(V.parsePartName("thumb.tip", ["thumb"], world), { kind: "tip", finger: 0 });
+  assert.equal(V.parsePartName("shelf", ["thumb"], world).kind, "unknown");
+});

@@ -1,4 +1,5 @@
-// handplan viewer: draws a handplan.plan/2 (or /1) grasp plan in a self-contained page.
+// handplan viewer: draws a handplan.plan/3, /2 or /1 grasp plan in a self-contained page (/3: the
+// hand on an arm, with the arm and the world's boxes).
 //
 // The Rust side inlines this file into template.html, next to viewer.css and
 // the plan JSON, so the page works from disk with no network. Everything is
@@ -49,6 +50,54 @@ function mat4ApplyPoint(m, p) {
 // Forward kinematics (see the plan format: joints [t1, t2, t3, t4]; t1 is the
 // abduction about the base z axis, t2..t4 flex in the plane it selects).
 // ---------------------------------------------------------------------------
+
+// --- The arm (handplan.plan/3): standard DH, link i = Rz(q + offset) Tz(d) Tx(a) Rx(alpha) ---
+
+/** The arm's bodies, as the Rust `ARM_BODY_NAMES`. */
+const ARM_BODY_NAMES = ["pedestal", "link2", "link3", "link4", "link5", "link6", "tool"];
+
+/** A rigid transform as {R (row-major 3x3), t}. */
+function rigidFromRows(m) {
+  return { R: [m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2]], t: [m[0][3], m[1][3], m[2][3]] };
+}
+function rigidMul(a, b) {
+  return { R: m3Mul(a.R, b.R), t: vAdd(m3Apply(a.R, b.t), a.t) };
+}
+function rigidApply(x, p) { return vAdd(m3Apply(x.R, p), x.t); }
+
+/**
+ * Every frame of a DH arm in the world, [base, 1..5, flange, tool], as the
+ * Rust `Arm::frames`: `arm` is the plan's `arm.model`.
+ */
+function armFrames(arm, q) {
+  const frames = [rigidFromRows(arm.world_from_base)];
+  for (let i = 0; i < 6; i++) {
+    const l = arm.links[i];
+    const th = q[i] + (l.offset_rad || 0);
+    const ct = Math.cos(th), st = Math.sin(th), ca = Math.cos(l.alpha_rad), sa = Math.sin(l.alpha_rad);
+    const link = {
+      R: [ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0, sa, ca],
+      t: [l.a_m * ct, l.a_m * st, l.d_m],
+    };
+    frames.push(rigidMul(frames[frames.length - 1], link));
+  }
+  frames.push(rigidMul(frames[6], rigidFromRows(arm.flange_from_tool)));
+  return frames;
+}
+
+/** The arm's bodies as world capsules {a, b, r}: frame k's origin to frame k+1's. */
+function armBodies(arm, q) {
+  const f = armFrames(arm, q);
+  const out = [];
+  for (let k = 0; k < 7; k++) out.push({ a: f[k].t, b: f[k + 1].t, r: arm.link_radii_m[k] });
+  return out;
+}
+
+/** The eight corners and six faces of a world box {center_m, size_m}. */
+function worldBoxGeometry(box) {
+  return boxGeometry({ center_m: box.center_m, half_extents_m: box.size_m.map((x) => x / 2) });
+}
+
 
 /** Link direction in the finger base frame for flexion angle phi. */
 function linkDir(t1, phi) {
@@ -556,7 +605,7 @@ function closestSegmentPoints(p1, q1, p2, q2) {
  * Unknown names are kept (listed, not drawn) so new Rust-side names never
  * break the page.
  */
-function parsePartName(name, fingerNames) {
+function parsePartName(name, fingerNames, worldNames = []) {
   const s = String(name || "").trim();
   const lower = s.toLowerCase();
   if (lower === "palm") return { kind: "palm" };
@@ -571,6 +620,8 @@ function parsePartName(name, fingerNames) {
       if (rest === "tip" || rest === "fingertip") return { kind: "tip", finger };
     }
   }
+  // The arm's bodies (`puma560.link4`) and the world's boxes (`table`), by name.
+  if (worldNames.includes(s)) return { kind: "world", name: s };
   return { kind: "unknown" };
 }
 
@@ -828,8 +879,8 @@ function validatePlan(plan) {
   }
   if (typeof plan.format !== "string" || !plan.format.startsWith("handplan.plan/")) {
     errors.push(`unknown format ${JSON.stringify(plan.format)} (expected "handplan.plan/2")`);
-  } else if (plan.format !== "handplan.plan/2" && plan.format !== "handplan.plan/1") {
-    warnings.push(`format ${plan.format} is newer than this viewer (handplan.plan/2)`);
+  } else if (!["handplan.plan/1", "handplan.plan/2", "handplan.plan/3"].includes(plan.format)) {
+    warnings.push(`format ${plan.format} is newer than this viewer (handplan.plan/3)`);
   }
   const fingers = plan.hand && plan.hand.fingers;
   if (!Array.isArray(fingers) || fingers.length === 0) {
@@ -906,6 +957,16 @@ function buildModel(plan, opts = {}) {
       objRot[i * 9] = objRot[i * 9 + 4] = objRot[i * 9 + 8] = 1;
     }
   }
+  // The arm (handplan.plan/3): its model and every sample's joints; the world's boxes.
+  const armModel = plan.arm && plan.arm.model && Array.isArray(plan.arm.model.links) &&
+    plan.arm.model.links.length === 6 && isMat4(plan.arm.model.world_from_base) &&
+    isMat4(plan.arm.model.flange_from_tool) && isVec(plan.arm.model.link_radii_m, 7)
+    ? plan.arm.model : null;
+  const armQ = armModel && plan.samples.every((x) => isVec(x.arm_rad, 6)) ? new Float64Array(n * 6) : null;
+  if (armQ) plan.samples.forEach((x, i) => armQ.set(x.arm_rad, i * 6));
+  const arm = armQ ? armModel : null;
+  const world = Array.isArray(plan.world)
+    ? plan.world.filter((b) => b && isVec(b.center_m, 3) && isVec(b.size_m, 3)) : [];
   const traceIdx = strideIndices(n, maxTrace);
   const traces = tips.map((tp) => traceIdx.map((i) => [tp[i * 3], tp[i * 3 + 1], tp[i * 3 + 2]]));
   const traceTimes = traceIdx.map((i) => times[i]);
@@ -937,8 +998,22 @@ function buildModel(plan, opts = {}) {
     }
   }
   const bounds = boundingSphere(pts);
+  // The world view's bounds: the boxes, the arm's bodies along the motion.
+  let worldBounds = null;
+  if (arm) {
+    const wp = [];
+    for (const b of world) wp.push(...worldBoxGeometry(b).corners);
+    for (const i of strideIndices(n, 60)) {
+      for (const body of armBodies(arm, Array.from(armQ.subarray(i * 6, i * 6 + 6)))) wp.push(body.a, body.b);
+    }
+    worldBounds = boundingSphere(wp);
+  }
 
   const checks = plan.checks && typeof plan.checks === "object" ? plan.checks : null;
+  const worldNames = [
+    ...(arm ? ARM_BODY_NAMES.map((b) => `${arm.name}.${b}`) : []),
+    ...world.map((b) => String(b.name)),
+  ];
   const events = [];
   if (checks) {
     const add = (list, kind) => {
@@ -948,7 +1023,7 @@ function buildModel(plan, opts = {}) {
         events.push({
           kind,
           a: String(e.a), b: String(e.b),
-          partA: parsePartName(e.a, names), partB: parsePartName(e.b, names),
+          partA: parsePartName(e.a, names, worldNames), partB: parsePartName(e.b, names, worldNames),
           t: isNum(e.t) ? e.t : null,
           value: kind === "pair" ? e.min_distance_m : e.depth_m,
           phase: typeof e.phase === "string" ? e.phase : "",
@@ -988,7 +1063,7 @@ function buildModel(plan, opts = {}) {
 
   return {
     fingers, n, times, joints, tips, objPos, objRot, traces, traceTimes, phases,
-    palm, objectRadius, objectShape, bounds, checks, events, contactSpans, gripKeys, quality, replanning,
+    palm, objectRadius, objectShape, bounds, checks, events, arm, armQ, world, worldBounds, contactSpans, gripKeys, quality, replanning,
     contacts: pointList(plan.contacts_m),
     pregrasp: pointList(plan.pregrasp_m),
     t0: times[0], t1: times[n - 1],
@@ -1013,7 +1088,12 @@ function stateAt(model, t) {
   // Rotation is only used for a surface marker: the nearest sample is enough.
   const ir = f < 0.5 ? i0 : i1;
   const objRot = Array.from(model.objRot.subarray(ir * 9, ir * 9 + 9));
-  return { t, i: f < 0.5 ? i0 : i1, joints, objCenter, objRot };
+  let arm = null;
+  if (model.armQ) {
+    const a = model.armQ;
+    arm = [0, 0, 0, 0, 0, 0].map((_, j) => a[i0 * 6 + j] + (a[i1 * 6 + j] - a[i0 * 6 + j]) * f);
+  }
+  return { t, i: f < 0.5 ? i0 : i1, joints, objCenter, objRot, arm };
 }
 
 /** Window around a check's time in which it is shown as "active". */
@@ -1369,12 +1449,21 @@ function startViewer() {
 
   function resize() {
     const s = sizeCanvas(sceneCanvas, sceneCtx);
-    if (!cam) cam = fitCamera(model.bounds.center, model.bounds.radius, s.w, s.h, view);
+    if (!cam) {
+      const b = viewBounds();
+      cam = fitCamera(b.center, b.radius, s.w, s.h, view);
+    }
     else cam = { ...cam, width: s.w, height: s.h };
     const c = sizeCanvas(chartCanvas, chartCtx);
     buildChartLayer(c.w, c.h);
     drawNow();
   }
+
+  // A plan of a hand on an arm opens in the world view (the arm, the table); the button
+  // switches to the palm frame and back.
+  let worldShown = Boolean(model.arm);
+  function showWorld() { return worldShown && Boolean(model.arm); }
+  function viewBounds() { return showWorld() && model.worldBounds ? model.worldBounds : model.bounds; }
 
   // --- Scene drawing ------------------------------------------------------------
   /**
@@ -1397,14 +1486,29 @@ function startViewer() {
     ctx.clearRect(0, 0, W, H);
     ctx.fillStyle = "#f7f8fa";
     ctx.fillRect(0, 0, W, H);
-    const P = makeProjector(cam);
-    const basis = cameraBasis(cam);
+    // In the world view (a hand on an arm) everything of the hand is drawn through the palm's
+    // pose; `basis` is the camera's in the palm frame, for the palm's and the ball's shading.
+    const Pw = makeProjector(cam);
+    let P = Pw;
+    let basis = cameraBasis(cam);
+    const worldView = showWorld();
+    let palmPose = null;
+    if (worldView) {
+      palmPose = armFrames(model.arm, state.arm)[7];
+      P = (p) => Pw(rigidApply(palmPose, p));
+      basis = {
+        right: m3ApplyT(palmPose.R, basis.right),
+        up: m3ApplyT(palmPose.R, basis.up),
+        eye: m3ApplyT(palmPose.R, basis.eye),
+      };
+    }
     const s = cam.scale;
     const active = activeEvents(model, state.t);
     const hiliteOf = new Map(); // "finger:link" / "finger:tip" / "palm" / "object" -> colour
     const keyOf = (part) =>
       part.kind === "link" ? `${part.finger}:${part.link}` :
-      part.kind === "tip" ? `${part.finger}:tip` : part.kind;
+      part.kind === "tip" ? `${part.finger}:tip` :
+      part.kind === "world" ? `world:${part.name}` : part.kind;
     for (const e of active) {
       const col = HILITE[e.kind];
       for (const part of [e.partA, e.partB]) {
@@ -1450,7 +1554,22 @@ function startViewer() {
         frame: objectFrame(model.objectShape, state.objRot, state.objCenter),
       });
     }
+    if (worldView) {
+      const bodies = armBodies(model.arm, state.arm);
+      bodies.forEach((b, k) => {
+        const a = Pw(b.a);
+        const e = Pw(b.b);
+        items.push({
+          kind: "capsule", a, b: e, r: b.r * s, depth: (a[2] + e[2]) / 2, color: "#8d939c",
+          hilite: hiliteOf.get(`world:${model.arm.name}.${ARM_BODY_NAMES[k]}`), lifted: false,
+        });
+      });
+    }
     items.sort((x, y) => x.depth - y.depth);
+    if (worldView) {
+      const worldBasis = cameraBasis(cam);
+      for (const box of model.world) drawWorldBox(ctx, Pw, worldBasis, box, hiliteOf.get(`world:${box.name}`));
+    }
 
     // Painter's order with one exception: the palm is a large flat box under
     // the fingers, and sorting it by its centre would paint it over fingers on
@@ -1467,7 +1586,8 @@ function startViewer() {
     if (model.palm && !palmFirst) drawPalm(ctx, P, basis, hiliteOf.get("palm"));
 
     // Overlays drawn last so they stay readable: traces, targets, axes.
-    drawTraces(ctx, P, state.t);
+    // The traces are the tips' paths in the palm frame: drawn in the palm view only.
+    if (!worldView) drawTraces(ctx, P, state.t);
     drawTargets(ctx, P);
     drawAxes(ctx, P);
     drawCheckOverlay(ctx, P, active, fingerPts, state);
@@ -1539,6 +1659,31 @@ function startViewer() {
     ctx.globalAlpha = 0.85;
     ctx.stroke();
     ctx.globalAlpha = 1;
+  }
+
+  /** A box of the world (the table, an obstacle): shaded visible faces, its edges. */
+  function drawWorldBox(ctx, P, basis, box, hilite) {
+    const g = worldBoxGeometry(box);
+    const sc = g.corners.map(P);
+    const light = [0.3, -0.5, 0.8];
+    const ll = vLen(light);
+    for (const face of g.faces) {
+      if (vDot(face.n, basis.eye) <= 1e-9) continue;
+      const lum = 0.55 + 0.3 * Math.max(0, vDot(face.n, light) / ll);
+      ctx.beginPath();
+      face.idx.forEach((ci, j) => (j ? ctx.lineTo(sc[ci][0], sc[ci][1]) : ctx.moveTo(sc[ci][0], sc[ci][1])));
+      ctx.closePath();
+      ctx.fillStyle = `rgb(${Math.round(lum * 222)},${Math.round(lum * 200)},${Math.round(lum * 170)})`;
+      ctx.fill();
+    }
+    ctx.lineWidth = hilite ? 2.5 : 1;
+    ctx.strokeStyle = hilite || "#7a6a55";
+    ctx.beginPath();
+    for (const [i, j] of g.edges) {
+      ctx.moveTo(sc[i][0], sc[i][1]);
+      ctx.lineTo(sc[j][0], sc[j][1]);
+    }
+    ctx.stroke();
   }
 
   function drawCapsule(ctx, it) {
@@ -2092,8 +2237,20 @@ function startViewer() {
   // --- Camera interaction ------------------------------------------------------------
   function setView(name) {
     view = name;
-    cam = fitCamera(model.bounds.center, model.bounds.radius, cam.width, cam.height, name);
+    const b = viewBounds();
+    cam = fitCamera(b.center, b.radius, cam.width, cam.height, name);
     requestRedraw();
+  }
+  const frameBtn = $("view-frame");
+  if (frameBtn && model.arm) {
+    frameBtn.hidden = false;
+    const label = () => { frameBtn.textContent = worldShown ? "palm frame" : "world (arm)"; };
+    label();
+    frameBtn.addEventListener("click", () => {
+      worldShown = !worldShown;
+      label();
+      setView(view);
+    });
   }
   $("view-reset").addEventListener("click", () => setView("default"));
   $("view-front").addEventListener("click", () => setView("front"));
@@ -2199,7 +2356,7 @@ if (typeof document !== "undefined") {
 if (typeof module !== "undefined") {
   module.exports = {
     vAdd, vSub, vScale, vDot, vCross, vLen, vDist, mat4ApplyPoint,
-    linkDir, fingerPoints,
+    linkDir, fingerPoints, armFrames, armBodies, worldBoxGeometry, rigidApply, ARM_BODY_NAMES,
     STANDARD_VIEWS, cameraBasis, makeProjector, project, withView, orbit, zoom, pan,
     fitCamera, boundingSphere,
     linearScale, niceStep, niceTicks,
