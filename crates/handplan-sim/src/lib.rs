@@ -376,7 +376,14 @@ pub struct SimReport {
     pub steps: usize,
     /// The strokes rolled from the measured ball ([`SimOptions::pose_feedback`]; 0 without).
     pub feedback_strokes: usize,
+    /// A hand on an arm: how far (mm) the object's centre ends from the plan's place point,
+    /// after the hand let it go on its box (the simulation's last step).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub placement_error_mm: Option<f64>,
 }
+
+/// How far (m) a hand on an arm may put the object down from its place point.
+pub const PLACE_TOLERANCE_M: f64 = 0.002;
 
 /// A row-major 4x4 as (rotation, translation).
 pub(crate) fn split_pose(rows: &RowMajor4) -> (DQuat, DVec3) {
@@ -546,6 +553,44 @@ pub fn joint_rates_at(plan: &Plan, t: f64) -> Vec<[f64; 4]> {
         .collect()
 }
 
+/// The arm of a plan of a hand on an arm (`None` for a hand alone).
+pub(crate) fn plan_arm(plan: &Plan) -> Result<Option<handplan::arm::Arm>, SimError> {
+    plan.arm
+        .as_ref()
+        .map(|a| {
+            handplan::arm::Arm::from_model(&a.model, "the plan's arm")
+                .map_err(|e| SimError::InvalidPlan(e.to_string()))
+        })
+        .transpose()
+}
+
+/// For a hand on an arm simulated in the palm's frame (`world_from_palm` is where the
+/// simulation holds the palm): where the real world is in the simulation's frame at `t`, so
+/// that the palm is where the arm puts it. The identity without an arm.
+pub(crate) fn arm_frame(plan: &Plan, world_from_palm: DPose3, t: f64) -> Result<DPose3, SimError> {
+    let Some(arm) = plan_arm(plan)? else {
+        return Ok(DPose3::IDENTITY);
+    };
+    Ok(match arm_joints_at(plan, t) {
+        Some(q) => world_from_palm * arm.forward(&q).inverse(),
+        None => DPose3::IDENTITY,
+    })
+}
+
+/// The arm's joints at time `t`, linearly interpolated between samples (`None` without an arm).
+pub fn arm_joints_at(plan: &Plan, t: f64) -> Option<handplan::arm::ArmJoints> {
+    let s = &plan.samples;
+    let k = s.partition_point(|x| x.t <= t);
+    let (a, b) = (&s[k.saturating_sub(1)], &s[k.min(s.len() - 1)]);
+    let (qa, qb) = (a.arm_rad?, b.arm_rad?);
+    let w = if b.t > a.t {
+        ((t - a.t) / (b.t - a.t)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    Some(std::array::from_fn(|j| qa[j] + (qb[j] - qa[j]) * w))
+}
+
 /// Joint targets at time `t`: the plan's joints linearly interpolated between samples.
 pub fn joints_at(plan: &Plan, t: f64) -> Vec<[f64; 4]> {
     let s = &plan.samples;
@@ -621,13 +666,26 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     let end_time = phase_span(plan, &options.until_phase)
         .1
         .min(plan.samples.last().map_or(0.0, |s| s.t));
+    let arm = plan_arm(plan)?;
+    // On an arm the object rests on its box, supported (kinematically where it lies in the
+    // world) until the grasp closes, as a hand alone's; it is held from the grasp to the end
+    // of the lower.
     let support_until = options.support_until_s.unwrap_or(grasp_end);
+    let held_end = match &arm {
+        Some(_) => plan
+            .phases
+            .iter()
+            .find(|p| p.name == "lower")
+            .map_or(operate_end, |p| p.end_s),
+        None => operate_end,
+    };
     // The fingers that hold the object at some time: the ones whose grip forces are reported.
     let grasping: Vec<bool> = (0..hand.fingers.len())
         .map(|i| plan.phases.iter().any(|p| p.holding.get(i) == Some(&true)))
         .collect();
 
     let mut world = SimWorld::build(plan, hand, options)?;
+    let world_from_palm_sim = world.world_from_palm();
     let dt = options.dt_s;
     let steps_needed = ((end_time - plan.samples[0].t) / dt).round().max(0.0);
     if steps_needed > MAX_STEPS as f64 {
@@ -734,6 +792,19 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             world.release_ball();
             released = true;
         }
+        if let Some(a) = &arm {
+            // The palm's acceleration over one plan period (the joints are linear between
+            // samples: a shorter difference would see their kinks as spikes).
+            let h = 1.0 / plan.rate_hz;
+            let at = |t: f64| arm_joints_at(plan, t).map(|q| a.forward(&q));
+            if let (Some(now), Some(before), Some(after)) = (at(t), at(t - h), at(t + h)) {
+                let acceleration =
+                    (after.translation - 2.0 * now.translation + before.translation) / (h * h);
+                let sim_from_world = world_from_palm_sim * now.inverse();
+                let g = DVec3::new(0.0, 0.0, -options.gravity_m_s2) - acceleration;
+                world.move_world(sim_from_world, sim_from_world.rotation * g);
+            }
+        }
         world.step();
         steps += 1;
 
@@ -796,7 +867,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             let pos_err = (ball_p - plan_p).length();
             let rot_err = (plan_q.inverse() * ball_q).normalize();
             let rot_err_deg = (2.0 * rot_err.w.abs().min(1.0).acos()).to_degrees();
-            let in_held = sample.t >= grasp_start - 1e-9 && sample.t <= operate_end + 1e-9;
+            let in_held = sample.t >= grasp_start - 1e-9 && sample.t <= held_end + 1e-9;
             if options.keep_series {
                 let steps_seen = force_steps.max(1) as f64;
                 for (series, sum) in force_series.iter_mut().zip(&force_sums) {
@@ -872,6 +943,23 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             }
         }
     }
+
+    // Placed? The object's centre at the last step, against the place point.
+    let placement_error_mm = match (&plan.arm, world.ball_pose_in_world()) {
+        (Some(a), Some(ball)) if end_time + 1e-9 >= held_end => {
+            let error = (ball.translation - DVec3::from_array(a.place_m)).length();
+            if error > PLACE_TOLERANCE_M {
+                held_failures.push(format!(
+                    "the {} ends {:.1} mm from the place point (tolerance {:.0} mm)",
+                    plan.object.shape_name(),
+                    error * 1e3,
+                    PLACE_TOLERANCE_M * 1e3
+                ));
+            }
+            Some(error * 1e3)
+        }
+        _ => None,
+    };
 
     // Held?
     if !options.with_ball {
@@ -1035,6 +1123,10 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             format!("; {}", held_failures.join("; "))
         }
     );
+    let verdict = match placement_error_mm {
+        Some(mm) => format!("{verdict}; put down {mm:.2} mm from the place point"),
+        None => verdict,
+    };
     let verdict = if options.pose_feedback {
         format!("{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured ball)")
     } else {
@@ -1073,6 +1165,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         max_joint_tracking_error_deg: max_track.to_degrees(),
         verdict,
         wall_time_s: started.elapsed().as_secs_f64(),
+        placement_error_mm,
         simulated_s: steps as f64 * dt,
         steps,
         feedback_strokes,

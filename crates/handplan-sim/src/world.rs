@@ -19,6 +19,8 @@ pub enum BodyRole {
     Palm,
     /// The ball.
     Ball,
+    /// A box of the world (the table, an obstacle).
+    World,
     /// Finger `finger`'s link `link` (2, 3 or 4; the tip sphere belongs to link 4).
     Link {
         /// Finger index.
@@ -35,6 +37,7 @@ impl BodyRole {
         match self {
             BodyRole::Palm => 1,
             BodyRole::Ball => 2,
+            BodyRole::World => 3,
             BodyRole::Link { finger, link, tip } => {
                 1000 + 100 * finger as u128 + 10 * link as u128 + tip as u128
             }
@@ -45,6 +48,7 @@ impl BodyRole {
         match code {
             1 => Some(BodyRole::Palm),
             2 => Some(BodyRole::Ball),
+            3 => Some(BodyRole::World),
             c if c >= 1000 => {
                 let c = c - 1000;
                 Some(BodyRole::Link {
@@ -81,6 +85,10 @@ pub struct StepInterference {
 /// The simulated scene.
 pub struct SimWorld {
     world: PhysicsWorld,
+    /// The world's boxes: their bodies and their poses in the real world.
+    boxes: Vec<(RigidBodyHandle, DPose3)>,
+    /// Where the real world is in the simulation's frame now (identity without an arm).
+    sim_from_world: DPose3,
     world_from_palm: DPose3,
     palm_from_world: DPose3,
     ball: Option<RigidBodyHandle>,
@@ -99,6 +107,7 @@ fn body_name(names: &[String], role: BodyRole) -> String {
     match role {
         BodyRole::Palm => "palm".into(),
         BodyRole::Ball => "ball".into(),
+        BodyRole::World => "world box".into(),
         BodyRole::Link { finger, link, tip } => {
             let n = names.get(finger).map_or("?", |s| s.as_str());
             if tip {
@@ -128,6 +137,9 @@ impl SimWorld {
                 field: "world_from_palm".into(),
                 reason: "not a rigid transform".into(),
             })?;
+        // A hand on an arm is simulated in the palm's frame (see `SimWorld::move_world`): the
+        // world's boxes start where the arm's first posture puts them relative to the palm.
+        let sim_from_world = crate::arm_frame(plan, world_from_palm, plan.samples[0].t)?;
         let mut world = PhysicsWorld::new();
         world.gravity = DVec3::new(0.0, 0.0, -o.gravity_m_s2);
         let p = &mut world.integration_parameters;
@@ -155,6 +167,30 @@ impl SimWorld {
                 .pose(world_from_palm)
                 .can_sleep(false),
         );
+        // The world's boxes (the table, the obstacles): kinematic, moved as the arm moves the
+        // palm through the world.
+        let mut boxes = Vec::new();
+        for b in &plan.world {
+            let in_world = DPose3::from_translation(DVec3::from_array(b.center_m));
+            let body = world.insert_body(
+                RigidBodyBuilder::kinematic_position_based()
+                    .pose(sim_from_world * in_world)
+                    .can_sleep(false),
+            );
+            let h = b.half_extents_m();
+            world.insert_collider(
+                ColliderBuilder::cuboid(h.x, h.y, h.z)
+                    .friction(o.finger_friction)
+                    .collision_groups(InteractionGroups::new(
+                        palm_group,
+                        Group::ALL,
+                        InteractionTestMode::And,
+                    ))
+                    .user_data(BodyRole::World.encode()),
+                Some(body),
+            );
+            boxes.push((body, in_world));
+        }
         let Palm::Box {
             half_extents_m: h,
             center_m: c,
@@ -379,6 +415,8 @@ impl SimWorld {
 
         Ok(SimWorld {
             world,
+            boxes,
+            sim_from_world,
             world_from_palm,
             palm_from_world: world_from_palm.inverse(),
             ball,
@@ -459,9 +497,40 @@ impl SimWorld {
         }
     }
 
+    /// A hand on an arm, simulated in the palm's frame: the palm stays put, the real world
+    /// moves. `sim_from_world` is where the world will be at the end of the next step (the
+    /// world's boxes follow it kinematically), `gravity` the acceleration every body feels
+    /// in the simulation's frame then: gravity less the palm's acceleration (the frame's
+    /// fictitious force; the terms of its rotation are left out: the palm does not turn while
+    /// the arm carries the object).
+    pub fn move_world(&mut self, sim_from_world: DPose3, gravity: DVec3) {
+        for (body, in_world) in &self.boxes {
+            if let Some(b) = self.world.bodies.get_mut(*body) {
+                b.set_next_kinematic_position(sim_from_world * *in_world);
+            }
+        }
+        // The ball, while it is supported, stays where it rests in the world.
+        if let Some(b) = self.ball.and_then(|h| self.world.bodies.get_mut(h)) {
+            if b.body_type() == RigidBodyType::KinematicPositionBased {
+                let in_world = self.sim_from_world.inverse() * *b.position();
+                b.set_next_kinematic_position(sim_from_world * in_world);
+            }
+        }
+        self.sim_from_world = sim_from_world;
+        self.world.gravity = gravity;
+    }
+
     /// One physics step.
     pub fn step(&mut self) {
         self.world.step();
+    }
+
+    /// The ball's pose in the real world (with an arm: through [`SimWorld::move_world`]'s
+    /// last frame).
+    pub fn ball_pose_in_world(&self) -> Option<DPose3> {
+        self.ball
+            .and_then(|h| self.world.bodies.get(h))
+            .map(|b| self.sim_from_world.inverse() * *b.position())
     }
 
     /// The ball's orientation and centre in the palm frame (the planned pose when there is no ball).
@@ -564,6 +633,16 @@ impl SimWorld {
                     pair.sort();
                     out.interference.push(StepInterference {
                         kind: "finger-finger",
+                        pair,
+                        depth_m: depth.max(0.0),
+                    });
+                }
+                (BodyRole::World, BodyRole::Link { .. })
+                | (BodyRole::Link { .. }, BodyRole::World) => {
+                    let mut pair = [body_name(&self.names, r1), body_name(&self.names, r2)];
+                    pair.sort();
+                    out.interference.push(StepInterference {
+                        kind: "finger-world",
                         pair,
                         depth_m: depth.max(0.0),
                     });

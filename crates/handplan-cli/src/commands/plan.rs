@@ -44,7 +44,8 @@ pub fn write_plan_json(out: &mut dyn Write, plan: &Plan, json: bool) -> Result<(
         .map_err(|e| Failure::new("io", format!("cannot write the plan: {e}"), json))
 }
 
-/// Writes one row per sample: `t` and one column per joint named `FINGER.thetaK`.
+/// Writes one row per sample: `t` and one column per joint named `FINGER.thetaK`, then, for a
+/// hand on an arm, `ARM.qK` (rad).
 pub fn write_joints_csv(out: &mut dyn Write, plan: &Plan, json: bool) -> Result<(), Failure> {
     let mut rows = || -> std::io::Result<()> {
         write!(out, "t")?;
@@ -53,12 +54,22 @@ pub fn write_joints_csv(out: &mut dyn Write, plan: &Plan, json: bool) -> Result<
                 write!(out, ",{}.theta{k}", f.name)?;
             }
         }
+        if let Some(arm) = &plan.arm {
+            for k in 1..=6 {
+                write!(out, ",{}.q{k}", arm.model.name)?;
+            }
+        }
         writeln!(out)?;
         for s in &plan.samples {
             write!(out, "{}", s.t)?;
             for f in &s.fingers {
                 for q in f.joints_rad {
                     write!(out, ",{q}")?;
+                }
+            }
+            if let Some(q) = s.arm_rad.filter(|_| plan.arm.is_some()) {
+                for x in q {
+                    write!(out, ",{x}")?;
                 }
             }
             writeln!(out)?;

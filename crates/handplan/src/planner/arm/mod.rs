@@ -15,6 +15,7 @@
 //! | `lift` | straight up `lift_m` | holds | held |
 //! | `operate`, gait phases | still | operates | moved in the hand |
 //! | `carry`, `lower` | straight over the place, straight down | holds | held |
+//! | `unload` | still | the grip lets go, the fingers stay | rests on its box |
 //! | `release` | still | lets go, backs off | rests on its box |
 //! | `retract` | straight up | open | rests |
 //! | `return` | still | back to its initial posture | rests |
@@ -51,6 +52,9 @@ pub const ARM_CANDIDATES: usize = 8;
 
 /// The shortest an arm phase lasts (s).
 pub const MIN_ARM_PHASE_S: f64 = 0.3;
+
+/// How long (s) the grip takes to let go of the object put down, before the fingers back off.
+pub const UNLOAD_S: f64 = 0.3;
 
 /// How far (m) the object's lowest point may be from the top of the box it rests on.
 pub const RESTING_TOLERANCE_M: f64 = 1e-3;
@@ -429,6 +433,24 @@ fn weave(
             start_s: 0.0,
         },
     );
+    // The grip let go before the fingers back off: a finger that slides off the ball while it
+    // still presses rolls it away across the table (rapier showed 18 mm).
+    let placed_posture = pauses[4]
+        .arm
+        .last()
+        .copied()
+        .unwrap_or(arm_task.pick_place.home);
+    let unload_steps = ((UNLOAD_S * rate).round() as usize).max(1);
+    pauses.insert(
+        5,
+        Pause {
+            after: pauses[4].after,
+            name: "unload",
+            arm: vec![placed_posture; unload_steps],
+            held: false,
+            start_s: 0.0,
+        },
+    );
     let home = arm_task.pick_place.home;
     // In order of the sample each follows, so each starts after all the pauses before it.
     let mut elapsed = 0.0;
@@ -518,8 +540,16 @@ fn weave(
                 name: pause.name.to_string(),
                 start_s: start,
                 end_s: end,
-                kind: PhaseKind::Arm,
-                holding: grasping.iter().map(|&g| g && pause.held).collect(),
+                kind: if pause.name == "unload" {
+                    PhaseKind::Return
+                } else {
+                    PhaseKind::Arm
+                },
+                // Unloading, the fingers still touch the object; the box holds it.
+                holding: grasping
+                    .iter()
+                    .map(|&g| g && (pause.held || pause.name == "unload"))
+                    .collect(),
                 finger: None,
                 note: arm_note(pause.name, candidate),
             });
@@ -604,6 +634,9 @@ fn arm_note(name: &str, candidate: &ArmPickPlan) -> String {
             candidate.yaw_rad.to_degrees()
         ),
         "arm to home" | "arm home" => "joint space home".into(),
+        "unload" => "the grip lets go of the object put down, the fingers keep their posture, \
+                     before they back off"
+            .into(),
         _ => format!("a straight line of the palm in configuration {config}"),
     }
 }
@@ -634,6 +667,16 @@ fn retimed_keys(
             t: start,
             weights: weights.clone(),
         });
+        if pause.name == "unload" {
+            // Let go over the unload: no grip from its end on.
+            let zero = vec![0.0; weights.len()];
+            keys.retain(|k| k.t <= start + 1e-9);
+            keys.push(GripKey {
+                t: end,
+                weights: zero,
+            });
+            break;
+        }
         keys.push(GripKey { t: end, weights });
     }
     keys.sort_by(|a, b| a.t.total_cmp(&b.t));
@@ -651,7 +694,7 @@ fn summaries(
     phases
         .iter()
         .map(|p| {
-            if p.kind != PhaseKind::Arm {
+            if p.kind != PhaseKind::Arm && p.name != "unload" {
                 if let Some(h) = hand.iter().find(|h| h.name == p.name) {
                     return PhaseSummary {
                         duration_s: p.end_s - p.start_s,

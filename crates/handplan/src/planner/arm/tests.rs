@@ -43,6 +43,7 @@ fn the_demo_pick_and_place_rests_carries_and_places_the_ball() {
             "operate",
             "carry",
             "lower",
+            "unload",
             "release",
             "retract",
             "return",
@@ -111,15 +112,28 @@ fn the_demo_pick_and_place_rests_carries_and_places_the_ball() {
     assert!(phase(plan, "retract").holding.iter().all(|&h| !h));
     assert!(phase(plan, "return").holding.iter().all(|&h| !h));
     assert!(phase(plan, "arm approach").holding.iter().all(|&h| !h));
+    let fingers = plan.hand.fingers.len();
     // The tips may touch the ball from the grasp to the end of the release, not before.
     let (grasp, release) = (phase(plan, "grasp"), phase(plan, "release"));
+    // The grip lets go over the unload, before the fingers back off in the release.
+    let unload = phase(plan, "unload");
+    assert!(plan
+        .grip
+        .weights_at(unload.start_s, fingers)
+        .iter()
+        .all(|&w| w == 1.0));
+    for t in [unload.end_s, release.start_s + 0.1, release.end_s] {
+        assert!(
+            plan.grip.weights_at(t, fingers).iter().all(|&w| w == 0.0),
+            "{t}"
+        );
+    }
     for spans in &plan.contact_spans {
         assert_eq!(spans.len(), 1);
         assert!((spans[0][0] - grasp.start_s).abs() < 1e-9, "{spans:?}");
         assert!((spans[0][1] - release.end_s).abs() < 1e-9, "{spans:?}");
     }
     // The grip stays on through the arm's moves while it holds, off when it does not.
-    let fingers = plan.hand.fingers.len();
     for name in ["lift", "carry", "lower"] {
         let p = phase(plan, name);
         for t in [p.start_s, 0.5 * (p.start_s + p.end_s), p.end_s] {
