@@ -1,7 +1,7 @@
 // End-to-end test of a generated viewer page in Debian's Chromium, driven by
 // playwright-core (no downloaded browser).
 //
-//   node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE [--at SECONDS]]
+//   node e2e.mjs PAGE.html [--big] [--gait] [--arm] [--screenshot FILE [--at SECONDS]]
 //
 // --big additionally requires the page to hold a large plan (>= 20,000
 // samples, e.g. make_plan.py --duration 20 --rate 1000), so the frame-time
@@ -24,17 +24,18 @@ const ARGS = [
 ];
 
 function parseArgs(argv) {
-  const out = { page: null, big: false, gait: false, screenshot: null, at: null };
+  const out = { page: null, big: false, gait: false, arm: false, screenshot: null, at: null };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
     if (a === "--big") out.big = true;
     else if (a === "--gait") out.gait = true;
+    else if (a === "--arm") out.arm = true;
     else if (a === "--screenshot") out.screenshot = argv[++i];
     else if (a === "--at") out.at = Number(argv[++i]);
     else if (!out.page && !a.startsWith("--")) out.page = a;
     else throw new Error(`unknown argument ${a}`);
   }
-  if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--gait] [--screenshot FILE [--at SECONDS]]");
+  if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--gait] [--arm] [--screenshot FILE [--at SECONDS]]");
   return out;
 }
 
@@ -311,6 +312,28 @@ async function main() {
         const active = await page.evaluate(() => window.handplanViewer.activeChecks());
         assert(active.some((a) => a.startsWith("unsettled:")), `active: ${active}`);
         return `${listed} warnings`;
+      });
+    }
+
+    if (opts.arm) {
+      await check("--arm: the world view draws the arm and the table; the button switches to the palm frame and back", async () => {
+        const button = page.locator("#view-frame");
+        assert(await button.isVisible(), "no frame button");
+        const carry = info.phases.find((p) => p.name === "carry");
+        assert(carry, "no carry phase");
+        await page.evaluate((t) => window.handplanViewer.seek(t), (carry.start_s + carry.end_s) / 2);
+        await page.click("#view-reset");
+        const armGrey = "#8d939c";
+        const inWorld = await colorPixels(page, armGrey, 30);
+        assert((await button.textContent()).includes("palm frame"), `button: ${await button.textContent()}`);
+        await button.click();
+        const inPalm = await colorPixels(page, armGrey, 30);
+        assert((await button.textContent()).includes("world"), `button: ${await button.textContent()}`);
+        assert(inWorld > 2000 && inPalm < inWorld / 5, `arm pixels: world ${inWorld}, palm ${inPalm}`);
+        await button.click();
+        const again = await colorPixels(page, armGrey, 30);
+        assert(Math.abs(again - inWorld) < 0.05 * inWorld, `back to the world view: ${again} vs ${inWorld}`);
+        return `arm pixels: world view ${inWorld}, palm frame ${inPalm}`;
       });
     }
 

@@ -105,6 +105,11 @@ enum Command {
         /// The folder to write into.
         #[arg(long, value_name = "DIR", default_value = "handplan-demo")]
         out: PathBuf,
+        /// The paper's last experiment instead: the BH-4 on the PUMA560 picks the ball up from a
+        /// table, turns it in the hand, carries it across and puts it down
+        /// (`tasks/pick-place.toml`).
+        #[arg(long)]
+        arm: bool,
         /// Machine-readable summary on stdout.
         #[arg(long)]
         json: bool,
@@ -278,7 +283,7 @@ fn main() -> ExitCode {
             !no_check,
             json,
         )),
-        Command::Demo { out, json } => commands::plan::demo(&out, json),
+        Command::Demo { out, json, arm } => commands::plan::demo(&out, arm, json),
         Command::View { plan, output, json } => done(commands::view::run(&plan, &output, json)),
         Command::Plot { plan, output, json } => done(commands::plot::run(&plan, &output, json)),
         Command::Check { plan, json } => commands::checks::check(&plan, json),

@@ -77,5 +77,32 @@ fn arm_pick_place(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, arm_kinematics, arm_pick_place);
+/// The whole pick-operate-place of `tasks/pick-place.toml` at 100 Hz, without physics: the
+/// hand's plan, the arm's, woven into one; without the check (issue 14's 20 ms budget) and with
+/// the check of the whole system (hand, arm, table).
+fn pick_place_plan(c: &mut Criterion) {
+    use handplan::planner::{arm::plan_on_arm, PlanOptions};
+    let (task, hand, arm) = (
+        handplan::task::Task::pick_place(),
+        handplan::Hand::bh4(),
+        Arm::puma560(),
+    );
+    let kinematic = PlanOptions {
+        check: None,
+        ..Default::default()
+    };
+    let mut group = c.benchmark_group("pick_place_plan");
+    group.sample_size(20);
+    group.bench_function("kinematic", |b| {
+        b.iter(|| black_box(plan_on_arm(&task, &hand, &arm, &kinematic)).expect("planned"))
+    });
+    group.bench_function("with_check", |b| {
+        b.iter(|| {
+            black_box(plan_on_arm(&task, &hand, &arm, &PlanOptions::default())).expect("planned")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, arm_kinematics, arm_pick_place, pick_place_plan);
 criterion_main!(benches);

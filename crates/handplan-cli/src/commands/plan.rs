@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use handplan::plan::Plan;
 use handplan::planner::{plan_with, PlanOptions};
-use handplan::task::{Task, BALL_TASK_TOML};
+use handplan::task::{Task, BALL_TASK_TOML, PICK_PLACE_TASK_TOML};
 
 use crate::input::load_task;
 use handplan::Hand;
@@ -289,11 +289,18 @@ fn print_summary(plan: &Plan, written: &[PathBuf], json: bool) {
 /// The plan is also simulated (handplan-sim, the task's conditions: palm down, 0.1 kg ball): the
 /// report goes into `checks.physics` (the viewer shows its verdict) and its verdict is printed;
 /// exit 3 when the ball is not held.
-pub fn demo(out: &Path, json: bool) -> Result<std::process::ExitCode, Failure> {
-    let task = Task::from_toml_str(BALL_TASK_TOML, "tasks/ball.toml")
-        .map_err(|e| Failure::from_error(&e, json))?;
+///
+/// With `arm`, the pick-and-place of the BH-4 on the PUMA560 (`tasks/pick-place.toml`) instead.
+pub fn demo(out: &Path, arm: bool, json: bool) -> Result<std::process::ExitCode, Failure> {
+    let (text, name) = if arm {
+        (PICK_PLACE_TASK_TOML, "tasks/pick-place.toml")
+    } else {
+        (BALL_TASK_TOML, "tasks/ball.toml")
+    };
+    let task = Task::from_toml_str(text, name).map_err(|e| Failure::from_error(&e, json))?;
     let hand = Hand::bh4();
-    let mut plan = make_plan(&task, &hand, None, json, true)?;
+    let puma = arm.then(handplan::arm::Arm::puma560);
+    let mut plan = make_plan(&task, &hand, puma.as_ref(), json, true)?;
     let physics = handplan_sim::simulate(&plan, &hand, &handplan_sim::SimOptions::for_plan(&plan))
         .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
     let held = physics.held && physics.interference.is_empty();

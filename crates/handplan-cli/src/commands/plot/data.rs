@@ -5,9 +5,12 @@ use serde_json::Value;
 
 use super::PALETTE;
 
-/// The plan format this module reads.
-/// The plan formats read (the current one and the first).
-const FORMATS: [&str; 2] = [handplan::plan::PLAN_FORMAT, handplan::plan::PLAN_FORMAT_V1];
+/// The plan formats read (the current one, a hand on an arm's, and the first).
+const FORMATS: [&str; 3] = [
+    handplan::plan::PLAN_FORMAT,
+    handplan::plan::PLAN_FORMAT_ARM,
+    handplan::plan::PLAN_FORMAT_V1,
+];
 /// The hint given with every plan-file error.
 const FIX: &str = "give a plan file written by `handplan plan`";
 
@@ -39,6 +42,8 @@ pub(super) struct Plan {
     pub(super) contacts: Option<Vec<[f64; 3]>>,
     pub(super) pregrasp: Option<Vec<[f64; 3]>>,
     pub(super) forces: Vec<Force>,
+    /// A hand on an arm: the arm's name and `[joint][sample]` (rad).
+    pub(super) arm: Option<(String, Vec<Vec<f64>>)>,
 }
 
 fn missing(path: &str) -> String {
@@ -236,6 +241,31 @@ impl Plan {
             }
         }
 
+        let arm = match v.get("arm").filter(|a| !a.is_null()) {
+            None => None,
+            Some(a) => {
+                let name = string(
+                    field(field(a, "model", "arm.model")?, "name", "arm.model.name")?,
+                    "arm.model.name",
+                )?;
+                let mut q: Vec<Vec<f64>> =
+                    (0..6).map(|_| Vec::with_capacity(samples.len())).collect();
+                for (i, s) in samples.iter().enumerate() {
+                    let path = format!("samples[{i}].arm_rad");
+                    let row = numbers(field(s, "arm_rad", &path)?, &path)?;
+                    if row.len() != 6 {
+                        return Err(format!(
+                            "plan file: field `{path}` has {} angles; an arm has six; {FIX}",
+                            row.len()
+                        ));
+                    }
+                    for (j, x) in row.into_iter().enumerate() {
+                        q[j].push(x);
+                    }
+                }
+                Some((name, q))
+            }
+        };
         let contacts = points_per_finger(v, "contacts_m", n)?;
         let pregrasp = points_per_finger(v, "pregrasp_m", n)?;
 
@@ -296,6 +326,7 @@ impl Plan {
             contacts,
             pregrasp,
             forces,
+            arm,
         })
     }
 

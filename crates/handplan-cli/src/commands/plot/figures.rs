@@ -322,7 +322,13 @@ fn draw_joints<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -
 where
     DB::ErrorType: 'static,
 {
-    let n_joints = plan.joints.iter().map(Vec::len).max().unwrap_or(0);
+    let n_joints = plan
+        .joints
+        .iter()
+        .map(Vec::len)
+        .chain(plan.arm.iter().map(|(_, q)| q.len()))
+        .max()
+        .unwrap_or(0);
     let legend: Vec<_> = (0..n_joints)
         .map(|j| (Swatch::Line(PALETTE[j % PALETTE.len()]), joint_label(j)))
         .collect();
@@ -334,12 +340,32 @@ where
     let (y0, y1) = pad((lo, hi), 0.06, 0.1);
     let y1 = y1 + 0.10 * (y1 - y0);
 
-    for (k, panel) in grid(&body, plan.fingers.len()).iter().enumerate() {
+    let panels = plan.fingers.len() + usize::from(plan.arm.is_some());
+    let cells = grid(&body, panels);
+    for (k, panel) in cells.iter().take(plan.fingers.len()).enumerate() {
         let area = captioned(panel, &plan.fingers[k])?;
         let mut chart = time_chart(&area, plan, trange, (y0, y1), "angle (rad)")?;
         for (j, q) in plan.joints[k].iter().enumerate() {
             let c = PALETTE[j % PALETTE.len()];
             chart.draw_series(LineSeries::new(decimated(&plan.t, q), c.stroke_width(2)))?;
+        }
+    }
+    // The arm's six joints in a panel of their own, on their own scale.
+    if let (Some((name, q)), Some(panel)) = (&plan.arm, cells.last()) {
+        let (lo, hi) = min_max(q.iter().flatten()).unwrap_or((0.0, 1.0));
+        let (y0, y1) = pad((lo, hi), 0.06, 0.1);
+        let y1 = y1 + 0.10 * (y1 - y0);
+        let area = captioned(
+            panel,
+            &format!("{name} (arm): q1..q6 in the colours of θ1..θ6"),
+        )?;
+        let mut chart = time_chart(&area, plan, trange, (y0, y1), "angle (rad)")?;
+        for (j, series) in q.iter().enumerate() {
+            let c = PALETTE[j % PALETTE.len()];
+            chart.draw_series(LineSeries::new(
+                decimated(&plan.t, series),
+                c.stroke_width(2),
+            ))?;
         }
     }
     Ok(())

@@ -349,7 +349,7 @@ fn bad_inputs_name_the_field_and_the_fix() {
     fails(
         &p,
         "o.svg",
-        "field `format` is `handplan.plan/9`, not `handplan.plan/2` or `handplan.plan/1`",
+        "field `format` is `handplan.plan/9`, not `handplan.plan/2` or `handplan.plan/3` or `handplan.plan/1`",
     );
 
     let mut p = tiny();
