@@ -91,6 +91,33 @@ impl System<'_> {
         }
     }
 
+    /// How far the points of two bodies can move towards each other between two states, at
+    /// most. Two bodies on the arm move together with the joints before the nearer one's frame
+    /// (a rigid motion of both keeps their distance), so only the joints between them count:
+    /// the forearm and the palm it carries are apart by the wrist's motion alone.
+    fn pair_travel(&self, a: Body, b: Body, from: &State, to: &State) -> f64 {
+        // The arm body whose frame carries a body (the hand: the tool's).
+        let carrier = |body: Body| match body {
+            Body::Arm(k) => Some(k),
+            Body::Hand(_) => Some(6),
+            _ => None,
+        };
+        let own = |body: Body| match body {
+            Body::Hand(part) => self.scene.travel(part, &from.fingers, &to.fingers, 0.0),
+            _ => 0.0,
+        };
+        match (carrier(a), carrier(b)) {
+            (Some(ka), Some(kb)) => {
+                let (near, far) = (ka.min(kb), ka.max(kb));
+                let between: f64 = (near + 1..(far + 1).min(6))
+                    .map(|i| (to.arm[i] - from.arm[i]).abs() * self.levers[i][far])
+                    .sum();
+                between + own(a) + own(b)
+            }
+            _ => self.travel(a, from, to) + self.travel(b, from, to),
+        }
+    }
+
     /// How far any point of `body` moves between two states, at most.
     fn travel(&self, body: Body, from: &State, to: &State) -> f64 {
         let arm_travel = |k: usize| -> f64 {
@@ -304,8 +331,19 @@ impl Checker<'_> {
 
     /// Pair `p`'s signed distance at `state`, or a lower bound of it when it is far.
     fn measure(&mut self, p: usize, t: f64, ga: &Geometry, gb: &Geometry) -> f64 {
+        self.measure_boxed(p, t, (ga, gb), (ga.aabb(), gb.aabb()))
+    }
+
+    /// [`Checker::measure`] with the bodies' bounding boxes already known.
+    fn measure_boxed(
+        &mut self,
+        p: usize,
+        t: f64,
+        (ga, gb): (&Geometry, &Geometry),
+        (box_a, box_b): ((DVec3, DVec3), (DVec3, DVec3)),
+    ) -> f64 {
         let (a, b, contact) = self.system.pairs[p];
-        let gap = aabb_gap(ga.aabb(), gb.aabb());
+        let gap = aabb_gap(box_a, box_b);
         let horizon = self.threshold(p).max(0.0) + 2.0 * self.options.resolution_m.max(1e-3);
         if gap > horizon {
             return gap;
@@ -346,15 +384,36 @@ impl Checker<'_> {
 
     fn measure_all(&mut self, state: &State, palm: &DPose3) -> Vec<f64> {
         let system = self.system;
+        // Every body once: the arm's chain and the hand's fingers are each computed once.
+        let arm = system.arm.bodies(&state.arm);
+        let mut in_palm = Vec::new();
+        system
+            .scene
+            .place(&state.fingers, DVec3::ZERO, &mut in_palm);
         let geometry: Vec<Geometry> = system
             .bodies
             .iter()
-            .map(|&b| system.geometry(b, state, palm))
+            .map(|&b| match b {
+                Body::Arm(k) => {
+                    Geometry::Capsule(arm[k].ends_m[0], arm[k].ends_m[1], arm[k].radius_m)
+                }
+                Body::Hand(part) => match system.scene.parts.iter().position(|&p| p == part) {
+                    Some(i) => to_world(&in_palm[i], palm),
+                    None => system.geometry(b, state, palm),
+                },
+                _ => system.geometry(b, state, palm),
+            })
             .collect();
+        let boxes: Vec<(DVec3, DVec3)> = geometry.iter().map(Geometry::aabb).collect();
         (0..system.pairs.len())
             .map(|p| {
                 let (a, b, _) = system.pairs[p];
-                self.measure(p, state.t, &geometry[a], &geometry[b])
+                self.measure_boxed(
+                    p,
+                    state.t,
+                    (&geometry[a], &geometry[b]),
+                    (boxes[a], boxes[b]),
+                )
             })
             .collect()
     }
@@ -364,8 +423,7 @@ impl Checker<'_> {
     fn refine(&mut self, p: usize, from: &State, d0: f64, to: &State, d1: f64, depth: u32) {
         let system = self.system;
         let (a, b, _) = system.pairs[p];
-        let moved =
-            system.travel(system.bodies[a], from, to) + system.travel(system.bodies[b], from, to);
+        let moved = system.pair_travel(system.bodies[a], system.bodies[b], from, to);
         if 0.5 * (d0 + d1 - moved) >= self.threshold(p) || depth == 0 {
             return;
         }
@@ -408,5 +466,49 @@ impl Checker<'_> {
             queries: self.queries,
             refinements: self.refinements,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::scene::segment_distance;
+    use crate::arm::{bh4_on_puma560, Arm};
+    use glamx::DPose3;
+
+    /// What the pair bound rests on: the joints up to an arm body's own move it and every body
+    /// after it rigidly, so the distance between two bodies of the arm changes only with the
+    /// joints between them.
+    #[test]
+    fn joints_before_a_body_keep_its_distance_to_the_bodies_after_it() {
+        let arm = Arm::puma560().with_mounts(DPose3::IDENTITY, bh4_on_puma560());
+        let q = [0.3, 0.5, -1.2, 0.4, 0.8, -0.2];
+        let distance = |q: &[f64; 6], a: usize, b: usize| {
+            let bodies = arm.bodies(q);
+            let (x, y) = (bodies[a].ends_m, bodies[b].ends_m);
+            segment_distance(x[0], x[1], y[0], y[1])
+        };
+        for near in 0..6 {
+            for far in near + 1..7 {
+                let mut moved = q;
+                for (i, x) in moved.iter_mut().enumerate().take(near + 1) {
+                    *x += 0.3 + 0.1 * i as f64;
+                }
+                let (before, after) = (distance(&q, near, far), distance(&moved, near, far));
+                assert!(
+                    (before - after).abs() < 1e-12,
+                    "{near} {far}: {before} {after}"
+                );
+            }
+        }
+        // A joint between them does move one against the other: the wrist bend swings the palm
+        // about the wrist centre, nearer to or farther from the upper arm.
+        let palm_to_upper_arm = |q: &[f64; 6]| {
+            let bodies = arm.bodies(q);
+            let (x, palm) = (bodies[1].ends_m, bodies[6].ends_m[1]);
+            segment_distance(x[0], x[1], palm, palm)
+        };
+        let mut wrist = q;
+        wrist[4] += 0.5;
+        assert!((palm_to_upper_arm(&q) - palm_to_upper_arm(&wrist)).abs() > 1e-3);
     }
 }
