@@ -36,6 +36,8 @@ pub struct ArmTask {
     pub joint_speed_rad_s: f64,
     /// The fastest the palm moves along a straight line (m/s).
     pub line_speed_m_s: f64,
+    /// The largest acceleration of an arm joint (rad/s^2).
+    pub joint_acceleration_rad_s2: f64,
 }
 
 /// The PUMA560's home in the demo: the upper arm and the forearm folded up, the wrist bent so
@@ -56,6 +58,7 @@ pub(super) struct ArmFile {
     yaws: Option<Spanned<i64>>,
     joint_speed_rad_s: Option<Spanned<f64>>,
     line_speed_m_s: Option<Spanned<f64>>,
+    joint_acceleration_rad_s2: Option<Spanned<f64>>,
 }
 
 /// One `[[world.boxes]]` entry.
@@ -161,6 +164,13 @@ pub(super) fn parse_arm(cx: &Context<'_>, arm: &Spanned<ArmFile>) -> Result<ArmT
         |v| v > 0.0 && v <= 2.0,
         "give the fastest the palm may move along a line, > 0 and at most 2 m/s",
     )?;
+    let joint_acceleration_rad_s2 = cx.number(
+        a.joint_acceleration_rad_s2.as_ref(),
+        "arm.joint_acceleration_rad_s2",
+        5.0,
+        |v| v > 0.0 && v <= 100.0,
+        "give the largest acceleration of an arm joint, > 0 and at most 100 rad/s^2",
+    )?;
     Ok(ArmTask {
         source,
         flange_from_palm,
@@ -174,6 +184,7 @@ pub(super) fn parse_arm(cx: &Context<'_>, arm: &Spanned<ArmFile>) -> Result<ArmT
         },
         joint_speed_rad_s,
         line_speed_m_s,
+        joint_acceleration_rad_s2,
     })
 }
 

@@ -22,7 +22,8 @@
 //! | `arm home` | joint space home | initial | rests |
 //!
 //! Every straight line keeps the IK configuration and the singularity margins; joint speeds stay
-//! within `joint_speed_rad_s` (each phase's duration is stretched until they do). With the
+//! within `joint_speed_rad_s` and their accelerations within `joint_acceleration_rad_s2` (each
+//! phase's duration is stretched until they do). With the
 //! check, the whole system is checked (the hand in its palm frame, the arm, the hand, the object
 //! and the world's boxes in the world frame, [`crate::check::check_plan`]); a motion that
 //! interferes is re-planned with the next yaw and configuration, the reason recorded.
@@ -43,7 +44,7 @@ use crate::plan::{
     RELEASE_SHARE,
 };
 use crate::task::{ArmTask, Task};
-use crate::trajectory::{quintic, QUINTIC_PEAK_RATE};
+use crate::trajectory::{quintic, QUINTIC_PEAK_ACCELERATION, QUINTIC_PEAK_RATE};
 use crate::world::resting_on;
 
 /// How many of the arm's yaws and configurations (best joint margin first) the re-planner tries
@@ -305,13 +306,12 @@ struct Pause {
 
 /// The arm's postures along a segment at the plan's rate, timed so that no joint exceeds
 /// `speed` and the palm no more than `line_speed` along a line.
-fn timed(
-    segment: &ArmSegment,
-    arm: &Arm,
-    rate: f64,
-    speed: f64,
-    line_speed: f64,
-) -> Vec<ArmJoints> {
+fn timed(segment: &ArmSegment, arm: &Arm, rate: f64, limits: &ArmTask) -> Vec<ArmJoints> {
+    let (speed, line_speed, acceleration) = (
+        limits.joint_speed_rad_s,
+        limits.line_speed_m_s,
+        limits.joint_acceleration_rad_s2,
+    );
     let q = &segment.joints;
     let steps = q.len().saturating_sub(1).max(1);
     let largest_step = q
@@ -328,20 +328,74 @@ fn timed(
         }
         _ => 0.0,
     };
-    // The time law's peak rate times the path's steepest stretch, over the allowed speed.
-    let duration = (QUINTIC_PEAK_RATE * largest_step * steps as f64 / speed)
+    // The path's bend: the largest second difference of its postures.
+    let largest_bend = q
+        .windows(3)
+        .map(|w| {
+            (0..6)
+                .map(|j| (w[2][j] - 2.0 * w[1][j] + w[0][j]).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    let n_steps = steps as f64;
+    // Per unit of the path parameter s: the joints' largest rate q'(s) and bend q''(s).
+    let (rate_s, bend_s) = (largest_step * n_steps, largest_bend * n_steps * n_steps);
+    // The time law's peak rate times the path's steepest stretch, over the allowed speed; and
+    // q'' = q'(s) s'' + q''(s) s'^2 at the law's peaks, over the allowed acceleration.
+    let duration = (QUINTIC_PEAK_RATE * rate_s / speed)
         .max(QUINTIC_PEAK_RATE * length / line_speed)
+        .max(
+            ((QUINTIC_PEAK_ACCELERATION * rate_s + QUINTIC_PEAK_RATE.powi(2) * bend_s)
+                / acceleration)
+                .sqrt(),
+        )
         .max(MIN_ARM_PHASE_S);
     let n = (duration * rate - 1e-9).ceil().max(1.0) as usize;
+    let ends = match (q.first(), q.last()) {
+        (Some(a), Some(b)) if segment.cartesian => arm
+            .config_of(a)
+            .ok()
+            .map(|c| (c, arm.forward(a), arm.forward(b))),
+        _ => None,
+    };
     (1..=n)
         .map(|k| {
-            let along = quintic(k as f64 / n as f64) * steps as f64;
+            let s = quintic(k as f64 / n as f64);
+            let along = s * steps as f64;
             let i = (along.floor() as usize).min(steps - 1).min(q.len() - 1);
             let (a, b) = (q[i], q[(i + 1).min(q.len() - 1)]);
             let w = along - i as f64;
-            std::array::from_fn(|j| a[j] + (b[j] - a[j]) * w)
+            let near: ArmJoints = std::array::from_fn(|j| a[j] + (b[j] - a[j]) * w);
+            // On a straight line, the pose on the line solved exactly (the line's postures,
+            // checked for singularities and ranges every few mm, only pick the solution):
+            // joints interpolated between those postures would bend the path at each.
+            match ends {
+                Some((config, from, to)) => {
+                    let pose = DPose3::from_parts(
+                        from.translation.lerp(to.translation, s),
+                        from.rotation.slerp(to.rotation, s),
+                    );
+                    arm.inverse(&pose)
+                        .ok()
+                        .and_then(|solutions| {
+                            solutions
+                                .into_iter()
+                                .filter(|x| x.config == config)
+                                .map(|x| x.joints)
+                                .min_by(|x, y| distance(x, &near).total_cmp(&distance(y, &near)))
+                        })
+                        .filter(|x| distance(x, &near) < 0.1)
+                        .unwrap_or(near)
+                }
+                None => near,
+            }
         })
         .collect()
+}
+
+/// The largest difference of two postures' joints (rad).
+fn distance(a: &ArmJoints, b: &ArmJoints) -> f64 {
+    (0..6).map(|j| (a[j] - b[j]).abs()).fold(0.0, f64::max)
 }
 
 /// The combined plan of `hand_plan` and one arm candidate.
@@ -361,15 +415,7 @@ fn weave(
             .find(|s| s.name == name)
             .ok_or_else(|| task_error("arm", format!("the arm's plan has no `{name}` segment")))
     };
-    let time = |s: &ArmSegment| {
-        timed(
-            s,
-            arm,
-            rate,
-            arm_task.joint_speed_rad_s,
-            arm_task.line_speed_m_s,
-        )
-    };
+    let time = |s: &ArmSegment| timed(s, arm, rate, arm_task);
     let end_of = |kind: PhaseKind| hand_plan.span_of(kind).map(|s| s.1);
     let (Some(approach_end), Some(grasp_end)) =
         (end_of(PhaseKind::Approach), end_of(PhaseKind::Grasp))

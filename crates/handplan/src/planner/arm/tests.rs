@@ -307,7 +307,10 @@ fn timed_segments_keep_the_speed_limits() {
         joints: vec![[0.0; 6], [1.0, -0.5, 0.2, 0.0, 0.3, 2.0]],
     };
     let rate = 100.0;
-    let q = timed(&segment, &arm, rate, 1.0, 0.2);
+    let mut limits = Task::pick_place().arm.unwrap();
+    limits.joint_speed_rad_s = 1.0;
+    limits.line_speed_m_s = 0.2;
+    let q = timed(&segment, &arm, rate, &limits);
     assert_eq!(q.last(), segment.joints.last());
     let mut previous = [0.0; 6];
     for p in &q {
@@ -322,4 +325,46 @@ fn timed_segments_keep_the_speed_limits() {
         "{}",
         q.len()
     );
+}
+
+/// The arm's joint accelerations (second differences of the samples) keep the task's limit in
+/// every arm phase of the demo, and a lower limit makes the arm's phases longer and keeps it too.
+#[test]
+fn the_arm_keeps_its_acceleration_limit() {
+    let accelerations = |plan: &Plan| -> Vec<(String, f64)> {
+        plan.phases
+            .iter()
+            .filter(|p| p.kind == PhaseKind::Arm)
+            .map(|p| {
+                let inside: Vec<&Sample> = plan
+                    .samples
+                    .iter()
+                    .filter(|s| s.t >= p.start_s - 1e-9 && s.t <= p.end_s + 1e-9)
+                    .collect();
+                let dt = 1.0 / plan.rate_hz;
+                let most = inside
+                    .windows(3)
+                    .map(|w| {
+                        let [a, b, c] = [w[0], w[1], w[2]].map(|s| s.arm_rad.unwrap());
+                        (0..6)
+                            .map(|j| (c[j] - 2.0 * b[j] + a[j]).abs() / (dt * dt))
+                            .fold(0.0, f64::max)
+                    })
+                    .fold(0.0, f64::max);
+                (p.name.clone(), most)
+            })
+            .collect()
+    };
+    let limit = Task::pick_place().arm.unwrap().joint_acceleration_rad_s2;
+    for (name, a) in accelerations(pick_place_plan()) {
+        assert!(a <= limit * 1.1, "{name}: {a} rad/s^2 > {limit}");
+    }
+    let mut gentle = Task::pick_place();
+    gentle.arm.as_mut().unwrap().joint_acceleration_rad_s2 = 0.5;
+    let slow = plan_task(&gentle).unwrap();
+    for (name, a) in accelerations(&slow) {
+        assert!(a <= 0.5 * 1.1, "{name}: {a} rad/s^2 > 0.5");
+    }
+    let span = |p: &Plan| p.phases.last().unwrap().end_s;
+    assert!(span(&slow) > span(pick_place_plan()) + 1.0);
 }
