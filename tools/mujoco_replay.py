@@ -22,6 +22,15 @@ Prints one JSON report on stdout: held (and why not), the
 final and largest position error (mm), the rotation achieved over `operate`, per-finger grip
 normal / friction force medians over the last 80% of `grasp` and `operate`, and every
 finger-finger or finger-palm contact pair.
+
+A plan of a hand on an arm (handplan.plan/3, `arm` and `world`) is replayed as handplan-sim does
+it, in the palm's frame: the model's world boxes are mocap bodies moved along the inverse of the
+palm's path (the arm's forward kinematics from `arm.model`), gravity is gravity less the palm's
+acceleration, the ball is supported where it rests in the world until the grasp closes, it must
+stay held until the end of `lower`, and the report adds `placement_error_mm` (the ball's centre
+from `arm.place_m` when the hand has let it go and backed off, the end of `release`; more than
+2 mm fails) and `placement_error_at_end_mm` (at the last step: the ball left on the table rolls
+on, condim 3 has no rolling resistance).
 """
 
 import argparse
@@ -59,6 +68,63 @@ def upgrade(plan):
     ]}
     plan["format"] = "handplan.plan/2"
     return plan
+
+
+PLACE_TOLERANCE_MM = 2.0
+
+
+def dh_frames(model, q):
+    """World poses (4x4) of an arm's frames: base, links 1-6, tool (handplan's `Arm::frames`;
+    standard DH, link i = Rz(q_i + offset) Tz(d) Tx(a) Rx(alpha))."""
+    out = [np.array(model["world_from_base"], dtype=float)]
+    for link, qi in zip(model["links"], q):
+        th = qi + link.get("offset_rad", 0.0)
+        ct, st = math.cos(th), math.sin(th)
+        ca, sa = math.cos(link["alpha_rad"]), math.sin(link["alpha_rad"])
+        step = np.array([
+            [ct, -st * ca, st * sa, link["a_m"] * ct],
+            [st, ct * ca, -ct * sa, link["a_m"] * st],
+            [0.0, sa, ca, link["d_m"]],
+            [0.0, 0.0, 0.0, 1.0],
+        ])
+        out.append(out[-1] @ step)
+    out.append(out[-1] @ np.array(model["flange_from_tool"], dtype=float))
+    return out
+
+
+def arm_joints_at(samples, times, t):
+    """The arm's joints at t, linear between samples (None without an arm)."""
+    k = int(np.searchsorted(times, t, side="right"))
+    a, b = samples[max(k - 1, 0)], samples[min(k, len(samples) - 1)]
+    if a.get("arm_rad") is None or b.get("arm_rad") is None:
+        return None
+    w = 0.0 if b["t"] <= a["t"] else min(max((t - a["t"]) / (b["t"] - a["t"]), 0.0), 1.0)
+    return [x + w * (y - x) for x, y in zip(a["arm_rad"], b["arm_rad"])]
+
+
+class ArmFrame:
+    """A hand on an arm replayed in the palm's frame: where the real world is in the model's
+    frame at t (`sim_from_world`), and the acceleration every body feels there."""
+
+    def __init__(self, plan):
+        self.plan = plan
+        self.samples = plan["samples"]
+        self.times = np.array([s["t"] for s in self.samples])
+        self.model = plan["arm"]["model"]
+        self.h = 1.0 / plan["rate_hz"]
+
+    def palm(self, t):
+        return dh_frames(self.model, arm_joints_at(self.samples, self.times, t))[7]
+
+    def sim_from_world(self, t):
+        # The model's world frame is the palm's.
+        return np.linalg.inv(self.palm(t))
+
+    def gravity(self, t, g=9.81):
+        """Gravity less the palm's acceleration (over one plan period), in the model's frame."""
+        p = [self.palm(t + d)[:3, 3] for d in (-self.h, 0.0, self.h)]
+        acceleration = (p[2] - 2.0 * p[1] + p[0]) / (self.h * self.h)
+        return self.sim_from_world(t)[:3, :3] @ (np.array([0.0, 0.0, -g]) - acceleration)
 
 
 def phase_span(plan, kind):
@@ -259,6 +325,18 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
     grasp_start, grasp_end = phase_span(plan, "grasp")
     operate_start, operate_end = phase_span(plan, "operate")
     end_time = min(phase_span(plan, until)[1], samples[-1]["t"])
+    arm = ArmFrame(plan) if plan.get("arm") else None
+    # On an arm the ball is held from the grasp to the end of the lower.
+    held_end = next((p["end_s"] for p in plan["phases"] if p["name"] == "lower"), operate_end) if arm else operate_end
+    boxes = []
+    if arm:
+        for b in plan.get("world", []):
+            body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "world_" + b["name"])
+            if body < 0 or model.body_mocapid[body] < 0:
+                raise SystemExit(f"the model has no mocap body world_{b['name']} for the plan's box")
+            pose = np.eye(4)
+            pose[:3, 3] = b["center_m"]
+            boxes.append((int(model.body_mocapid[body]), pose))
 
     jid = {}
     for i, n in enumerate(fingers):
@@ -289,6 +367,8 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         if g == palm_geom:
             return "palm", "palm"
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+        if name.startswith("world_"):
+            return "world", name[len("world_"):]
         for i, n in enumerate(fingers):
             if name.startswith(n + "_"):
                 return i, n + "/" + name[len(n) + 1:]
@@ -300,11 +380,32 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         for j in range(4):
             data.qpos[jid[(i, j)]] = q0[i][2] * couplings[i] if j == 3 else q0[i][j]
     ball_q0, ball_p0 = pose_parts(samples[0]["object_pose"])
+    # On an arm: where the ball rests in the world (the palm at the first sample, its pose there).
+    ball_in_world = arm.palm(samples[0]["t"]) @ np.array(samples[0]["object_pose"], dtype=float) if arm else None
+    frame = {"sim_from_world": arm.sim_from_world(samples[0]["t"]) if arm else np.eye(4)}
+
+    def move_world(t):
+        """The boxes where the arm's palm puts them relative to the palm, gravity less its
+        acceleration (a hand on an arm only)."""
+        s = arm.sim_from_world(t)
+        frame["sim_from_world"] = s
+        for mocap, pose in boxes:
+            q, p = pose_parts((s @ pose).tolist())
+            data.mocap_pos[mocap] = p
+            data.mocap_quat[mocap] = q
+        model.opt.gravity[:] = arm.gravity(t)
 
     def hold_ball():
-        data.qpos[ball_qadr:ball_qadr + 3] = ball_p0
-        data.qpos[ball_qadr + 3:ball_qadr + 7] = ball_q0
+        if arm:
+            q, p = pose_parts((frame["sim_from_world"] @ ball_in_world).tolist())
+        else:
+            q, p = ball_q0, ball_p0
+        data.qpos[ball_qadr:ball_qadr + 3] = p
+        data.qpos[ball_qadr + 3:ball_qadr + 7] = q
         data.qvel[ball_vadr:ball_vadr + 6] = 0.0
+
+    if arm:
+        move_world(samples[0]["t"])
 
     hold_ball()
     mujoco.mj_forward(model, data)
@@ -321,6 +422,9 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
     final_rot_deg = float("nan")
     op_start_pose = op_end_pose = None
     force6 = np.zeros(6)
+    # On an arm: the ball's distance (mm) from the place point when the release ends.
+    released_by = next((p["end_s"] for p in plan["phases"] if p["name"] == "release"), None) if arm else None
+    placed_at = None
     for step in range(1, n_steps + 1):
         t = samples[0]["t"] + step * dt
         target = joints_at(samples, times, t)
@@ -341,6 +445,8 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
                 if shares[i] > 0.0:
                     force = grip_force * shares[i] * directions[i]
                     mujoco.mj_applyFT(model, data, force, np.zeros(3), data.site_xpos[tip_site[i]].copy(), tip_body[i], data.qfrc_applied)
+        if arm:
+            move_world(t)
         supported = t <= grasp_end + 1e-12
         if supported:
             hold_ball()
@@ -366,6 +472,8 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
                 kind = "finger-finger"
             elif "palm" in (o1, o2) and (isinstance(o1, int) or isinstance(o2, int)):
                 kind = "finger-palm"
+            elif "world" in (o1, o2) and (isinstance(o1, int) or isinstance(o2, int)):
+                kind = "finger-world"
             if kind and con.dist < 0.0:
                 pair = tuple(sorted((n1, n2)))
                 rec = interference.setdefault(pair, {"kind": kind, "pair": list(pair), "first_s": t, "last_s": t, "max_depth_mm": 0.0, "steps": 0})
@@ -382,7 +490,7 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
             next_sample += 1
             pq, pp = pose_parts(s["object_pose"])
             err = float(np.linalg.norm(ball_p - pp))
-            if grasp_start - 1e-9 <= s["t"] <= operate_end + 1e-9:
+            if grasp_start - 1e-9 <= s["t"] <= held_end + 1e-9:
                 max_pos_err = max(max_pos_err, err)
                 if not supported:
                     if err * 1e3 > fall_mm and fallen_at is None:
@@ -402,6 +510,10 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
                 op_end_pose = (ball_q, ball_p, pq, pp)
                 final_err_mm = err * 1e3
                 final_rot_deg = quat_angle_deg(quat_between(pq, ball_q))
+        if arm and placed_at is None and released_by is not None and t >= released_by - 1e-12:
+            ball_sim = np.eye(4)
+            ball_sim[:3, 3] = ball_p
+            placed_at = float(np.linalg.norm((np.linalg.inv(frame["sim_from_world"]) @ ball_sim)[:3, 3] - np.array(plan["arm"]["place_m"]))) * 1e3
         if not np.all(np.isfinite(ball_p)):
             raise SystemExit(f"diverged at t = {t}")
 
@@ -418,6 +530,17 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         failures.append(f"the ball ends the operation {final_rot_deg:.2f} deg from its planned orientation")
     if not math.isfinite(final_err_mm):
         failures.append("no step reached the end of operate")
+    placement_at_end_mm = None
+    if arm and end_time + 1e-9 >= held_end:
+        ball_sim = np.eye(4)
+        ball_sim[:3, :3] = data.xmat[ball_body].reshape(3, 3)
+        ball_sim[:3, 3] = data.xpos[ball_body]
+        in_world = np.linalg.inv(frame["sim_from_world"]) @ ball_sim
+        placement_at_end_mm = float(np.linalg.norm(in_world[:3, 3] - np.array(plan["arm"]["place_m"]))) * 1e3
+        if placed_at is None:
+            failures.append("the replay ended before the hand had let the ball go (the end of `release`)")
+        elif placed_at > PLACE_TOLERANCE_MM:
+            failures.append(f"the ball is put down {placed_at:.1f} mm from the place point")
 
     forces = []
     for name, (a, b) in (("grasp", (grasp_start, grasp_end)), ("operate", (operate_start, operate_end))):
@@ -463,6 +586,8 @@ def replay(model_path, plan, until="operate", fall_mm=20.0, contact_tol_mm=4.0, 
         "interference": list(interference.values()),
         "wall_time_s": wall,
         "simulated_s": n_steps * dt,
+        "placement_error_mm": placed_at,
+        "placement_error_at_end_mm": placement_at_end_mm,
     }
 
 

@@ -321,16 +321,22 @@ async function main() {
         assert(await button.isVisible(), "no frame button");
         const carry = info.phases.find((p) => p.name === "carry");
         assert(carry, "no carry phase");
-        await page.evaluate((t) => window.handplanViewer.seek(t), (carry.start_s + carry.end_s) / 2);
+        const mid = (carry.start_s + carry.end_s) / 2;
+        // A click asks for a redraw on the next frame; seeking draws at once.
+        const redraw = () => page.evaluate((t) => window.handplanViewer.seek(t), mid);
+        await redraw();
         await page.click("#view-reset");
+        await redraw();
         const armGrey = "#8d939c";
         const inWorld = await colorPixels(page, armGrey, 30);
         assert((await button.textContent()).includes("palm frame"), `button: ${await button.textContent()}`);
         await button.click();
+        await redraw();
         const inPalm = await colorPixels(page, armGrey, 30);
         assert((await button.textContent()).includes("world"), `button: ${await button.textContent()}`);
         assert(inWorld > 2000 && inPalm < inWorld / 5, `arm pixels: world ${inWorld}, palm ${inPalm}`);
         await button.click();
+        await redraw();
         const again = await colorPixels(page, armGrey, 30);
         assert(Math.abs(again - inWorld) < 0.05 * inWorld, `back to the world view: ${again} vs ${inWorld}`);
         return `arm pixels: world view ${inWorld}, palm frame ${inPalm}`;

@@ -376,10 +376,14 @@ pub struct SimReport {
     pub steps: usize,
     /// The strokes rolled from the measured ball ([`SimOptions::pose_feedback`]; 0 without).
     pub feedback_strokes: usize,
-    /// A hand on an arm: how far (mm) the object's centre ends from the plan's place point,
-    /// after the hand let it go on its box (the simulation's last step).
+    /// A hand on an arm: how far (mm) the object's centre is from the plan's place point once
+    /// the hand has let it go and backed off (the end of `release`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub placement_error_mm: Option<f64>,
+    /// The same at the simulation's last step: the object left on its box rolls on (rapier has
+    /// no rolling resistance), so this drifts from the placement.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub placement_error_at_end_mm: Option<f64>,
 }
 
 /// How far (m) a hand on an arm may put the object down from its place point.
@@ -671,6 +675,14 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     // world) until the grasp closes, as a hand alone's; it is held from the grasp to the end
     // of the lower.
     let support_until = options.support_until_s.unwrap_or(grasp_end);
+    // A hand on an arm puts the object down: where it is when the release ends, and the place.
+    let released_by = plan.arm.as_ref().and_then(|a| {
+        plan.phases
+            .iter()
+            .find(|p| p.name == "release")
+            .map(|p| (p.end_s, DVec3::from_array(a.place_m)))
+    });
+    let mut placement_error_mm: Option<f64> = None;
     let held_end = match &arm {
         Some(_) => plan
             .phases
@@ -807,6 +819,15 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         }
         world.step();
         steps += 1;
+        if let (Some(place), None, Some(ball)) = (
+            released_by
+                .filter(|&(end, _)| t >= end - 1e-12)
+                .map(|(_, p)| p),
+            placement_error_mm,
+            world.ball_pose_in_world(),
+        ) {
+            placement_error_mm = Some((ball.translation - place).length() * 1e3);
+        }
 
         // Contacts: grip forces and interference.
         let contacts = world.contacts();
@@ -944,22 +965,28 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         }
     }
 
-    // Placed? The object's centre at the last step, against the place point.
-    let placement_error_mm = match (&plan.arm, world.ball_pose_in_world()) {
+    // Placed? The object's centre once the hand let go, against the place point.
+    let placement_error_at_end_mm = match (&plan.arm, world.ball_pose_in_world()) {
         (Some(a), Some(ball)) if end_time + 1e-9 >= held_end => {
-            let error = (ball.translation - DVec3::from_array(a.place_m)).length();
-            if error > PLACE_TOLERANCE_M {
-                held_failures.push(format!(
-                    "the {} ends {:.1} mm from the place point (tolerance {:.0} mm)",
-                    plan.object.shape_name(),
-                    error * 1e3,
-                    PLACE_TOLERANCE_M * 1e3
-                ));
-            }
-            Some(error * 1e3)
+            Some((ball.translation - DVec3::from_array(a.place_m)).length() * 1e3)
         }
         _ => None,
     };
+    if plan.arm.is_some() && end_time + 1e-9 >= held_end {
+        match placement_error_mm {
+            Some(mm) if mm > PLACE_TOLERANCE_M * 1e3 => held_failures.push(format!(
+                "the {} is put down {mm:.1} mm from the place point (tolerance {:.0} mm)",
+                plan.object.shape_name(),
+                PLACE_TOLERANCE_M * 1e3
+            )),
+            Some(_) => {}
+            None => held_failures.push(
+                "the simulation ended before the hand had let the object go (the end of \
+                 `release`)"
+                    .into(),
+            ),
+        }
+    }
 
     // Held?
     if !options.with_ball {
@@ -1123,9 +1150,13 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             format!("; {}", held_failures.join("; "))
         }
     );
-    let verdict = match placement_error_mm {
-        Some(mm) => format!("{verdict}; put down {mm:.2} mm from the place point"),
-        None => verdict,
+    let verdict = match (placement_error_mm, placement_error_at_end_mm) {
+        (Some(mm), Some(end)) => format!(
+            "{verdict}; put down {mm:.2} mm from the place point ({end:.2} mm at the end, rolled \
+             on)"
+        ),
+        (Some(mm), None) => format!("{verdict}; put down {mm:.2} mm from the place point"),
+        _ => verdict,
     };
     let verdict = if options.pose_feedback {
         format!("{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured ball)")
@@ -1166,6 +1197,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         verdict,
         wall_time_s: started.elapsed().as_secs_f64(),
         placement_error_mm,
+        placement_error_at_end_mm,
         simulated_s: steps as f64 * dt,
         steps,
         feedback_strokes,

@@ -70,6 +70,19 @@ pub fn export_with_gravity(
     drives: &[JointDrive],
     gravity_in_palm: [f64; 3],
 ) -> String {
+    export_with_world(hand, ball, drives, gravity_in_palm, &[])
+}
+
+/// [`export_with_gravity`] with the world's boxes of a plan of a hand on an arm (`plan.world`):
+/// each a mocap body `world_NAME` with a box geom `world_NAME`, which the replay moves along the
+/// inverse of the palm's path (the model's frame is the palm's).
+pub fn export_with_world(
+    hand: &Hand,
+    ball: Option<BallSpec>,
+    drives: &[JointDrive],
+    gravity_in_palm: [f64; 3],
+    world: &[handplan::world::WorldBox],
+) -> String {
     let mut x = String::new();
     let model = xml_name(&hand.name);
     let names = finger_names(hand);
@@ -220,6 +233,20 @@ pub fn export_with_gravity(
             f(q.z),
             f(mass),
             f(friction)
+        );
+        let _ = writeln!(x, "    </body>");
+    }
+    for b in world {
+        let name = xml_name(&b.name);
+        let _ = writeln!(
+            x,
+            r#"    <body name="world_{name}" mocap="true" pos="{}">"#,
+            v3(b.center_m)
+        );
+        let _ = writeln!(
+            x,
+            r#"      <geom name="world_{name}" type="box" size="{}"/>"#,
+            v3(b.size_m.map(|s| s / 2.0))
         );
         let _ = writeln!(x, "    </body>");
     }

@@ -214,3 +214,65 @@ fn mujoco_agrees_on_the_box_and_the_cylinder() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The hand on the arm (`tasks/pick-place.toml`): both engines, in the palm's frame (the table a
+/// kinematic body in rapier, a mocap body in MuJoCo, gravity less the palm's acceleration),
+/// agree that the ball is held through the carry and put down, within 2 mm of each other and of
+/// the place point, and on the turn in the hand to 2 deg.
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn mujoco_agrees_on_the_pick_and_place() {
+    let dir = std::env::temp_dir().join(format!("handplan-sim-mujoco-arm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let hand = Hand::bh4();
+    let plan = handplan::planner::arm::plan_on_arm(
+        &Task::pick_place(),
+        &hand,
+        &handplan::arm::Arm::puma560(),
+        &handplan::planner::PlanOptions::default(),
+    )
+    .unwrap();
+    let o = SimOptions::for_plan(&plan);
+    let plan_path = dir.join("pick-place.json");
+    let model_path = dir.join("pick-place.xml");
+    std::fs::write(&plan_path, serde_json::to_string(&plan).unwrap()).unwrap();
+    let xml = mjcf::export_with_world(
+        &hand,
+        Some((plan.object, o.ball_mass_kg, o.ball_friction)),
+        &o.drives(&hand),
+        [0.0, 0.0, 9.81],
+        &plan.world,
+    );
+    std::fs::write(&model_path, xml).unwrap();
+    let mj = run_tool(
+        "mujoco_replay.py",
+        [
+            model_path.as_os_str(),
+            plan_path.as_os_str(),
+            "--until".as_ref(),
+            "return".as_ref(),
+            "--grip-force".as_ref(),
+            o.grip_force_n.to_string().as_ref(),
+        ],
+    );
+    let rapier = simulate(&plan, &hand, &o).unwrap();
+    println!(
+        "mujoco: held {} placed {} mm, failures {}; rapier: {}",
+        mj["held"], mj["placement_error_mm"], mj["held_failures"], rapier.verdict
+    );
+    assert_eq!(mj["held"].as_bool(), Some(rapier.held), "held");
+    assert!(rapier.held, "{}", rapier.verdict);
+    let mj_placed = mj["placement_error_mm"].as_f64().unwrap();
+    let placed = rapier.placement_error_mm.unwrap();
+    assert!(
+        mj_placed < 2.0 && (mj_placed - placed).abs() < 2.0,
+        "{mj_placed} vs {placed}"
+    );
+    let turned = mj["rotation"]["achieved_deg"].as_f64().unwrap();
+    let rapier_turned = rapier.rotation.as_ref().unwrap().achieved_deg;
+    assert!(
+        (turned - rapier_turned).abs() <= 2.0,
+        "{turned} vs {rapier_turned}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
