@@ -185,3 +185,60 @@ fn demo_arm_picks_turns_and_places_the_ball() {
         assert!(dir.path().join(file).exists(), "{file}");
     }
 }
+
+/// A carry that runs the wrist through its singularity (palm down, the forearm comes to point
+/// straight down, q5 = 0, about 0.34 m from the waist axis at the lift's height), and one that runs
+/// the wrist centre over the base (the shoulder singularity): every yaw and configuration is
+/// refused, and the error says which line, how far along and which singularity.
+#[test]
+fn a_carry_through_a_singularity_is_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let wrist = task_text()
+        .replace(
+            "pick_m = [0.45, -0.25, 0.235]",
+            "pick_m = [0.6, 0.0, 0.235]",
+        )
+        .replace(
+            "place_m = [0.45, 0.2, 0.235]",
+            "place_m = [0.2, 0.0, 0.235]",
+        )
+        .replace(
+            "center_m = [0.5, 0.0, 0.1]\nsize_m = [0.4, 0.9, 0.2]",
+            "center_m = [0.45, 0.0, 0.1]\nsize_m = [0.7, 0.9, 0.2]",
+        );
+    let shoulder = task_text()
+        .replace("pick_m = [0.45, -0.25, 0.235]", "pick_m = [0.2, 0.2, 0.0]")
+        .replace("place_m = [0.45, 0.2, 0.235]", "place_m = [-0.2, -0.2, 0.0]")
+        .replace(
+            "name = \"table\"\ncenter_m = [0.5, 0.0, 0.1]\nsize_m = [0.4, 0.9, 0.2]",
+            "name = \"near\"\ncenter_m = [0.2, 0.2, -0.135]\nsize_m = [0.1, 0.1, 0.2]\n\n\
+             [[world.boxes]]\nname = \"far\"\ncenter_m = [-0.2, -0.2, -0.135]\nsize_m = [0.1, 0.1, 0.2]",
+        );
+    assert!(wrist.contains("[0.7, 0.9, 0.2]") && shoulder.contains("name = \"far\""));
+    for (text, singularity) in [
+        (wrist, "wrist singularity"),
+        (shoulder, "shoulder singularity"),
+    ] {
+        let task = dir.path().join("across.toml");
+        std::fs::write(&task, text).unwrap();
+        let plan = dir.path().join("plan.json");
+        let out = handplan()
+            .arg("plan")
+            .arg(&task)
+            .arg("-o")
+            .arg(&plan)
+            .arg("--json")
+            .assert()
+            .code(1);
+        let v = json_of(&out.get_output().stdout);
+        assert_eq!(v["error"]["kind"], "arm_path_blocked", "{v}");
+        let message = v["error"]["message"].as_str().unwrap();
+        assert!(
+            message.contains("carry")
+                && message.contains(singularity)
+                && message.contains("% of the way"),
+            "{singularity}: {message}"
+        );
+        assert!(!plan.exists());
+    }
+}

@@ -1165,7 +1165,8 @@ function qualityRows(q, fingerNames) {
 // ===========================================================================
 
 const FINGER_COLORS = ["#d9822b", "#2a9d8f", "#5b6fd6", "#c2417f", "#7a9a2e", "#8d6e63"];
-const JOINT_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"];
+// The first four are a finger's theta1..theta4; an arm's q5 and q6 take the last two.
+const JOINT_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b"];
 const HILITE = { pair: "#f4b400", interference: "#e53935", unsettled: "#8e24aa" };
 // The finger lifted in a re-placement (a colour no finger or check uses), and
 // the contact markers of the fingers that hold the ball.
@@ -1279,12 +1280,14 @@ function startViewer() {
     legend.append(item);
   });
   const jointLegend = $("joint-legend");
-  JOINT_COLORS.forEach((c, j) => {
+  // A finger's theta1..4; on an arm its q1..6 share the colours.
+  JOINT_COLORS.slice(0, model.arm ? 6 : 4).forEach((c, j) => {
     const item = document.createElement("span");
     item.className = "legend-item";
     const sw = document.createElement("i");
     sw.style.background = c;
-    item.append(sw, document.createTextNode(`t${j + 1}`));
+    const name = j >= 4 ? `q${j + 1}` : model.arm ? `t${j + 1} q${j + 1}` : `t${j + 1}`;
+    item.append(sw, document.createTextNode(name));
     jointLegend.append(item);
   });
 
@@ -1991,7 +1994,14 @@ function startViewer() {
     const m = { left: 52, right: 12, top: 24, bottom: 22 };
     const plot = { x0: m.left, x1: Math.max(m.left + 10, W - m.right), y0: m.top, y1: Math.max(m.top + 10, H - m.bottom) };
     const x = linearScale(model.t0, model.t1 > model.t0 ? model.t1 : model.t0 + 1, plot.x0, plot.x1);
-    const nf = model.fingers.length;
+    // One row per finger, and one for the arm's six joints when the hand is on an arm.
+    const series = model.fingers.map((f, k) => ({
+      name: f.name, color: FINGER_COLORS[k % FINGER_COLORS.length], q: model.joints[k], stride: 4,
+    }));
+    if (model.arm) {
+      series.push({ name: `${model.arm.name} (arm): q1..q6`, color: "#5c6470", q: model.armQ, stride: 6 });
+    }
+    const nf = series.length;
     const rowH = (plot.y1 - plot.y0) / nf;
     // Rows are separated enough that the top and bottom tick labels of
     // neighbouring rows (11 px text) never overlap.
@@ -2003,7 +2013,7 @@ function startViewer() {
     ctx.textBaseline = "middle";
 
     const buckets = Math.max(50, Math.round(plot.x1 - plot.x0));
-    const rows = model.fingers.map((f, k) => ({
+    const rows = series.map((f, k) => ({
       top: plot.y0 + k * rowH + (k ? gap / 2 : 0),
       bot: plot.y0 + (k + 1) * rowH - (k < nf - 1 ? gap / 2 : 0),
     }));
@@ -2018,9 +2028,9 @@ function startViewer() {
       ctx.fillStyle = KIND_TINT[p.kind];
       ctx.fillRect(x(p.start_s), plot.y0, x(p.end_s) - x(p.start_s), plot.y1 - plot.y0);
     }
-    model.fingers.forEach((f, k) => {
+    series.forEach((f, k) => {
       const { top, bot } = rows[k];
-      const q = model.joints[k];
+      const { q, stride } = f;
       let lo = Infinity;
       let hi = -Infinity;
       for (let i = 0; i < q.length; i++) {
@@ -2042,20 +2052,20 @@ function startViewer() {
         ctx.fillText(String(tv), plot.x0 - 4, yy);
       }
       // Joint curves, min/max decimated to about two points per pixel column.
-      for (let j = 0; j < 4; j++) {
-        const idx = decimateMinMax(model.n, buckets, (i) => q[i * 4 + j]);
-        ctx.strokeStyle = JOINT_COLORS[j];
+      for (let j = 0; j < stride; j++) {
+        const idx = decimateMinMax(model.n, buckets, (i) => q[i * stride + j]);
+        ctx.strokeStyle = JOINT_COLORS[j % JOINT_COLORS.length];
         ctx.lineWidth = 1.4;
         ctx.beginPath();
         idx.forEach((i, n) => {
           const px = x(model.times[i]);
-          const py = y(q[i * 4 + j]);
+          const py = y(q[i * stride + j]);
           if (n) ctx.lineTo(px, py); else ctx.moveTo(px, py);
         });
         ctx.stroke();
       }
       ctx.textAlign = "left";
-      ctx.fillStyle = FINGER_COLORS[k % FINGER_COLORS.length];
+      ctx.fillStyle = f.color;
       ctx.font = "bold 11px system-ui, sans-serif";
       ctx.fillText(f.name, plot.x0 + 4, top + 8);
       ctx.font = "11px system-ui, sans-serif";

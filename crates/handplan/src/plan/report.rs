@@ -83,6 +83,13 @@ pub struct CheckReport {
 }
 
 impl CheckReport {
+    /// The deepest interference, if any.
+    pub fn deepest(&self) -> Option<&InterferenceEvent> {
+        self.interference
+            .iter()
+            .max_by(|a, b| a.depth_m.total_cmp(&b.depth_m))
+    }
+
     /// Joins the report of another check of the same plan (the arm and the world's, say) into
     /// this one: clean when both are, the smaller clearance, the closest pairs of both.
     pub fn merge(&mut self, other: CheckReport) {

@@ -436,9 +436,7 @@ pub fn plan_with(task: &Task, hand: &Hand, options: &PlanOptions) -> Result<Plan
                     return Ok(plan);
                 }
                 let worst = report
-                    .interference
-                    .iter()
-                    .max_by(|a, b| a.depth_m.total_cmp(&b.depth_m))
+                    .deepest()
                     .map(|e| {
                         format!(
                             "{} - {} by {:.4} m at t = {:.3} s ({})",

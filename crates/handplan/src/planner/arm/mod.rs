@@ -140,12 +140,7 @@ pub fn plan_on_arm(task: &Task, hand: &Hand, arm: &Arm, options: &PlanOptions) -
             });
             return Ok(plan);
         }
-        let worst = report
-            .interference
-            .iter()
-            .max_by(|a, b| a.depth_m.total_cmp(&b.depth_m))
-            .cloned();
-        if let Some(event) = worst {
+        if let Some(event) = report.deepest() {
             notes.push(format!(
                 "{label}: rejected, {} and {} interfere {:.1} mm deep at t = {:.2} s ({})",
                 event.a,
