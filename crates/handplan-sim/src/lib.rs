@@ -386,6 +386,10 @@ pub struct SimReport {
     pub placement_error_at_end_mm: Option<f64>,
 }
 
+/// Above this turn rate (rad/s) of the palm while the arm carries the object, the verdict says
+/// that the rotating frame's forces were left out.
+pub const CARRIED_TURN_RATE_RAD_S: f64 = 0.05;
+
 /// How far (m) a hand on an arm may put the object down from its place point.
 pub const PLACE_TOLERANCE_M: f64 = 0.002;
 
@@ -683,6 +687,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             .map(|p| (p.end_s, DVec3::from_array(a.place_m)))
     });
     let mut placement_error_mm: Option<f64> = None;
+    let mut carried_turn_rate = 0.0f64;
     let held_end = match &arm {
         Some(_) => plan
             .phases
@@ -812,6 +817,13 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             if let (Some(now), Some(before), Some(after)) = (at(t), at(t - h), at(t + h)) {
                 let acceleration =
                     (after.translation - 2.0 * now.translation + before.translation) / (h * h);
+                // The reduction leaves out the rotating frame's forces: say so where the palm
+                // turns while it carries the object (a joint-space carry).
+                if t > grasp_end && t <= held_end {
+                    let rate =
+                        handplan::arm::rotation_angle(before.rotation, after.rotation) / (2.0 * h);
+                    carried_turn_rate = carried_turn_rate.max(rate);
+                }
                 let sim_from_world = world_from_palm_sim * now.inverse();
                 let g = DVec3::new(0.0, 0.0, -options.gravity_m_s2) - acceleration;
                 world.move_world(sim_from_world, sim_from_world.rotation * g);
@@ -1157,6 +1169,14 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         ),
         (Some(mm), None) => format!("{verdict}; put down {mm:.2} mm from the place point"),
         _ => verdict,
+    };
+    let verdict = if carried_turn_rate > CARRIED_TURN_RATE_RAD_S {
+        format!(
+            "{verdict} (the palm turns up to {carried_turn_rate:.2} rad/s while the arm carries the \
+             object: the simulation, in the palm's frame, leaves out the rotating frame's forces)"
+        )
+    } else {
+        verdict
     };
     let verdict = if options.pose_feedback {
         format!("{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured ball)")

@@ -62,6 +62,7 @@ fn arm_pick_place(c: &mut Criterion) {
         lift_m: 0.1,
         home: [0.0, FRAC_PI_4, -PI, 0.0, FRAC_PI_4, 0.0],
         yaws: 24,
+        carry: handplan::arm::pick::Carry::Line,
     };
     let object = DVec3::new(0.0, 0.0, 0.115);
     c.bench_function("puma560_pick_place_arm_plan", |b| {

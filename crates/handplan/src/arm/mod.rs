@@ -352,7 +352,13 @@ impl Arm {
 /// The angle (rad) of the rotation between two orientations, accurate near 0 (glam's
 /// `angle_between` takes the arccosine of the quaternions' dot product, which cannot resolve
 /// angles below about 3e-8 rad: a 1e-10 check needs this form).
-pub(crate) fn rotation_angle(a: DQuat, b: DQuat) -> f64 {
+///
+/// ```
+/// use handplan::glam::DQuat;
+/// let a = DQuat::from_rotation_z(0.3);
+/// assert!((handplan::arm::rotation_angle(a, DQuat::IDENTITY) - 0.3).abs() < 1e-15);
+/// ```
+pub fn rotation_angle(a: DQuat, b: DQuat) -> f64 {
     let d = a * b.conjugate();
     2.0 * d.xyz().length().atan2(d.w.abs())
 }

@@ -38,6 +38,20 @@ pub struct PickPlace {
     pub home: ArmJoints,
     /// How many palm yaws (evenly over a turn) are tried.
     pub yaws: usize,
+    /// How the object is carried from above the pick to above the place.
+    pub carry: Carry,
+}
+
+/// How the arm carries the object from above the pick to above the place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Carry {
+    /// The palm along a straight line, its orientation kept (the default).
+    #[default]
+    Line,
+    /// The joints interpolated from the lifted posture to the one over the place in the same
+    /// configuration: shorter in time for long carries; the palm's path is then a curve (the
+    /// check follows it like any other motion).
+    Joints,
 }
 
 /// One part of the arm's motion.
@@ -158,7 +172,37 @@ pub fn pick_place_options(
                 let last = |s: &ArmSegment| *s.joints.last().unwrap_or(&start.joints);
                 let approach = line(&start.joints, &grasp, "approach")?;
                 let lift = line(&last(&approach), &lifted, "lift")?;
-                let carry = line(&last(&lift), &over_place, "carry")?;
+                let carry = match task.carry {
+                    Carry::Line => line(&last(&lift), &over_place, "carry")?,
+                    Carry::Joints => {
+                        let from = last(&lift);
+                        let to = arm
+                            .inverse(&over_place)?
+                            .into_iter()
+                            .filter(|s| s.config == config && s.within_ranges)
+                            .map(|s| s.joints)
+                            .min_by(|a, b| {
+                                let d = |q: &ArmJoints| {
+                                    (0..6).map(|j| (q[j] - from[j]).abs()).fold(0.0, f64::max)
+                                };
+                                d(a).total_cmp(&d(b))
+                            })
+                            .ok_or_else(|| Error::ArmPathBlocked {
+                                arm: arm.name().to_string(),
+                                fraction: 1.0,
+                                reason: format!(
+                                    "carry: configuration {} does not reach over the place point \
+                                     within the joint ranges",
+                                    config.code()
+                                ),
+                            })?;
+                        ArmSegment {
+                            name: "carry",
+                            cartesian: false,
+                            joints: vec![from, to],
+                        }
+                    }
+                };
                 let lower = line(&last(&carry), &place, "lower")?;
                 let retract = line(&last(&lower), &retreat, "retract")?;
                 let to_pregrasp = ArmSegment {
@@ -290,6 +334,7 @@ mod tests {
             lift_m: 0.1,
             home: [0.0, FRAC_PI_4, -PI, 0.0, FRAC_PI_4, 0.0],
             yaws: 24,
+            carry: Carry::Line,
         }
     }
 

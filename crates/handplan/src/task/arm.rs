@@ -8,7 +8,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::Context;
-use crate::arm::pick::PickPlace;
+use crate::arm::pick::{Carry, PickPlace};
 use crate::error::{num, Result};
 use crate::toml_path::{Exact, Triple};
 use crate::world::WorldBox;
@@ -59,6 +59,7 @@ pub(super) struct ArmFile {
     joint_speed_rad_s: Option<Spanned<f64>>,
     line_speed_m_s: Option<Spanned<f64>>,
     joint_acceleration_rad_s2: Option<Spanned<f64>>,
+    carry: Option<Spanned<String>>,
 }
 
 /// One `[[world.boxes]]` entry.
@@ -171,6 +172,24 @@ pub(super) fn parse_arm(cx: &Context<'_>, arm: &Spanned<ArmFile>) -> Result<ArmT
         |v| v > 0.0 && v <= 100.0,
         "give the largest acceleration of an arm joint, > 0 and at most 100 rad/s^2",
     )?;
+    let carry = match &a.carry {
+        None => Carry::Line,
+        Some(c) => match c.get_ref().as_str() {
+            "line" => Carry::Line,
+            "joints" => Carry::Joints,
+            other => {
+                return Err(cx.error(
+                    Some(c.span()),
+                    "arm.carry",
+                    format!(
+                        "is `{}`; give `line` (the palm straight over) or `joints` (the joints \
+                         interpolated)",
+                        crate::error::shown(other)
+                    ),
+                ))
+            }
+        },
+    };
     Ok(ArmTask {
         source,
         flange_from_palm,
@@ -181,6 +200,7 @@ pub(super) fn parse_arm(cx: &Context<'_>, arm: &Spanned<ArmFile>) -> Result<ArmT
             lift_m,
             home: home_deg.map(f64::to_radians),
             yaws,
+            carry,
         },
         joint_speed_rad_s,
         line_speed_m_s,
@@ -284,6 +304,10 @@ mod tests {
             (
                 text.replace("approach_m = 0.08", "approach_m = 0.08\nyaws = 0"),
                 "arm.yaws",
+            ),
+            (
+                text.replace("approach_m = 0.08", "approach_m = 0.08\ncarry = \"teleport\""),
+                "arm.carry",
             ),
         ];
         for (bad, field) in cases {

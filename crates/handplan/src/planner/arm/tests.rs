@@ -368,3 +368,38 @@ fn the_arm_keeps_its_acceleration_limit() {
     let span = |p: &Plan| p.phases.last().unwrap().end_s;
     assert!(span(&slow) > span(pick_place_plan()) + 1.0);
 }
+
+/// `carry = "joints"`: the carry interpolates the joints, so the palm leaves the straight line,
+/// but it starts over the pick, ends over the place, keeps the configuration, and the plan is
+/// clean; the ball still rests at the place to 1e-9 m.
+#[test]
+fn a_joint_space_carry_ends_over_the_place() {
+    let mut task = Task::pick_place();
+    task.arm.as_mut().unwrap().pick_place.carry = crate::arm::pick::Carry::Joints;
+    let plan = plan_task(&task).unwrap();
+    assert!(plan.checks.as_ref().unwrap().interference.clean);
+    let arm = plan_arm(&plan);
+    let pp = task.arm.as_ref().unwrap().pick_place;
+    let carry = phase(&plan, "carry");
+    let (a, b) = (
+        pp.pick_m + DVec3::Z * pp.lift_m,
+        pp.place_m + DVec3::Z * pp.lift_m,
+    );
+    let mut off_line: f64 = 0.0;
+    for s in plan
+        .samples
+        .iter()
+        .filter(|s| s.t >= carry.start_s && s.t <= carry.end_s)
+    {
+        let p = object_in_world(&arm, s).translation;
+        let f = ((p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+        off_line = off_line.max((p - a.lerp(b, f)).length());
+    }
+    assert!(
+        off_line > 1e-4,
+        "the joint-space carry stayed on the line ({off_line} m)"
+    );
+    let last = plan.samples.last().unwrap();
+    assert!((object_in_world(&arm, last).translation - pp.place_m).length() < 1e-9);
+    assert_eq!(plan.phases.iter().filter(|p| p.name == "carry").count(), 1);
+}
