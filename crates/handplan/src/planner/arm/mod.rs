@@ -14,7 +14,7 @@
 //! | `grasp` | still | closes (Cartesian) | rests, then gripped |
 //! | `lift` | straight up `lift_m` | holds | held |
 //! | `operate`, gait phases | still | operates | moved in the hand |
-//! | `carry`, `lower` | straight over the place, straight down | holds | held |
+//! | `carry`, `lower` | straight over the place (or in joint space), straight down | holds | held |
 //! | `unload` | still | the grip lets go, the fingers stay | rests on its box |
 //! | `release` | still | lets go, backs off | rests on its box |
 //! | `retract` | straight up | open | rests |
@@ -23,8 +23,7 @@
 //!
 //! Every straight line keeps the IK configuration and the singularity margins; joint speeds stay
 //! within `joint_speed_rad_s` and their accelerations within `joint_acceleration_rad_s2` (each
-//! phase's duration is stretched until they do). With the
-//! check, the whole system is checked (the hand in its palm frame, the arm, the hand, the object
+//! phase's duration is stretched until they do). With the check, the whole system is checked (the hand in its palm frame, the arm, the hand, the object
 //! and the world's boxes in the world frame, [`crate::check::check_plan`]); a motion that
 //! interferes is re-planned with the next yaw and configuration, the reason recorded.
 
@@ -106,7 +105,8 @@ pub fn plan_on_arm(task: &Task, hand: &Hand, arm: &Arm, options: &PlanOptions) -
         &LineLimits::default(),
     )?;
     let mut notes: Vec<String> = candidates[0].notes.clone();
-    let mut last_error = None;
+    let mut first_events = None;
+    let mut tried = 0;
     for (k, candidate) in candidates.iter().take(ARM_CANDIDATES).enumerate() {
         let mut plan = weave(&hand_plan, &arm, arm_task, candidate, task)?;
         let Some(check_options) = options.check else {
@@ -150,12 +150,17 @@ pub fn plan_on_arm(task: &Task, hand: &Hand, arm: &Arm, options: &PlanOptions) -
                 event.phase
             ));
         }
-        last_error = Some(Error::Interference {
-            candidates: k + 1,
-            events: report.interference,
-        });
+        // The error names the first candidate's interference, as the hand's re-planner does.
+        first_events.get_or_insert(report.interference);
+        tried = k + 1;
     }
-    Err(last_error.unwrap_or_else(|| task_error("arm", "no arm candidate to try".into())))
+    match first_events {
+        Some(events) => Err(Error::Interference {
+            candidates: tried,
+            events,
+        }),
+        None => Err(task_error("arm", "no arm candidate to try".into())),
+    }
 }
 
 fn task_error(field: &str, reason: String) -> Error {
@@ -188,8 +193,9 @@ fn half_height_m(object: &Object, rotation: DQuat) -> f64 {
     }
 }
 
-/// The object must rest on a box at the pick (and, with its orientation at the end of the
-/// operation, at the place), and no box may stand in the arm's pedestal.
+/// The object must rest on a box at the pick, and no box may stand in the arm's pedestal (the
+/// place is checked once the hand's plan says where the object ends in the palm; its
+/// orientation is the task's at both, as only the ball turns in the hand).
 fn check_world_fits(task: &Task, arm: &Arm) -> Result<()> {
     let Some(arm_task) = &task.arm else {
         return Ok(());
@@ -426,9 +432,11 @@ fn weave(
     let released_at = back.0 + RELEASE_SHARE * (back.1 - back.0);
     let last = hand_plan.samples.len() - 1;
     let at_return = release_index(hand_plan);
-    let mut carry_and_lower = time(segment("carry")?);
-    carry_and_lower.extend(time(segment("lower")?));
-    let carry_len = time(segment("carry")?).len();
+    let lower = time(segment("lower")?);
+    // The grip lets go before the fingers back off: a finger that slides off the ball while it
+    // still presses rolls it away across the table (rapier showed 18 mm).
+    let placed_posture = lower.last().copied().unwrap_or(arm_task.pick_place.home);
+    let unload = vec![placed_posture; ((UNLOAD_S * rate).round() as usize).max(1)];
     let pauses = vec![
         (0, "arm to pre-grasp", time(segment("to_pregrasp")?), false),
         (
@@ -443,7 +451,9 @@ fn weave(
             time(segment("lift")?),
             true,
         ),
-        (at_return, "carry", carry_and_lower, true),
+        (at_return, "carry", time(segment("carry")?), true),
+        (at_return, "lower", lower, true),
+        (at_return, "unload", unload, false),
         (
             sample_at_or_before(hand_plan, released_at),
             "retract",
@@ -462,36 +472,6 @@ fn weave(
             start_s: 0.0,
         })
         .collect();
-    // `carry` is two phases: split its postures where the lower begins.
-    let lower_arm = pauses[3].arm.split_off(carry_len);
-    pauses.insert(
-        4,
-        Pause {
-            after: pauses[3].after,
-            name: "lower",
-            arm: lower_arm,
-            held: true,
-            start_s: 0.0,
-        },
-    );
-    // The grip let go before the fingers back off: a finger that slides off the ball while it
-    // still presses rolls it away across the table (rapier showed 18 mm).
-    let placed_posture = pauses[4]
-        .arm
-        .last()
-        .copied()
-        .unwrap_or(arm_task.pick_place.home);
-    let unload_steps = ((UNLOAD_S * rate).round() as usize).max(1);
-    pauses.insert(
-        5,
-        Pause {
-            after: pauses[4].after,
-            name: "unload",
-            arm: vec![placed_posture; unload_steps],
-            held: false,
-            start_s: 0.0,
-        },
-    );
     let home = arm_task.pick_place.home;
     // In order of the sample each follows, so each starts after all the pauses before it.
     let mut elapsed = 0.0;
