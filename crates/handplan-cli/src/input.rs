@@ -142,7 +142,7 @@ pub struct LoadedTask {
     pub task: Task,
     /// Its hand.
     pub hand: Hand,
-    /// The arm it is on (the task's `[arm]`), with the task's palm mount.
+    /// The arm it is on (the task's `[arm]`); the planner mounts the palm on it.
     pub arm: Option<handplan::arm::Arm>,
     /// The files read.
     pub inputs: Vec<PathBuf>,

@@ -289,10 +289,11 @@ pub struct PhaseForces {
     pub fingers: Vec<FingerForces>,
 }
 
-/// A contact that should not happen: finger-finger or finger-palm.
+/// A contact that should not happen: finger-finger, finger-palm or finger-world (a box of the
+/// world: the table, an obstacle).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Interference {
-    /// `finger-finger` or `finger-palm`.
+    /// `finger-finger`, `finger-palm` or `finger-world`.
     pub kind: String,
     /// The two bodies, e.g. `["thumb/link4", "middle/link4"]`.
     pub pair: [String; 2],
@@ -328,7 +329,9 @@ pub struct RotationCheck {
 pub struct SimReport {
     /// The ball stayed in the hand through `grasp` and `operate` (every grasping tip within
     /// `contact_tolerance_m` of its surface once the support is gone, never fallen) and ended
-    /// `operate` within `final_position_tolerance_m` of the planned position.
+    /// `operate` within `final_position_tolerance_m` of the planned position; a hand on an arm
+    /// also held it through the carry to the end of `lower` and put it down within
+    /// [`PLACE_TOLERANCE_M`] of the place point.
     pub held: bool,
     /// Why `held` is false (empty when it is true).
     pub held_failures: Vec<String>,
@@ -358,7 +361,7 @@ pub struct SimReport {
     pub forces: Vec<PhaseForces>,
     /// Every finger's force on the ball at every plan sample (empty without `keep_series`).
     pub force_series: Vec<ForceSeries>,
-    /// Finger-finger and finger-palm contacts.
+    /// Finger-finger, finger-palm and finger-world-box contacts.
     pub interference: Vec<Interference>,
     /// Commanded vs achieved rotation over `operate`.
     pub rotation: Option<RotationCheck>,
@@ -1162,6 +1165,15 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             format!("; {}", held_failures.join("; "))
         }
     );
+    let finger_world = interference
+        .iter()
+        .filter(|i| i.kind == "finger-world")
+        .count();
+    let verdict = if finger_world > 0 {
+        format!("{verdict}; {finger_world} finger-world-box contact pair(s)")
+    } else {
+        verdict
+    };
     let verdict = match (placement_error_mm, placement_error_at_end_mm) {
         (Some(mm), Some(end)) => format!(
             "{verdict}; put down {mm:.2} mm from the place point ({end:.2} mm at the end, rolled \

@@ -68,13 +68,13 @@ pub struct StepContacts {
     pub ball_normal: Vec<f64>,
     /// Per finger: the sum of friction force magnitudes on the ball (N).
     pub ball_friction: Vec<f64>,
-    /// Finger-finger and finger-palm contacts in this step.
+    /// Finger-finger, finger-palm and finger-world-box contacts in this step.
     pub interference: Vec<StepInterference>,
 }
 
 /// One interference contact pair in one step.
 pub struct StepInterference {
-    /// `finger-finger` or `finger-palm`.
+    /// `finger-finger`, `finger-palm` or `finger-world` (a box of the world).
     pub kind: &'static str,
     /// Body names, sorted.
     pub pair: [String; 2],
