@@ -36,10 +36,13 @@ impl WorldBox {
     }
 }
 
-/// The box among `boxes` whose top face the lowest point `bottom` (world, m) of an object rests
-/// on, within `tolerance_m`.
-pub fn resting_on(boxes: &[WorldBox], bottom: DVec3, tolerance_m: f64) -> Option<&WorldBox> {
+/// How far (m) an object's lowest point may be from the top of the box it rests on.
+pub const RESTING_TOLERANCE_M: f64 = 1e-3;
+
+/// The index among `boxes` of the one whose top face the lowest point `bottom` (world, m) of an
+/// object rests on, within `tolerance_m`.
+pub fn resting_on(boxes: &[WorldBox], bottom: DVec3, tolerance_m: f64) -> Option<usize> {
     boxes
         .iter()
-        .find(|b| b.covers(bottom, 0.0) && (bottom.z - b.top_m()).abs() <= tolerance_m)
+        .position(|b| b.covers(bottom, 0.0) && (bottom.z - b.top_m()).abs() <= tolerance_m)
 }

@@ -349,6 +349,15 @@ impl Arm {
     }
 }
 
+/// The largest difference (rad) of two postures' joints, as they are (not modulo a turn): how
+/// far a joint-space move between them turns a joint.
+pub fn joint_distance(a: &ArmJoints, b: &ArmJoints) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
 /// The angle (rad) of the rotation between two orientations, accurate near 0 (glam's
 /// `angle_between` takes the arccosine of the quaternions' dot product, which cannot resolve
 /// angles below about 3e-8 rad: a 1e-10 check needs this form).

@@ -18,7 +18,7 @@ use glamx::DPose3;
 use serde::Serialize;
 
 use super::path::LineLimits;
-use super::{Arm, ArmConfig, ArmJoints};
+use super::{joint_distance, Arm, ArmConfig, ArmJoints};
 use crate::error::{Error, Result};
 
 /// Where the object is picked and placed (world frame), and how the arm moves to and from it.
@@ -182,10 +182,7 @@ pub fn pick_place_options(
                             .filter(|s| s.config == config && s.within_ranges)
                             .map(|s| s.joints)
                             .min_by(|a, b| {
-                                let d = |q: &ArmJoints| {
-                                    (0..6).map(|j| (q[j] - from[j]).abs()).fold(0.0, f64::max)
-                                };
-                                d(a).total_cmp(&d(b))
+                                joint_distance(a, &from).total_cmp(&joint_distance(b, &from))
                             })
                             .ok_or_else(|| Error::ArmPathBlocked {
                                 arm: arm.name().to_string(),

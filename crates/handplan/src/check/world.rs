@@ -25,6 +25,7 @@ use crate::object::Object;
 use crate::plan::report::{CheckOptions, CheckReport, InterferenceEvent, PairClearance};
 use crate::plan::{phase_at, Plan};
 use crate::trajectory::lerp4;
+use crate::world::{resting_on, RESTING_TOLERANCE_M};
 
 /// A body of the system.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -215,22 +216,18 @@ pub fn check_arm_world(plan: &Plan, hand: &Hand, arm: &Arm, options: &CheckOptio
     }
     bodies.push(Body::Object);
     names.push("object".into());
-    let resting_boxes: Vec<usize> = plan
-        .arm
-        .as_ref()
-        .map(|a| {
-            [a.pick_m, a.place_m]
-                .iter()
-                .filter_map(|p| {
-                    let half = plan.object.bounding_radius_m();
-                    let bottom = DVec3::from_array(*p) - DVec3::Z * half;
-                    plan.world.iter().position(|b| {
-                        b.covers(bottom, 0.0) && (bottom.z - b.top_m()).abs() <= half + 1e-3
-                    })
-                })
-                .collect()
+    // The boxes the object rests on where it is picked up and put down (the first and last
+    // samples): its expected contacts.
+    let resting_boxes: Vec<usize> = [plan.samples.first(), plan.samples.last()]
+        .into_iter()
+        .flatten()
+        .filter_map(|s| {
+            let world = arm.forward(&s.arm_rad?) * pose_from_row_major(&s.object_pose)?;
+            let (lowest, _) = object_geometry(&plan.object, &world).aabb();
+            let bottom = DVec3::new(world.translation.x, world.translation.y, lowest.z);
+            resting_on(&plan.world, bottom, RESTING_TOLERANCE_M)
         })
-        .unwrap_or_default();
+        .collect();
     let mut boxes = Vec::new();
     for (i, b) in plan.world.iter().enumerate() {
         bodies.push(Body::Box(i));

@@ -33,7 +33,7 @@ use glamx::DPose3;
 use super::PlanOptions;
 use crate::arm::path::LineLimits;
 use crate::arm::pick::{palm_over, pick_place_options, ArmPickPlan, ArmSegment};
-use crate::arm::{bh4_on_puma560, Arm, ArmJoints};
+use crate::arm::{bh4_on_puma560, joint_distance, Arm, ArmJoints};
 use crate::check::check_plan;
 use crate::error::{Error, Result};
 use crate::hand::{pose_from_row_major, pose_to_row_major, Hand, RowMajor4};
@@ -44,7 +44,7 @@ use crate::plan::{
 };
 use crate::task::{ArmTask, Task};
 use crate::trajectory::{quintic, QUINTIC_PEAK_ACCELERATION, QUINTIC_PEAK_RATE};
-use crate::world::resting_on;
+use crate::world::{resting_on, RESTING_TOLERANCE_M};
 
 /// How many of the arm's yaws and configurations (best joint margin first) the re-planner tries
 /// against interference before it gives up.
@@ -55,9 +55,6 @@ pub const MIN_ARM_PHASE_S: f64 = 0.3;
 
 /// How long (s) the grip takes to let go of the object put down, before the fingers back off.
 pub const UNLOAD_S: f64 = 0.3;
-
-/// How far (m) the object's lowest point may be from the top of the box it rests on.
-pub const RESTING_TOLERANCE_M: f64 = 1e-3;
 
 /// The arm with the task's palm mount: the task's `[arm] palm_xyz_m` / `palm_rpy_deg`, else the
 /// arm file's own tool, else the built-in pairing's ([`bh4_on_puma560`]).
@@ -317,11 +314,7 @@ fn timed(segment: &ArmSegment, arm: &Arm, rate: f64, limits: &ArmTask) -> Vec<Ar
     let steps = q.len().saturating_sub(1).max(1);
     let largest_step = q
         .windows(2)
-        .map(|w| {
-            (0..6)
-                .map(|j| (w[1][j] - w[0][j]).abs())
-                .fold(0.0, f64::max)
-        })
+        .map(|w| joint_distance(&w[0], &w[1]))
         .fold(0.0, f64::max);
     let length = match (q.first(), q.last()) {
         (Some(a), Some(b)) if segment.cartesian => {
@@ -383,20 +376,17 @@ fn timed(segment: &ArmSegment, arm: &Arm, rate: f64, limits: &ArmTask) -> Vec<Ar
                                 .into_iter()
                                 .filter(|x| x.config == config)
                                 .map(|x| x.joints)
-                                .min_by(|x, y| distance(x, &near).total_cmp(&distance(y, &near)))
+                                .min_by(|x, y| {
+                                    joint_distance(x, &near).total_cmp(&joint_distance(y, &near))
+                                })
                         })
-                        .filter(|x| distance(x, &near) < 0.1)
+                        .filter(|x| joint_distance(x, &near) < 0.1)
                         .unwrap_or(near)
                 }
                 None => near,
             }
         })
         .collect()
-}
-
-/// The largest difference of two postures' joints (rad).
-fn distance(a: &ArmJoints, b: &ArmJoints) -> f64 {
-    (0..6).map(|j| (a[j] - b[j]).abs()).fold(0.0, f64::max)
 }
 
 /// The combined plan of `hand_plan` and one arm candidate.
