@@ -3,7 +3,8 @@
 
     python3 tools/mjcf_fk.py model.xml [COUNT] [SEED]
 
-Loads the model with MuJoCo, draws COUNT (default 1000) joint vectors (each hinge uniform in its
+Loads the model with MuJoCo (without its mesh files, which do not move a body's frame: a model
+copied without them, as some packages ship the Menagerie's, still loads), draws COUNT (default 1000) joint vectors (each hinge uniform in its
 range, or in [-pi, pi] when it has none; seeded), runs mj_kinematics on each, and prints one JSON
 object: the hinge names in qpos order, and per sample the joint vector and every named body's
 world position and orientation (w, x, y, z quaternion).
@@ -19,7 +20,17 @@ path = sys.argv[1]
 count = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
 seed = int(sys.argv[3]) if len(sys.argv) > 3 else 1
 
-model = mujoco.MjModel.from_xml_path(path)
+spec = mujoco.MjSpec.from_file(path)
+for geom in [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]:
+    spec.delete(geom)
+for mesh in list(spec.meshes):
+    spec.delete(mesh)
+# A body whose mass came from its meshes alone, or whose inertia is not physical (the Allegro
+# URDF's link_3.0), must still compile: no body's frame depends on it.
+spec.compiler.boundmass = 1e-6
+spec.compiler.boundinertia = 1e-12
+spec.compiler.balanceinertia = True
+model = spec.compile()
 data = mujoco.MjData(model)
 rng = np.random.default_rng(seed)
 hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]

@@ -1,38 +1,56 @@
 //! handplan's MJCF reader against MuJoCo: the forward kinematics of every body of a model, read
 //! by `handplan::tree::mjcf` and by MuJoCo (`tools/mjcf_fk.py`, `mj_kinematics`), over 1,000
-//! random joint vectors, to 1e-9 m and rad.
+//! random joint vectors, to 1e-9 m and rad: a feature model, the exported BH-4, and real hands.
 //!
 //! Needs python3 with mujoco (as tests/mujoco.rs; HANDPLAN_PYTHON names another interpreter).
 //! Run: `cargo test -p handplan-sim --test mjcf_fk -- --ignored`.
 
 #[path = "../../handplan/tests/common/python.rs"]
 mod python;
+#[path = "../../handplan/tests/common/real_hands.rs"]
+mod real_hands;
 use python::run_tool;
+use real_hands::real_hand;
 
 use std::path::Path;
 
 use handplan::glam::DQuat;
 use handplan::tree::mjcf::from_mjcf_str;
+use handplan::tree::urdf::from_urdf_str;
+use handplan::tree::KinematicTree;
 use handplan::Hand;
 use handplan_sim::{mjcf, SimOptions};
 
-/// MuJoCo's body poses of the model at `path` over `count` random joint vectors, against ours.
+/// MuJoCo's body poses of the model at `path` over `count` random joint vectors, against ours
+/// (read from MJCF).
 fn agree_with_mujoco(path: &Path, count: usize) -> usize {
     let text = std::fs::read_to_string(path).unwrap();
     let tree = from_mjcf_str(&text, &path.display().to_string()).expect("handplan reads it");
+    tree_agrees_with_mujoco(&tree, path, count)
+}
+
+/// MuJoCo's body poses of the model at `path` (MJCF or URDF) over `count` random joint vectors,
+/// against `tree`'s, joints matched by name: how many body poses were compared.
+fn tree_agrees_with_mujoco(tree: &KinematicTree, path: &Path, count: usize) -> usize {
     let reference = run_tool("mjcf_fk.py", [path.as_os_str(), count.to_string().as_ref()]);
-    // MuJoCo's joint order is the tree's.
-    let names: Vec<&str> = reference["joints"]
+    let ours: Vec<usize> = reference["joints"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|n| n.as_str().unwrap())
+        .map(|n| {
+            let n = n.as_str().unwrap();
+            tree.joint(n)
+                .unwrap_or_else(|| panic!("MuJoCo's joint `{n}` is not ours"))
+        })
         .collect();
-    let ours: Vec<&str> = tree.joints.iter().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, ours);
+    assert_eq!(ours.len(), tree.joints.len(), "MuJoCo has other joints");
     let mut compared = 0;
     for sample in reference["samples"].as_array().unwrap() {
-        let q: Vec<f64> = serde_json::from_value(sample["q"].clone()).unwrap();
+        let theirs_q: Vec<f64> = serde_json::from_value(sample["q"].clone()).unwrap();
+        let mut q = vec![0.0; tree.joints.len()];
+        for (&j, v) in ours.iter().zip(&theirs_q) {
+            q[j] = *v;
+        }
         let poses = tree.body_poses(&q).unwrap();
         for (name, pose) in sample["bodies"].as_object().unwrap() {
             let v: Vec<f64> = serde_json::from_value(pose.clone()).unwrap();
@@ -51,6 +69,28 @@ fn agree_with_mujoco(path: &Path, count: usize) -> usize {
         }
     }
     compared
+}
+
+/// The real hands nobody here wrote (`scripts/fetch-real-hands`): the Menagerie's Shadow hand and
+/// the LEAP hand read from their MJCF, the Allegro hand from its URDF (MuJoCo reads it too, and
+/// fuses its fixed tip links into their parents: those are not compared), every body over 1,000
+/// postures.
+#[test]
+#[ignore = "needs python3 with mujoco and the real hands (scripts/fetch-real-hands)"]
+fn every_body_of_the_real_hands_is_where_mujoco_puts_it() {
+    for (model, bodies) in [
+        ("shadow_hand/right_hand.xml", 25),
+        ("leap_hand/leap_rh_mjx.xml", 18),
+    ] {
+        let compared = agree_with_mujoco(&real_hand(model), 1000);
+        println!("{model}: {compared} body poses agree");
+        assert_eq!(compared, bodies * 1000, "{model}");
+    }
+    let path = real_hand("allegro_hand/urdf/allegro_right_hand.urdf");
+    let tree = from_urdf_str(&std::fs::read_to_string(&path).unwrap(), "allegro").unwrap();
+    let compared = tree_agrees_with_mujoco(&tree, &path, 1000);
+    println!("allegro_right_hand.urdf: {compared} body poses agree");
+    assert_eq!(compared, 16 * 1000);
 }
 
 #[test]
@@ -159,40 +199,34 @@ fn the_exported_bh4_comes_back_as_the_papers_fingers() {
     }
 }
 
-/// The MuJoCo Menagerie's Allegro right hand (`HANDPLAN_ALLEGRO_MJCF=.../wonik_allegro/right_hand.xml`;
-/// not in this repository): its index, middle and ring fingers are the paper's, with the link
-/// lengths the BH-4 borrowed from it; its thumb is not (a joint before the abduction).
+/// The Wonik Allegro hand's own URDF (`scripts/fetch-real-hands`): its index, middle and ring
+/// fingers are the paper's, with the link lengths the BH-4 borrowed from it; its thumb is not
+/// (a joint before the abduction), and the error says why.
 #[test]
-#[ignore = "needs HANDPLAN_ALLEGRO_MJCF"]
-fn the_menagerie_allegro_fingers_are_the_papers_and_its_thumb_is_not() {
-    let Ok(path) = std::env::var("HANDPLAN_ALLEGRO_MJCF") else {
-        println!("HANDPLAN_ALLEGRO_MJCF is not set");
-        return;
-    };
-    let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
-    let palm = tree.body("palm").unwrap();
-    let tip_point = handplan::glam::DVec3::new(0.0, 0.0, 0.0267);
-    for finger in ["ff", "mf", "rf"] {
-        let tip = tree.body(&format!("{finger}_tip")).unwrap();
-        let found = tree.paper_finger(palm, tip, tip_point, 1e-6).unwrap();
+#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+fn the_allegro_fingers_are_the_papers_and_its_thumb_is_not() {
+    let path = real_hand("allegro_hand/urdf/allegro_right_hand.urdf");
+    let tree = from_urdf_str(&std::fs::read_to_string(&path).unwrap(), "allegro").unwrap();
+    let palm = tree.body("palm_link").unwrap();
+    for finger in ["link_3.0_tip", "link_7.0_tip", "link_11.0_tip"] {
+        let tip = tree.body(finger).unwrap();
+        let found = tree
+            .paper_finger(palm, tip, handplan::glam::DVec3::ZERO, 1e-6)
+            .unwrap();
         println!(
             "{finger}: links {:?} m, offsets {:?} rad, signs {:?}, base at {:?}",
             found.link_lengths_m, found.offsets_rad, found.signs, found.palm_from_base.translation
         );
         for (a, b) in found.link_lengths_m.iter().zip([0.054, 0.0384, 0.0267]) {
-            assert!((a - b).abs() < 1e-9);
+            assert!((a - b).abs() < 1e-9, "{finger}: {:?}", found.link_lengths_m);
         }
     }
-    let thumb = tree.body("th_tip").unwrap();
+    let thumb = tree.body("link_15.0_tip").unwrap();
     let e = tree
-        .paper_finger(
-            palm,
-            thumb,
-            handplan::glam::DVec3::new(0.0, 0.0, 0.0423),
-            1e-6,
-        )
+        .paper_finger(palm, thumb, handplan::glam::DVec3::ZERO, 1e-6)
         .unwrap_err();
     println!("thumb: {e}");
+    assert!(e.to_string().contains("link_15.0_tip"), "{e}");
 }
 
 /// The BH-4 built back from its MJCF export (the palm body, the tips, their radii and capsule
