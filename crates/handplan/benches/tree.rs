@@ -1,6 +1,8 @@
 //! The kinematic tree read from MJCF: forward kinematics of every body and the numerical
 //! position IK of a fingertip (issue 13: be faster than Pinocchio's DLS, about 1.6 us for a
-//! 3-joint finger), on the feature model's three-joint finger, targets from random postures.
+//! 3-joint finger), on the feature model's three-joint finger, targets from random postures;
+//! and on the real Allegro hand's index finger (four joints, from its URDF) when
+//! `scripts/fetch-real-hands` has fetched it.
 
 use std::hint::black_box;
 
@@ -51,5 +53,57 @@ fn tree_kinematics(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, tree_kinematics);
+/// The Allegro hand's index finger (its chain from the palm: abduction and three flexions, the
+/// redundancy resolved by staying near the start), targets from 1,000 random postures, each
+/// solved from the middle of the ranges; `tools/pinocchio_ik.py` times Pinocchio on the same.
+fn allegro_ik(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../target/real-hands/allegro_hand/urdf/allegro_right_hand.urdf");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!(
+            "{} is missing (bash scripts/fetch-real-hands): no Allegro benchmark",
+            path.display()
+        );
+        return;
+    };
+    let tree = handplan::tree::urdf::from_urdf_str(&text, "allegro").expect("the Allegro");
+    let tip = tree.body("link_3.0_tip").expect("the index tip");
+    let palm = tree.body("palm_link").expect("the palm");
+    let chain = tree.chain_of(tip);
+    let centre: Vec<f64> = tree
+        .joints
+        .iter()
+        .map(|j| j.range_rad.map_or(0.0, |r| 0.5 * (r.min + r.max)))
+        .collect();
+    let mut seed = 7u64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let targets: Vec<DVec3> = (0..1000)
+        .map(|_| {
+            let mut q = centre.clone();
+            for &j in &chain {
+                let r = tree.joints[j].range_rad.expect("limited");
+                q[j] = r.min + next() * (r.max - r.min);
+            }
+            tree.body_poses(&q).expect("fk")[tip].translation
+        })
+        .collect();
+    let options = TreeIkOptions {
+        root_body: Some(palm),
+        ..TreeIkOptions::default()
+    };
+    let mut k = 0;
+    c.bench_function("tree_point_ik_allegro_index", |b| {
+        b.iter(|| {
+            k = (k + 1) % targets.len();
+            black_box(tree.point_ik(tip, DVec3::ZERO, black_box(targets[k]), &centre, &options))
+        })
+    });
+}
+
+criterion_group!(benches, tree_kinematics, allegro_ik);
 criterion_main!(benches);

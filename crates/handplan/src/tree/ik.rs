@@ -10,6 +10,12 @@
 //! error) gives way to the next. With more joints than the three the point needs, the damped steps move the joints as
 //! little as they can from where they start: the redundancy is resolved by staying near the
 //! start (the range centre when no start is given).
+//!
+//! The chain is the joints between a root body (a finger's palm, [`TreeIkOptions::root_body`];
+//! the world when none) and the point's body: joints above the root (a wrist) stay as given.
+//! A joint that follows another by a coupling (URDF `<mimic>`, MJCF joint equality) is not a
+//! variable: it takes its value from its leader, and its Jacobian column counts, by the chain
+//! rule, towards its leader's.
 
 use glam::DVec3;
 
@@ -25,6 +31,9 @@ pub struct TreeIkOptions {
     pub max_iterations: usize,
     /// Starts: the given posture, then seeded ones.
     pub max_starts: usize,
+    /// The body the chain starts below (a finger's palm): the joints of it and of its
+    /// ancestors stay as given. `None`: every joint from the world down.
+    pub root_body: Option<usize>,
 }
 
 impl Default for TreeIkOptions {
@@ -32,7 +41,8 @@ impl Default for TreeIkOptions {
         TreeIkOptions {
             tolerance_m: 1e-10,
             max_iterations: 60,
-            max_starts: 24,
+            max_starts: 32,
+            root_body: None,
         }
     }
 }
@@ -89,12 +99,33 @@ impl KinematicTree {
             });
         }
         self.check_joint_vector("q0", q0)?;
-        let chain = self.chain_of(body);
-        let links = self.compile_chain(&self.path_to(body));
-        let ranges: Vec<(f64, f64)> = chain
+        let path = self.path_to(body);
+        let below = match options.root_body {
+            None => 0,
+            Some(root) => {
+                path.iter()
+                    .position(|&b| b == root)
+                    .ok_or_else(|| Error::InvalidHand {
+                        source_name: "kinematic tree".into(),
+                        line: None,
+                        field: "root_body".into(),
+                        reason: format!(
+                            "`{}` is not an ancestor of `{}`; name the finger's palm",
+                            self.bodies.get(root).map_or("?", |b| b.name.as_str()),
+                            self.bodies[body].name
+                        ),
+                    })?
+                    + 1
+            }
+        };
+        let links = self.compile_chain(&path, below, q0);
+        let plan = ChainPlan::new(self, &path[below..], q0);
+        let chain = &plan.chain;
+        let ranges: Values<(f64, f64)> = plan
+            .variables
             .iter()
-            .map(|&j| {
-                self.joints[j]
+            .map(|&k| {
+                self.joints[chain[k]]
                     .range_rad
                     .map_or((-std::f64::consts::PI, std::f64::consts::PI), |r| {
                         (r.min, r.max)
@@ -102,8 +133,11 @@ impl KinematicTree {
             })
             .collect();
         // The chain's own joint values, root first: the rest of q is never touched.
-        let solution = |values: &[f64], error_m: f64, start: usize, iterations: usize| {
+        let solution = |variables: &[f64], error_m: f64, start: usize, iterations: usize| {
             let mut q = q0.to_vec();
+            let mut values = Values::new();
+            let mut factors = Values::new();
+            plan.expand(variables, &mut values, &mut factors);
             for (k, &j) in chain.iter().enumerate() {
                 q[j] = values[k];
             }
@@ -114,15 +148,17 @@ impl KinematicTree {
                 iterations,
             }
         };
+        let mut evaluation = Evaluation::default();
+        let mut trial_evaluation = Evaluation::default();
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut best = f64::INFINITY;
-        let mut columns: Values<DVec3> = Values::new();
-        let mut trial_columns: Values<DVec3> = Values::new();
         for start in 0..options.max_starts.max(1) {
-            let mut values: Values<f64> = chain
+            let mut values: Values<f64> = plan
+                .variables
                 .iter()
                 .enumerate()
-                .map(|(k, &j)| {
+                .map(|(k, &c)| {
+                    let j = chain[c];
                     let (lo, hi) = ranges[k];
                     // The given posture, then the middle of the ranges (a bent finger, away
                     // from the straight one's singularity), then seeded ones.
@@ -134,7 +170,7 @@ impl KinematicTree {
                     v.clamp(lo, hi)
                 })
                 .collect();
-            let mut point = chain_point(&links, &values, point_in_body, &mut columns);
+            let mut point = evaluation.at(&plan, &links, &values, point_in_body);
             let mut error = target - point;
             let mut lambda = 1e-6;
             let mut slow = 0;
@@ -144,7 +180,8 @@ impl KinematicTree {
                 if e <= options.tolerance_m {
                     return Ok(solution(&values, e, start, iteration));
                 }
-                let Some(step) = damped_step(&columns, error, lambda) else {
+                let Some(step) = bounded_step(&evaluation.columns, error, lambda, &values, &ranges)
+                else {
                     break;
                 };
                 let trial: Values<f64> = values
@@ -153,16 +190,16 @@ impl KinematicTree {
                     .zip(&ranges)
                     .map(|((v, d), (lo, hi))| (v + d).clamp(*lo, *hi))
                     .collect();
-                let trial_point = chain_point(&links, &trial, point_in_body, &mut trial_columns);
+                let trial_point = trial_evaluation.at(&plan, &links, &trial, point_in_body);
                 let trial_error = target - trial_point;
                 if trial_error.length() < e {
                     // Crawling (a joint held at its limit, or a local minimum off the
                     // target): another start will do better than more steps here.
-                    let crawling = trial_error.length() > 0.5 * e && e > 1e3 * options.tolerance_m;
+                    let crawling = trial_error.length() > 0.5 * e && e > 1e5 * options.tolerance_m;
                     slow = if crawling { slow + 1 } else { 0 };
                     values = trial;
                     point = trial_point;
-                    std::mem::swap(&mut columns, &mut trial_columns);
+                    std::mem::swap(&mut evaluation, &mut trial_evaluation);
                     error = trial_error;
                     lambda = (lambda / 3.0).max(1e-12);
                     if slow >= 3 {
@@ -213,15 +250,23 @@ impl KinematicTree {
     }
 
     /// The path's bodies and joints as the solver walks them: each body's fixed placement
-    /// folded into the steps, one step per joint.
-    fn compile_chain(&self, path: &[usize]) -> Vec<Link> {
+    /// folded into the steps, one step per joint of the bodies from `path[below]` on; the
+    /// bodies before it (the root and its ancestors) are folded in with their joints at `q0`.
+    fn compile_chain(&self, path: &[usize], below: usize, q0: &[f64]) -> Vec<Link> {
         let mut links = Vec::new();
         let mut fixed = glamx::DPose3::IDENTITY;
-        for &b in path {
+        for (k, &b) in path.iter().enumerate() {
             let body = &self.bodies[b];
             fixed *= body.parent_from_body;
             for &j in &body.joints {
                 let joint = &self.joints[j];
+                if k < below {
+                    let turn =
+                        glam::DQuat::from_axis_angle(joint.axis, q0[j] - joint.reference_rad);
+                    fixed *=
+                        glamx::DPose3::from_parts(joint.anchor_m - turn * joint.anchor_m, turn);
+                    continue;
+                }
                 links.push(Link {
                     before: affine(&fixed),
                     axis: joint.axis,
@@ -238,6 +283,140 @@ impl KinematicTree {
             reference: 0.0,
         });
         links
+    }
+}
+
+/// Where a coupled chain joint's leader is.
+#[derive(Debug, Clone, Copy)]
+enum Leader {
+    /// A joint of the chain (its position in the chain).
+    Chain(usize),
+    /// Off the chain (or none): its `x = leader - reference` as given.
+    Held(f64),
+}
+
+/// One coupling of a chain joint.
+#[derive(Debug, Clone, Copy)]
+struct ChainCoupling {
+    follower: usize,
+    leader: Leader,
+    follower_reference: f64,
+    leader_reference: f64,
+    polycoef: [f64; 5],
+}
+
+/// The chain's joints (tree indices, root first), which of them are the solver's variables
+/// (positions in the chain) and how the others follow.
+struct ChainPlan {
+    chain: Vec<usize>,
+    variables: Values<usize>,
+    couplings: Vec<ChainCoupling>,
+}
+
+impl ChainPlan {
+    fn new(tree: &KinematicTree, moving: &[usize], q0: &[f64]) -> ChainPlan {
+        let chain: Vec<usize> = moving
+            .iter()
+            .flat_map(|&b| tree.bodies[b].joints.iter().copied())
+            .collect();
+        let position = |j: usize| chain.iter().position(|&c| c == j);
+        // In the tree's order, as `apply_couplings`: a follower of a follower after its leader.
+        let couplings: Vec<ChainCoupling> = tree
+            .couplings
+            .iter()
+            .filter_map(|c| {
+                let follower = position(c.follower)?;
+                let (leader, leader_reference) = match c.leader {
+                    Some(l) => {
+                        let reference = tree.joints[l].reference_rad;
+                        match position(l) {
+                            Some(p) => (Leader::Chain(p), reference),
+                            None => (Leader::Held(q0[l] - reference), reference),
+                        }
+                    }
+                    None => (Leader::Held(0.0), 0.0),
+                };
+                Some(ChainCoupling {
+                    follower,
+                    leader,
+                    follower_reference: tree.joints[c.follower].reference_rad,
+                    leader_reference,
+                    polycoef: c.polycoef,
+                })
+            })
+            .collect();
+        let variables = (0..chain.len())
+            .filter(|&k| !couplings.iter().any(|c| c.follower == k))
+            .collect();
+        ChainPlan {
+            chain,
+            variables,
+            couplings,
+        }
+    }
+
+    /// The chain's joint values from the variables', and for each chain joint the variable it
+    /// moves with and `d joint / d variable` (`usize::MAX`: none).
+    fn expand(
+        &self,
+        variables: &[f64],
+        values: &mut Values<f64>,
+        factors: &mut Values<(usize, f64)>,
+    ) {
+        values.clear();
+        values.resize(self.chain.len(), 0.0);
+        factors.clear();
+        factors.resize(self.chain.len(), (usize::MAX, 0.0));
+        for (k, (&c, &v)) in self.variables.iter().zip(variables).enumerate() {
+            values[c] = v;
+            factors[c] = (k, 1.0);
+        }
+        for c in &self.couplings {
+            let (x, (variable, factor)) = match c.leader {
+                Leader::Chain(p) => (values[p] - c.leader_reference, factors[p]),
+                Leader::Held(x) => (x, (usize::MAX, 0.0)),
+            };
+            let [a0, a1, a2, a3, a4] = c.polycoef;
+            values[c.follower] =
+                c.follower_reference + a0 + x * (a1 + x * (a2 + x * (a3 + x * a4)));
+            let slope = a1 + x * (2.0 * a2 + x * (3.0 * a3 + x * 4.0 * a4));
+            factors[c.follower] = (variable, factor * slope);
+        }
+    }
+}
+
+/// The chain at one posture: its joint values, the point's Jacobian columns per chain joint,
+/// and per variable (what the solver steps with).
+#[derive(Default)]
+struct Evaluation {
+    values: Values<f64>,
+    factors: Values<(usize, f64)>,
+    joint_columns: Values<DVec3>,
+    columns: Values<DVec3>,
+}
+
+impl Evaluation {
+    /// The point at the variables' values; fills the columns.
+    fn at(
+        &mut self,
+        plan: &ChainPlan,
+        links: &[Link],
+        variables: &[f64],
+        point_in_body: DVec3,
+    ) -> DVec3 {
+        if plan.couplings.is_empty() {
+            return chain_point(links, variables, point_in_body, &mut self.columns);
+        }
+        plan.expand(variables, &mut self.values, &mut self.factors);
+        let point = chain_point(links, &self.values, point_in_body, &mut self.joint_columns);
+        self.columns.clear();
+        self.columns.resize(variables.len(), DVec3::ZERO);
+        for (column, &(variable, factor)) in self.joint_columns.iter().zip(&self.factors) {
+            if variable != usize::MAX {
+                self.columns[variable] += factor * *column;
+            }
+        }
+        point
     }
 }
 
@@ -291,6 +470,42 @@ fn chain_point(
             .map(|(axis, anchor)| axis.cross(point - *anchor)),
     );
     point
+}
+
+/// The damped step with the joints that sit at a limit and would be pushed past it held
+/// (their columns dropped, an active set): clamping the whole step instead bends it, and near
+/// the edge of the reach (a joint at its limit) the solver then crawls.
+fn bounded_step(
+    columns: &[DVec3],
+    error: DVec3,
+    lambda: f64,
+    values: &[f64],
+    ranges: &[(f64, f64)],
+) -> Option<Values<f64>> {
+    let pushed_out = |k: usize, d: f64| {
+        let (lo, hi) = ranges[k];
+        (values[k] <= lo && d < 0.0) || (values[k] >= hi && d > 0.0)
+    };
+    let step = damped_step(columns, error, lambda)?;
+    if !step.iter().enumerate().any(|(k, d)| pushed_out(k, *d)) {
+        return Some(step);
+    }
+    let mut held: Values<DVec3> = columns.iter().copied().collect();
+    let mut step = step;
+    loop {
+        let mut changed = false;
+        for (k, d) in step.iter().enumerate() {
+            if pushed_out(k, *d) && held[k] != DVec3::ZERO {
+                // A zero column gives a zero step for that joint (its row is lambda dq = 0).
+                held[k] = DVec3::ZERO;
+                changed = true;
+            }
+        }
+        if !changed {
+            return Some(step);
+        }
+        step = damped_step(&held, error, lambda)?;
+    }
 }
 
 /// `(J^T J + lambda (1 + diag)) dq = J^T e` for the chain's columns (Marquardt's scaling), by
@@ -407,6 +622,116 @@ mod tests {
                 "{tip_name}: {solved} of {trials}"
             );
         }
+    }
+
+    /// The BH-4 as URDF: `theta4` a `<mimic>` of `theta3`. Targets from random coupled postures
+    /// are reached by the three free joints, the coupling kept exactly; the Jacobian the solver
+    /// steps with (a follower's column counted towards its leader) is the derivative of the
+    /// tip along the coupled posture.
+    #[test]
+    fn a_coupled_finger_keeps_its_coupling() {
+        let hand = crate::Hand::bh4();
+        let tree =
+            super::super::urdf::from_urdf_str(&super::super::urdf::hand_to_urdf(&hand), "bh4.urdf")
+                .unwrap();
+        let name = &super::super::urdf::finger_names(&hand)[1];
+        let tip = tree.body(&format!("{name}_tip")).unwrap();
+        let palm = tree.body("palm").unwrap();
+        let (theta3, theta4) = (
+            tree.joint(&format!("{name}_theta3")).unwrap(),
+            tree.joint(&format!("{name}_theta4")).unwrap(),
+        );
+        let options = TreeIkOptions {
+            root_body: Some(palm),
+            ..TreeIkOptions::default()
+        };
+        let chain = tree.chain_of(tip);
+        let mut seed = 5u64;
+        let (mut solved, trials) = (0, 1000);
+        for _ in 0..trials {
+            let mut q = vec![0.0; tree.joints.len()];
+            for &j in &chain {
+                let r = tree.joints[j].range_rad.unwrap();
+                q[j] = r.min + next_unit(&mut seed) * (r.max - r.min);
+            }
+            tree.apply_couplings(&mut q);
+            let target = tree.body_poses(&q).unwrap()[tip].translation;
+            let start = vec![0.0; tree.joints.len()];
+            if let Ok(s) = tree.point_ik(tip, DVec3::ZERO, target, &start, &options) {
+                let reached = tree.body_poses(&s.q).unwrap()[tip].translation;
+                assert!((reached - target).length() <= 1e-10);
+                let coupling = hand.fingers[1].finger.geometry().coupling;
+                assert!((s.q[theta4] - coupling * s.q[theta3]).abs() < 1e-15);
+                solved += 1;
+            }
+        }
+        assert!(solved * 1000 >= trials * 999, "{solved} of {trials}");
+        // The folded Jacobian against central differences of the coupled tip.
+        let path = tree.path_to(tip);
+        let below = path.iter().position(|&b| b == palm).unwrap() + 1;
+        let q0 = vec![0.0; tree.joints.len()];
+        let links = tree.compile_chain(&path, below, &q0);
+        let plan = ChainPlan::new(&tree, &path[below..], &q0);
+        assert_eq!((plan.chain.len(), plan.variables.len()), (4, 3));
+        let variables = [0.2, 1.1, 0.7];
+        let mut evaluation = Evaluation::default();
+        evaluation.at(&plan, &links, &variables, DVec3::ZERO);
+        let h = 1e-6;
+        for k in 0..3 {
+            let (mut plus, mut minus) = (variables, variables);
+            plus[k] += h;
+            minus[k] -= h;
+            let numeric = (Evaluation::default().at(&plan, &links, &plus, DVec3::ZERO)
+                - Evaluation::default().at(&plan, &links, &minus, DVec3::ZERO))
+                / (2.0 * h);
+            assert!((numeric - evaluation.columns[k]).length() < 1e-8, "{k}");
+        }
+    }
+
+    /// A wrist above the palm stays where it is given: the finger's chain starts below its
+    /// root, and a root that is not an ancestor is an error naming it.
+    #[test]
+    fn the_joints_above_the_root_stay_as_given() {
+        let tree = super::super::mjcf::from_mjcf_str(
+            r#"<mujoco><compiler angle="radian"/><worldbody>
+              <body name="forearm"><joint name="wrist" axis="1 0 0" range="-1 1"/>
+                <body name="palm" pos="0 0 0.05">
+                  <body name="a"><joint name="j1" axis="0 0 1" range="-1.5 1.5"/>
+                    <body name="b" pos="0.05 0 0"><joint name="j2" axis="0 1 0" range="-1.5 1.5"/>
+                      <body name="tip" pos="0.04 0 0"/></body></body></body>
+                <body name="other"/></body>
+            </worldbody></mujoco>"#,
+            "wrist.xml",
+        )
+        .unwrap();
+        let (tip, palm) = (tree.body("tip").unwrap(), tree.body("palm").unwrap());
+        let q = [0.4, 0.3, -0.5];
+        let target = tree.body_poses(&q).unwrap()[tip].translation;
+        let options = TreeIkOptions {
+            root_body: Some(palm),
+            ..TreeIkOptions::default()
+        };
+        let s = tree
+            .point_ik(tip, DVec3::ZERO, target, &[0.4, 0.0, 0.0], &options)
+            .unwrap();
+        assert_eq!(s.q[0], 0.4);
+        assert!((tree.body_poses(&s.q).unwrap()[tip].translation - target).length() <= 1e-10);
+        // With the wrist held elsewhere the same point is out of the finger's reach.
+        assert!(tree
+            .point_ik(tip, DVec3::ZERO, target, &[-0.9, 0.0, 0.0], &options)
+            .is_err());
+        let options = TreeIkOptions {
+            root_body: tree.body("other"),
+            ..TreeIkOptions::default()
+        };
+        let e = tree
+            .point_ik(tip, DVec3::ZERO, target, &[0.0; 3], &options)
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`other` is not an ancestor of `tip`"),
+            "{e}"
+        );
     }
 
     #[test]

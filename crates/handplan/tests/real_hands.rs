@@ -1,0 +1,150 @@
+//! The numerical IK of `handplan::tree` on the fingers of real hands nobody here wrote (fetched by
+//! `scripts/fetch-real-hands`): the Menagerie's Shadow hand and the LEAP hand (MJCF) and the
+//! Wonik Allegro hand (URDF). Issue 13's bar: at least 99.9 % of targets made by forward
+//! kinematics of random postures are reached, to under 1e-9 m, within the joint ranges, each
+//! finger's chain starting at its palm (the Shadow hand's wrist stays as given).
+//!
+//! Run: `bash scripts/fetch-real-hands && cargo test -p handplan --test real_hands -- --ignored`.
+
+mod common {
+    pub mod real_hands;
+}
+
+use common::real_hands::real_hand;
+use handplan::glam::DVec3;
+use handplan::tree::ik::TreeIkOptions;
+use handplan::tree::mjcf::from_mjcf_str;
+use handplan::tree::urdf::from_urdf_str;
+use handplan::tree::KinematicTree;
+
+fn next_unit(seed: &mut u64) -> f64 {
+    *seed ^= *seed << 13;
+    *seed ^= *seed >> 7;
+    *seed ^= *seed << 17;
+    (*seed >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Of `trials` targets made by forward kinematics of random postures of the finger from `palm`
+/// to the point `tip_point` of body `tip`, how many the IK reaches (starting from the middle
+/// of the ranges); panics on a solution off its target or out of its ranges.
+fn reached(tree: &KinematicTree, palm: &str, tip: &str, tip_point: DVec3, trials: usize) -> usize {
+    let palm = tree.body(palm).unwrap_or_else(|| panic!("no body {palm}"));
+    let tip = tree.body(tip).unwrap_or_else(|| panic!("no body {tip}"));
+    let wrist: Vec<usize> = tree.chain_of(palm);
+    let finger: Vec<usize> = tree
+        .chain_of(tip)
+        .into_iter()
+        .filter(|j| !wrist.contains(j))
+        .collect();
+    assert!(finger.len() >= 3, "{finger:?}");
+    let centre: Vec<f64> = tree
+        .joints
+        .iter()
+        .map(|j| j.range_rad.map_or(0.0, |r| 0.5 * (r.min + r.max)))
+        .collect();
+    let options = TreeIkOptions {
+        root_body: Some(palm),
+        ..TreeIkOptions::default()
+    };
+    let mut seed = 0x5eed ^ tip as u64;
+    let mut solved = 0;
+    for _ in 0..trials {
+        let mut q = centre.clone();
+        for &j in wrist.iter().chain(&finger) {
+            let r = tree.joints[j].range_rad.expect("a limited joint");
+            q[j] = r.min + next_unit(&mut seed) * (r.max - r.min);
+        }
+        let target = tree.body_poses(&q).unwrap()[tip].transform_point(tip_point);
+        // The wrist as in the target's posture, the finger from the middle of its ranges.
+        let mut start = centre.clone();
+        for &j in &wrist {
+            start[j] = q[j];
+        }
+        let s = match tree.point_ik(tip, tip_point, target, &start, &options) {
+            Ok(s) => s,
+            Err(e) => {
+                let posture: Vec<f64> = finger.iter().map(|&j| q[j]).collect();
+                println!("missed: {e} (made by the finger's joints {posture:?})");
+                continue;
+            }
+        };
+        let at = tree.body_poses(&s.q).unwrap()[tip].transform_point(tip_point);
+        assert!((at - target).length() < 1e-9, "{}", (at - target).length());
+        for &j in &wrist {
+            assert_eq!(s.q[j], q[j], "the wrist moved");
+        }
+        for &j in &finger {
+            let r = tree.joints[j].range_rad.unwrap();
+            assert!(s.q[j] >= r.min && s.q[j] <= r.max);
+        }
+        solved += 1;
+    }
+    solved
+}
+
+fn assert_reached(tree: &KinematicTree, palm: &str, fingers: &[(&str, DVec3)]) {
+    let trials = 2000;
+    for &(tip, point) in fingers {
+        let solved = reached(tree, palm, tip, point, trials);
+        println!("{tip}: {solved} of {trials}");
+        assert!(solved * 1000 >= trials * 999, "{tip}: {solved} of {trials}");
+    }
+}
+
+#[test]
+#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+fn the_shadow_hands_fingers_reach_their_targets() {
+    let path = real_hand("shadow_hand/right_hand.xml");
+    let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "shadow").unwrap();
+    // The distal phalanges' pads, 20 mm out along each (four joints per finger, five for the
+    // little finger and the thumb).
+    let pad = DVec3::new(0.0, 0.0, 0.02);
+    let fingers: Vec<(&str, DVec3)> = ["ff", "mf", "rf", "lf", "th"]
+        .iter()
+        .map(|f| {
+            (
+                match *f {
+                    "ff" => "rh_ffdistal",
+                    "mf" => "rh_mfdistal",
+                    "rf" => "rh_rfdistal",
+                    "lf" => "rh_lfdistal",
+                    _ => "rh_thdistal",
+                },
+                pad,
+            )
+        })
+        .collect();
+    assert_reached(&tree, "rh_palm", &fingers);
+}
+
+#[test]
+#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+fn the_leap_hands_fingers_reach_their_targets() {
+    let path = real_hand("leap_hand/leap_rh_mjx.xml");
+    let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "leap").unwrap();
+    let fingers: Vec<(&str, DVec3)> = ["if_tip", "mf_tip", "rf_tip", "th_tip"]
+        .iter()
+        .map(|name| {
+            let site = tree.site(name).unwrap();
+            (tree.bodies[site.body].name.as_str(), site.pos_m)
+        })
+        .collect();
+    assert_reached(&tree, "palm", &fingers);
+}
+
+#[test]
+#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+fn the_allegro_hands_fingers_reach_their_targets() {
+    let path = real_hand("allegro_hand/urdf/allegro_right_hand.urdf");
+    let tree = from_urdf_str(&std::fs::read_to_string(&path).unwrap(), "allegro").unwrap();
+    let fingers: Vec<(&str, DVec3)> = [
+        "link_3.0_tip",
+        "link_7.0_tip",
+        "link_11.0_tip",
+        "link_15.0_tip",
+    ]
+    .iter()
+    .map(|tip| (*tip, DVec3::ZERO))
+    .collect();
+    assert_reached(&tree, "palm_link", &fingers);
+}
