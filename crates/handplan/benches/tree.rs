@@ -51,6 +51,16 @@ fn tree_kinematics(c: &mut Criterion) {
             black_box(tree.point_ik(tip, DVec3::ZERO, black_box(targets[k]), &start, &options))
         })
     });
+    let finger = tree
+        .chain_ik(None, tip, DVec3::ZERO, &start)
+        .expect("the finger");
+    let chain_start = vec![0.0; finger.joints().len()];
+    c.bench_function("tree_chain_ik_3_joints", |b| {
+        b.iter(|| {
+            k = (k + 1) % targets.len();
+            black_box(finger.solve(black_box(targets[k]), &chain_start, &options))
+        })
+    });
 }
 
 /// The Allegro hand's index finger (its chain from the palm: abduction and three flexions, the
@@ -92,15 +102,17 @@ fn allegro_ik(c: &mut Criterion) {
             tree.body_poses(&q).expect("fk")[tip].translation
         })
         .collect();
-    let options = TreeIkOptions {
-        root_body: Some(palm),
-        ..TreeIkOptions::default()
-    };
+    // Prepared once, as a planner does; the palm is the world's frame here.
+    let finger = tree
+        .chain_ik(Some(palm), tip, DVec3::ZERO, &centre)
+        .expect("the index finger");
+    let start: Vec<f64> = finger.joints().iter().map(|&j| centre[j]).collect();
+    let options = TreeIkOptions::default();
     let mut k = 0;
     c.bench_function("tree_point_ik_allegro_index", |b| {
         b.iter(|| {
             k = (k + 1) % targets.len();
-            black_box(tree.point_ik(tip, DVec3::ZERO, black_box(targets[k]), &centre, &options))
+            black_box(finger.solve(black_box(targets[k]), &start, &options))
         })
     });
 }

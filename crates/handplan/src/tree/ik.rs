@@ -62,7 +62,8 @@ pub struct TreeIkSolution {
 
 impl KinematicTree {
     /// Puts `point_in_body` (m, in body `body`'s frame) at `target` (world frame) by the joints
-    /// of the body's chain, from the posture `q0` (the whole joint vector).
+    /// of the body's chain, from the posture `q0` (the whole joint vector). Each call prepares
+    /// the chain; [`KinematicTree::chain_ik`] prepares it once for many targets.
     ///
     /// Errors: [`Error::Infeasible`] (phase `ik`) naming the body and how near the point came,
     /// when no start reaches the target within the ranges.
@@ -90,6 +91,55 @@ impl KinematicTree {
         options: &TreeIkOptions,
     ) -> Result<TreeIkSolution> {
         crate::error::ensure_finite("target point", &target.to_array())?;
+        let chain = self.chain_ik(options.root_body, body, point_in_body, q0)?;
+        let start: Vec<f64> = chain.joints().iter().map(|&j| q0[j]).collect();
+        let target_in_root = chain.world_from_root.inverse().transform_point(target);
+        let found = chain.solve(target_in_root, &start, options)?;
+        let mut q = q0.to_vec();
+        for (&j, v) in chain.joints().iter().zip(&found.values) {
+            q[j] = *v;
+        }
+        Ok(TreeIkSolution {
+            q,
+            error_m: found.error_m,
+            start: found.start,
+            iterations: found.iterations,
+        })
+    }
+
+    /// The chain from `root` (a finger's palm; `None`: the world) down to `body`, prepared
+    /// for the position IK of `point_in_body` (m, in `body`'s frame): its fixed placements
+    /// compiled, its couplings resolved, its ranges read. The joints off the chain (a wrist
+    /// above the root, a leader on another finger) are taken as in `q` (the whole joint vector).
+    ///
+    /// Errors: a body out of the tree, a `q` of the wrong length or not finite, a root that is
+    /// not an ancestor of `body`.
+    ///
+    /// ```
+    /// use handplan::tree::{ik::TreeIkOptions, mjcf::from_mjcf_str};
+    /// let tree = from_mjcf_str(r#"<mujoco><compiler angle="radian"/><worldbody>
+    ///   <body name="palm" pos="0 0 0.1">
+    ///     <body name="a"><joint name="j1" axis="0 0 1" range="-2 2"/>
+    ///       <body name="b" pos="0.05 0 0"><joint name="j2" axis="0 1 0" range="-1.5 1.5"/>
+    ///         <body name="tip" pos="0.04 0 0"/></body></body></body>
+    ///   </worldbody></mujoco>"#, "finger.xml").unwrap();
+    /// let (palm, tip) = (tree.body("palm").unwrap(), tree.body("tip").unwrap());
+    /// let finger = tree.chain_ik(Some(palm), tip, Default::default(), &[0.0; 2]).unwrap();
+    /// // Targets in the palm's frame; the start and the solution are the chain's joints.
+    /// let target = [0.0, 0.07, 0.02 * 3f64.sqrt()].into();
+    /// let s = finger.solve(target, &[0.0, 0.0], &TreeIkOptions::default()).unwrap();
+    /// // A quarter turn about z, the second link 60 deg up (a turn about y by -60 deg).
+    /// assert!((s.values[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+    /// assert!((s.values[1] + std::f64::consts::FRAC_PI_3).abs() < 1e-9);
+    /// ```
+    pub fn chain_ik(
+        &self,
+        root: Option<usize>,
+        body: usize,
+        point_in_body: DVec3,
+        q: &[f64],
+    ) -> Result<ChainIk> {
+        crate::error::ensure_finite("point in body", &point_in_body.to_array())?;
         if body >= self.bodies.len() {
             return Err(Error::InvalidHand {
                 source_name: "kinematic tree".into(),
@@ -98,9 +148,9 @@ impl KinematicTree {
                 reason: format!("is {body}; the tree has {} bodies", self.bodies.len()),
             });
         }
-        self.check_joint_vector("q0", q0)?;
+        self.check_joint_vector("q0", q)?;
         let path = self.path_to(body);
-        let below = match options.root_body {
+        let below = match root {
             None => 0,
             Some(root) => {
                 path.iter()
@@ -118,31 +168,157 @@ impl KinematicTree {
                     + 1
             }
         };
-        let links = self.compile_chain(&path, below, q0);
-        let plan = ChainPlan::new(self, &path[below..], q0);
-        let chain = &plan.chain;
-        let ranges: Values<(f64, f64)> = plan
+        let world_from_root = self.fold_path(&path[..below], q);
+        let links = self.compile_chain(&path[below..]);
+        let plan = ChainPlan::new(self, &path[below..], q);
+        let ranges = plan
             .variables
             .iter()
             .map(|&k| {
-                self.joints[chain[k]]
+                self.joints[plan.chain[k]]
                     .range_rad
                     .map_or((-std::f64::consts::PI, std::f64::consts::PI), |r| {
                         (r.min, r.max)
                     })
             })
             .collect();
-        // The chain's own joint values, root first: the rest of q is never touched.
+        Ok(ChainIk {
+            body_name: self.bodies[body].name.clone(),
+            point_in_body,
+            world_from_root,
+            links,
+            plan,
+            ranges,
+        })
+    }
+
+    /// The bodies from the root down to `body`.
+    fn path_to(&self, body: usize) -> Vec<usize> {
+        let mut path = Vec::new();
+        let mut current = Some(body);
+        while let Some(b) = current {
+            path.push(b);
+            current = self.bodies[b].parent;
+        }
+        path.reverse();
+        path
+    }
+
+    /// The frame of the path's last body (in the frame its first body hangs from) with the
+    /// path's joints at `q`.
+    fn fold_path(&self, path: &[usize], q: &[f64]) -> glamx::DPose3 {
+        let mut frame = glamx::DPose3::IDENTITY;
+        for &b in path {
+            let body = &self.bodies[b];
+            frame *= body.parent_from_body;
+            for &j in &body.joints {
+                let joint = &self.joints[j];
+                let turn = glam::DQuat::from_axis_angle(joint.axis, q[j] - joint.reference_rad);
+                frame *= glamx::DPose3::from_parts(joint.anchor_m - turn * joint.anchor_m, turn);
+            }
+        }
+        frame
+    }
+
+    /// The path's bodies and joints as the solver walks them (in the frame the path hangs
+    /// from): each body's fixed placement folded into the steps, one step per joint.
+    fn compile_chain(&self, path: &[usize]) -> Vec<Link> {
+        let mut links = Vec::new();
+        let mut fixed = glamx::DPose3::IDENTITY;
+        for &b in path {
+            let body = &self.bodies[b];
+            fixed *= body.parent_from_body;
+            for &j in &body.joints {
+                let joint = &self.joints[j];
+                links.push(Link {
+                    before: affine(&fixed),
+                    axis: joint.axis,
+                    anchor: joint.anchor_m,
+                    reference: joint.reference_rad,
+                });
+                fixed = glamx::DPose3::IDENTITY;
+            }
+        }
+        links.push(Link {
+            before: affine(&fixed),
+            axis: DVec3::ZERO,
+            anchor: DVec3::ZERO,
+            reference: 0.0,
+        });
+        links
+    }
+}
+
+/// A finger's chain prepared for position IK ([`KinematicTree::chain_ik`]): solve it for as
+/// many targets as you like, each in the root's frame.
+#[derive(Debug, Clone)]
+pub struct ChainIk {
+    body_name: String,
+    point_in_body: DVec3,
+    world_from_root: glamx::DPose3,
+    links: Vec<Link>,
+    plan: ChainPlan,
+    ranges: Values<(f64, f64)>,
+}
+
+/// A solution of a prepared chain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainIkSolution {
+    /// The chain's joint values ([`ChainIk::joints`]' order), followers by their couplings.
+    pub values: Vec<f64>,
+    /// How far the point ends from the target (m).
+    pub error_m: f64,
+    /// Which start found it (0: the given posture).
+    pub start: usize,
+    /// Steps taken in that start.
+    pub iterations: usize,
+}
+
+impl ChainIk {
+    /// The chain's joints (indices into the tree's joints), root first.
+    pub fn joints(&self) -> &[usize] {
+        &self.plan.chain
+    }
+
+    /// The root's frame in the world with the joints above it as given when prepared.
+    pub fn world_from_root(&self) -> glamx::DPose3 {
+        self.world_from_root
+    }
+
+    /// Puts the point at `target` (m, in the root's frame), from `start` (the chain's joint
+    /// values; a follower's is not read), within the joint ranges.
+    ///
+    /// Errors: a `start` of the wrong length or not finite, a target not finite;
+    /// [`Error::Infeasible`] (phase `ik`) naming the body and how near the point came, when no
+    /// start reaches the target within the ranges.
+    pub fn solve(
+        &self,
+        target: DVec3,
+        start: &[f64],
+        options: &TreeIkOptions,
+    ) -> Result<ChainIkSolution> {
+        crate::error::ensure_finite("target point", &target.to_array())?;
+        crate::error::ensure_finite("start", start)?;
+        let plan = &self.plan;
+        if start.len() != plan.chain.len() {
+            return Err(Error::InvalidHand {
+                source_name: "kinematic tree".into(),
+                line: None,
+                field: "start".into(),
+                reason: format!(
+                    "has {} values; the chain has {} joints",
+                    start.len(),
+                    plan.chain.len()
+                ),
+            });
+        }
+        let (links, ranges, point_in_body) = (&self.links, &self.ranges, self.point_in_body);
         let solution = |variables: &[f64], error_m: f64, start: usize, iterations: usize| {
-            let mut q = q0.to_vec();
             let mut values = Values::new();
             let mut factors = Values::new();
             plan.expand(variables, &mut values, &mut factors);
-            for (k, &j) in chain.iter().enumerate() {
-                q[j] = values[k];
-            }
-            TreeIkSolution {
-                q,
+            ChainIkSolution {
+                values: values.to_vec(),
                 error_m,
                 start,
                 iterations,
@@ -152,25 +328,24 @@ impl KinematicTree {
         let mut trial_evaluation = Evaluation::default();
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut best = f64::INFINITY;
-        for start in 0..options.max_starts.max(1) {
+        for attempt in 0..options.max_starts.max(1) {
             let mut values: Values<f64> = plan
                 .variables
                 .iter()
                 .enumerate()
                 .map(|(k, &c)| {
-                    let j = chain[c];
                     let (lo, hi) = ranges[k];
                     // The given posture, then the middle of the ranges (a bent finger, away
                     // from the straight one's singularity), then seeded ones.
-                    let v = match start {
-                        0 => q0[j],
+                    let v = match attempt {
+                        0 => start[c],
                         1 => 0.5 * (lo + hi),
                         _ => lo + next_unit(&mut seed) * (hi - lo),
                     };
                     v.clamp(lo, hi)
                 })
                 .collect();
-            let mut point = evaluation.at(&plan, &links, &values, point_in_body);
+            let mut point = evaluation.at(plan, links, &values, point_in_body);
             let mut error = target - point;
             let mut lambda = 1e-6;
             let mut slow = 0;
@@ -178,19 +353,19 @@ impl KinematicTree {
                 let e = error.length();
                 best = best.min(e);
                 if e <= options.tolerance_m {
-                    return Ok(solution(&values, e, start, iteration));
+                    return Ok(solution(&values, e, attempt, iteration));
                 }
-                let Some(step) = bounded_step(&evaluation.columns, error, lambda, &values, &ranges)
+                let Some(step) = bounded_step(&evaluation.columns, error, lambda, &values, ranges)
                 else {
                     break;
                 };
                 let trial: Values<f64> = values
                     .iter()
                     .zip(&step)
-                    .zip(&ranges)
+                    .zip(ranges)
                     .map(|((v, d), (lo, hi))| (v + d).clamp(*lo, *hi))
                     .collect();
-                let trial_point = trial_evaluation.at(&plan, &links, &trial, point_in_body);
+                let trial_point = trial_evaluation.at(plan, links, &trial, point_in_body);
                 let trial_error = target - trial_point;
                 if trial_error.length() < e {
                     // Crawling (a joint held at its limit, or a local minimum off the
@@ -215,74 +390,25 @@ impl KinematicTree {
             let e = (target - point).length();
             best = best.min(e);
             if e <= options.tolerance_m {
-                return Ok(solution(&values, e, start, options.max_iterations));
+                return Ok(solution(&values, e, attempt, options.max_iterations));
             }
         }
+        let world = self.world_from_root.transform_point(target);
         Err(Error::Infeasible {
             phase: "ik".into(),
-            finger: self.bodies[body].name.clone(),
+            finger: self.body_name.clone(),
             time_s: 0.0,
             reason: format!(
                 "no posture within the joint ranges puts the point at [{:.4}, {:.4}, {:.4}] m \
                  (world frame): the nearest of {} starts came {:.3e} m away; move the target \
                  into the chain's reach",
-                target.x,
-                target.y,
-                target.z,
+                world.x,
+                world.y,
+                world.z,
                 options.max_starts.max(1),
                 best
             ),
         })
-    }
-}
-
-impl KinematicTree {
-    /// The bodies from the root down to `body`.
-    fn path_to(&self, body: usize) -> Vec<usize> {
-        let mut path = Vec::new();
-        let mut current = Some(body);
-        while let Some(b) = current {
-            path.push(b);
-            current = self.bodies[b].parent;
-        }
-        path.reverse();
-        path
-    }
-
-    /// The path's bodies and joints as the solver walks them: each body's fixed placement
-    /// folded into the steps, one step per joint of the bodies from `path[below]` on; the
-    /// bodies before it (the root and its ancestors) are folded in with their joints at `q0`.
-    fn compile_chain(&self, path: &[usize], below: usize, q0: &[f64]) -> Vec<Link> {
-        let mut links = Vec::new();
-        let mut fixed = glamx::DPose3::IDENTITY;
-        for (k, &b) in path.iter().enumerate() {
-            let body = &self.bodies[b];
-            fixed *= body.parent_from_body;
-            for &j in &body.joints {
-                let joint = &self.joints[j];
-                if k < below {
-                    let turn =
-                        glam::DQuat::from_axis_angle(joint.axis, q0[j] - joint.reference_rad);
-                    fixed *=
-                        glamx::DPose3::from_parts(joint.anchor_m - turn * joint.anchor_m, turn);
-                    continue;
-                }
-                links.push(Link {
-                    before: affine(&fixed),
-                    axis: joint.axis,
-                    anchor: joint.anchor_m,
-                    reference: joint.reference_rad,
-                });
-                fixed = glamx::DPose3::IDENTITY;
-            }
-        }
-        links.push(Link {
-            before: affine(&fixed),
-            axis: DVec3::ZERO,
-            anchor: DVec3::ZERO,
-            reference: 0.0,
-        });
-        links
     }
 }
 
@@ -307,6 +433,7 @@ struct ChainCoupling {
 
 /// The chain's joints (tree indices, root first), which of them are the solver's variables
 /// (positions in the chain) and how the others follow.
+#[derive(Debug, Clone)]
 struct ChainPlan {
     chain: Vec<usize>,
     variables: Values<usize>,
@@ -434,6 +561,7 @@ type Values<T> = smallvec::SmallVec<[T; STACK_JOINTS]>;
 /// translation: composing those needs no renormalisation, unlike quaternions), its axis and
 /// anchor (in the frame after that placement) and its reference; the last link is only the
 /// placement of the body carrying the point.
+#[derive(Debug, Clone)]
 struct Link {
     before: glam::DAffine3,
     axis: DVec3,
@@ -526,6 +654,24 @@ fn damped_step(columns: &[DVec3], error: DVec3, lambda: f64) -> Option<Values<f6
         }
         let step = normal.inverse() * (jacobian.transpose() * error);
         return Some(step.to_array().into_iter().collect());
+    }
+    if n > 3 {
+        // More joints than the point needs: the same step through the 3 x 3 system in the
+        // task's space, `dq = J^T (J J^T + mu I)^-1 e` (equal to `(J^T J + mu I)^-1 J^T e`),
+        // the least joint motion that makes the damped step. `mu` scales with the columns'
+        // mean size, as Marquardt's diagonal does.
+        let mut outer = glam::DMat3::ZERO;
+        for c in columns {
+            outer += glam::DMat3::from_cols(*c * c.x, *c * c.y, *c * c.z);
+        }
+        let mu = lambda * (1.0 + (outer.x_axis.x + outer.y_axis.y + outer.z_axis.z) / n as f64);
+        outer += glam::DMat3::from_diagonal(DVec3::splat(mu));
+        let determinant = outer.determinant();
+        if !(determinant.is_finite() && determinant > 0.0) {
+            return None;
+        }
+        let w = outer.inverse() * error;
+        return Some(columns.iter().map(|c| c.dot(w)).collect());
     }
     let mut a: smallvec::SmallVec<[f64; STACK_JOINTS * STACK_JOINTS]> =
         smallvec::smallvec![0.0; n * n];
@@ -667,22 +813,21 @@ mod tests {
         }
         assert!(solved * 1000 >= trials * 999, "{solved} of {trials}");
         // The folded Jacobian against central differences of the coupled tip.
-        let path = tree.path_to(tip);
-        let below = path.iter().position(|&b| b == palm).unwrap() + 1;
-        let q0 = vec![0.0; tree.joints.len()];
-        let links = tree.compile_chain(&path, below, &q0);
-        let plan = ChainPlan::new(&tree, &path[below..], &q0);
+        let finger = tree
+            .chain_ik(Some(palm), tip, DVec3::ZERO, &vec![0.0; tree.joints.len()])
+            .unwrap();
+        let (links, plan) = (&finger.links, &finger.plan);
         assert_eq!((plan.chain.len(), plan.variables.len()), (4, 3));
         let variables = [0.2, 1.1, 0.7];
         let mut evaluation = Evaluation::default();
-        evaluation.at(&plan, &links, &variables, DVec3::ZERO);
+        evaluation.at(plan, links, &variables, DVec3::ZERO);
         let h = 1e-6;
         for k in 0..3 {
             let (mut plus, mut minus) = (variables, variables);
             plus[k] += h;
             minus[k] -= h;
-            let numeric = (Evaluation::default().at(&plan, &links, &plus, DVec3::ZERO)
-                - Evaluation::default().at(&plan, &links, &minus, DVec3::ZERO))
+            let numeric = (Evaluation::default().at(plan, links, &plus, DVec3::ZERO)
+                - Evaluation::default().at(plan, links, &minus, DVec3::ZERO))
                 / (2.0 * h);
             assert!((numeric - evaluation.columns[k]).length() < 1e-8, "{k}");
         }
