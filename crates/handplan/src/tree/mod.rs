@@ -11,6 +11,7 @@ pub mod mjcf;
 pub mod paper_finger;
 pub mod sidecar;
 pub mod urdf;
+pub mod write;
 
 use glam::{DQuat, DVec3};
 use glamx::DPose3;

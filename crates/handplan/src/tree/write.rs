@@ -1,0 +1,532 @@
+//! Kinematic trees out: any [`KinematicTree`] (read from an MJCF or a URDF model) written as a
+//! URDF model, its couplings as `<mimic>`, or as an MJCF model, its couplings as joint
+//! equalities. Read back with [`from_urdf_str`](super::urdf::from_urdf_str) or
+//! [`from_mjcf_str`](super::mjcf::from_mjcf_str), every body (and, from the MJCF, every site)
+//! is where it was, to rounding, at the same joint values: a converter between the two formats
+//! for the kinematics. Geometry and inertia are not part of a tree and are not written.
+//!
+//! URDF has no joint anchor off the link's origin, no joint reference value and no sites, so
+//! the URDF writer: gives a hinge whose anchor is off its body's origin a link at the anchor and
+//! a fixed joint back to the body's frame; gives a body moved by several hinges a link per hinge
+//! (`body__joint`); measures each joint from its reference (the URDF's value is `q - ref`, its
+//! limits and mimic offsets shifted to match); writes each site as a link on a fixed joint; and
+//! roots the model at a link `world` (named apart from the tree's own names) that the world
+//! bodies hang from.
+//!
+//! ```
+//! use handplan::tree::mjcf::from_mjcf_str;
+//! use handplan::tree::urdf::from_urdf_str;
+//! let tree = from_mjcf_str(r#"<mujoco><worldbody>
+//!     <body name="link" pos="0 0 0.1"><joint name="j" axis="0 0 1" pos="0.01 0 0"/>
+//!       <body name="tip" pos="0.05 0 0"/></body>
+//!   </worldbody></mujoco>"#, "two.xml").unwrap();
+//! let urdf = tree.to_urdf("two").unwrap();
+//! let back = from_urdf_str(&urdf, "two.urdf").unwrap();
+//! let q = [0.7];
+//! let (a, b) = (tree.body_poses(&q).unwrap(), back.body_poses(&q).unwrap());
+//! let tip = |t: &handplan::tree::KinematicTree, p: &[handplan::glamx::DPose3]| {
+//!     p[t.body("tip").unwrap()].translation
+//! };
+//! assert!((tip(&tree, &a) - tip(&back, &b)).length() < 1e-15);
+//! ```
+
+use std::collections::HashSet;
+use std::fmt::Write;
+
+use glam::{DMat3, DQuat, DVec3};
+use glamx::DPose3;
+
+use super::KinematicTree;
+use crate::error::{Error, Result};
+
+/// `text` safe inside a double-quoted XML attribute.
+fn attribute(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// Shortest text that reads back to the same `f64`.
+fn number(v: f64) -> String {
+    format!("{v:?}")
+}
+
+fn triple(v: DVec3) -> String {
+    format!("{} {} {}", number(v.x), number(v.y), number(v.z))
+}
+
+/// URDF's `rpy` of a rotation (`R = Rz(yaw) Ry(pitch) Rx(roll)`), accurate to rounding at
+/// every pitch: yaw from the first column, pitch from its height, and roll from what is left
+/// once yaw and pitch are taken out (so that near pitch = +-90 deg, where yaw and roll turn
+/// about nearly the same axis, an uncertain yaw is made up for by the roll).
+pub fn rpy(rotation: DQuat) -> [f64; 3] {
+    let m = DMat3::from_quat(rotation);
+    let first = m.x_axis;
+    let yaw = first.y.atan2(first.x);
+    let pitch = (-first.z).atan2(first.x.hypot(first.y));
+    let rest = DMat3::from_rotation_y(-pitch) * DMat3::from_rotation_z(-yaw) * m;
+    // rest = Rx(roll): [[1, 0, 0], [0, c, -s], [0, s, c]] (columns y and z).
+    let roll = (rest.y_axis.z - rest.z_axis.y).atan2(rest.y_axis.y + rest.z_axis.z);
+    [roll, pitch, yaw]
+}
+
+/// Unique names: each asked-for name as it is where it is free, else with `_2`, `_3`, ...
+#[derive(Default)]
+struct Names(HashSet<String>);
+
+impl Names {
+    fn take(&mut self, wanted: &str) -> String {
+        let mut name = wanted.to_string();
+        let mut k = 2;
+        while name.is_empty() || !self.0.insert(name.clone()) {
+            name = format!("{wanted}_{k}");
+            k += 1;
+        }
+        name
+    }
+}
+
+impl KinematicTree {
+    /// The tree as a URDF model named `robot_name`: links for its bodies (and its sites),
+    /// revolute joints with their limits (continuous where unlimited), couplings as `<mimic>`
+    /// (see the [module](self) for how anchors, reference values and sites are written).
+    ///
+    /// Errors: a coupling URDF cannot say (a polynomial one, or a joint held at a value
+    /// without a leader), named with what to change.
+    pub fn to_urdf(&self, robot_name: &str) -> Result<String> {
+        let mut couplings = Vec::with_capacity(self.couplings.len());
+        for c in &self.couplings {
+            let follower = &self.joints[c.follower];
+            let Some(leader) = c.leader else {
+                return Err(not_writable(
+                    &follower.name,
+                    "is held at a value by a joint equality with no second joint; URDF's \
+                     <mimic> needs a leader: make the joint fixed in the model",
+                ));
+            };
+            if c.polycoef[2..].iter().any(|a| *a != 0.0) {
+                return Err(not_writable(
+                    &follower.name,
+                    "follows its leader by a polynomial (polycoef beyond the first two); URDF's \
+                     <mimic> is linear: use polycoef=\"a0 a1 0 0 0\"",
+                ));
+            }
+            couplings.push((c.follower, leader, c.polycoef[0], c.polycoef[1]));
+        }
+        let mut links = Names::default();
+        let mut joint_names = Names::default();
+        // The tree's own names first, so that added links and joints are the ones renamed.
+        let body_links: Vec<String> = self.bodies.iter().map(|b| links.take(&b.name)).collect();
+        let joint_urdf: Vec<String> = self
+            .joints
+            .iter()
+            .map(|j| joint_names.take(&j.name))
+            .collect();
+        let root = links.take("world");
+        let mut x = String::new();
+        let _ = writeln!(x, r#"<?xml version="1.0"?>"#);
+        let _ = writeln!(x, r#"<robot name="{}">"#, attribute(robot_name));
+        let _ = writeln!(
+            x,
+            "  <!-- Written by handplan (KinematicTree::to_urdf): kinematics only. -->"
+        );
+        let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(&root));
+        let fixed = |x: &mut String, name: &str, parent: &str, child: &str, origin: DPose3| {
+            let _ = writeln!(
+                x,
+                r#"  <joint name="{}" type="fixed"><parent link="{}"/><child link="{}"/>"#,
+                attribute(name),
+                attribute(parent),
+                attribute(child)
+            );
+            let _ = writeln!(x, "    {}", origin_element(origin));
+            let _ = writeln!(x, "  </joint>");
+        };
+        for (b, body) in self.bodies.iter().enumerate() {
+            let parent_link = body.parent.map_or(&root, |p| &body_links[p]);
+            let mut parent_link = parent_link.clone();
+            // Where the next joint's origin is, in the current parent link's frame.
+            let mut origin = body.parent_from_body;
+            let last = body.joints.len();
+            for (k, &j) in body.joints.iter().enumerate() {
+                let joint = &self.joints[j];
+                origin *= DPose3::from_translation(joint.anchor_m);
+                let back_at_origin = joint.anchor_m == DVec3::ZERO;
+                let child = if k + 1 == last && back_at_origin {
+                    body_links[b].clone()
+                } else {
+                    links.take(&format!("{}__{}", body.name, joint.name))
+                };
+                let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(&child));
+                let kind = if joint.range_rad.is_some() {
+                    "revolute"
+                } else {
+                    "continuous"
+                };
+                let _ = writeln!(
+                    x,
+                    r#"  <joint name="{}" type="{kind}"><parent link="{}"/><child link="{}"/>"#,
+                    attribute(&joint_urdf[j]),
+                    attribute(&parent_link),
+                    attribute(&child)
+                );
+                let _ = writeln!(x, "    {}", origin_element(origin));
+                let _ = writeln!(x, r#"    <axis xyz="{}"/>"#, triple(joint.axis));
+                if let Some(r) = joint.range_rad {
+                    let _ = writeln!(
+                        x,
+                        r#"    <limit lower="{}" upper="{}" effort="1" velocity="10"/>"#,
+                        number(r.min - joint.reference_rad),
+                        number(r.max - joint.reference_rad)
+                    );
+                }
+                if let Some(&(_, leader, a0, a1)) = couplings.iter().find(|c| c.0 == j) {
+                    // follower - ref_f = a0 + a1 (leader - ref_l): in URDF values directly.
+                    let _ = writeln!(
+                        x,
+                        r#"    <mimic joint="{}" multiplier="{}" offset="{}"/>"#,
+                        attribute(&joint_urdf[leader]),
+                        number(a1),
+                        number(a0)
+                    );
+                }
+                let _ = writeln!(x, "  </joint>");
+                parent_link = child;
+                origin = DPose3::from_translation(-joint.anchor_m);
+            }
+            if parent_link != body_links[b] {
+                let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(&body_links[b]));
+                let name = joint_names.take(&format!("{}_fixed", body.name));
+                fixed(&mut x, &name, &parent_link, &body_links[b], origin);
+            }
+        }
+        for site in &self.sites {
+            let link = links.take(&site.name);
+            let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(&link));
+            let name = joint_names.take(&format!("{}_site", site.name));
+            fixed(
+                &mut x,
+                &name,
+                &body_links[site.body],
+                &link,
+                DPose3::from_translation(site.pos_m),
+            );
+        }
+        let _ = writeln!(x, "</robot>");
+        Ok(x)
+    }
+
+    /// The tree as an MJCF model named `model_name`: nested bodies with their `pos` and `quat`,
+    /// hinge joints with their axes, anchors, ranges and reference values, sites, and couplings
+    /// as `<equality><joint polycoef>`; angles in radians. Its bodies have no geometry or
+    /// inertia (a kinematic model): `boundmass` and `boundinertia` let MuJoCo compile it.
+    pub fn to_mjcf(&self, model_name: &str) -> String {
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); self.bodies.len()];
+        let mut world = Vec::new();
+        for (b, body) in self.bodies.iter().enumerate() {
+            match body.parent {
+                Some(p) => children[p].push(b),
+                None => world.push(b),
+            }
+        }
+        let mut x = String::new();
+        let _ = writeln!(x, r#"<mujoco model="{}">"#, attribute(model_name));
+        let _ = writeln!(
+            x,
+            "  <!-- Written by handplan (KinematicTree::to_mjcf): kinematics only. -->"
+        );
+        let _ = writeln!(
+            x,
+            r#"  <compiler angle="radian" boundmass="1e-6" boundinertia="1e-12"/>"#
+        );
+        let _ = writeln!(x, "  <worldbody>");
+        // Depth first, parents before children, without recursion (a tree may be deep).
+        let mut stack: Vec<(usize, bool)> = world.iter().rev().map(|&b| (b, true)).collect();
+        let mut depth = 2;
+        while let Some((b, opening)) = stack.pop() {
+            if !opening {
+                depth -= 1;
+                let _ = writeln!(x, "{}</body>", "  ".repeat(depth));
+                continue;
+            }
+            let body = &self.bodies[b];
+            let pad = "  ".repeat(depth);
+            let q = body.parent_from_body.rotation;
+            let _ = writeln!(
+                x,
+                r#"{pad}<body name="{}" pos="{}" quat="{} {} {} {}">"#,
+                attribute(&body.name),
+                triple(body.parent_from_body.translation),
+                number(q.w),
+                number(q.x),
+                number(q.y),
+                number(q.z)
+            );
+            for &j in &body.joints {
+                let joint = &self.joints[j];
+                let range = joint.range_rad.map_or_else(
+                    || r#" limited="false""#.to_string(),
+                    |r| {
+                        format!(
+                            r#" limited="true" range="{} {}""#,
+                            number(r.min),
+                            number(r.max)
+                        )
+                    },
+                );
+                let _ = writeln!(
+                    x,
+                    r#"{pad}  <joint name="{}" type="hinge" axis="{}" pos="{}" ref="{}"{range}/>"#,
+                    attribute(&joint.name),
+                    triple(joint.axis),
+                    triple(joint.anchor_m),
+                    number(joint.reference_rad)
+                );
+            }
+            for site in self.sites.iter().filter(|s| s.body == b) {
+                let _ = writeln!(
+                    x,
+                    r#"{pad}  <site name="{}" pos="{}"/>"#,
+                    attribute(&site.name),
+                    triple(site.pos_m)
+                );
+            }
+            stack.push((b, false));
+            stack.extend(children[b].iter().rev().map(|&c| (c, true)));
+            depth += 1;
+        }
+        let _ = writeln!(x, "  </worldbody>");
+        if !self.couplings.is_empty() {
+            let _ = writeln!(x, "  <equality>");
+            for c in &self.couplings {
+                let leader = c.leader.map_or_else(String::new, |l| {
+                    format!(r#" joint2="{}""#, attribute(&self.joints[l].name))
+                });
+                let coefficients: Vec<String> = c.polycoef.iter().map(|a| number(*a)).collect();
+                let _ = writeln!(
+                    x,
+                    r#"    <joint joint1="{}"{leader} polycoef="{}"/>"#,
+                    attribute(&self.joints[c.follower].name),
+                    coefficients.join(" ")
+                );
+            }
+            let _ = writeln!(x, "  </equality>");
+        }
+        let _ = writeln!(x, "</mujoco>");
+        x
+    }
+}
+
+/// A URDF `<origin>` element for `pose`.
+fn origin_element(pose: DPose3) -> String {
+    let [roll, pitch, yaw] = rpy(pose.rotation);
+    format!(
+        r#"<origin xyz="{}" rpy="{} {} {}"/>"#,
+        triple(pose.translation),
+        number(roll),
+        number(pitch),
+        number(yaw)
+    )
+}
+
+fn not_writable(joint: &str, reason: &str) -> Error {
+    Error::InvalidHand {
+        source_name: "URDF export".into(),
+        line: None,
+        field: format!("joint `{}`", crate::error::shown(joint)),
+        reason: reason.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tree::mjcf::from_mjcf_str;
+    use crate::tree::urdf::from_urdf_str;
+
+    /// Anchors off the body's origin, two hinges on one body, reference values, an unlimited
+    /// joint, a site, a coupling with an offset, and names XML must escape.
+    const FEATURES: &str = r#"<mujoco><compiler angle="radian"/><worldbody>
+        <body name="base &amp; &quot;mount&quot;" pos="0.1 0 0.2" quat="0.9 0.1 0.3 -0.2">
+          <body name="knuckle" pos="0 0.02 0" euler="0.3 -0.2 1.1">
+            <joint name="spread" axis="0 0 1" pos="0.004 0 0" range="-0.5 0.6" ref="0.2"/>
+            <joint name="flex" axis="0 1 1" pos="0 0 0.003" range="-0.1 1.5"/>
+            <body name="middle" pos="0.04 0 0">
+              <joint name="bend" axis="0 1 0" range="0 1.2" ref="-0.3"/>
+              <body name="distal" pos="0.03 0 0">
+                <joint name="curl" axis="0 1 0" pos="0.001 0 0"/>
+                <site name="tip" pos="0.02 0 0.001"/>
+              </body>
+            </body>
+          </body>
+        </body>
+        <body name="world" pos="0 -0.1 0"/>
+      </worldbody>
+      <equality><joint joint1="curl" joint2="bend" polycoef="0.05 0.6666 0 0 0"/></equality>
+    </mujoco>"#;
+
+    fn features() -> KinematicTree {
+        from_mjcf_str(FEATURES, "features.xml").unwrap()
+    }
+
+    fn postures(tree: &KinematicTree, count: usize) -> Vec<Vec<f64>> {
+        let mut seed = 17u64;
+        (0..count)
+            .map(|_| {
+                let mut q: Vec<f64> = tree
+                    .joints
+                    .iter()
+                    .map(|_| {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 7;
+                        seed ^= seed << 17;
+                        (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+                    })
+                    .collect();
+                tree.apply_couplings(&mut q);
+                q
+            })
+            .collect()
+    }
+
+    /// The largest distance between where `a` and `b` put every body of `a` (by name) and every
+    /// site of `a` (a site of `a` may be a site or a body of `b`), `b`'s joints (by name)
+    /// measured from `a`'s reference values when `b` has none (URDF).
+    fn worst_difference(a: &KinematicTree, b: &KinematicTree) -> f64 {
+        let mut worst = 0.0f64;
+        for q in postures(a, 200) {
+            let mut q_b = vec![0.0; b.joints.len()];
+            for (j, joint) in a.joints.iter().enumerate() {
+                let k = b.joint(&joint.name).expect("every joint comes back");
+                q_b[k] = q[j] - joint.reference_rad + b.joints[k].reference_rad;
+            }
+            let mut coupled = q_b.clone();
+            b.apply_couplings(&mut coupled);
+            for (x, y) in coupled.iter().zip(&q_b) {
+                worst = worst.max((x - y).abs());
+            }
+            let (pa, pb) = (a.body_poses(&q).unwrap(), b.body_poses(&q_b).unwrap());
+            for (k, body) in a.bodies.iter().enumerate() {
+                let there = pb[b.body(&body.name).expect("every body comes back")];
+                worst = worst.max((pa[k].translation - there.translation).length());
+                worst = worst.max(1.0 - pa[k].rotation.dot(there.rotation).abs());
+            }
+            for site in &a.sites {
+                let here = pa[site.body].transform_point(site.pos_m);
+                let there = match b.site(&site.name) {
+                    Some(s) => pb[s.body].transform_point(s.pos_m),
+                    None => pb[b.body(&site.name).expect("the site comes back")].translation,
+                };
+                worst = worst.max((here - there).length());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn rpy_is_the_rotation_at_every_pitch() {
+        let compose = |[roll, pitch, yaw]: [f64; 3]| {
+            DQuat::from_rotation_z(yaw)
+                * DQuat::from_rotation_y(pitch)
+                * DQuat::from_rotation_x(roll)
+        };
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let mut rotations = vec![
+            DQuat::IDENTITY,
+            DQuat::from_rotation_y(half_pi),
+            DQuat::from_rotation_y(-half_pi),
+            compose([0.3, half_pi, 1.2]),
+            compose([0.3, half_pi - 1e-9, 1.2]),
+            compose([-2.0, -half_pi + 1e-12, 0.4]),
+            DQuat::from_xyzw(0.5, 0.5, -0.5, 0.5),
+            DQuat::from_xyzw(0.0, 1.0, 0.0, 1.0).normalize(),
+        ];
+        let mut seed = 5u64;
+        for _ in 0..2000 {
+            let mut next = || {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            };
+            rotations.push(DQuat::from_xyzw(next(), next(), next(), next()).normalize());
+        }
+        for r in rotations {
+            let back = compose(rpy(r));
+            assert!(1.0 - back.dot(r).abs() < 1e-15, "{r:?} -> {back:?}");
+        }
+    }
+
+    #[test]
+    fn the_urdf_puts_every_body_and_site_where_the_tree_does() {
+        let tree = features();
+        let urdf = tree.to_urdf("features").unwrap();
+        let back = from_urdf_str(&urdf, "features.urdf").unwrap();
+        assert!(worst_difference(&tree, &back) < 1e-14);
+        // The coupling is a <mimic> again, its offset measured from the references.
+        let [c] = &back.couplings[..] else {
+            panic!("{:?}", back.couplings)
+        };
+        assert_eq!(back.joints[c.follower].name, "curl");
+        assert_eq!(back.joints[c.leader.unwrap()].name, "bend");
+        assert_eq!(c.polycoef, [0.05, 0.6666, 0.0, 0.0, 0.0]);
+        // Ranges measured from the reference; the unlimited joint is continuous.
+        let spread = &back.joints[back.joint("spread").unwrap()];
+        let r = spread.range_rad.unwrap();
+        assert!(
+            (r.min + 0.7).abs() < 1e-15 && (r.max - 0.4).abs() < 1e-15,
+            "{r:?}"
+        );
+        assert!(back.joints[back.joint("curl").unwrap()].range_rad.is_none());
+        // The tree's names are kept; the added root link is named apart from its `world`.
+        assert!(back.body("base & \"mount\"").is_some() && back.body("world").is_some());
+        assert_eq!(back.bodies[0].name, "world_2");
+        // Written again from what was read, the same model.
+        let again = from_urdf_str(&back.to_urdf("features").unwrap(), "again.urdf").unwrap();
+        assert!(worst_difference(&back, &again) < 1e-14);
+    }
+
+    #[test]
+    fn the_mjcf_is_the_tree_again() {
+        let tree = features();
+        let back = from_mjcf_str(&tree.to_mjcf("features"), "features.xml").unwrap();
+        assert!(worst_difference(&tree, &back) < 1e-14);
+        assert_eq!(back.couplings, tree.couplings);
+        assert_eq!(back.sites.len(), 1);
+        // The reader normalises each axis again, which may move its last bit.
+        for (a, b) in tree.joints.iter().zip(&back.joints) {
+            assert!(a.axis.abs_diff_eq(b.axis, 1e-15), "{a:?} {b:?}");
+            assert_eq!(
+                (&a.name, a.body, a.anchor_m, a.range_rad, a.reference_rad),
+                (&b.name, b.body, b.anchor_m, b.range_rad, b.reference_rad)
+            );
+        }
+        // And from a URDF: the converter's other way.
+        let urdf = from_urdf_str(&tree.to_urdf("features").unwrap(), "features.urdf").unwrap();
+        let mjcf = from_mjcf_str(&urdf.to_mjcf("features"), "features.xml").unwrap();
+        assert!(worst_difference(&urdf, &mjcf) < 1e-14);
+    }
+
+    #[test]
+    fn a_coupling_urdf_cannot_say_is_refused_naming_the_joint() {
+        let mut tree = features();
+        tree.couplings[0].polycoef[2] = 0.1;
+        let e = tree.to_urdf("features").unwrap_err().to_string();
+        assert!(e.contains("curl") && e.contains("polynomial"), "{e}");
+        tree.couplings[0].leader = None;
+        let e = tree.to_urdf("features").unwrap_err().to_string();
+        assert!(e.contains("curl") && e.contains("leader"), "{e}");
+        // MJCF says both.
+        let back = from_mjcf_str(&tree.to_mjcf("features"), "features.xml").unwrap();
+        assert_eq!(back.couplings, tree.couplings);
+    }
+}
