@@ -76,11 +76,6 @@ struct FkOutput<'a> {
     rotation: [[f64; 3]; 3],
 }
 
-fn rpy(rotation: DQuat) -> [f64; 3] {
-    let (yaw, pitch, roll) = rotation.to_euler(EulerRot::ZYX);
-    [roll, pitch, yaw]
-}
-
 fn rows(rotation: DQuat) -> [[f64; 3]; 3] {
     let m = DMat3::from_quat(rotation).transpose();
     [
@@ -119,7 +114,7 @@ fn fk(joints: &str, deg: bool, arm: Option<&Path>, json: bool) -> CommandResult 
         eprintln!("warning: a joint is outside its range (the arm file's `range_deg`)");
     }
     let tool = arm.forward(&q);
-    let angles = rpy(tool.rotation);
+    let angles = handplan::tree::write::rpy(tool.rotation);
     if json {
         let out = FkOutput {
             arm: arm.name(),

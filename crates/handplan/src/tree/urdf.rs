@@ -473,7 +473,6 @@ pub fn hand_to_urdf(hand: &Hand) -> String {
     };
     for (m, n) in hand.fingers.iter().zip(&names) {
         let g = m.finger.geometry();
-        let (yaw, pitch, roll) = m.palm_from_base.rotation.to_euler(EulerRot::ZYX);
         let _ = writeln!(x, r#"  <link name="{n}_base"/>"#);
         joint(
             &mut x,
@@ -482,7 +481,7 @@ pub fn hand_to_urdf(hand: &Hand) -> String {
             "palm",
             &format!("{n}_base"),
             m.palm_from_base.translation.to_array(),
-            [roll, pitch, yaw],
+            super::write::rpy(m.palm_from_base.rotation),
             "",
         );
         let _ = writeln!(x, r#"  <link name="{n}_link1"/>"#);
