@@ -296,3 +296,102 @@ fn a_hand_built_from_the_exported_bh4_plans_as_the_bh4() {
         .unwrap_err();
     assert!(e.to_string().contains("coupling"), "{e}");
 }
+
+/// The largest distance (m, and rad between orientations) between where
+/// `original` and `back` (its export read back) put every body and site of `original` (by
+/// name; a site may come back as a link) over `count` random postures in the ranges, `back`'s
+/// joints measured from `original`'s reference values where it has none (URDF).
+fn worst_round_trip(original: &KinematicTree, back: &KinematicTree, count: usize) -> f64 {
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut worst = 0.0f64;
+    for _ in 0..count {
+        let mut q: Vec<f64> = original
+            .joints
+            .iter()
+            .map(|j| {
+                let r = j.range_rad.map_or((-3.0, 3.0), |r| (r.min, r.max));
+                r.0 + (r.1 - r.0) * uniform()
+            })
+            .collect();
+        original.apply_couplings(&mut q);
+        let mut q_back = vec![0.0; back.joints.len()];
+        for (j, joint) in original.joints.iter().enumerate() {
+            let k = back.joint(&joint.name).expect("every joint comes back");
+            q_back[k] = q[j] - joint.reference_rad + back.joints[k].reference_rad;
+        }
+        let (here, there) = (
+            original.body_poses(&q).unwrap(),
+            back.body_poses(&q_back).unwrap(),
+        );
+        for (b, body) in original.bodies.iter().enumerate() {
+            let k = back
+                .body(&body.name)
+                .unwrap_or_else(|| panic!("body `{}` does not come back", body.name));
+            worst = worst.max((here[b].translation - there[k].translation).length());
+            let d = here[b].rotation * there[k].rotation.conjugate();
+            worst = worst.max(2.0 * d.xyz().length().atan2(d.w.abs()));
+        }
+        for site in &original.sites {
+            let at = here[site.body].transform_point(site.pos_m);
+            let back_at = match back.site(&site.name) {
+                Some(s) => there[s.body].transform_point(s.pos_m),
+                None => there[back.body(&site.name).expect("the site comes back")].translation,
+            };
+            worst = worst.max((at - back_at).length());
+        }
+    }
+    worst
+}
+
+/// The real hands converted by `KinematicTree::to_mjcf` and `to_urdf` (what `handplan export
+/// --model` writes) and read back: every body and site where the original puts it to 1e-12 m
+/// over 1,000 postures, and MuJoCo, loading the written files, agrees with what was read back.
+#[test]
+#[ignore = "needs python3 with mujoco and the real hands (scripts/fetch-real-hands)"]
+fn the_real_hands_written_as_mjcf_and_urdf_are_the_same_hands() {
+    let dir = std::env::temp_dir().join(format!("handplan-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for model in [
+        "shadow_hand/right_hand.xml",
+        "leap_hand/leap_rh_mjx.xml",
+        "allegro_hand/urdf/allegro_right_hand.urdf",
+    ] {
+        let path = real_hand(model);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let original = if model.ends_with(".urdf") {
+            from_urdf_str(&text, model).unwrap()
+        } else {
+            from_mjcf_str(&text, model).unwrap()
+        };
+        let stem = path.file_stem().unwrap().to_str().unwrap().to_string();
+        let mjcf_path = dir.join(format!("{stem}.xml"));
+        std::fs::write(&mjcf_path, original.to_mjcf(&stem)).unwrap();
+        let urdf_path = dir.join(format!("{stem}.urdf"));
+        std::fs::write(&urdf_path, original.to_urdf(&stem).expect("URDF says it")).unwrap();
+        for (written, back) in [
+            (
+                &mjcf_path,
+                from_mjcf_str(&std::fs::read_to_string(&mjcf_path).unwrap(), "x"),
+            ),
+            (
+                &urdf_path,
+                from_urdf_str(&std::fs::read_to_string(&urdf_path).unwrap(), "x"),
+            ),
+        ] {
+            let back = back.unwrap();
+            let worst = worst_round_trip(&original, &back, 1000);
+            println!("{model} -> {}: worst {worst:e}", written.display());
+            assert!(worst < 1e-12, "{model} -> {}: {worst}", written.display());
+            assert_eq!(back.couplings.len(), original.couplings.len(), "{model}");
+            let compared = tree_agrees_with_mujoco(&back, written, 1000);
+            assert!(compared >= original.bodies.len() * 1000 / 2, "{compared}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -140,3 +140,26 @@ fn pinocchio_places_the_allegro_hand_as_handplan_does() {
     println!("Allegro: worst link-origin difference over 1,000 postures: {worst:e} m");
     assert!(worst < 1e-9, "{worst}");
 }
+
+/// The Menagerie's Shadow hand (MJCF, not written here) converted by `KinematicTree::to_urdf`:
+/// Pinocchio puts every link of the written URDF where handplan's URDF reader does, over 1,000
+/// postures (`tests/mjcf_fk.rs` checks the written URDF against the original and MuJoCo).
+#[test]
+#[ignore = "needs python3 with pinocchio and the real hands (scripts/fetch-real-hands)"]
+fn pinocchio_places_the_shadow_hand_written_as_urdf_as_handplan_does() {
+    let path = real_hand("shadow_hand/right_hand.xml");
+    let tree =
+        handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "shadow")
+            .unwrap();
+    let dir = std::env::temp_dir().join(format!("handplan-urdf-shadow-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("shadow.urdf");
+    std::fs::write(&urdf, tree.to_urdf("shadow").unwrap()).unwrap();
+    let back = from_urdf_str(&std::fs::read_to_string(&urdf).unwrap(), "shadow.urdf").unwrap();
+    let frames: Vec<String> = back.bodies.iter().map(|b| b.name.clone()).collect();
+    assert!(frames.len() > tree.bodies.len(), "{frames:?}");
+    let worst = worst_difference_from_pinocchio(&urdf, &frames, 1000);
+    println!("Shadow as URDF: worst link-origin difference over 1,000 postures: {worst:e} m");
+    assert!(worst < 1e-12, "{worst}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

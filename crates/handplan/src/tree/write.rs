@@ -228,16 +228,51 @@ impl KinematicTree {
     /// The tree as an MJCF model named `model_name`: nested bodies with their `pos` and `quat`,
     /// hinge joints with their axes, anchors, ranges and reference values, sites, and couplings
     /// as `<equality><joint polycoef>`; angles in radians. Its bodies have no geometry or
-    /// inertia (a kinematic model): `boundmass` and `boundinertia` let MuJoCo compile it.
+    /// inertia (a kinematic model): `boundmass` and `boundinertia` let MuJoCo compile it. A
+    /// jointless root body `world` at the origin (a URDF's root link `world`) is MuJoCo's world
+    /// body; another body named `world` is written as `world_2`, as MuJoCo reserves the name.
     pub fn to_mjcf(&self, model_name: &str) -> String {
+        // MuJoCo's world body is `world`: a jointless root body of that name at the origin (the
+        // root link a URDF names `world`) is that body, and any other body of that name is
+        // renamed, as MuJoCo refuses a repeated name.
+        let folded = |b: usize| {
+            let body = &self.bodies[b];
+            body.parent.is_none()
+                && body.name == "world"
+                && body.joints.is_empty()
+                && body.parent_from_body == DPose3::IDENTITY
+        };
+        let mut body_names = Names::default();
+        body_names.take("world");
+        let body_mjcf: Vec<String> = self
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(b, body)| {
+                if folded(b) {
+                    "world".to_string()
+                } else {
+                    body_names.take(&body.name)
+                }
+            })
+            .collect();
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); self.bodies.len()];
         let mut world = Vec::new();
         for (b, body) in self.bodies.iter().enumerate() {
             match body.parent {
-                Some(p) => children[p].push(b),
-                None => world.push(b),
+                Some(p) if !folded(p) => children[p].push(b),
+                _ if folded(b) => {}
+                _ => world.push(b),
             }
         }
+        let site_element = |x: &mut String, pad: &str, site: &super::TreeSite| {
+            let _ = writeln!(
+                x,
+                r#"{pad}<site name="{}" pos="{}"/>"#,
+                attribute(&site.name),
+                triple(site.pos_m)
+            );
+        };
         let mut x = String::new();
         let _ = writeln!(x, r#"<mujoco model="{}">"#, attribute(model_name));
         let _ = writeln!(
@@ -249,6 +284,9 @@ impl KinematicTree {
             r#"  <compiler angle="radian" boundmass="1e-6" boundinertia="1e-12"/>"#
         );
         let _ = writeln!(x, "  <worldbody>");
+        for site in self.sites.iter().filter(|s| folded(s.body)) {
+            site_element(&mut x, "    ", site);
+        }
         // Depth first, parents before children, without recursion (a tree may be deep).
         let mut stack: Vec<(usize, bool)> = world.iter().rev().map(|&b| (b, true)).collect();
         let mut depth = 2;
@@ -264,7 +302,7 @@ impl KinematicTree {
             let _ = writeln!(
                 x,
                 r#"{pad}<body name="{}" pos="{}" quat="{} {} {} {}">"#,
-                attribute(&body.name),
+                attribute(&body_mjcf[b]),
                 triple(body.parent_from_body.translation),
                 number(q.w),
                 number(q.x),
@@ -293,12 +331,7 @@ impl KinematicTree {
                 );
             }
             for site in self.sites.iter().filter(|s| s.body == b) {
-                let _ = writeln!(
-                    x,
-                    r#"{pad}  <site name="{}" pos="{}"/>"#,
-                    attribute(&site.name),
-                    triple(site.pos_m)
-                );
+                site_element(&mut x, &format!("{pad}  "), site);
             }
             stack.push((b, false));
             stack.extend(children[b].iter().rev().map(|&c| (c, true)));
@@ -402,6 +435,15 @@ mod tests {
     /// site of `a` (a site of `a` may be a site or a body of `b`), `b`'s joints (by name)
     /// measured from `a`'s reference values when `b` has none (URDF).
     fn worst_difference(a: &KinematicTree, b: &KinematicTree) -> f64 {
+        worst_difference_renamed(a, b, &|name| name.to_string())
+    }
+
+    /// [`worst_difference`] where `b` calls some of `a`'s bodies by other names.
+    fn worst_difference_renamed(
+        a: &KinematicTree,
+        b: &KinematicTree,
+        renamed: &dyn Fn(&str) -> String,
+    ) -> f64 {
         let mut worst = 0.0f64;
         for q in postures(a, 200) {
             let mut q_b = vec![0.0; b.joints.len()];
@@ -416,9 +458,15 @@ mod tests {
             }
             let (pa, pb) = (a.body_poses(&q).unwrap(), b.body_poses(&q_b).unwrap());
             for (k, body) in a.bodies.iter().enumerate() {
-                let there = pb[b.body(&body.name).expect("every body comes back")];
+                // A URDF's root `world` folded into MJCF's world body is the origin.
+                let there = match b.body(&renamed(&body.name)) {
+                    Some(k) => pb[k],
+                    None if body.name == "world" => DPose3::IDENTITY,
+                    None => panic!("body `{}` does not come back", body.name),
+                };
                 worst = worst.max((pa[k].translation - there.translation).length());
-                worst = worst.max(1.0 - pa[k].rotation.dot(there.rotation).abs());
+                let d = pa[k].rotation * there.rotation.conjugate();
+                worst = worst.max(2.0 * d.xyz().length().atan2(d.w.abs()));
             }
             for site in &a.sites {
                 let here = pa[site.body].transform_point(site.pos_m);
@@ -498,8 +546,15 @@ mod tests {
     #[test]
     fn the_mjcf_is_the_tree_again() {
         let tree = features();
-        let back = from_mjcf_str(&tree.to_mjcf("features"), "features.xml").unwrap();
-        assert!(worst_difference(&tree, &back) < 1e-14);
+        let mjcf = tree.to_mjcf("features");
+        // MuJoCo reserves `world`: the tree's body of that name is written as `world_2`.
+        assert!(!mjcf.contains(r#"name="world""#));
+        let back = from_mjcf_str(&mjcf, "features.xml").unwrap();
+        let world_2 = |name: &str| match name {
+            "world" => "world_2".to_string(),
+            _ => name.to_string(),
+        };
+        assert!(worst_difference_renamed(&tree, &back, &world_2) < 1e-14);
         assert_eq!(back.couplings, tree.couplings);
         assert_eq!(back.sites.len(), 1);
         // The reader normalises each axis again, which may move its last bit.
@@ -511,8 +566,25 @@ mod tests {
             );
         }
         // And from a URDF: the converter's other way.
+        // (Its root link is `world_2` there, so the tree's `world` is `world_3` here.)
         let urdf = from_urdf_str(&tree.to_urdf("features").unwrap(), "features.urdf").unwrap();
         let mjcf = from_mjcf_str(&urdf.to_mjcf("features"), "features.xml").unwrap();
+        let world_3 = |name: &str| match name {
+            "world" => "world_3".to_string(),
+            _ => name.to_string(),
+        };
+        assert!(worst_difference_renamed(&urdf, &mjcf, &world_3) < 1e-14);
+        // A URDF's root link `world` is MuJoCo's world body.
+        let mut alone = features();
+        let world = alone.body("world").unwrap();
+        assert_eq!(world, alone.bodies.len() - 1, "a leaf: no index moves");
+        alone.bodies.remove(world);
+        let urdf = from_urdf_str(&alone.to_urdf("alone").unwrap(), "alone.urdf").unwrap();
+        assert_eq!(urdf.bodies[0].name, "world");
+        let text = urdf.to_mjcf("alone");
+        assert!(!text.contains(r#"name="world""#), "{text}");
+        let mjcf = from_mjcf_str(&text, "alone.xml").unwrap();
+        assert_eq!(mjcf.bodies.len() + 1, urdf.bodies.len());
         assert!(worst_difference(&urdf, &mjcf) < 1e-14);
     }
 
