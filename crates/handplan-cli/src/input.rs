@@ -108,6 +108,19 @@ fn is_urdf(path: &Path, text: &str) -> bool {
     }
 }
 
+/// A kinematic model read whole, every body, joint and coupling of it: a URDF (as for
+/// [`is_urdf`]) or else an MJCF model.
+pub fn load_model_tree(path: &Path, json: bool) -> Result<handplan::tree::KinematicTree, Failure> {
+    let text = read_text(path, "model file", json)?;
+    let name = path.display().to_string();
+    let tree = if is_urdf(path, &text) {
+        handplan::tree::urdf::from_urdf_str(&text, &name)
+    } else {
+        handplan::tree::mjcf::from_mjcf_str(&text, &name)
+    };
+    tree.map_err(|e| Failure::from_error(&e, json))
+}
+
 /// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF or URDF model it names (relative to it):
 /// the paper's fingers found on the model's tree.
 fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<PathBuf>), Failure> {

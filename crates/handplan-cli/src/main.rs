@@ -134,17 +134,23 @@ enum Command {
     /// The arm's kinematics (the PUMA560 built in, or `--arm FILE`): `arm fk` and `arm ik`
     /// (every configuration that reaches a pose).
     Arm(commands::arm::ArmArgs),
-    /// Export the hand (and a task's ball) for another simulator.
+    /// Export the hand (and a task's ball) for another simulator, or convert any MJCF or URDF
+    /// model's kinematics (`--model`) to the other format.
     Export {
         /// The format.
         #[arg(long, value_enum)]
         format: commands::checks::ExportFormat,
         /// A hand file; the built-in BH-4 when omitted.
-        #[arg(long, value_name = "FILE", conflicts_with = "task")]
+        #[arg(long, value_name = "FILE", conflicts_with_all = ["task", "model"])]
         hand: Option<PathBuf>,
         /// A task file: its hand and its ball.
-        #[arg(long, value_name = "TASK.toml")]
+        #[arg(long, value_name = "TASK.toml", conflicts_with = "model")]
         task: Option<PathBuf>,
+        /// An MJCF or URDF model (any hand, every finger and joint of it): its bodies, hinge
+        /// joints, couplings and sites written in `--format` (kinematics only: no geometry or
+        /// inertia).
+        #[arg(long, value_name = "MODEL.xml|MODEL.urdf")]
+        model: Option<PathBuf>,
         /// The file to write.
         #[arg(short = 'o', long, value_name = "model.xml")]
         output: PathBuf,
@@ -294,9 +300,15 @@ fn main() -> ExitCode {
             format,
             hand,
             task,
+            model,
             output,
             json,
-        } => commands::checks::export(format, hand.as_deref(), task.as_deref(), &output, json),
+        } => match model {
+            Some(model) => commands::checks::export_model(format, &model, &output, json),
+            None => {
+                commands::checks::export(format, hand.as_deref(), task.as_deref(), &output, json)
+            }
+        },
     };
     match result {
         Ok(code) => code,

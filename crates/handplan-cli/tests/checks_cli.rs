@@ -306,3 +306,128 @@ fn inconsistent_plan_files_are_refused_without_a_panic() {
         );
     }
 }
+
+/// A finger as MJCF: an anchor off its body's origin, a reference value, a site, and a coupling
+/// with an offset (`POLY` is replaced by the coupling's higher coefficients).
+const MODEL: &str = r#"<mujoco model="finger"><compiler angle="radian"/><worldbody>
+  <body name="palm" pos="0 0 0.05" quat="0.9 0.1 0.3 -0.2">
+    <body name="proximal" pos="0 0.02 0">
+      <joint name="spread" axis="0 0 1" pos="0.004 0 0" range="-0.5 0.6" ref="0.2"/>
+      <body name="middle" pos="0.04 0 0">
+        <joint name="bend" axis="0 1 0" range="0 1.2"/>
+        <body name="distal" pos="0.03 0 0">
+          <joint name="curl" axis="0 1 0" range="0 1"/>
+          <site name="tip" pos="0.02 0 0.001"/>
+        </body>
+      </body>
+    </body>
+  </body></worldbody>
+  <equality><joint joint1="curl" joint2="bend" polycoef="0.05 0.6666 POLY"/></equality>
+</mujoco>"#;
+
+#[test]
+fn export_model_converts_mjcf_to_urdf_and_back_with_the_same_kinematics() {
+    use handplan::tree::{mjcf::from_mjcf_str, urdf::from_urdf_str};
+    let dir = tempfile::tempdir().unwrap();
+    let mjcf = dir.path().join("finger.xml");
+    std::fs::write(&mjcf, MODEL.replace("POLY", "0 0 0")).unwrap();
+    let urdf = dir.path().join("finger.urdf");
+    let out = handplan()
+        .args(["export", "--json", "--format", "urdf", "--model"])
+        .arg(&mjcf)
+        .arg("-o")
+        .arg(&urdf)
+        .assert()
+        .success();
+    let report = json_of(&out.get_output().stdout);
+    assert_eq!(
+        (report["bodies"].as_u64(), report["joints"].as_u64()),
+        (Some(4), Some(3))
+    );
+    assert_eq!(report["couplings"], 1);
+    let text = std::fs::read_to_string(&urdf).unwrap();
+    assert!(text.contains(r#"<mimic joint="bend" multiplier="0.6666" offset="0.05"/>"#));
+    // And back to MJCF, from the URDF the command wrote.
+    let again = dir.path().join("again.xml");
+    handplan()
+        .args(["export", "--format", "mjcf", "--model"])
+        .arg(&urdf)
+        .arg("-o")
+        .arg(&again)
+        .assert()
+        .success()
+        .stdout(predicates::str::contains("couplings"));
+    let original = from_mjcf_str(&std::fs::read_to_string(&mjcf).unwrap(), "o").unwrap();
+    let via_urdf = from_urdf_str(&text, "u").unwrap();
+    let back = from_mjcf_str(&std::fs::read_to_string(&again).unwrap(), "b").unwrap();
+    for (spread, bend) in [(0.0, 0.0), (-0.3, 0.9), (0.5, 1.1)] {
+        // The original's spread is measured from its reference; the URDF's from zero.
+        let at = |tree: &handplan::tree::KinematicTree, spread_ref: f64| {
+            let mut q = vec![0.0; tree.joints.len()];
+            q[tree.joint("spread").unwrap()] = spread + spread_ref;
+            q[tree.joint("bend").unwrap()] = bend;
+            tree.apply_couplings(&mut q);
+            let poses = tree.body_poses(&q).unwrap();
+            let distal = poses[tree.body("distal").unwrap()];
+            distal.transform_point(handplan::glam::DVec3::new(0.02, 0.0, 0.001))
+        };
+        let expected = at(&original, 0.2);
+        for tree in [&via_urdf, &back] {
+            assert!((at(tree, 0.0) - expected).length() < 1e-14);
+        }
+    }
+    assert_eq!(
+        original.site("tip").map(|s| s.body),
+        original.body("distal")
+    );
+}
+
+#[test]
+fn export_model_refuses_what_urdf_cannot_say_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mjcf = dir.path().join("finger.xml");
+    std::fs::write(&mjcf, MODEL.replace("POLY", "0.1 0 0")).unwrap();
+    let urdf = dir.path().join("finger.urdf");
+    let out = handplan()
+        .args(["export", "--format", "urdf", "--model"])
+        .arg(&mjcf)
+        .arg("-o")
+        .arg(&urdf)
+        .assert()
+        .failure();
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(
+        stderr.contains("curl") && stderr.contains("polynomial"),
+        "{stderr}"
+    );
+    assert!(!urdf.exists());
+    // MJCF says it.
+    let xml = dir.path().join("again.xml");
+    handplan()
+        .args(["export", "--format", "mjcf", "--model"])
+        .arg(&mjcf)
+        .arg("-o")
+        .arg(&xml)
+        .assert()
+        .success();
+    assert!(std::fs::read_to_string(&xml)
+        .unwrap()
+        .contains(r#"polycoef="0.05 0.6666 0.1 0.0 0.0""#));
+    // A model is not also a hand, and is not overwritten.
+    for args in [vec!["--hand", "h.toml"], vec![]] {
+        let out = handplan()
+            .args(["export", "--format", "mjcf", "--model"])
+            .arg(&mjcf)
+            .args(&args)
+            .arg("-o")
+            .arg(&mjcf)
+            .assert()
+            .failure();
+        let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+        assert!(
+            stderr.contains("--hand") || stderr.contains("finger.xml"),
+            "{stderr}"
+        );
+    }
+    assert!(std::fs::read_to_string(&mjcf).unwrap().contains("0.1 0 0"));
+}

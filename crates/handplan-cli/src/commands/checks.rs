@@ -254,6 +254,52 @@ pub enum ExportFormat {
     Urdf,
 }
 
+/// `handplan export --model`: any MJCF or URDF model's kinematic tree in the other format (or
+/// the same one, normalised).
+pub fn export_model(
+    format: ExportFormat,
+    model: &Path,
+    output: &Path,
+    json: bool,
+) -> Result<ExitCode, Failure> {
+    let mut outputs = Outputs::new(json);
+    let tree = crate::input::load_model_tree(model, json)?;
+    outputs.input(model);
+    let name = model
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("model");
+    let text = match format {
+        ExportFormat::Mjcf => tree.to_mjcf(name),
+        ExportFormat::Urdf => tree
+            .to_urdf(name)
+            .map_err(|e| Failure::from_error(&e, json))?,
+    };
+    outputs.stage_bytes(output, text.as_bytes())?;
+    outputs.commit()?;
+    let (bodies, joints, couplings) = (tree.bodies.len(), tree.joints.len(), tree.couplings.len());
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "model": output,
+                "bodies": bodies,
+                "joints": joints,
+                "couplings": couplings,
+                "sites": tree.sites.len(),
+            })
+        );
+    } else {
+        println!(
+            "wrote {}: {bodies} bodies, {joints} joints, {couplings} couplings, {} sites \
+             (kinematics only)",
+            output.display(),
+            tree.sites.len()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `handplan export`.
 pub fn export(
     format: ExportFormat,
