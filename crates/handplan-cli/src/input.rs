@@ -136,7 +136,7 @@ fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<Path
         let xml = read_text(&model_path, "MJCF model", json)?;
         handplan::tree::mjcf::from_mjcf_str(&xml, &name).map_err(fail)?
     };
-    let (hand, _) = tree
+    let (hand, found) = tree
         .paper_hand(
             &spec.name,
             &spec.palm_body,
@@ -145,6 +145,17 @@ fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<Path
             spec.tolerance_m,
         )
         .map_err(fail)?;
+    for (spec, finger) in spec.fingers.iter().zip(&found) {
+        if let Some((tendon, k)) = &finger.tendon_coupling {
+            eprintln!(
+                "note: {}: finger `{}` plans with theta4 = {k} theta3 from the tendon `{tendon}` \
+                 (its length shared equally by the two joints); give the finger a `coupling` to \
+                 plan with another",
+                path.display(),
+                spec.name
+            );
+        }
+    }
     Ok((hand, vec![path.to_path_buf(), model_path]))
 }
 

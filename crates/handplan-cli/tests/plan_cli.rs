@@ -370,15 +370,8 @@ fn an_mjcf_hand_file_is_a_hand_everywhere() {
     }
 }
 
-/// The BH-4 exported as `format` into `file`, read back through a hand file naming it.
-fn a_model_hand_file_is_a_hand_everywhere(format: &str, file: &str) {
-    let dir = tempfile::tempdir().unwrap();
-    let xml = dir.path().join(file);
-    handplan()
-        .args(["export", "--format", format, "-o"])
-        .arg(&xml)
-        .assert()
-        .success();
+/// The MJCF hand file of the BH-4 exported as `format` into `file`: its palm and fingers.
+fn bh4_hand_file(format: &str, file: &str) -> String {
     let hand = handplan::Hand::bh4();
     let mut sidecar = String::from(
         &format!(
@@ -399,6 +392,19 @@ fn a_model_hand_file_is_a_hand_everywhere(format: &str, file: &str) {
             r4 = g.link_radii_m[2],
         ));
     }
+    sidecar
+}
+
+/// The BH-4 exported as `format` into `file`, read back through a hand file naming it.
+fn a_model_hand_file_is_a_hand_everywhere(format: &str, file: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = dir.path().join(file);
+    handplan()
+        .args(["export", "--format", format, "-o"])
+        .arg(&xml)
+        .assert()
+        .success();
+    let sidecar = bh4_hand_file(format, file);
     let side = dir.path().join("bh4-mjcf.toml");
     std::fs::write(&side, &sidecar).unwrap();
     let out = handplan()
@@ -446,6 +452,69 @@ fn a_model_hand_file_is_a_hand_everywhere(format: &str, file: &str) {
         .code(1);
     let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
     assert!(stderr.contains("thumb_link9"), "{stderr}");
+}
+
+/// A model whose last two joints a fixed tendon drives (no joint equality): the hand file plans
+/// each finger with the tendon's split, saying so, unless the finger gives its own coupling.
+#[test]
+fn a_tendon_in_the_model_gives_the_coupling_with_a_note() {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = dir.path().join("bh4.xml");
+    handplan()
+        .args(["export", "--format", "mjcf", "-o"])
+        .arg(&xml)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&xml).unwrap();
+    let (start, end) = (
+        text.find("  <equality>").unwrap(),
+        text.find("</equality>\n").unwrap() + "</equality>\n".len(),
+    );
+    // theta3 + 1.5 theta4, shared equally: theta4 = 2/3 theta3, the BH-4's coupling.
+    let mut tendons = String::from("  <tendon>\n");
+    for f in ["thumb", "index", "middle", "ring"] {
+        tendons.push_str(&format!(
+            "    <fixed name=\"{f}_curl\"><joint joint=\"{f}_theta3\" coef=\"1\"/>\
+             <joint joint=\"{f}_theta4\" coef=\"1.5\"/></fixed>\n"
+        ));
+    }
+    tendons.push_str("  </tendon>\n");
+    std::fs::write(&xml, format!("{}{tendons}{}", &text[..start], &text[end..])).unwrap();
+    let sidecar = bh4_hand_file("mjcf", "bh4.xml");
+    let side = dir.path().join("bh4-tendons.toml");
+    std::fs::write(&side, &sidecar).unwrap();
+    let out = handplan()
+        .args(["model", "--json", "--hand"])
+        .arg(&side)
+        .assert()
+        .success();
+    let model = json_of(&out.get_output().stdout);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    for (k, f) in ["thumb", "index", "middle", "ring"].iter().enumerate() {
+        let c = model["fingers"][k]["coupling"].as_f64().unwrap();
+        assert!((c - 2.0 / 3.0).abs() < 1e-15, "{c}");
+        assert!(stderr.contains(&format!("tendon `{f}_curl`")), "{stderr}");
+    }
+    // The finger's own coupling wins, without a note.
+    let own = sidecar.replacen(
+        "name = \"index\"\n",
+        "name = \"index\"\ncoupling = 0.5\n",
+        1,
+    );
+    assert_ne!(own, sidecar);
+    std::fs::write(&side, own).unwrap();
+    let out = handplan()
+        .args(["model", "--json", "--hand"])
+        .arg(&side)
+        .assert()
+        .success();
+    let model = json_of(&out.get_output().stdout);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert_eq!(model["fingers"][1]["coupling"], 0.5);
+    assert!(
+        !stderr.contains("index_curl") && stderr.contains("thumb_curl"),
+        "{stderr}"
+    );
 }
 
 /// `tasks/ball-turn.toml` turned by `rotation_xyz_deg` with the palm at `palm_rpy_deg`, planned

@@ -148,3 +148,67 @@ fn the_allegro_hands_fingers_reach_their_targets() {
     .collect();
     assert_reached(&tree, "palm_link", &fingers);
 }
+
+/// The Shadow hand's first, middle and ring fingers are the paper's finger, their J1 and J2
+/// coupled by the J0 tendon (`J1 + J2`, its length shared equally: `theta4 = theta3`); its
+/// little finger (five joints) and thumb are not, and say so. The hand built of the three puts
+/// each tip where the model does at postures that keep the tendon's split.
+#[test]
+#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+fn the_shadow_hands_fingers_are_the_papers_coupled_by_their_tendons() {
+    use handplan::tree::paper_finger::TreeFingerSpec;
+    let path = real_hand("shadow_hand/right_hand.xml");
+    let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "shadow").unwrap();
+    let pad = DVec3::new(0.0, 0.0, 0.02);
+    let spec = |name: &str| TreeFingerSpec {
+        name: name.into(),
+        tip_body: format!("rh_{name}distal"),
+        tip_point_m: pad,
+        tip_radius_m: 0.01,
+        coupling: None,
+        link_radii_m: [0.009; 3],
+    };
+    let palm = handplan::Hand::bh4().palm.clone();
+    let specs: Vec<TreeFingerSpec> = ["ff", "mf", "rf"].iter().map(|f| spec(f)).collect();
+    let (hand, found) = tree
+        .paper_hand("shadow", "rh_palm", palm.clone(), &specs, 1e-6)
+        .unwrap();
+    for (f, name) in found.iter().zip(["FF", "MF", "RF"]) {
+        assert_eq!(f.tendon_coupling, Some((format!("rh_{name}J0"), 1.0)));
+    }
+    for name in ["lf", "th"] {
+        let e = tree
+            .paper_hand("shadow", "rh_palm", palm.clone(), &[spec(name)], 1e-6)
+            .unwrap_err();
+        assert!(e.to_string().contains("hinges"), "{name}: {e}");
+    }
+    let palm_body = tree.body("rh_palm").unwrap();
+    let mut seed = 3u64;
+    for _ in 0..1000 {
+        let mut q: Vec<f64> = tree
+            .joints
+            .iter()
+            .map(|j| {
+                let r = j.range_rad.unwrap();
+                r.min + next_unit(&mut seed) * (r.max - r.min)
+            })
+            .collect();
+        for (i, f) in found.iter().enumerate() {
+            // The tendon's split: J1 = J2.
+            q[f.joints[3]] = q[f.joints[2]];
+            let theta = f.paper_angles(&tree, &q);
+            assert!((theta[3] - theta[2]).abs() < 1e-12);
+            let poses = tree.body_poses(&q).unwrap();
+            let tip = tree.body(&specs[i].tip_body).unwrap();
+            let model = poses[palm_body]
+                .inverse()
+                .transform_point(poses[tip].transform_point(pad));
+            let ours = hand.tip_in_palm(i, &theta);
+            assert!(
+                (ours - model).length() < 1e-9,
+                "{} m",
+                (ours - model).length()
+            );
+        }
+    }
+}

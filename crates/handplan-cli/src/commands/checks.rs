@@ -271,9 +271,18 @@ pub fn export_model(
         .unwrap_or("model");
     let text = match format {
         ExportFormat::Mjcf => tree.to_mjcf(name),
-        ExportFormat::Urdf => tree
-            .to_urdf(name)
-            .map_err(|e| Failure::from_error(&e, json))?,
+        ExportFormat::Urdf => {
+            if !tree.tendons.is_empty() {
+                let names: Vec<&str> = tree.tendons.iter().map(|t| t.name.as_str()).collect();
+                eprintln!(
+                    "note: {}: its fixed tendons ({}) are not written: URDF has none",
+                    model.display(),
+                    names.join(", ")
+                );
+            }
+            tree.to_urdf(name)
+                .map_err(|e| Failure::from_error(&e, json))?
+        }
     };
     outputs.stage_bytes(output, text.as_bytes())?;
     outputs.commit()?;

@@ -3,8 +3,9 @@
 //! Read: `<compiler angle eulerseq>`, `<default>` classes (nested, inherited; their `<joint>`
 //! attributes), bodies with `pos` and any one of `quat`, `axisangle`, `euler`, `xyaxes`, `zaxis`,
 //! `childclass`, hinge joints (`class`, `axis`, `pos`, `range`, `limited`, `ref`), and joint
-//! equalities (`<equality><joint joint1 joint2 polycoef>`: couplings; other equalities, and
-//! tendons, are not read), and named sites (their positions: fingertip points). Geoms,
+//! equalities (`<equality><joint joint1 joint2 polycoef>`: couplings; other equalities are not
+//! read), fixed tendons (`<tendon><fixed><joint joint coef>`: not couplings, see
+//! [`KinematicTree::tendon_coupling`]; spatial tendons are not read), and named sites (their positions: fingertip points). Geoms,
 //! sites, inertials, actuators and the rest do not move bodies and are skipped. Refused with the
 //! element, its line and what to change: `<include>` (give one file), `<frame>`, slide, ball and
 //! free joints (a hand's fingers turn), malformed or non-finite numbers, zero axes.
@@ -65,6 +66,12 @@ pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
         for node in equality.children().filter(|n| n.has_tag_name("joint")) {
             let coupling = read_coupling(&cx, &compiler, node, &tree)?;
             tree.couplings.push(coupling);
+        }
+    }
+    for tendon in root.children().filter(|n| n.has_tag_name("tendon")) {
+        for node in tendon.children().filter(|n| n.has_tag_name("fixed")) {
+            let fixed = read_fixed_tendon(&cx, node, &tree)?;
+            tree.tendons.push(fixed);
         }
     }
     Ok(tree)
@@ -499,6 +506,46 @@ fn read_joint(
     })
 }
 
+/// A fixed tendon: its joints and their coefficients (MuJoCo requires both attributes).
+fn read_fixed_tendon(
+    cx: &Context<'_, '_>,
+    node: Node<'_, '_>,
+    tree: &KinematicTree,
+) -> Result<super::FixedTendon> {
+    let name = node
+        .attribute("name")
+        .map_or_else(|| format!("tendon{}", tree.tendons.len()), str::to_string);
+    let mut joints = Vec::new();
+    for part in node.children().filter(|n| n.has_tag_name("joint")) {
+        let joint_name = part.attribute("joint").ok_or_else(|| {
+            cx.error(
+                part,
+                "joint",
+                "is missing; name the joint the tendon runs over".into(),
+            )
+        })?;
+        let joint = tree.joint(joint_name).ok_or_else(|| {
+            cx.error(
+                part,
+                "joint",
+                format!(
+                    "names the joint `{}`, which the model does not have",
+                    shown(joint_name)
+                ),
+            )
+        })?;
+        let [coef] = cx.numbers::<1>(part, "coef")?.ok_or_else(|| {
+            cx.error(
+                part,
+                "coef",
+                "is missing; give the joint's coefficient in the tendon's length".into(),
+            )
+        })?;
+        joints.push((joint, coef));
+    }
+    Ok(super::FixedTendon { name, joints })
+}
+
 /// A joint equality: `joint1` follows `joint2` by `polycoef`.
 fn read_coupling(
     cx: &Context<'_, '_>,
@@ -661,6 +708,31 @@ mod tests {
         let degrees = text.replace("<compiler angle=\"radian\"/>", "");
         let e = from_mjcf_str(&degrees, "coupled.xml").unwrap_err();
         assert!(e.to_string().contains("polycoef"), "{e}");
+    }
+
+    #[test]
+    fn fixed_tendons_are_read_and_bad_ones_refused() {
+        let model = |joint: &str, coef: &str| {
+            format!(
+                r#"<mujoco><worldbody><body name="a"><joint name="j2"/><body name="b">
+                <joint name="j1"/></body></body></worldbody>
+                <tendon><spatial name="ignored"/><fixed name="j0"><joint joint="j2" coef="1"/>
+                <joint joint="{joint}" {coef}/></fixed></tendon></mujoco>"#
+            )
+        };
+        let tree = from_mjcf_str(&model("j1", r#"coef="0.5""#), "t.xml").unwrap();
+        assert_eq!(tree.tendons.len(), 1);
+        assert_eq!(tree.tendons[0].name, "j0");
+        assert_eq!(tree.tendons[0].joints, vec![(0, 1.0), (1, 0.5)]);
+        assert!(tree.couplings.is_empty(), "a tendon is not a coupling");
+        for (text, what) in [
+            (model("j9", r#"coef="1""#), "`j9`"),
+            (model("j1", ""), "coef"),
+            (model("j1", r#"coef="nan""#), "coef"),
+        ] {
+            let e = from_mjcf_str(&text, "t.xml").unwrap_err().to_string();
+            assert!(e.contains(what) && e.contains("t.xml:"), "{e}");
+        }
     }
 
     #[test]

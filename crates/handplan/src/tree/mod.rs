@@ -73,6 +73,18 @@ pub struct JointCoupling {
     pub polycoef: [f64; 5],
 }
 
+/// MJCF's fixed tendon: a length that is a weighted sum of joint values, `sum coef_i q_i`
+/// (an actuator on it drives several joints at once, as the Shadow hand's J0 drives its J1 and
+/// J2). It does not tie the joints to each other: [`KinematicTree::tendon_coupling`] is the
+/// coupling it gives under a stated assumption.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedTendon {
+    /// Its name.
+    pub name: String,
+    /// Its joints and their coefficients.
+    pub joints: Vec<(usize, f64)>,
+}
+
 /// A joint's axis (unit) and a point on it (m), both in the world frame.
 pub type JointAxis = (DVec3, DVec3);
 
@@ -87,6 +99,8 @@ pub struct KinematicTree {
     pub couplings: Vec<JointCoupling>,
     /// The named points.
     pub sites: Vec<TreeSite>,
+    /// The fixed tendons (MJCF); not couplings.
+    pub tendons: Vec<FixedTendon>,
 }
 
 impl KinematicTree {
@@ -124,6 +138,53 @@ impl KinematicTree {
     /// The index of the joint named `name`.
     pub fn joint(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// The coupling of `follower` to `leader` that a fixed tendon of exactly those two joints
+    /// gives, with the tendon: assumed that the tendon's length is shared equally between them
+    /// (`coef_f q_f = coef_l q_l`; on the Shadow hand, whose J0 tendon is `J1 + J2`, `J1 = J2`,
+    /// the fingers' unloaded curl; under load the real hand's J1 lags). `None` where no such
+    /// tendon is.
+    ///
+    /// ```
+    /// use handplan::tree::mjcf::from_mjcf_str;
+    /// let tree = from_mjcf_str(r#"<mujoco><worldbody><body name="a"><joint name="j2"/>
+    ///     <body name="b"><joint name="j1"/></body></body></worldbody>
+    ///   <tendon><fixed name="j0"><joint joint="j2" coef="1"/><joint joint="j1" coef="2"/></fixed>
+    ///   </tendon></mujoco>"#, "t.xml").unwrap();
+    /// let (tendon, coupling) = tree.tendon_coupling(1, 0).unwrap();
+    /// assert_eq!((tendon.name.as_str(), coupling.polycoef[1]), ("j0", 0.5));
+    /// ```
+    pub fn tendon_coupling(
+        &self,
+        follower: usize,
+        leader: usize,
+    ) -> Option<(&FixedTendon, JointCoupling)> {
+        self.tendons.iter().find_map(|t| {
+            let [(a, coef_a), (b, coef_b)] = t.joints[..] else {
+                return None;
+            };
+            let (coef_f, coef_l) = match (a, b) {
+                _ if (a, b) == (follower, leader) => (coef_a, coef_b),
+                _ if (b, a) == (follower, leader) => (coef_b, coef_a),
+                _ => return None,
+            };
+            if coef_f == 0.0 || coef_l == 0.0 {
+                return None;
+            }
+            // q_f = r q_l, measured from the references as JointCoupling is.
+            let ratio = coef_l / coef_f;
+            let (ref_f, ref_l) = (
+                self.joints[follower].reference_rad,
+                self.joints[leader].reference_rad,
+            );
+            let coupling = JointCoupling {
+                follower,
+                leader: Some(leader),
+                polycoef: [ratio * ref_l - ref_f, ratio, 0.0, 0.0, 0.0],
+            };
+            Some((t, coupling))
+        })
     }
 
     /// Forward kinematics: every body's frame in the world at the joint values `q` (rad, one per

@@ -36,6 +36,11 @@ pub struct PaperFinger {
     pub joint_ranges_rad: [JointRange; 4],
     /// `theta4 = coupling * theta3` where the model couples the last two joints that way.
     pub coupling: Option<f64>,
+    /// Where the model does not couple them and the hand's spec does not either, but a fixed
+    /// tendon runs over just those two joints: the tendon and the coupling it gives
+    /// ([`KinematicTree::tendon_coupling`]: its length shared equally), which the hand plans
+    /// with ([`KinematicTree::paper_hand`] fills it in).
+    pub tendon_coupling: Option<(String, f64)>,
 }
 
 impl PaperFinger {
@@ -78,8 +83,12 @@ impl KinematicTree {
     /// is the palm frame), its shape `palm`, and the fingers `fingers`; with each finger's map
     /// from the model's joints. Default joint drives (10 N m/rad, 0.1 N m s/rad).
     ///
+    /// A finger's planning coupling is the model's (a joint equality, a `<mimic>`), else the
+    /// spec's, else a fixed tendon's over its last two joints (see
+    /// [`PaperFinger::tendon_coupling`]).
+    ///
     /// Errors: a body that does not exist, a chain that is not the paper's finger (why), a
-    /// finger whose model has no coupling and whose spec gives none, and whatever
+    /// finger whose model has no coupling and whose spec and tendons give none, and whatever
     /// [`Hand::from_model`](crate::hand::Hand::from_model) refuses.
     pub fn paper_hand(
         &self,
@@ -104,10 +113,19 @@ impl KinematicTree {
             let tip = self
                 .body(&spec.tip_body)
                 .ok_or_else(|| missing(&format!("fingers[{i}].tip_body"), &spec.tip_body))?;
-            let finger = self.paper_finger(palm_index, tip, spec.tip_point_m, tolerance)?;
+            let mut finger = self.paper_finger(palm_index, tip, spec.tip_point_m, tolerance)?;
+            if finger.coupling.is_none() && spec.coupling.is_none() {
+                finger.tendon_coupling = self
+                    .tendon_coupling(finger.joints[3], finger.joints[2])
+                    .and_then(|(t, c)| {
+                        Some((t.name.clone(), finger.paper_coupling(&c, tolerance)?))
+                    })
+                    .and_then(|(t, k)| k.ok().map(|k| (t, k)));
+            }
             let coupling = finger
                 .coupling
                 .or(spec.coupling)
+                .or(finger.tendon_coupling.as_ref().map(|(_, k)| *k))
                 .ok_or_else(|| Error::InvalidHand {
                     source_name: format!("hand `{name}`"),
                     line: None,
@@ -281,32 +299,48 @@ impl KinematicTree {
                 max: ends[0].max(ends[1]),
             }
         });
-        // theta4 = coupling theta3, where the model's coupling of the last two joints is linear
-        // and the zero posture keeps the proportion (both offsets in it).
-        let coupling = self.couplings.iter().find_map(|c| {
-            let linear = c.polycoef[0] == 0.0 && c.polycoef[2..].iter().all(|a| *a == 0.0);
-            (c.follower == joints[3] && c.leader == Some(joints[2]) && linear)
-                .then(|| signs[3] * c.polycoef[1] / signs[2])
-        });
-        let coupling = match coupling {
-            Some(c) if (offsets_rad[3] - c * offsets_rad[2]).abs() > tolerance => {
-                return Err(refuse(format!(
-                    "the model couples theta4 to theta3 by {c}, but its zero posture is not in that \
-                     proportion (theta3 {:.4}, theta4 {:.4} rad)",
-                    offsets_rad[2], offsets_rad[3]
-                )))
-            }
-            other => other,
-        };
-        Ok(PaperFinger {
+        let mut finger = PaperFinger {
             joints,
             palm_from_base,
             link_lengths_m,
             signs,
             offsets_rad,
             joint_ranges_rad: ranges,
-            coupling,
-        })
+            coupling: None,
+            tendon_coupling: None,
+        };
+        finger.coupling = self
+            .couplings
+            .iter()
+            .find_map(|c| finger.paper_coupling(c, tolerance))
+            .transpose()
+            .map_err(|c| {
+                refuse(format!(
+                    "the model couples theta4 to theta3 by {c}, but its zero posture is not in \
+                     that proportion (theta3 {:.4}, theta4 {:.4} rad)",
+                    offsets_rad[2], offsets_rad[3]
+                ))
+            })?;
+        Ok(finger)
+    }
+}
+
+impl PaperFinger {
+    /// `theta4 = k theta3` of `c`, where `c` couples the finger's last two joints linearly
+    /// (`None` otherwise); `Err(k)` where the zero posture is not in that proportion (both
+    /// offsets in it).
+    fn paper_coupling(
+        &self,
+        c: &super::JointCoupling,
+        tolerance: f64,
+    ) -> Option<std::result::Result<f64, f64>> {
+        let linear = c.polycoef[0] == 0.0 && c.polycoef[2..].iter().all(|a| *a == 0.0);
+        if c.follower != self.joints[3] || c.leader != Some(self.joints[2]) || !linear {
+            return None;
+        }
+        let k = self.signs[3] * c.polycoef[1] / self.signs[2];
+        let off = (self.offsets_rad[3] - k * self.offsets_rad[2]).abs() > tolerance;
+        Some(if off { Err(k) } else { Ok(k) })
     }
 }
 
@@ -397,6 +431,47 @@ mod tests {
                 (ours - in_palm).length()
             );
         }
+    }
+
+    #[test]
+    fn a_tendon_over_the_last_two_joints_gives_the_coupling_the_spec_does_not() {
+        // The last joint's axis is reversed, so the tendon that curls both has coef -1 on it.
+        let tendon = FINGER.replace(
+            "</worldbody></mujoco>",
+            r#"</worldbody><tendon><fixed name="curl"><joint joint="j2" coef="1"/>
+               <joint joint="j3" coef="-1"/></fixed></tendon></mujoco>"#,
+        );
+        let spec = |coupling| TreeFingerSpec {
+            name: "index".into(),
+            tip_body: "tip".into(),
+            tip_point_m: DVec3::new(0.0, 0.0, 0.0267),
+            tip_radius_m: 0.012,
+            coupling,
+            link_radii_m: [0.008; 3],
+        };
+        let palm = crate::Hand::bh4().palm.clone();
+        let tree = super::super::mjcf::from_mjcf_str(&tendon, "tendon.xml").unwrap();
+        let (hand, found) = tree
+            .paper_hand("t", "palm", palm.clone(), &[spec(None)], 1e-9)
+            .unwrap();
+        assert_eq!(found[0].tendon_coupling, Some(("curl".to_string(), 1.0)));
+        assert!(found[0].coupling.is_none());
+        assert_eq!(hand.fingers[0].finger.geometry().coupling, 1.0);
+        // theta4 = theta3 is the tendon's equal split: coef_3 q_3 = coef_4 q_4.
+        let (_, c) = tree.tendon_coupling(3, 2).unwrap();
+        assert_eq!(c.polycoef, [0.0, -1.0, 0.0, 0.0, 0.0]);
+        // The spec's coupling is the user's word: it wins.
+        let (hand, found) = tree
+            .paper_hand("t", "palm", palm.clone(), &[spec(Some(0.6667))], 1e-9)
+            .unwrap();
+        assert!(found[0].tendon_coupling.is_none());
+        assert_eq!(hand.fingers[0].finger.geometry().coupling, 0.6667);
+        // Without the tendon, the spec must give it.
+        let plain = super::super::mjcf::from_mjcf_str(FINGER, "finger.xml").unwrap();
+        let e = plain
+            .paper_hand("t", "palm", palm, &[spec(None)], 1e-9)
+            .unwrap_err();
+        assert!(e.to_string().contains("coupling"), "{e}");
     }
 
     #[test]

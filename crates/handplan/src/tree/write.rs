@@ -3,7 +3,8 @@
 //! equalities. Read back with [`from_urdf_str`](super::urdf::from_urdf_str) or
 //! [`from_mjcf_str`](super::mjcf::from_mjcf_str), every body (and, from the MJCF, every site)
 //! is where it was, to rounding, at the same joint values: a converter between the two formats
-//! for the kinematics. Geometry and inertia are not part of a tree and are not written.
+//! for the kinematics. Geometry and inertia are not part of a tree and are not written; fixed
+//! tendons are written to MJCF, and not to URDF, which has none.
 //!
 //! URDF has no joint anchor off the link's origin, no joint reference value and no sites, so
 //! the URDF writer: gives a hinge whose anchor is off its body's origin a link at the anchor and
@@ -354,6 +355,22 @@ impl KinematicTree {
             }
             let _ = writeln!(x, "  </equality>");
         }
+        if !self.tendons.is_empty() {
+            let _ = writeln!(x, "  <tendon>");
+            for t in &self.tendons {
+                let _ = writeln!(x, r#"    <fixed name="{}">"#, attribute(&t.name));
+                for (j, coef) in &t.joints {
+                    let _ = writeln!(
+                        x,
+                        r#"      <joint joint="{}" coef="{}"/>"#,
+                        attribute(&self.joints[*j].name),
+                        number(*coef)
+                    );
+                }
+                let _ = writeln!(x, "    </fixed>");
+            }
+            let _ = writeln!(x, "  </tendon>");
+        }
         let _ = writeln!(x, "</mujoco>");
         x
     }
@@ -387,7 +404,7 @@ mod tests {
     use crate::tree::urdf::from_urdf_str;
 
     /// Anchors off the body's origin, two hinges on one body, reference values, an unlimited
-    /// joint, a site, a coupling with an offset, and names XML must escape.
+    /// joint, a site, a coupling with an offset, a tendon, and names XML must escape.
     const FEATURES: &str = r#"<mujoco><compiler angle="radian"/><worldbody>
         <body name="base &amp; &quot;mount&quot;" pos="0.1 0 0.2" quat="0.9 0.1 0.3 -0.2">
           <body name="knuckle" pos="0 0.02 0" euler="0.3 -0.2 1.1">
@@ -405,6 +422,8 @@ mod tests {
         <body name="world" pos="0 -0.1 0"/>
       </worldbody>
       <equality><joint joint1="curl" joint2="bend" polycoef="0.05 0.6666 0 0 0"/></equality>
+      <tendon><fixed name="flex &amp; bend"><joint joint="flex" coef="1"/>
+        <joint joint="bend" coef="-0.5"/></fixed></tendon>
     </mujoco>"#;
 
     fn features() -> KinematicTree {
@@ -556,6 +575,7 @@ mod tests {
         };
         assert!(worst_difference_renamed(&tree, &back, &world_2) < 1e-14);
         assert_eq!(back.couplings, tree.couplings);
+        assert_eq!(back.tendons, tree.tendons);
         assert_eq!(back.sites.len(), 1);
         // The reader normalises each axis again, which may move its last bit.
         for (a, b) in tree.joints.iter().zip(&back.joints) {
