@@ -1,6 +1,7 @@
 //! One gait in physics, phase by phase: where the ball's pose leaves the plan.
 //!
 //! `cargo run --release -p handplan-sim --example gait_case -- AX AY AZ DEG [up|down|sideways]`
+//! (`HANDPLAN_FEEDBACK=1`: with ball-pose feedback).
 
 use handplan::glam::{DQuat, DVec3, EulerRot};
 use handplan::planner::plan;
@@ -31,6 +32,8 @@ fn main() {
     let options = SimOptions {
         until_phase: "operate".into(),
         keep_series: true,
+        // HANDPLAN_FEEDBACK=1: with ball-pose feedback.
+        pose_feedback: std::env::var("HANDPLAN_FEEDBACK").is_ok_and(|v| v == "1"),
         ..SimOptions::for_plan(&p)
     };
     let r = simulate(&p, &hand, &options).expect("simulates");
