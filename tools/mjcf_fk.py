@@ -6,8 +6,9 @@
 Loads the model with MuJoCo (without its mesh files, which do not move a body's frame: a model
 copied without them, as some packages ship the Menagerie's, still loads), draws COUNT (default 1000) joint vectors (each hinge uniform in its
 range, or in [-pi, pi] when it has none; seeded), runs mj_kinematics on each, and prints one JSON
-object: the hinge names in qpos order, and per sample the joint vector and every named body's
-world position and orientation (w, x, y, z quaternion).
+object: the hinge names in qpos order, the geoms left (body, type, size), and per sample the joint
+vector and every named body's world position and orientation (w, x, y, z quaternion), and for the
+first 100 samples every geom's.
 """
 
 import json
@@ -38,18 +39,34 @@ if len(hinges) != model.njnt:
     sys.exit("the model has joints other than hinges")
 names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in hinges]
 bodies = [(b, mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b)) for b in range(1, model.nbody)]
+# The geoms left (the meshes are deleted above): body, type name and size; their poses at the
+# first GEOM_SAMPLES samples.
+GEOM_SAMPLES = 100
+geoms = [{
+    "body": mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]),
+    "type": mujoco.mjtGeom(model.geom_type[g]).name.removeprefix("mjGEOM_").lower(),
+    "size": [float(v) for v in model.geom_size[g]],
+} for g in range(model.ngeom)]
 samples = []
-for _ in range(count):
+for k in range(count):
     q = np.zeros(model.nq)
     for j in hinges:
         lo, hi = model.jnt_range[j] if model.jnt_limited[j] else (-np.pi, np.pi)
         q[model.jnt_qposadr[j]] = rng.uniform(lo, hi)
     data.qpos[:] = q
     mujoco.mj_kinematics(model, data)
-    samples.append({
+    sample = {
         "q": [float(q[model.jnt_qposadr[j]]) for j in hinges],
         "bodies": {name: [*map(float, data.xpos[b]), *map(float, data.xquat[b])]
                    for b, name in bodies if name},
-    })
-json.dump({"joints": names, "samples": samples}, sys.stdout)
+    }
+    if k < GEOM_SAMPLES:
+        poses = []
+        for g in range(model.ngeom):
+            quat = np.zeros(4)
+            mujoco.mju_mat2Quat(quat, data.geom_xmat[g])
+            poses.append([*map(float, data.geom_xpos[g]), *map(float, quat)])
+        sample["geoms"] = poses
+    samples.append(sample)
+json.dump({"joints": names, "geoms": geoms, "samples": samples}, sys.stdout)
 sys.stdout.write("\n")

@@ -147,7 +147,7 @@ enum Command {
         #[arg(long, value_name = "TASK.toml", conflicts_with = "model")]
         task: Option<PathBuf>,
         /// An MJCF or URDF model (any hand, every finger and joint of it): its bodies, hinge
-        /// joints, couplings and sites written in `--format` (kinematics only: no geometry or
+        /// joints, couplings, sites and collision geometry written in `--format` (no meshes or
         /// inertia).
         #[arg(long, value_name = "MODEL.xml|MODEL.urdf")]
         model: Option<PathBuf>,

@@ -14,9 +14,11 @@ use real_hands::real_hand;
 
 use std::path::Path;
 
-use handplan::glam::DQuat;
+use handplan::glam::{DQuat, DVec3};
+use handplan::glamx::DPose3;
 use handplan::tree::mjcf::from_mjcf_str;
 use handplan::tree::urdf::from_urdf_str;
+use handplan::tree::GeomShape;
 use handplan::tree::KinematicTree;
 use handplan::Hand;
 use handplan_sim::{mjcf, SimOptions};
@@ -30,7 +32,9 @@ fn agree_with_mujoco(path: &Path, count: usize) -> usize {
 }
 
 /// MuJoCo's body poses of the model at `path` (MJCF or URDF) over `count` random joint vectors,
-/// against `tree`'s, joints matched by name: how many body poses were compared.
+/// against `tree`'s, joints matched by name: how many body poses were compared. For an MJCF
+/// model also its geoms (all but meshes, which the tool drops): their bodies, types and sizes,
+/// and their poses at the first 100 postures.
 fn tree_agrees_with_mujoco(tree: &KinematicTree, path: &Path, count: usize) -> usize {
     let reference = run_tool("mjcf_fk.py", [path.as_os_str(), count.to_string().as_ref()]);
     let ours: Vec<usize> = reference["joints"]
@@ -44,6 +48,30 @@ fn tree_agrees_with_mujoco(tree: &KinematicTree, path: &Path, count: usize) -> u
         })
         .collect();
     assert_eq!(ours.len(), tree.joints.len(), "MuJoCo has other joints");
+    // MuJoCo's geoms are an MJCF model's, less its meshes (a URDF's are fused by MuJoCo's
+    // importer where its links are).
+    let is_mjcf = path.extension().is_some_and(|e| e == "xml");
+    let geoms: Vec<&handplan::tree::TreeGeom> = tree
+        .geoms
+        .iter()
+        .filter(|g| !matches!(g.shape, GeomShape::Mesh { .. }))
+        .collect();
+    if is_mjcf {
+        let theirs = reference["geoms"].as_array().unwrap();
+        assert_eq!(theirs.len(), geoms.len(), "MuJoCo has other geoms");
+        for (ours, theirs) in geoms.iter().zip(theirs) {
+            assert_eq!(theirs["body"], tree.bodies[ours.body].name.as_str());
+            let (kind, size) = mujoco_size(&ours.shape);
+            assert_eq!(theirs["type"], kind);
+            let their_size: Vec<f64> = serde_json::from_value(theirs["size"].clone()).unwrap();
+            for (a, b) in size.iter().zip(&their_size) {
+                assert!(
+                    (a - b).abs() < 1e-12,
+                    "{kind} size {size:?} vs {their_size:?}"
+                );
+            }
+        }
+    }
     let mut compared = 0;
     for sample in reference["samples"].as_array().unwrap() {
         let theirs_q: Vec<f64> = serde_json::from_value(sample["q"].clone()).unwrap();
@@ -52,6 +80,37 @@ fn tree_agrees_with_mujoco(tree: &KinematicTree, path: &Path, count: usize) -> u
             q[j] = *v;
         }
         let poses = tree.body_poses(&q).unwrap();
+        if let (true, Some(theirs)) = (is_mjcf, sample["geoms"].as_array()) {
+            for (geom, v) in geoms.iter().zip(theirs) {
+                let v: Vec<f64> = serde_json::from_value(v.clone()).unwrap();
+                let ours = poses[geom.body] * geom.body_from_geom;
+                let position =
+                    (ours.translation - handplan::glam::DVec3::new(v[0], v[1], v[2])).length();
+                assert!(
+                    position < 1e-9,
+                    "a geom of {}: {position} m",
+                    tree.bodies[geom.body].name
+                );
+                let theirs = DQuat::from_xyzw(v[4], v[5], v[6], v[3]);
+                let angle = match geom.shape {
+                    GeomShape::Sphere { .. } => 0.0,
+                    // Turning about its own axis does not change it.
+                    GeomShape::Capsule { .. } | GeomShape::Cylinder { .. } => {
+                        let (a, b) = (ours.rotation * DVec3::Z, theirs * DVec3::Z);
+                        a.cross(b).length().atan2(a.dot(b))
+                    }
+                    _ => {
+                        let d = ours.rotation * theirs.conjugate();
+                        2.0 * d.xyz().length().atan2(d.w.abs())
+                    }
+                };
+                assert!(
+                    angle < 1e-9,
+                    "a geom of {}: {angle} rad",
+                    tree.bodies[geom.body].name
+                );
+            }
+        }
         for (name, pose) in sample["bodies"].as_object().unwrap() {
             let v: Vec<f64> = serde_json::from_value(pose.clone()).unwrap();
             let body = tree
@@ -69,6 +128,66 @@ fn tree_agrees_with_mujoco(tree: &KinematicTree, path: &Path, count: usize) -> u
         }
     }
     compared
+}
+
+/// What a geom is written as: in MJCF itself (a mesh, whose vertices are not read, not at all);
+/// in URDF a colliding one as itself, a capsule as its cylinder and two end balls, an ellipsoid
+/// and a mesh not named by a file not at all.
+fn written_as(geom: &handplan::tree::TreeGeom, urdf: bool) -> Vec<(GeomShape, DPose3)> {
+    let pose = geom.body_from_geom;
+    match (&geom.shape, urdf) {
+        (GeomShape::Mesh { .. }, false) => vec![],
+        (_, false) => vec![(geom.shape.clone(), pose)],
+        _ if !geom.collides => vec![],
+        (GeomShape::Ellipsoid { .. }, true) => vec![],
+        (GeomShape::Mesh { name, .. }, true) if !name.contains('.') => vec![],
+        (
+            &GeomShape::Capsule {
+                radius_m,
+                half_length_m,
+            },
+            true,
+        ) => {
+            let end = |z: f64| pose * DPose3::from_translation(DVec3::new(0.0, 0.0, z));
+            vec![
+                (
+                    GeomShape::Cylinder {
+                        radius_m,
+                        half_length_m,
+                    },
+                    pose,
+                ),
+                (GeomShape::Sphere { radius_m }, end(half_length_m)),
+                (GeomShape::Sphere { radius_m }, end(-half_length_m)),
+            ]
+        }
+        (shape, true) => vec![(shape.clone(), pose)],
+    }
+}
+
+/// Two shapes the same to rounding.
+fn same_shape(a: &GeomShape, b: &GeomShape) -> bool {
+    let (ka, sa) = mujoco_size(a);
+    let (kb, sb) = mujoco_size(b);
+    ka == kb && sa.iter().zip(&sb).all(|(x, y)| (x - y).abs() < 1e-12)
+}
+
+/// MuJoCo's type name and `size` of a shape.
+fn mujoco_size(shape: &GeomShape) -> (&'static str, [f64; 3]) {
+    match *shape {
+        GeomShape::Sphere { radius_m } => ("sphere", [radius_m, 0.0, 0.0]),
+        GeomShape::Capsule {
+            radius_m,
+            half_length_m,
+        } => ("capsule", [radius_m, half_length_m, 0.0]),
+        GeomShape::Cylinder {
+            radius_m,
+            half_length_m,
+        } => ("cylinder", [radius_m, half_length_m, 0.0]),
+        GeomShape::Box { half_extents_m } => ("box", half_extents_m.to_array()),
+        GeomShape::Ellipsoid { radii_m } => ("ellipsoid", radii_m.to_array()),
+        GeomShape::Mesh { .. } => ("mesh", [0.0; 3]),
+    }
 }
 
 /// The real hands nobody here wrote (`scripts/fetch-real-hands`): the Menagerie's Shadow hand and
@@ -301,7 +420,12 @@ fn a_hand_built_from_the_exported_bh4_plans_as_the_bh4() {
 /// `original` and `back` (its export read back) put every body and site of `original` (by
 /// name; a site may come back as a link) over `count` random postures in the ranges, `back`'s
 /// joints measured from `original`'s reference values where it has none (URDF).
-fn worst_round_trip(original: &KinematicTree, back: &KinematicTree, count: usize) -> f64 {
+fn worst_round_trip(
+    original: &KinematicTree,
+    back: &KinematicTree,
+    urdf: bool,
+    count: usize,
+) -> f64 {
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let mut uniform = move || {
         seed ^= seed << 13;
@@ -337,6 +461,25 @@ fn worst_round_trip(original: &KinematicTree, back: &KinematicTree, count: usize
             let d = here[b].rotation * there[k].rotation.conjugate();
             worst = worst.max(2.0 * d.xyz().length().atan2(d.w.abs()));
         }
+        for (b, body) in original.bodies.iter().enumerate() {
+            let k = back.body(&body.name).unwrap();
+            let expected: Vec<(GeomShape, DPose3)> = original
+                .geoms
+                .iter()
+                .filter(|g| g.body == b)
+                .flat_map(|g| written_as(g, urdf))
+                .collect();
+            let got: Vec<&handplan::tree::TreeGeom> =
+                back.geoms.iter().filter(|g| g.body == k).collect();
+            assert_eq!(got.len(), expected.len(), "the geoms of {}", body.name);
+            for ((shape, pose), geom) in expected.iter().zip(got) {
+                assert!(same_shape(shape, &geom.shape), "{shape:?} {:?}", geom.shape);
+                let (a, b) = (here[b] * *pose, there[k] * geom.body_from_geom);
+                worst = worst.max((a.translation - b.translation).length());
+                let d = a.rotation * b.rotation.conjugate();
+                worst = worst.max(2.0 * d.xyz().length().atan2(d.w.abs()));
+            }
+        }
         for site in &original.sites {
             let at = here[site.body].transform_point(site.pos_m);
             let back_at = match back.site(&site.name) {
@@ -350,8 +493,9 @@ fn worst_round_trip(original: &KinematicTree, back: &KinematicTree, count: usize
 }
 
 /// The real hands converted by `KinematicTree::to_mjcf` and `to_urdf` (what `handplan export
-/// --model` writes) and read back: every body and site where the original puts it to 1e-12 m
-/// over 1,000 postures, and MuJoCo, loading the written files, agrees with what was read back.
+/// --model` writes) and read back: every body, site and geom where the original puts it to
+/// 1e-12 m over 1,000 postures, and MuJoCo, loading the written files, agrees with what was
+/// read back (and, on the MJCF, places its geoms there too).
 #[test]
 #[ignore = "needs python3 with mujoco and the real hands (scripts/fetch-real-hands)"]
 fn the_real_hands_written_as_mjcf_and_urdf_are_the_same_hands() {
@@ -385,7 +529,8 @@ fn the_real_hands_written_as_mjcf_and_urdf_are_the_same_hands() {
             ),
         ] {
             let back = back.unwrap();
-            let worst = worst_round_trip(&original, &back, 1000);
+            let urdf = written.extension().is_some_and(|e| e == "urdf");
+            let worst = worst_round_trip(&original, &back, urdf, 1000);
             println!("{model} -> {}: worst {worst:e}", written.display());
             assert!(worst < 1e-12, "{model} -> {}: {worst}", written.display());
             assert_eq!(back.couplings.len(), original.couplings.len(), "{model}");

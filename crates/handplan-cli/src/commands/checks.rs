@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
 use handplan::check::{check_plan, CheckOptions};
+use handplan::tree::write::urdf_collisions;
+use handplan::tree::GeomShape;
 use handplan_sim::{simulate, SimOptions, SimReport, PALM_DOWN, PALM_SIDEWAYS, PALM_UP};
 
 use crate::commands::report::check_table;
@@ -284,6 +286,36 @@ pub fn export_model(
                 .map_err(|e| Failure::from_error(&e, json))?
         }
     };
+    // What of the geometry the format cannot carry, said once.
+    let left_out: Vec<&str> = tree
+        .geoms
+        .iter()
+        .filter(|g| match format {
+            ExportFormat::Mjcf => matches!(g.shape, GeomShape::Mesh { .. }),
+            ExportFormat::Urdf => g.collides && urdf_collisions(g).is_empty(),
+        })
+        .map(|g| match &g.shape {
+            GeomShape::Mesh { .. } => "mesh",
+            _ => "ellipsoid",
+        })
+        .collect();
+    let written = tree
+        .geoms
+        .iter()
+        .filter(|g| match format {
+            ExportFormat::Mjcf => !matches!(g.shape, GeomShape::Mesh { .. }),
+            ExportFormat::Urdf => g.collides && !urdf_collisions(g).is_empty(),
+        })
+        .count();
+    if !left_out.is_empty() {
+        let meshes = left_out.iter().filter(|k| **k == "mesh").count();
+        eprintln!(
+            "note: {}: {meshes} mesh geom(s) (their vertices are not read) and {} ellipsoid(s) \
+             (URDF has none) are not written",
+            model.display(),
+            left_out.len() - meshes
+        );
+    }
     outputs.stage_bytes(output, text.as_bytes())?;
     outputs.commit()?;
     let (bodies, joints, couplings) = (tree.bodies.len(), tree.joints.len(), tree.couplings.len());
@@ -296,14 +328,17 @@ pub fn export_model(
                 "joints": joints,
                 "couplings": couplings,
                 "sites": tree.sites.len(),
+                "geoms_written": written,
+                "geoms_not_written": left_out.len(),
             })
         );
     } else {
         println!(
-            "wrote {}: {bodies} bodies, {joints} joints, {couplings} couplings, {} sites \
-             (kinematics only)",
+            "wrote {}: {bodies} bodies, {joints} joints, {couplings} couplings, {} sites, {} \
+             geoms (no inertia)",
             output.display(),
-            tree.sites.len()
+            tree.sites.len(),
+            written
         );
     }
     Ok(ExitCode::SUCCESS)

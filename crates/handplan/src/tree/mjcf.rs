@@ -1,14 +1,17 @@
 //! MJCF (MuJoCo's model format) in: the kinematic tree of a model's `<worldbody>`.
 //!
 //! Read: `<compiler angle eulerseq>`, `<default>` classes (nested, inherited; their `<joint>`
-//! attributes), bodies with `pos` and any one of `quat`, `axisangle`, `euler`, `xyaxes`, `zaxis`,
-//! `childclass`, hinge joints (`class`, `axis`, `pos`, `range`, `limited`, `ref`), and joint
+//! and `<geom>` attributes), bodies with `pos` and any one of `quat`, `axisangle`, `euler`,
+//! `xyaxes`, `zaxis`, `childclass`, hinge joints (`class`, `axis`, `pos`, `range`, `limited`,
+//! `ref`), geoms (`type` sphere, capsule, cylinder, box, ellipsoid or mesh by name, `size` or
+//! `fromto`, `pos`, orientation, `contype`/`conaffinity`: whether it collides), joint
 //! equalities (`<equality><joint joint1 joint2 polycoef>`: couplings; other equalities are not
 //! read), fixed tendons (`<tendon><fixed><joint joint coef>`: not couplings, see
-//! [`KinematicTree::tendon_coupling`]; spatial tendons are not read), and named sites (their positions: fingertip points). Geoms,
-//! sites, inertials, actuators and the rest do not move bodies and are skipped. Refused with the
-//! element, its line and what to change: `<include>` (give one file), `<frame>`, slide, ball and
-//! free joints (a hand's fingers turn), malformed or non-finite numbers, zero axes.
+//! [`KinematicTree::tendon_coupling`]; spatial tendons are not read), and named sites (their
+//! positions: fingertip points). Inertials, actuators, meshes' vertices and the rest do not move
+//! bodies and are skipped. Refused with the element, its line and what to change: `<include>`
+//! (give one file), `<frame>`, slide, ball and free joints (a hand's fingers turn), malformed or
+//! non-finite numbers, zero axes, geoms without the size their type needs.
 
 use std::collections::HashMap;
 
@@ -68,6 +71,8 @@ pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
             tree.couplings.push(coupling);
         }
     }
+    // Body by body, as MuJoCo orders them (a body's geoms may follow its child bodies).
+    tree.geoms.sort_by_key(|g| g.body);
     for tendon in root.children().filter(|n| n.has_tag_name("tendon")) {
         for node in tendon.children().filter(|n| n.has_tag_name("fixed")) {
             let fixed = read_fixed_tendon(&cx, node, &tree)?;
@@ -274,10 +279,24 @@ impl Compiler {
     }
 }
 
-/// The `<default>` classes: each one's parent and its `<joint>` attributes.
+/// The elements whose `<default>` attributes are read.
+#[derive(Clone, Copy)]
+enum Kind {
+    Joint,
+    Geom,
+}
+
+/// One `<default>` class: its parent and its `<joint>` and `<geom>` attributes.
+struct Class {
+    parent: Option<String>,
+    joint: HashMap<String, String>,
+    geom: HashMap<String, String>,
+}
+
+/// The `<default>` classes.
 #[derive(Default)]
 struct Classes {
-    classes: HashMap<String, (Option<String>, HashMap<String, String>)>,
+    classes: HashMap<String, Class>,
 }
 
 impl Classes {
@@ -298,41 +317,56 @@ impl Classes {
                 ))
             }
         };
-        let joint: HashMap<String, String> = node
-            .children()
-            .filter(|n| n.has_tag_name("joint"))
-            .flat_map(|n| {
-                n.attributes()
-                    .map(|a| (a.name().to_string(), a.value().to_string()))
-            })
-            .collect();
-        self.classes
-            .insert(name.clone(), (parent.map(str::to_string), joint));
+        let attributes = |tag: &str| -> HashMap<String, String> {
+            node.children()
+                .filter(|n| n.has_tag_name(tag))
+                .flat_map(|n| {
+                    n.attributes()
+                        .map(|a| (a.name().to_string(), a.value().to_string()))
+                })
+                .collect()
+        };
+        let class = Class {
+            parent: parent.map(str::to_string),
+            joint: attributes("joint"),
+            geom: attributes("geom"),
+        };
+        self.classes.insert(name.clone(), class);
         for child in node.children().filter(|n| n.has_tag_name("default")) {
             self.read(cx, child, Some(&name))?;
         }
         Ok(())
     }
 
-    /// Attribute `attr` of the joint `node` of class `class`: its own, else its class's (and
-    /// that class's parents').
-    fn joint_attribute<'a>(
+    /// Attribute `attr` of the element `node` (a `kind`) of class `class`: its own, else its
+    /// class's (and that class's parents').
+    fn attribute<'a>(
         &'a self,
         node: Node<'a, '_>,
         class: &str,
+        kind: Kind,
         attr: &str,
     ) -> Option<&'a str> {
         if let Some(value) = node.attribute(attr) {
             return Some(value);
         }
+        self.class_attribute(class, kind, attr)
+    }
+
+    /// Attribute `attr` of a `kind` in class `class` (or its parents').
+    fn class_attribute<'a>(&'a self, class: &str, kind: Kind, attr: &str) -> Option<&'a str> {
         let mut current = Some(class);
         let mut guard = 0;
         while let Some(name) = current {
-            let (parent, attrs) = self.classes.get(name)?;
+            let c = self.classes.get(name)?;
+            let attrs = match kind {
+                Kind::Joint => &c.joint,
+                Kind::Geom => &c.geom,
+            };
             if let Some(value) = attrs.get(attr) {
-                return Some(value);
+                return Some(value.as_str());
             }
-            current = parent.as_deref();
+            current = c.parent.as_deref();
             guard += 1;
             if guard > 64 {
                 return None;
@@ -377,7 +411,7 @@ fn read_element(
     let position = cx
         .numbers::<3>(node, "pos")?
         .map_or(DVec3::ZERO, DVec3::from_array);
-    let rotation = orientation(cx, compiler, node)?;
+    let rotation = orientation(cx, compiler, node, &|a| node.attribute(a))?;
     let childclass = node.attribute("childclass").or(childclass);
     tree.bodies.push(TreeBody {
         name,
@@ -394,6 +428,10 @@ fn read_element(
             }
             "body" | "frame" | "freejoint" => {
                 read_element(cx, compiler, classes, child, Some(index), childclass, tree)?
+            }
+            "geom" => {
+                let geom = read_geom(cx, compiler, classes, child, index, childclass)?;
+                tree.geoms.push(geom);
             }
             "site" => {
                 if let Some(name) = child.attribute("name") {
@@ -413,15 +451,13 @@ fn read_element(
     Ok(())
 }
 
-fn read_joint(
+/// The class of an element: its own, else its body's `childclass`, else `main`.
+fn element_class<'a>(
     cx: &Context<'_, '_>,
-    compiler: &Compiler,
     classes: &Classes,
-    node: Node<'_, '_>,
-    body: usize,
-    childclass: Option<&str>,
-    tree: &KinematicTree,
-) -> Result<TreeJoint> {
+    node: Node<'a, '_>,
+    childclass: Option<&'a str>,
+) -> Result<&'a str> {
     let class = node.attribute("class").or(childclass).unwrap_or("main");
     if node.attribute("class").is_some() && !classes.classes.contains_key(class) {
         return Err(cx.error(
@@ -433,7 +469,168 @@ fn read_joint(
             ),
         ));
     }
-    let attribute = |attr: &str| classes.joint_attribute(node, class, attr);
+    Ok(class)
+}
+
+/// A `<geom>` of body `body`: its shape (MuJoCo's `size` for its type, or `fromto`), its frame
+/// in the body's and whether it collides (`contype`/`conaffinity`); each attribute its own or its
+/// class's (an orientation given on the geom replaces its class's).
+fn read_geom(
+    cx: &Context<'_, '_>,
+    compiler: &Compiler,
+    classes: &Classes,
+    node: Node<'_, '_>,
+    body: usize,
+    childclass: Option<&str>,
+) -> Result<super::TreeGeom> {
+    use super::GeomShape;
+    let class = element_class(cx, classes, node, childclass)?;
+    let attribute = |attr: &str| classes.attribute(node, class, Kind::Geom, attr);
+    let numbers = |attr: &str| -> Result<Option<Vec<f64>>> {
+        let Some(text) = attribute(attr) else {
+            return Ok(None);
+        };
+        let count = text.split_whitespace().count();
+        let parsed = match (attr, count) {
+            ("size", 1) => parse_numbers::<1>(text).map(|v| v.to_vec()),
+            ("size", 2) => parse_numbers::<2>(text).map(|v| v.to_vec()),
+            ("fromto", _) => parse_numbers::<6>(text).map(|v| v.to_vec()),
+            _ => parse_numbers::<3>(text).map(|v| v.to_vec()),
+        };
+        parsed
+            .map(Some)
+            .map_err(|reason| cx.error(node, attr, reason))
+    };
+    let kind = attribute("type").unwrap_or("sphere");
+    let size = numbers("size")?.unwrap_or_default();
+    let needs = |n: usize| -> Result<&[f64]> {
+        if size.len() < n || size[..n].iter().any(|v| *v <= 0.0) {
+            return Err(cx.error(
+                node,
+                "size",
+                format!(
+                    "gives {} positive numbers; a {kind} needs {n}",
+                    size.iter().filter(|v| **v > 0.0).count()
+                ),
+            ));
+        }
+        Ok(&size[..n])
+    };
+    let mut position = numbers("pos")?.map_or(DVec3::ZERO, |v| DVec3::new(v[0], v[1], v[2]));
+    let own_orientation = ORIENTATIONS.iter().any(|a| node.attribute(*a).is_some());
+    let mut rotation = if own_orientation {
+        orientation(cx, compiler, node, &|a| node.attribute(a))?
+    } else {
+        orientation(cx, compiler, node, &|a| {
+            classes.class_attribute(class, Kind::Geom, a)
+        })?
+    };
+    // fromto: centred between the two points, the geom's z axis along them; MuJoCo turns it
+    // to point from the second to the first (its `quatZ2Vec` of from - to), and a box's or an
+    // ellipsoid's x and y half sizes are then both its first size.
+    let mut half_length = None;
+    if let Some(v) = numbers("fromto")? {
+        if matches!(kind, "capsule" | "cylinder" | "box" | "ellipsoid") {
+            let (from, to) = (DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5]));
+            let axis = (to - from)
+                .try_normalize()
+                .ok_or_else(|| cx.error(node, "fromto", "has no length; give two points".into()))?;
+            position = (from + to) / 2.0;
+            rotation = if axis.z > 1.0 - 1e-14 {
+                // Straight down: MuJoCo's half turn is about x.
+                DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0)
+            } else {
+                DQuat::from_rotation_arc(DVec3::Z, -axis)
+            };
+            half_length = Some((to - from).length() / 2.0);
+        }
+    }
+    let shape = match kind {
+        "sphere" => GeomShape::Sphere {
+            radius_m: needs(1)?[0],
+        },
+        "capsule" | "cylinder" => {
+            let (radius_m, half_length_m) = match half_length {
+                Some(h) => (needs(1)?[0], h),
+                None => {
+                    let s = needs(2)?;
+                    (s[0], s[1])
+                }
+            };
+            if kind == "capsule" {
+                GeomShape::Capsule {
+                    radius_m,
+                    half_length_m,
+                }
+            } else {
+                GeomShape::Cylinder {
+                    radius_m,
+                    half_length_m,
+                }
+            }
+        }
+        "box" | "ellipsoid" => {
+            let half = match half_length {
+                Some(h) => {
+                    let s = needs(1)?;
+                    DVec3::new(s[0], s[0], h)
+                }
+                None => DVec3::from_slice(needs(3)?),
+            };
+            if kind == "box" {
+                GeomShape::Box {
+                    half_extents_m: half,
+                }
+            } else {
+                GeomShape::Ellipsoid { radii_m: half }
+            }
+        }
+        "mesh" => GeomShape::Mesh {
+            name: attribute("mesh").unwrap_or_default().to_string(),
+            scale: DVec3::ONE,
+        },
+        other => {
+            return Err(cx.error(
+                node,
+                "type",
+                format!(
+                    "is `{}`; a hand's geoms are spheres, capsules, cylinders, boxes, \
+                     ellipsoids or meshes",
+                    shown(other)
+                ),
+            ))
+        }
+    };
+    let flag = |attr: &str| -> Result<i64> {
+        match attribute(attr) {
+            None => Ok(1),
+            Some(text) => text
+                .trim()
+                .parse()
+                .map_err(|_| cx.error(node, attr, format!("`{}` is not an integer", shown(text)))),
+        }
+    };
+    let collides = flag("contype")? != 0 || flag("conaffinity")? != 0;
+    Ok(super::TreeGeom {
+        name: node.attribute("name").unwrap_or_default().to_string(),
+        body,
+        body_from_geom: DPose3::from_parts(position, rotation),
+        shape,
+        collides,
+    })
+}
+
+fn read_joint(
+    cx: &Context<'_, '_>,
+    compiler: &Compiler,
+    classes: &Classes,
+    node: Node<'_, '_>,
+    body: usize,
+    childclass: Option<&str>,
+    tree: &KinematicTree,
+) -> Result<TreeJoint> {
+    let class = element_class(cx, classes, node, childclass)?;
+    let attribute = |attr: &str| classes.attribute(node, class, Kind::Joint, attr);
     match attribute("type").unwrap_or("hinge") {
         "hinge" => {}
         other => {
@@ -596,11 +793,34 @@ fn read_coupling(
 }
 
 /// A body's orientation from whichever one of MuJoCo's five forms it gives.
-fn orientation(cx: &Context<'_, '_>, compiler: &Compiler, node: Node<'_, '_>) -> Result<DQuat> {
-    let given: Vec<&str> = ["quat", "axisangle", "euler", "xyaxes", "zaxis"]
+/// MuJoCo's orientation attributes.
+const ORIENTATIONS: [&str; 5] = ["quat", "axisangle", "euler", "xyaxes", "zaxis"];
+
+/// The orientation of `node` from whichever one of MuJoCo's five forms `get` gives (the node's
+/// own attributes, or its class's).
+fn orientation<'a>(
+    cx: &Context<'_, '_>,
+    compiler: &Compiler,
+    node: Node<'_, '_>,
+    get: &dyn Fn(&str) -> Option<&'a str>,
+) -> Result<DQuat> {
+    let given: Vec<&str> = ORIENTATIONS
         .into_iter()
-        .filter(|a| node.attribute(*a).is_some())
+        .filter(|a| get(a).is_some())
         .collect();
+    let numbers = |attr: &str| -> Result<Option<Vec<f64>>> {
+        let Some(text) = get(attr) else {
+            return Ok(None);
+        };
+        let parsed = match attr {
+            "quat" | "axisangle" => parse_numbers::<4>(text).map(|v| v.to_vec()),
+            "xyaxes" => parse_numbers::<6>(text).map(|v| v.to_vec()),
+            _ => parse_numbers::<3>(text).map(|v| v.to_vec()),
+        };
+        parsed
+            .map(Some)
+            .map_err(|reason| cx.error(node, attr, reason))
+    };
     if given.len() > 1 {
         return Err(cx.error(
             node,
@@ -609,15 +829,15 @@ fn orientation(cx: &Context<'_, '_>, compiler: &Compiler, node: Node<'_, '_>) ->
         ));
     }
     let degenerate = |attr: &str| cx.error(node, attr, "has no length; give a direction".into());
-    if let Some([w, x, y, z]) = cx.numbers::<4>(node, "quat")? {
-        let q = DQuat::from_xyzw(x, y, z, w);
+    if let Some(v) = numbers("quat")? {
+        let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
         if q.length() < 1e-9 {
             return Err(degenerate("quat"));
         }
         return Ok(q.normalize());
     }
-    if let Some([x, y, z, angle]) = cx.numbers::<4>(node, "axisangle")? {
-        let axis = DVec3::new(x, y, z);
+    if let Some(v) = numbers("axisangle")? {
+        let (axis, angle) = (DVec3::new(v[0], v[1], v[2]), v[3]);
         if axis.length() < 1e-9 {
             return Err(degenerate("axisangle"));
         }
@@ -626,7 +846,7 @@ fn orientation(cx: &Context<'_, '_>, compiler: &Compiler, node: Node<'_, '_>) ->
             compiler.angle(angle),
         ));
     }
-    if let Some(angles) = cx.numbers::<3>(node, "euler")? {
+    if let Some(angles) = numbers("euler")? {
         let mut q = DQuat::IDENTITY;
         for ((axis, turning), angle) in compiler.euler_sequence.iter().zip(angles) {
             let r = DQuat::from_axis_angle(*axis, compiler.angle(angle));
@@ -634,7 +854,7 @@ fn orientation(cx: &Context<'_, '_>, compiler: &Compiler, node: Node<'_, '_>) ->
         }
         return Ok(q.normalize());
     }
-    if let Some(v) = cx.numbers::<6>(node, "xyaxes")? {
+    if let Some(v) = numbers("xyaxes")? {
         let x = DVec3::new(v[0], v[1], v[2]);
         let y = DVec3::new(v[3], v[4], v[5]);
         let x = x.try_normalize().ok_or_else(|| degenerate("xyaxes"))?;
@@ -643,8 +863,8 @@ fn orientation(cx: &Context<'_, '_>, compiler: &Compiler, node: Node<'_, '_>) ->
             .ok_or_else(|| degenerate("xyaxes"))?;
         return Ok(DQuat::from_mat3(&DMat3::from_cols(x, y, x.cross(y))).normalize());
     }
-    if let Some(v) = cx.numbers::<3>(node, "zaxis")? {
-        let z = DVec3::from_array(v)
+    if let Some(v) = numbers("zaxis")? {
+        let z = DVec3::new(v[0], v[1], v[2])
             .try_normalize()
             .ok_or_else(|| degenerate("zaxis"))?;
         return Ok(DQuat::from_rotation_arc(DVec3::Z, z));
@@ -708,6 +928,83 @@ mod tests {
         let degrees = text.replace("<compiler angle=\"radian\"/>", "");
         let e = from_mjcf_str(&degrees, "coupled.xml").unwrap_err();
         assert!(e.to_string().contains("polycoef"), "{e}");
+    }
+
+    #[test]
+    fn geoms_are_read_with_their_classes_and_bad_ones_refused() {
+        use crate::tree::GeomShape;
+        let model = |geom: &str| {
+            format!(
+                r#"<mujoco><compiler angle="radian"/><default>
+                  <default class="visual"><geom type="mesh" contype="0" conaffinity="0"/></default>
+                  <default class="pad"><geom type="box" size="0.01 0.02 0.03" pos="0 0 0.04" euler="0 0 1.5707963267948966"/></default>
+                </default><worldbody><body name="a"><body name="b" childclass="pad">
+                  <geom class="visual" mesh="shell"/>{geom}<geom type="sphere" size="0.005"/>
+                </body></body></worldbody></mujoco>"#
+            )
+        };
+        let tree = from_mjcf_str(&model(r#"<geom name="g"/>"#), "g.xml").unwrap();
+        let [visual, pad, ball] = &tree.geoms[..] else {
+            panic!("{:?}", tree.geoms)
+        };
+        assert_eq!(visual.body, 1);
+        assert!(!visual.collides);
+        assert!(matches!(&visual.shape, GeomShape::Mesh { name, .. } if name == "shell"));
+        // The body's childclass gives the box its size, position and orientation.
+        assert_eq!(pad.name, "g");
+        assert!(pad.collides);
+        assert_eq!(
+            pad.shape,
+            GeomShape::Box {
+                half_extents_m: DVec3::new(0.01, 0.02, 0.03)
+            }
+        );
+        assert_eq!(pad.body_from_geom.translation, DVec3::new(0.0, 0.0, 0.04));
+        assert!((pad.body_from_geom.rotation * DVec3::X - DVec3::Y).length() < 1e-12);
+        // Without an orientation of its own, the class gives it one.
+        assert_eq!(ball.shape, GeomShape::Sphere { radius_m: 0.005 });
+        assert!((ball.body_from_geom.rotation * DVec3::X - DVec3::Y).length() < 1e-12);
+        // Its own orientation replaces its class's; the class's position stays (as MuJoCo).
+        let own = from_mjcf_str(&model(r#"<geom quat="1 0 0 0"/>"#), "g.xml").unwrap();
+        assert_eq!(own.geoms[1].body_from_geom.rotation, DQuat::IDENTITY);
+        assert_eq!(
+            own.geoms[1].body_from_geom.translation,
+            DVec3::new(0.0, 0.0, 0.04)
+        );
+        // fromto: between the points, z from the second to the first (as MuJoCo).
+        let capsule = from_mjcf_str(
+            &model(r#"<geom type="capsule" size="0.01" fromto="0 0 0 0 0.06 0"/>"#),
+            "g.xml",
+        )
+        .unwrap();
+        let c = &capsule.geoms[1];
+        assert_eq!(
+            c.shape,
+            GeomShape::Capsule {
+                radius_m: 0.01,
+                half_length_m: 0.03
+            }
+        );
+        assert!((c.body_from_geom.translation - DVec3::new(0.0, 0.03, 0.0)).length() < 1e-15);
+        assert!((c.body_from_geom.rotation * DVec3::Z + DVec3::Y).length() < 1e-12);
+        for (geom, expect) in [
+            (r#"<geom type="capsule" size="0.01"/>"#, "needs 2"),
+            (r#"<geom type="sphere" size="-0.01"/>"#, "needs 1"),
+            (r#"<geom type="plane" size="1 1 1"/>"#, "plane"),
+            (r#"<geom size="0.01 0.02 0.03 0.04"/>"#, "size"),
+            (
+                r#"<geom type="capsule" size="0.01" fromto="0 0 0 0 0 0"/>"#,
+                "fromto",
+            ),
+            (r#"<geom contype="one"/>"#, "contype"),
+            (r#"<geom class="nowhere"/>"#, "nowhere"),
+            (r#"<geom pos="0 nan 0"/>"#, "pos"),
+        ] {
+            let e = from_mjcf_str(&model(geom), "g.xml")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(expect) && e.contains("g.xml:"), "{geom}: {e}");
+        }
     }
 
     #[test]

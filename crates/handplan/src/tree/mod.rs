@@ -85,6 +85,64 @@ pub struct FixedTendon {
     pub joints: Vec<(usize, f64)>,
 }
 
+/// The shape of a geom (MJCF `<geom>`, URDF `<collision>`), in its own frame: capsules and
+/// cylinders along its `z` axis, centred on its origin.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GeomShape {
+    /// A ball.
+    Sphere {
+        /// Radius (m).
+        radius_m: f64,
+    },
+    /// A cylinder with hemispherical ends.
+    Capsule {
+        /// Radius (m).
+        radius_m: f64,
+        /// Half the length of its cylindrical part (m).
+        half_length_m: f64,
+    },
+    /// A cylinder.
+    Cylinder {
+        /// Radius (m).
+        radius_m: f64,
+        /// Half its length (m).
+        half_length_m: f64,
+    },
+    /// A box.
+    Box {
+        /// Half its extents along its axes (m).
+        half_extents_m: DVec3,
+    },
+    /// An ellipsoid (MJCF).
+    Ellipsoid {
+        /// Its radii along its axes (m).
+        radii_m: DVec3,
+    },
+    /// A mesh, not read: MJCF's mesh asset name or URDF's file name, and URDF's scale.
+    Mesh {
+        /// What names it.
+        name: String,
+        /// URDF's `scale` (1 where not given).
+        scale: DVec3,
+    },
+}
+
+/// A shape fixed in a body: its collision geometry (or, in MJCF, a geom that does not collide:
+/// `collides` false).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeGeom {
+    /// Its name (MJCF's `name`, URDF's `<collision name>`), empty when it has none.
+    pub name: String,
+    /// The body it is fixed in.
+    pub body: usize,
+    /// Its frame in the body's.
+    pub body_from_geom: DPose3,
+    /// Its shape.
+    pub shape: GeomShape,
+    /// Whether it collides (MJCF: `contype` or `conaffinity` not 0; URDF: every `<collision>`).
+    pub collides: bool,
+}
+
 /// A joint's axis (unit) and a point on it (m), both in the world frame.
 pub type JointAxis = (DVec3, DVec3);
 
@@ -101,6 +159,8 @@ pub struct KinematicTree {
     pub sites: Vec<TreeSite>,
     /// The fixed tendons (MJCF); not couplings.
     pub tendons: Vec<FixedTendon>,
+    /// The geoms, body by body (in the bodies' order, each body's in document order).
+    pub geoms: Vec<TreeGeom>,
 }
 
 impl KinematicTree {

@@ -4,8 +4,9 @@
 //! rpy>` (the child's frame in the parent's at `q = 0`; `R = Rz(y) Ry(p) Rx(r)`), `<axis xyz>`
 //! (in the child's frame, through its origin; default x), `<limit lower upper>`, and `<mimic
 //! joint multiplier offset>` (a coupling `follower = offset + multiplier * leader`). Revolute
-//! and continuous joints are hinges, fixed joints join links rigidly. Geometry, inertia,
-//! transmissions and the rest do not move links and are skipped. Refused with the element, its
+//! and continuous joints are hinges, fixed joints join links rigidly. `<collision>` geometry
+//! (box, cylinder, sphere, capsule, mesh by file name) becomes the tree's geoms; visuals,
+//! inertia, transmissions and the rest do not move links and are skipped. Refused with the element, its
 //! line and what to change: prismatic, floating and planar joints (a hand's fingers turn), a
 //! link with two parents, more than one root link, a cycle, a joint naming a link that is not
 //! there, malformed or non-finite numbers, zero axes, a mimic of a joint that is not a hinge.
@@ -185,6 +186,15 @@ fn tree_of(cx: &Context<'_, '_>) -> Result<KinematicTree> {
             "is on a cycle of joints, not reached from the root link".to_string(),
         ));
     }
+    for (link, (_, node)) in links.iter().enumerate() {
+        let body = body_of_link[link].unwrap_or(0);
+        for collision in node.children().filter(|n| n.has_tag_name("collision")) {
+            if let Some(geom) = read_collision(cx, collision, body)? {
+                tree.geoms.push(geom);
+            }
+        }
+    }
+    tree.geoms.sort_by_key(|g| g.body);
     // Mimics become couplings, leaders' before their followers' (a leader may itself mimic).
     let mut couplings: Vec<(usize, JointCoupling, Node)> = Vec::new();
     for j in &joints {
@@ -242,6 +252,90 @@ fn tree_of(cx: &Context<'_, '_>) -> Result<KinematicTree> {
     }
     tree.couplings = ordered;
     Ok(tree)
+}
+
+/// A `<collision>` of the link that is body `body`: its `<origin>` and its `<geometry>` (box,
+/// cylinder, sphere, mesh; `None` without a geometry).
+fn read_collision(
+    cx: &Context<'_, '_>,
+    collision: Node<'_, '_>,
+    body: usize,
+) -> Result<Option<super::TreeGeom>> {
+    use super::GeomShape;
+    let origin = match collision.children().find(|n| n.has_tag_name("origin")) {
+        Some(o) => {
+            let xyz = cx.numbers::<3>(o, "xyz")?.unwrap_or([0.0; 3]);
+            let [roll, pitch, yaw] = cx.numbers::<3>(o, "rpy")?.unwrap_or([0.0; 3]);
+            DPose3::from_parts(
+                DVec3::from_array(xyz),
+                DQuat::from_euler(EulerRot::ZYX, yaw, pitch, roll),
+            )
+        }
+        None => DPose3::IDENTITY,
+    };
+    let Some(geometry) = collision.children().find(|n| n.has_tag_name("geometry")) else {
+        return Ok(None);
+    };
+    let Some(shape) = geometry.children().find(Node::is_element) else {
+        return Ok(None);
+    };
+    let positive = |attr: &str| -> Result<f64> {
+        match cx.numbers::<1>(shape, attr)? {
+            Some([v]) if v > 0.0 => Ok(v),
+            _ => Err(cx.error(
+                shape,
+                attr,
+                "is missing or not positive; give the size in metres".into(),
+            )),
+        }
+    };
+    let shape = match shape.tag_name().name() {
+        "box" => {
+            let size = cx.numbers::<3>(shape, "size")?.unwrap_or([0.0; 3]);
+            if size.iter().any(|v| *v <= 0.0) {
+                return Err(cx.error(
+                    shape,
+                    "size",
+                    "is missing or not positive; give the box's three extents in metres".into(),
+                ));
+            }
+            GeomShape::Box {
+                half_extents_m: DVec3::from_array(size) / 2.0,
+            }
+        }
+        "sphere" => GeomShape::Sphere {
+            radius_m: positive("radius")?,
+        },
+        "cylinder" => GeomShape::Cylinder {
+            radius_m: positive("radius")?,
+            half_length_m: positive("length")? / 2.0,
+        },
+        // Not in the URDF specification, but read by several tools (and written by some).
+        "capsule" => GeomShape::Capsule {
+            radius_m: positive("radius")?,
+            half_length_m: positive("length")? / 2.0,
+        },
+        "mesh" => GeomShape::Mesh {
+            name: required(cx, shape, "filename")?.to_string(),
+            scale: cx
+                .numbers::<3>(shape, "scale")?
+                .map_or(DVec3::ONE, DVec3::from_array),
+        },
+        other => {
+            return Err(cx.error(
+                shape,
+                "",
+                format!("<{other}> is not a URDF geometry; give a box, cylinder, sphere or mesh"),
+            ))
+        }
+    };
+    Ok(Some(super::TreeGeom {
+        name: collision.attribute("name").unwrap_or_default().to_string(),
+        body,
+        body_from_geom: origin,
+        shape,
+        collides: true,
+    }))
 }
 
 fn required<'a>(cx: &Context<'_, '_>, node: Node<'a, '_>, attr: &str) -> Result<&'a str> {
@@ -574,43 +668,30 @@ struct LinkShapes {
     cylinder_radius: Option<f64>,
 }
 
-fn link_shapes(cx: &Context<'_, '_>, link: Node<'_, '_>) -> Result<LinkShapes> {
+/// The shapes of the link that is body `body`, from the tree's collision geoms.
+fn link_shapes(tree: &KinematicTree, body: usize) -> LinkShapes {
+    use super::GeomShape;
     let mut shapes = LinkShapes::default();
-    for collision in link.children().filter(|n| n.has_tag_name("collision")) {
-        let (xyz, rpy) = match collision.children().find(|n| n.has_tag_name("origin")) {
-            Some(o) => (
-                cx.numbers::<3>(o, "xyz")?.unwrap_or([0.0; 3]),
-                cx.numbers::<3>(o, "rpy")?.unwrap_or([0.0; 3]),
-            ),
-            None => ([0.0; 3], [0.0; 3]),
-        };
-        let Some(geometry) = collision.children().find(|n| n.has_tag_name("geometry")) else {
-            continue;
-        };
-        for shape in geometry.children().filter(Node::is_element) {
-            match shape.tag_name().name() {
-                "sphere" if shapes.sphere.is_none() => {
-                    if let Some([r]) = cx.numbers::<1>(shape, "radius")? {
-                        shapes.sphere = Some((DVec3::from_array(xyz), r));
-                    }
-                }
-                "box" if shapes.cuboid.is_none() && rpy.iter().all(|a| a.abs() < 1e-12) => {
-                    if let Some(size) = cx.numbers::<3>(shape, "size")? {
-                        shapes.cuboid =
-                            Some((DVec3::from_array(xyz), DVec3::from_array(size) / 2.0));
-                    }
-                }
-                "cylinder" => {
-                    if let Some([r]) = cx.numbers::<1>(shape, "radius")? {
-                        shapes.cylinder_radius =
-                            Some(shapes.cylinder_radius.map_or(r, |m| m.max(r)));
-                    }
-                }
-                _ => {}
+    for geom in tree.geoms.iter().filter(|g| g.body == body && g.collides) {
+        let pose = geom.body_from_geom;
+        match geom.shape {
+            GeomShape::Sphere { radius_m } if shapes.sphere.is_none() => {
+                shapes.sphere = Some((pose.translation, radius_m));
             }
+            GeomShape::Box { half_extents_m }
+                if shapes.cuboid.is_none()
+                    && pose.rotation.angle_between(DQuat::IDENTITY) < 1e-12 =>
+            {
+                shapes.cuboid = Some((pose.translation, half_extents_m));
+            }
+            GeomShape::Cylinder { radius_m, .. } => {
+                shapes.cylinder_radius =
+                    Some(shapes.cylinder_radius.map_or(radius_m, |m| m.max(radius_m)));
+            }
+            _ => {}
         }
     }
-    Ok(shapes)
+    shapes
 }
 
 /// A hand read from a URDF model alone (`--hand hand.urdf`): the fingers are the chains from
@@ -633,16 +714,12 @@ pub fn hand_from_urdf_str(
         source_name,
     };
     let tree = tree_of(&cx)?;
-    let mut shapes: HashMap<&str, LinkShapes> = HashMap::new();
-    for link in doc
-        .root_element()
-        .children()
-        .filter(|n| n.has_tag_name("link"))
-    {
-        if let Some(name) = link.attribute("name") {
-            shapes.insert(name, link_shapes(&cx, link)?);
-        }
-    }
+    let shapes: HashMap<&str, LinkShapes> = tree
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(b, body)| (body.name.as_str(), link_shapes(&tree, b)))
+        .collect();
     let invalid = |field: &str, reason: String| Error::InvalidHand {
         source_name: source_name.to_string(),
         line: None,
@@ -822,6 +899,74 @@ mod tests {
         assert!((q[tree.joint("middle").unwrap()] - 0.5).abs() < 1e-15);
         assert!((q[tree.joint("late").unwrap()] - 1.1).abs() < 1e-15);
         assert_eq!(tree.free_joints(), vec![tree.joint("first").unwrap()]);
+    }
+
+    #[test]
+    fn collision_geometry_is_read_and_bad_geometry_refused() {
+        use crate::tree::GeomShape;
+        let model = |geometry: &str| {
+            format!(
+                r#"<robot name="r"><link name="a"><visual><geometry><box size="1 1 1"/></geometry></visual>
+                <collision name="pad"><origin xyz="0 0 0.1" rpy="0 1.5707963267948966 0"/>
+                <geometry>{geometry}</geometry></collision>
+                <collision><geometry><sphere radius="0.01"/></geometry></collision></link>
+                <link name="b"/><joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint></robot>"#
+            )
+        };
+        let tree = from_urdf_str(&model(r#"<box size="0.02 0.04 0.06"/>"#), "g.urdf").unwrap();
+        // Visuals are not collision geometry; each collision is, on its link.
+        assert_eq!(tree.geoms.len(), 2);
+        let pad = &tree.geoms[0];
+        assert_eq!(
+            (pad.name.as_str(), pad.body, pad.collides),
+            ("pad", 0, true)
+        );
+        assert_eq!(
+            pad.shape,
+            GeomShape::Box {
+                half_extents_m: DVec3::new(0.01, 0.02, 0.03)
+            }
+        );
+        // rpy turns the box's z onto the link's x.
+        assert!((pad.body_from_geom.rotation * DVec3::Z - DVec3::X).length() < 1e-12);
+        assert_eq!(pad.body_from_geom.translation, DVec3::new(0.0, 0.0, 0.1));
+        let cylinder = from_urdf_str(
+            &model(r#"<cylinder radius="0.01" length="0.04"/>"#),
+            "g.urdf",
+        )
+        .unwrap();
+        assert_eq!(
+            cylinder.geoms[0].shape,
+            GeomShape::Cylinder {
+                radius_m: 0.01,
+                half_length_m: 0.02
+            }
+        );
+        let mesh = from_urdf_str(
+            &model(r#"<mesh filename="package://hand/link.stl" scale="0.001 0.001 0.001"/>"#),
+            "g.urdf",
+        )
+        .unwrap();
+        assert!(
+            matches!(&mesh.geoms[0].shape, GeomShape::Mesh { name, scale } if name.ends_with("link.stl") && scale.x == 0.001)
+        );
+        for (geometry, expect) in [
+            (r#"<box size="0.02 0 0.06"/>"#, "size"),
+            (r#"<sphere/>"#, "radius"),
+            (r#"<cylinder radius="0.01"/>"#, "length"),
+            (r#"<cylinder radius="-0.01" length="0.04"/>"#, "radius"),
+            (r#"<mesh/>"#, "filename"),
+            (r#"<cone radius="0.01"/>"#, "cone"),
+            (r#"<box size="0.02 inf 0.06"/>"#, "finite"),
+        ] {
+            let e = from_urdf_str(&model(geometry), "g.urdf")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(expect) && e.contains("g.urdf:"),
+                "{geometry}: {e}"
+            );
+        }
     }
 
     #[test]

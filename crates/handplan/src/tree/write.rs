@@ -3,8 +3,10 @@
 //! equalities. Read back with [`from_urdf_str`](super::urdf::from_urdf_str) or
 //! [`from_mjcf_str`](super::mjcf::from_mjcf_str), every body (and, from the MJCF, every site)
 //! is where it was, to rounding, at the same joint values: a converter between the two formats
-//! for the kinematics. Geometry and inertia are not part of a tree and are not written; fixed
-//! tendons are written to MJCF, and not to URDF, which has none.
+//! for the kinematics and the geoms. Inertia is not part of a tree and is not written; fixed
+//! tendons are written to MJCF, and not to URDF, which has none; geoms are written to MJCF
+//! (meshes, whose vertices are not read, as comments) and the colliding ones to URDF as
+//! `<collision>` (see [`urdf_collisions`]).
 //!
 //! URDF has no joint anchor off the link's origin, no joint reference value and no sites, so
 //! the URDF writer: gives a hinge whose anchor is off its body's origin a link at the anchor and
@@ -37,7 +39,7 @@ use std::fmt::Write;
 use glam::{DMat3, DQuat, DVec3};
 use glamx::DPose3;
 
-use super::KinematicTree;
+use super::{GeomShape, KinematicTree, TreeGeom};
 use crate::error::{Error, Result};
 
 /// `text` safe inside a double-quoted XML attribute.
@@ -138,7 +140,7 @@ impl KinematicTree {
         let _ = writeln!(x, r#"<robot name="{}">"#, attribute(robot_name));
         let _ = writeln!(
             x,
-            "  <!-- Written by handplan (KinematicTree::to_urdf): kinematics only. -->"
+            "  <!-- Written by handplan (KinematicTree::to_urdf): kinematics and collision geometry, no inertia. -->"
         );
         let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(&root));
         let fixed = |x: &mut String, name: &str, parent: &str, child: &str, origin: DPose3| {
@@ -167,7 +169,8 @@ impl KinematicTree {
                 } else {
                     links.take(&format!("{}__{}", body.name, joint.name))
                 };
-                let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(&child));
+                let own = (child == body_links[b]).then_some(b);
+                self.urdf_link(&mut x, &child, own);
                 let kind = if joint.range_rad.is_some() {
                     "revolute"
                 } else {
@@ -205,7 +208,7 @@ impl KinematicTree {
                 origin = DPose3::from_translation(-joint.anchor_m);
             }
             if parent_link != body_links[b] {
-                let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(&body_links[b]));
+                self.urdf_link(&mut x, &body_links[b], Some(b));
                 let name = joint_names.take(&format!("{}_fixed", body.name));
                 fixed(&mut x, &name, &parent_link, &body_links[b], origin);
             }
@@ -226,10 +229,38 @@ impl KinematicTree {
         Ok(x)
     }
 
+    /// A URDF `<link>` named `name`, with the collision geometry of body `body` when it is
+    /// that body's own link.
+    fn urdf_link(&self, x: &mut String, name: &str, body: Option<usize>) {
+        let collisions: Vec<(String, DPose3)> = body
+            .map(|b| {
+                self.geoms
+                    .iter()
+                    .filter(|g| g.body == b && g.collides)
+                    .flat_map(urdf_collisions)
+                    .collect()
+            })
+            .unwrap_or_default();
+        if collisions.is_empty() {
+            let _ = writeln!(x, r#"  <link name="{}"/>"#, attribute(name));
+            return;
+        }
+        let _ = writeln!(x, r#"  <link name="{}">"#, attribute(name));
+        for (geometry, pose) in collisions {
+            let _ = writeln!(
+                x,
+                "    <collision>{}<geometry>{geometry}</geometry></collision>",
+                origin_element(pose)
+            );
+        }
+        let _ = writeln!(x, "  </link>");
+    }
+
     /// The tree as an MJCF model named `model_name`: nested bodies with their `pos` and `quat`,
     /// hinge joints with their axes, anchors, ranges and reference values, sites, and couplings
-    /// as `<equality><joint polycoef>`; angles in radians. Its bodies have no geometry or
-    /// inertia (a kinematic model): `boundmass` and `boundinertia` let MuJoCo compile it. A
+    /// as `<equality><joint polycoef>`, fixed tendons, geoms (meshes as comments); angles in
+    /// radians. Its bodies have no inertia of their own: `boundmass` and `boundinertia` let
+    /// MuJoCo compile the bodies without geoms. A
     /// jointless root body `world` at the origin (a URDF's root link `world`) is MuJoCo's world
     /// body; another body named `world` is written as `world_2`, as MuJoCo reserves the name.
     pub fn to_mjcf(&self, model_name: &str) -> String {
@@ -278,13 +309,16 @@ impl KinematicTree {
         let _ = writeln!(x, r#"<mujoco model="{}">"#, attribute(model_name));
         let _ = writeln!(
             x,
-            "  <!-- Written by handplan (KinematicTree::to_mjcf): kinematics only. -->"
+            "  <!-- Written by handplan (KinematicTree::to_mjcf): kinematics and geoms, no inertia. -->"
         );
         let _ = writeln!(
             x,
             r#"  <compiler angle="radian" boundmass="1e-6" boundinertia="1e-12"/>"#
         );
         let _ = writeln!(x, "  <worldbody>");
+        for geom in self.geoms.iter().filter(|g| folded(g.body)) {
+            let _ = writeln!(x, "    {}", mjcf_geom(geom));
+        }
         for site in self.sites.iter().filter(|s| folded(s.body)) {
             site_element(&mut x, "    ", site);
         }
@@ -331,6 +365,9 @@ impl KinematicTree {
                     number(joint.reference_rad)
                 );
             }
+            for geom in self.geoms.iter().filter(|g| g.body == b) {
+                let _ = writeln!(x, "{pad}  {}", mjcf_geom(geom));
+            }
             for site in self.sites.iter().filter(|s| s.body == b) {
                 site_element(&mut x, &format!("{pad}  "), site);
             }
@@ -373,6 +410,116 @@ impl KinematicTree {
         }
         let _ = writeln!(x, "</mujoco>");
         x
+    }
+}
+
+/// A geom as an MJCF `<geom>` (a mesh, whose asset is not read, as a comment).
+fn mjcf_geom(geom: &TreeGeom) -> String {
+    let q = geom.body_from_geom.rotation;
+    let (kind, size) = match geom.shape {
+        GeomShape::Sphere { radius_m } => ("sphere", number(radius_m)),
+        GeomShape::Capsule {
+            radius_m,
+            half_length_m,
+        } => (
+            "capsule",
+            format!("{} {}", number(radius_m), number(half_length_m)),
+        ),
+        GeomShape::Cylinder {
+            radius_m,
+            half_length_m,
+        } => (
+            "cylinder",
+            format!("{} {}", number(radius_m), number(half_length_m)),
+        ),
+        GeomShape::Box { half_extents_m } => ("box", triple(half_extents_m)),
+        GeomShape::Ellipsoid { radii_m } => ("ellipsoid", triple(radii_m)),
+        GeomShape::Mesh { ref name, .. } => {
+            return format!(
+                "<!-- mesh geom `{}` not written: its vertices are not read -->",
+                name.replace("--", "- -")
+            )
+        }
+    };
+    let name = if geom.name.is_empty() {
+        String::new()
+    } else {
+        format!(r#" name="{}""#, attribute(&geom.name))
+    };
+    let collides = if geom.collides {
+        ""
+    } else {
+        r#" contype="0" conaffinity="0""#
+    };
+    format!(
+        r#"<geom{name} type="{kind}" size="{size}" pos="{}" quat="{} {} {} {}"{collides}/>"#,
+        triple(geom.body_from_geom.translation),
+        number(q.w),
+        number(q.x),
+        number(q.y),
+        number(q.z)
+    )
+}
+
+/// A geom as URDF `<geometry>` contents and their frames in the link's: a capsule (which URDF
+/// lacks) as its cylinder and its two end balls, exactly its volume; an ellipsoid (which URDF
+/// lacks) and a mesh not named by a file (an MJCF asset) are not written.
+pub fn urdf_collisions(geom: &TreeGeom) -> Vec<(String, DPose3)> {
+    let pose = geom.body_from_geom;
+    match geom.shape {
+        GeomShape::Sphere { radius_m } => {
+            vec![(format!(r#"<sphere radius="{}"/>"#, number(radius_m)), pose)]
+        }
+        GeomShape::Cylinder {
+            radius_m,
+            half_length_m,
+        } => vec![(
+            format!(
+                r#"<cylinder radius="{}" length="{}"/>"#,
+                number(radius_m),
+                number(2.0 * half_length_m)
+            ),
+            pose,
+        )],
+        GeomShape::Capsule {
+            radius_m,
+            half_length_m,
+        } => {
+            let ball = format!(r#"<sphere radius="{}"/>"#, number(radius_m));
+            let end =
+                |sign: f64| pose * DPose3::from_translation(DVec3::Z * (sign * half_length_m));
+            vec![
+                (
+                    format!(
+                        r#"<cylinder radius="{}" length="{}"/>"#,
+                        number(radius_m),
+                        number(2.0 * half_length_m)
+                    ),
+                    pose,
+                ),
+                (ball.clone(), end(1.0)),
+                (ball, end(-1.0)),
+            ]
+        }
+        GeomShape::Box { half_extents_m } => vec![(
+            format!(r#"<box size="{}"/>"#, triple(2.0 * half_extents_m)),
+            pose,
+        )],
+        GeomShape::Ellipsoid { .. } => Vec::new(),
+        GeomShape::Mesh { ref name, scale } => {
+            let is_file = std::path::Path::new(name).extension().is_some();
+            if !is_file {
+                return Vec::new();
+            }
+            vec![(
+                format!(
+                    r#"<mesh filename="{}" scale="{}"/>"#,
+                    attribute(name),
+                    triple(scale)
+                ),
+                pose,
+            )]
+        }
     }
 }
 
