@@ -5,12 +5,11 @@
 //! the planned ball, and over a gait the errors add up. A hand that senses the ball's pose
 //! (vision, or tactile contact locations) starts each stroke from the pose it measures: with
 //! [`SimOptions::pose_feedback`](crate::SimOptions::pose_feedback), at the start of every
-//! `operate` phase, and every [`FEEDBACK_PERIOD_S`] while it runs, the simulation reads the
-//! ball's pose and the fingers' joints, puts each holding finger's semi-ball exactly onto the
-//! measured ball (IK nearest the measured joints), and rolls the fingers with handplan's rolling
-//! contact (as the planner does) so that the ball goes from the measured pose to the stroke's
-//! planned end, the error taken out smoothly over the rest of the stroke (the contacts' creep
-//! during a long stroke is taken out as it builds up, not only at the next stroke). The samples after the stroke that hold a finger where the stroke left it (the
+//! `operate` phase the simulation reads the ball's pose and the fingers' joints, puts each
+//! holding finger's semi-ball exactly onto the measured ball (IK nearest the measured joints),
+//! and rolls the fingers with handplan's rolling contact (as the planner does) so that the ball
+//! goes from the measured pose to the stroke's planned end, the error taken out smoothly over
+//! the stroke. The samples after the stroke that hold a finger where the stroke left it (the
 //! fingers that stay while another is re-placed, the lifted one while it unloads) hold it where
 //! the corrected stroke left it. Where the correction cannot be rolled (a joint range, a
 //! singular posture, a measured tip off the ball) the stroke runs as planned.
@@ -32,32 +31,21 @@ const MAX_TIP_GAP_M: f64 = 1e-3;
 /// posture: more means the IK put the finger on another branch.
 const MAX_START_JUMP_RAD: f64 = 0.05;
 
-/// How often (s) a stroke is rolled anew from the measured ball while it runs: a vision or
-/// tactile estimate at 5 Hz.
-pub const FEEDBACK_PERIOD_S: f64 = 0.2;
-
-/// Rolls the rest of operate phase `phase` of `executed`, from time `from_s` on (its start, or
-/// a time within it), from the measured ball pose and joints, writing the corrected joints into
-/// `executed`'s samples; `false` (and `executed` untouched) where it cannot.
+/// Rolls operate phase `phase` of `executed` from the measured ball pose and joints, writing the
+/// corrected joints into `executed`'s samples; `false` (and `executed` untouched) where it
+/// cannot.
 pub(crate) fn correct_stroke(
     executed: &mut Plan,
     hand: &Hand,
     phase: usize,
-    from_s: f64,
     measured_ball: DPose3,
     measured_joints: &[[f64; 4]],
 ) -> bool {
-    let Some(corrected) = rolled_stroke(
-        executed,
-        hand,
-        phase,
-        from_s,
-        measured_ball,
-        measured_joints,
-    ) else {
+    let Some(corrected) = rolled_stroke(executed, hand, phase, measured_ball, measured_joints)
+    else {
         return false;
     };
-    let (start, end) = (from_s, executed.phases[phase].end_s);
+    let (start, end) = (executed.phases[phase].start_s, executed.phases[phase].end_s);
     let samples = &mut executed.samples;
     let first = samples.partition_point(|s| s.t <= start);
     let last = samples.partition_point(|s| s.t <= end + 1e-9);
@@ -66,30 +54,11 @@ pub(crate) fn correct_stroke(
         .iter()
         .map(|f| f.joints_rad)
         .collect();
-    // Within a stroke the servos are already following the commanded joints, a little behind
-    // them under the grip: the new command starts where the old one is and the difference
-    // (the measured posture's lag) fades out over the rest of the stroke, so that no
-    // correction jerks the fingers.
-    let within = from_s > executed.phases[phase].start_s + 1e-9;
-    let span = (end - start).max(f64::EPSILON);
-    let lag: Vec<[f64; 4]> = match corrected.first() {
-        Some(row) if within && first < last => row
-            .iter()
-            .enumerate()
-            .map(|(i, q)| {
-                let commanded = samples[first].fingers[i].joints_rad;
-                q.map_or([0.0; 4], |q| std::array::from_fn(|j| commanded[j] - q[j]))
-            })
-            .collect(),
-        _ => vec![[0.0; 4]; hand.fingers.len()],
-    };
     for (k, joints) in (first..last).zip(&corrected) {
-        let fade = 1.0 - quintic((samples[k].t - start) / span);
         for (i, q) in joints.iter().enumerate() {
             if let Some(q) = q {
-                let q: [f64; 4] = std::array::from_fn(|j| q[j] + lag[i][j] * fade);
-                samples[k].fingers[i].joints_rad = q;
-                samples[k].fingers[i].tip_m = hand.tip_in_palm(i, &q).to_array();
+                samples[k].fingers[i].joints_rad = *q;
+                samples[k].fingers[i].tip_m = hand.tip_in_palm(i, q).to_array();
             }
         }
     }
@@ -117,27 +86,23 @@ pub(crate) fn correct_stroke(
     true
 }
 
-/// The corrected joints of phase `phase`'s samples after `from_s`, per holding finger (`None`
-/// for the others).
+/// The corrected joints of phase `phase`'s samples (after its start), per holding finger
+/// (`None` for the others).
 fn rolled_stroke(
     plan: &Plan,
     hand: &Hand,
     phase: usize,
-    from_s: f64,
     measured_ball: DPose3,
     measured_joints: &[[f64; 4]],
 ) -> Option<Vec<Vec<Option<[f64; 4]>>>> {
     let p = plan.phases.get(phase)?;
-    if p.kind != PhaseKind::Operate
-        || measured_joints.len() != hand.fingers.len()
-        || !(p.start_s..p.end_s).contains(&from_s)
-    {
+    if p.kind != PhaseKind::Operate || measured_joints.len() != hand.fingers.len() {
         return None;
     }
     // Rolling is modelled on the ball only (other objects are moved by translations).
     let radius_m = plan.object.ball_radius_m()?;
     let samples = &plan.samples;
-    let first = samples.partition_point(|s| s.t <= from_s);
+    let first = samples.partition_point(|s| s.t <= p.start_s);
     let last = samples.partition_point(|s| s.t <= p.end_s + 1e-9);
     if first == 0 || first >= last {
         return None;
@@ -178,11 +143,11 @@ fn rolled_stroke(
         };
         states.push(Some((rolling, RollState::new(start, measured_ball))));
     }
-    let span = (p.end_s - from_s).max(f64::EPSILON);
+    let span = (p.end_s - p.start_s).max(f64::EPSILON);
     let mut corrected = Vec::with_capacity(last - first);
     for sample in &samples[first..last] {
         let planned = pose_from_row_major(&sample.object_pose)?;
-        let left = 1.0 - quintic((sample.t - from_s) / span);
+        let left = 1.0 - quintic((sample.t - p.start_s) / span);
         let remaining = DPose3::from_parts(
             error.translation * left,
             DQuat::from_axis_angle(error_axis, error_angle * left),
@@ -238,15 +203,7 @@ mod tests {
     fn measured_as_planned_the_stroke_is_the_planned_one() {
         let (hand, planned, phase, ball, joints) = one_stroke();
         let mut executed = planned.clone();
-        let from = planned.phases[phase].start_s;
-        assert!(correct_stroke(
-            &mut executed,
-            &hand,
-            phase,
-            from,
-            ball,
-            &joints
-        ));
+        assert!(correct_stroke(&mut executed, &hand, phase, ball, &joints));
         let largest = executed
             .samples
             .iter()
@@ -268,12 +225,10 @@ mod tests {
             DQuat::from_rotation_x(3f64.to_radians()) * ball.rotation,
         );
         let mut executed = planned.clone();
-        let from = planned.phases[phase].start_s;
         assert!(correct_stroke(
             &mut executed,
             &hand,
             phase,
-            from,
             drifted,
             &joints
         ));
@@ -302,80 +257,11 @@ mod tests {
     }
 
     #[test]
-    fn a_correction_within_a_stroke_starts_from_the_command_and_ends_on_the_planned_ball() {
-        let (hand, planned, phase, _, _) = one_stroke();
-        let p = &planned.phases[phase];
-        let from = p.start_s + 0.4 * (p.end_s - p.start_s);
-        let k = planned.samples.partition_point(|s| s.t <= from) - 1;
-        let ball = pose_from_row_major(&planned.samples[k].object_pose).expect("a pose");
-        let drifted = DPose3::from_parts(
-            ball.translation,
-            DQuat::from_rotation_y(2f64.to_radians()) * ball.rotation,
-        );
-        // The servos lag the command by 0.003 rad on every joint (the tips 0.3 mm off the ball).
-        let lagging: Vec<[f64; 4]> = planned.samples[k]
-            .fingers
-            .iter()
-            .map(|f| f.joints_rad.map(|q| q - 0.003))
-            .collect();
-        let mut executed = planned.clone();
-        assert!(correct_stroke(
-            &mut executed,
-            &hand,
-            phase,
-            from,
-            drifted,
-            &lagging
-        ));
-        let first = planned.samples.partition_point(|s| s.t <= from);
-        let last = planned.samples.partition_point(|s| s.t <= p.end_s + 1e-9) - 1;
-        // Before the correction nothing changes.
-        assert_eq!(executed.samples[..first], planned.samples[..first]);
-        let step = |a: &[f64; 4], b: &[f64; 4]| {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max)
-        };
-        for (i, mounted) in hand.fingers.iter().enumerate() {
-            // No jerk: the new command starts where the old one was (the lag fades out).
-            let (before, after) = (
-                planned.samples[first - 1].fingers[i].joints_rad,
-                executed.samples[first].fingers[i].joints_rad,
-            );
-            let planned_step = step(&planned.samples[first].fingers[i].joints_rad, &before);
-            assert!(
-                step(&after, &before) < planned_step + 1e-3,
-                "{}: {} rad",
-                mounted.finger.name(),
-                step(&after, &before)
-            );
-            // And the stroke ends with the tip on the planned ball.
-            let end = executed.samples[last].fingers[i].joints_rad;
-            let centre = pose_from_row_major(&planned.samples[last].object_pose)
-                .expect("a pose")
-                .translation;
-            let gap = (hand.tip_in_palm(i, &end) - centre).length()
-                - 0.035
-                - mounted.finger.geometry().tip_radius_m;
-            assert!(gap.abs() < 1e-6, "{}: {gap} m", mounted.finger.name());
-        }
-    }
-
-    #[test]
     fn a_finger_off_the_ball_leaves_the_stroke_as_planned() {
         let (hand, planned, phase, ball, mut joints) = one_stroke();
         joints[1] = hand.fingers[1].finger.initial_joints();
         let mut executed = planned.clone();
-        let from = planned.phases[phase].start_s;
-        assert!(!correct_stroke(
-            &mut executed,
-            &hand,
-            phase,
-            from,
-            ball,
-            &joints
-        ));
+        assert!(!correct_stroke(&mut executed, &hand, phase, ball, &joints));
         assert_eq!(executed, planned);
     }
 }

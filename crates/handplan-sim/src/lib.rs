@@ -379,9 +379,6 @@ pub struct SimReport {
     pub steps: usize,
     /// The strokes rolled from the measured ball ([`SimOptions::pose_feedback`]; 0 without).
     pub feedback_strokes: usize,
-    /// How many times a stroke was rolled from the measured ball: at its start and every
-    /// 0.2 s while it runs (0 without feedback).
-    pub feedback_corrections: usize,
     /// A hand on an arm: how far (mm) the object's centre is from the plan's place point once
     /// the hand has let it go and backed off (the end of `release`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -761,25 +758,16 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     // What runs: the plan, or with pose feedback a copy whose strokes are rolled from the
     // measured ball as each begins.
     let mut executed = std::borrow::Cow::Borrowed(plan);
-    // Each stroke is rolled from the measured ball at its start and every FEEDBACK_PERIOD_S
-    // while it runs (not in its last half period: too little left to take an error out).
     let mut strokes = plan
         .phases
         .iter()
         .enumerate()
         .filter(|(_, p)| p.kind == PhaseKind::Operate)
-        .flat_map(|(k, p)| {
-            let corrections = ((p.end_s - p.start_s) / feedback::FEEDBACK_PERIOD_S - 0.5)
-                .ceil()
-                .max(1.0);
-            (0..corrections as usize)
-                .map(move |c| (k, p.start_s + c as f64 * feedback::FEEDBACK_PERIOD_S))
-        })
+        .map(|(k, p)| (k, p.start_s))
         .collect::<Vec<_>>()
         .into_iter()
         .peekable();
-    let (mut feedback_strokes, mut feedback_corrections) = (0usize, 0usize);
-    let mut corrected_phase = None;
+    let mut feedback_strokes = 0usize;
 
     for step in 1..=n_steps {
         let t = t0 + step as f64 * dt;
@@ -794,15 +782,10 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
                     executed.to_mut(),
                     hand,
                     phase,
-                    start,
                     handplan::glamx::DPose3::from_parts(centre, rotation),
                     &world.joint_angles(),
                 ) {
-                    feedback_corrections += 1;
-                    if corrected_phase != Some(phase) {
-                        feedback_strokes += 1;
-                        corrected_phase = Some(phase);
-                    }
+                    feedback_strokes += 1;
                 }
             }
         }
@@ -1208,7 +1191,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         verdict
     };
     let verdict = if options.pose_feedback {
-        format!("{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured ball, {feedback_corrections} time(s))")
+        format!("{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured ball)")
     } else {
         verdict
     };
@@ -1250,7 +1233,6 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
         simulated_s: steps as f64 * dt,
         steps,
         feedback_strokes,
-        feedback_corrections,
     })
 }
 

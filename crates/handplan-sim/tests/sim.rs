@@ -395,8 +395,6 @@ fn pose_feedback_brings_the_half_turn_onto_the_commanded_pose() {
     let r = simulate(&plan, &hand, &options).unwrap();
     println!("feedback: {}", r.verdict);
     assert_eq!(r.feedback_strokes, 2);
-    // Also within the strokes, every 0.2 s.
-    assert!(r.feedback_corrections > r.feedback_strokes, "{}", r.verdict);
     assert!(r.held, "{}", r.verdict);
     assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
 }
