@@ -15,7 +15,8 @@
 //! * [`Finger::jacobian`] and [`Finger::increment`] turn a small Cartesian step of the tip into joint
 //!   increments (the paper's sub-processes 2 and 3).
 
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DQuat, DVec3};
+use glamx::DPose3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, num, Error, PointM, Result};
@@ -343,6 +344,38 @@ impl Finger {
         let o3 = o2 + a3 * direction(t2 + t3);
         let o4 = o3 + a4 * direction(t2 + t3 + t4);
         [DVec3::ZERO, o2, o3, o4]
+    }
+
+    /// The frames of links 1 to 4 in the base frame: link 1 (the knuckle, turned by `theta1`
+    /// alone) at the origin with its `x` radial in the finger's plane and `z` along the
+    /// abduction axis; link `k` = 2, 3, 4 at its first joint point (`O1`, `O2`, `O3`) with `x`
+    /// along the link (to `O2`, `O3`, `O4`), `y` against the flexion axis (the flexions turn
+    /// about `-y`, as `theta2` does in the paper) and `z` completing. Shapes fixed in the links
+    /// ([`crate::hand::LinkShape`]) move with these.
+    ///
+    /// ```
+    /// use handplan::Hand;
+    /// let hand = Hand::bh4();
+    /// let finger = &hand.fingers[1].finger;
+    /// let q = [0.2, 2.0, 0.5, 0.33];
+    /// let (frames, points) = (finger.link_frames(&q), finger.joint_points(&q));
+    /// let a4 = finger.geometry().link_lengths_m[2];
+    /// let tip = frames[3].transform_point(handplan::glam::DVec3::X * a4);
+    /// assert!((tip - points[3]).length() < 1e-15);
+    /// ```
+    pub fn link_frames(&self, joints: &FingerJoints) -> [DPose3; 4] {
+        let [t1, t2, t3, t4] = *joints;
+        let points = self.joint_points(joints);
+        let turn = DQuat::from_rotation_z(t1);
+        let link = |start: DVec3, elevation: f64| {
+            DPose3::from_parts(start, turn * DQuat::from_rotation_y(-elevation))
+        };
+        [
+            DPose3::from_parts(DVec3::ZERO, turn),
+            link(points[0], t2),
+            link(points[1], t2 + t3),
+            link(points[2], t2 + t3 + t4),
+        ]
     }
 
     /// [`Finger::forward`], [`Finger::jacobian`] and [`Finger::angular_jacobian`] at once, from

@@ -12,8 +12,10 @@ use crate::error::{ensure_finite, shown, Error, PointM, Result};
 use crate::finger::{Finger, FingerGeometry, FingerJoints, IkSolution, JointDrive};
 
 mod file;
+mod shapes;
 
 pub use file::HAND_FORMAT;
+pub use shapes::{LinkShape, ShapeModel};
 
 /// The built-in BH-4 hand file, embedded in the library.
 pub const BH4_TOML: &str = include_str!("../../../models/bh4.toml");
@@ -86,6 +88,10 @@ pub struct FingerModel {
     /// Joint servo damping of `theta1..theta4` (N m s/rad); likewise.
     #[serde(default = "default_damping")]
     pub joint_damping_nms_per_rad: [f64; 4],
+    /// The model's collision shapes on the finger's links, in place of the capsules of the
+    /// links that have any (a hand built from a URDF or MJCF model; none for a hand file's).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub link_shapes: Vec<LinkShape>,
 }
 
 fn default_stiffness() -> [f64; 4] {
@@ -115,6 +121,8 @@ pub struct MountedFinger {
     pub finger: Finger,
     /// The paper's `T_i^P`: base frame to palm frame.
     pub palm_from_base: DPose3,
+    /// The model's collision shapes on its links (see [`FingerModel::link_shapes`]).
+    pub link_shapes: Vec<LinkShape>,
 }
 
 /// A validated hand.
@@ -189,9 +197,18 @@ impl Hand {
                         .to_string(),
                 )
             })?;
+            for (k, shape) in f.link_shapes.iter().enumerate() {
+                if let Some((field, reason)) = shape.check() {
+                    return Err(invalid(
+                        format!("fingers[{i}].link_shapes[{k}].{field}"),
+                        reason,
+                    ));
+                }
+            }
             fingers.push(MountedFinger {
                 finger,
                 palm_from_base,
+                link_shapes: f.link_shapes.clone(),
             });
         }
         let hand = Hand {
@@ -225,6 +242,7 @@ impl Hand {
                         link_radii_m: g.link_radii_m,
                         joint_stiffness_nm_per_rad: g.drive.stiffness_nm_per_rad,
                         joint_damping_nms_per_rad: g.drive.damping_nms_per_rad,
+                        link_shapes: m.link_shapes.clone(),
                     }
                 })
                 .collect(),

@@ -1,8 +1,9 @@
 //! Interference among fingers, palm and object along a whole plan (the paper's virtual
 //! prototype), with parry3d's shapes and queries.
 //!
-//! Every link is a capsule (its radius from the hand file), every semi-ball a sphere, the palm a
-//! box, the object a sphere at its pose. The pairs that must not touch: bodies of different
+//! Every link is a capsule (its radius from the hand file), or, where the hand has them, the
+//! model's shapes fixed in it ([`crate::hand::LinkShape`]: spheres, capsules, cylinders, boxes);
+//! every semi-ball a sphere, the palm a box, the object its shape at its pose. The pairs that must not touch: bodies of different
 //! fingers, any finger body and the palm, any finger body and the object, and the palm and the
 //! object. A grasping finger's semi-ball and the object are the expected contact from the start of
 //! `grasp` to the end of the release in `return`: there they may touch, and only a penetration
@@ -34,7 +35,7 @@ pub use world::check_arm_world;
 /// The body pairs that must not touch, with whether the pair is an expected contact.
 fn pairs(scene: &Scene<'_>, grasping: &[bool]) -> Vec<(usize, usize, bool)> {
     let finger_of = |p: Part| match p {
-        Part::Link(i, _) | Part::Tip(i) => Some(i),
+        Part::Link(i, _) | Part::Tip(i) | Part::Shape(i, _) => Some(i),
         _ => None,
     };
     let mut out = Vec::new();

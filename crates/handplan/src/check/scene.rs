@@ -5,7 +5,7 @@ use glamx::DPose3;
 use parry3d_f64::query;
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape};
 
-use crate::hand::{Hand, Palm};
+use crate::hand::{Hand, LinkShape, MountedFinger, Palm, ShapeModel};
 use crate::object::Object;
 
 /// What a body is.
@@ -15,6 +15,8 @@ pub(super) enum Part {
     Link(usize, usize),
     /// A finger's semi-ball.
     Tip(usize),
+    /// One of a finger's model shapes (finger, index in its `link_shapes`).
+    Shape(usize, usize),
     Palm,
     Object,
 }
@@ -215,6 +217,40 @@ pub fn segment_box_distance(p: DVec3, q: DVec3, h: DVec3) -> f64 {
     best.sqrt()
 }
 
+/// Whether the finger's link `link` (2, 3, 4) has model shapes, which replace its capsule.
+fn has_shapes(m: &MountedFinger, link: usize) -> bool {
+    m.link_shapes.iter().any(|s| s.link == link)
+}
+
+/// A model shape in the palm frame, its link's frame from `frames` (the finger's
+/// [`link_frames`](crate::finger::Finger::link_frames) at its joints).
+fn shape_geometry(m: &MountedFinger, frames: &[DPose3; 4], shape: &LinkShape) -> Geometry {
+    let pose = m.palm_from_base * frames[shape.link - 1] * shape.pose();
+    match shape.shape {
+        ShapeModel::Sphere { radius_m } => Geometry::Ball(pose.translation, radius_m),
+        ShapeModel::Capsule {
+            radius_m,
+            half_length_m,
+        } => Geometry::Capsule(
+            pose.transform_point(DVec3::Z * half_length_m),
+            pose.transform_point(DVec3::Z * -half_length_m),
+            radius_m,
+        ),
+        // parry's cylinder stands along its y axis; the shape's along its z.
+        ShapeModel::Cylinder {
+            radius_m,
+            half_length_m,
+        } => Geometry::Cylinder(
+            pose * DPose3::from_rotation(glam::DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2)),
+            half_length_m,
+            radius_m,
+        ),
+        ShapeModel::Box { half_extents_m } => {
+            Geometry::OrientedBox(pose, DVec3::from_array(half_extents_m))
+        }
+    }
+}
+
 /// The bodies of the hand and the object, and how to place them at an instant.
 pub(super) struct Scene<'a> {
     pub(super) hand: &'a Hand,
@@ -235,13 +271,32 @@ impl<'a> Scene<'a> {
             let g = m.finger.geometry();
             let name = m.finger.name();
             for k in 0..3 {
-                parts.push(Part::Link(i, k));
-                names.push(format!("{name}.link{}", k + 2));
+                if !has_shapes(m, k + 2) {
+                    parts.push(Part::Link(i, k));
+                    names.push(format!("{name}.link{}", k + 2));
+                }
+            }
+            for (n, shape) in m.link_shapes.iter().enumerate() {
+                parts.push(Part::Shape(i, n));
+                let nth = m.link_shapes[..n]
+                    .iter()
+                    .filter(|s| s.link == shape.link)
+                    .count();
+                names.push(format!("{name}.link{}#{}", shape.link, nth + 1));
             }
             parts.push(Part::Tip(i));
             names.push(format!("{name}.tip"));
             let [a2, a3, a4] = g.link_lengths_m;
-            let r = g.link_radii_m.iter().fold(g.tip_radius_m, |m, &x| m.max(x));
+            // A point of a shape is within its link frame's offset and its bounding radius
+            // of the link's first joint point.
+            let shapes = m.link_shapes.iter().fold(0.0f64, |e, s| {
+                e.max(s.pose().translation.length() + s.shape.bounding_radius_m())
+            });
+            let r = g
+                .link_radii_m
+                .iter()
+                .fold(g.tip_radius_m, |m, &x| m.max(x))
+                .max(shapes);
             levers.push([a2 + a3 + a4 + r, a2 + a3 + a4 + r, a3 + a4 + r, a4 + r]);
         }
         parts.push(Part::Palm);
@@ -300,6 +355,11 @@ impl<'a> Scene<'a> {
                 let (points, g) = finger_points(i);
                 Geometry::Ball(points[3], g.tip_radius_m)
             }
+            Part::Shape(i, n) => {
+                let m = &self.hand.fingers[i];
+                let frames = m.finger.link_frames(&joints[i]);
+                shape_geometry(m, &frames, &m.link_shapes[n])
+            }
             Part::Object => self.object_at(object_centre),
             Part::Palm => {
                 let Palm::Box {
@@ -324,11 +384,19 @@ impl<'a> Scene<'a> {
                 .joint_points(&joints[i])
                 .map(|p| m.palm_from_base * p);
             for k in 0..3 {
-                out.push(Geometry::Capsule(
-                    points[k],
-                    points[k + 1],
-                    g.link_radii_m[k],
-                ));
+                if !has_shapes(m, k + 2) {
+                    out.push(Geometry::Capsule(
+                        points[k],
+                        points[k + 1],
+                        g.link_radii_m[k],
+                    ));
+                }
+            }
+            if !m.link_shapes.is_empty() {
+                let frames = m.finger.link_frames(&joints[i]);
+                for shape in &m.link_shapes {
+                    out.push(shape_geometry(m, &frames, shape));
+                }
             }
             out.push(Geometry::Ball(points[3], g.tip_radius_m));
         }
@@ -352,7 +420,7 @@ impl<'a> Scene<'a> {
         object_shift: f64,
     ) -> f64 {
         let finger = match part {
-            Part::Link(i, _) | Part::Tip(i) => i,
+            Part::Link(i, _) | Part::Tip(i) | Part::Shape(i, _) => i,
             Part::Palm => return 0.0,
             Part::Object => return object_shift,
         };

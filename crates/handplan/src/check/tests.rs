@@ -275,3 +275,110 @@ proptest! {
         }
     }
 }
+
+/// The BH-4 with `shapes` as model shapes on finger `finger`.
+fn hand_with_shapes(finger: usize, shapes: Vec<crate::hand::LinkShape>) -> Hand {
+    let mut model = HAND.to_model();
+    model.fingers[finger].link_shapes = shapes;
+    Hand::from_model(&model, "with shapes").unwrap()
+}
+
+/// A capsule along link `k` (2, 3, 4) of the BH-4's finger, from one joint point to the next,
+/// as a model shape.
+fn link_capsule(k: usize) -> crate::hand::LinkShape {
+    let g = HAND.fingers[1].finger.geometry();
+    let length = g.link_lengths_m[k - 2];
+    let pose = glamx::DPose3::from_parts(
+        DVec3::new(length / 2.0, 0.0, 0.0),
+        glam::DQuat::from_rotation_y(std::f64::consts::FRAC_PI_2),
+    );
+    crate::hand::LinkShape {
+        link: k,
+        shape: crate::hand::ShapeModel::Capsule {
+            radius_m: g.link_radii_m[k - 2],
+            half_length_m: length / 2.0,
+        },
+        link_from_shape: crate::hand::pose_to_row_major(&pose),
+    }
+}
+
+#[test]
+fn model_shapes_replace_the_capsules_of_their_links() {
+    let plan = demo_plan(500.0);
+    let options = CheckOptions::default();
+    let capsules = check_plan(&plan, &HAND, &options);
+    // The index's own capsules given as model shapes: the same clearances, pair by pair.
+    let same = hand_with_shapes(1, (2..=4).map(link_capsule).collect());
+    let shaped = check_plan(&plan, &same, &options);
+    assert!(shaped.clean);
+    let renamed = |name: &str| {
+        name.replace("index.link2#1", "index.link2")
+            .replace("index.link3#1", "index.link3")
+            .replace("index.link4#1", "index.link4")
+    };
+    assert_eq!(capsules.pairs.len(), shaped.pairs.len());
+    let mut compared = 0;
+    for pair in &shaped.pairs {
+        let (a, b) = (renamed(&pair.a), renamed(&pair.b));
+        let twin = capsules
+            .pairs
+            .iter()
+            .find(|p| (p.a == a && p.b == b) || (p.a == b && p.b == a))
+            .unwrap_or_else(|| panic!("no pair {a} - {b}"));
+        assert!(
+            (twin.min_distance_m - pair.min_distance_m).abs() < 1e-9,
+            "{a} - {b}: {} vs {}",
+            twin.min_distance_m,
+            pair.min_distance_m
+        );
+        compared += usize::from(a.starts_with("index.link") || b.starts_with("index.link"));
+    }
+    // (The report keeps the pairs that come within its watch range: two of the index's.)
+    assert!(compared >= 2, "{compared}");
+    // A plate across the index's distal link, 2 cm to either side in the finger's plane: it
+    // reaches into the ball the semi-ball holds, which the link's capsule does not.
+    let a4 = HAND.fingers[1].finger.geometry().link_lengths_m[2];
+    let plate = crate::hand::LinkShape {
+        link: 4,
+        shape: crate::hand::ShapeModel::Box {
+            half_extents_m: [a4 / 2.0, 0.004, 0.02],
+        },
+        link_from_shape: crate::hand::pose_to_row_major(&glamx::DPose3::from_translation(
+            DVec3::new(a4 / 2.0, 0.0, 0.0),
+        )),
+    };
+    let wide = hand_with_shapes(1, vec![plate]);
+    let report = check_plan(&plan, &wide, &options);
+    assert!(!report.clean);
+    assert!(
+        report.interference.iter().any(|e| {
+            let pair = format!("{} {}", e.a, e.b);
+            pair.contains("index.link4#1") && pair.contains("object")
+        }),
+        "{:?}",
+        report.interference
+    );
+}
+
+#[test]
+fn bad_model_shapes_are_refused_naming_the_field() {
+    let mut model = HAND.to_model();
+    let mut shape = link_capsule(3);
+    shape.link = 5;
+    model.fingers[0].link_shapes = vec![shape.clone()];
+    let e = Hand::from_model(&model, "bad").unwrap_err().to_string();
+    assert!(e.contains("fingers[0].link_shapes[0].link"), "{e}");
+    shape.link = 3;
+    shape.shape = crate::hand::ShapeModel::Sphere { radius_m: -0.01 };
+    model.fingers[0].link_shapes = vec![shape.clone()];
+    let e = Hand::from_model(&model, "bad").unwrap_err().to_string();
+    assert!(
+        e.contains("link_shapes[0].shape") && e.contains("-0.01"),
+        "{e}"
+    );
+    shape.shape = crate::hand::ShapeModel::Sphere { radius_m: 0.01 };
+    shape.link_from_shape[0][0] = 2.0;
+    model.fingers[0].link_shapes = vec![shape];
+    let e = Hand::from_model(&model, "bad").unwrap_err().to_string();
+    assert!(e.contains("link_from_shape") && e.contains("rigid"), "{e}");
+}

@@ -246,7 +246,7 @@ pub fn check_arm_world(plan: &Plan, hand: &Hand, arm: &Arm, options: &CheckOptio
                 (_, Body::Box(_)) => Some(false),
                 (Body::Arm(_), Body::Object) => Some(false),
                 (Body::Arm(k), Body::Hand(part)) => {
-                    let finger = matches!(part, Part::Link(..) | Part::Tip(_));
+                    let finger = matches!(part, Part::Link(..) | Part::Tip(_) | Part::Shape(..));
                     (k < 4 || finger).then_some(false)
                 }
                 _ => None,

@@ -496,3 +496,37 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(500))]
+
+    /// Each link's frame starts at its joint point with `x` along the link, the flexion links
+    /// share `y` (against the flexion axis), and turning a flexion joint turns the links after
+    /// it about `-y` through the joint: the derivative of a point fixed in link 4 by `theta3`
+    /// is `-y x (p - O2)`.
+    #[test]
+    fn link_frames_follow_the_links(actuated in joint_strategy()) {
+        let f = bh4_finger();
+        let q = f.coupled(actuated);
+        let (frames, points) = (f.link_frames(&q), f.joint_points(&q));
+        let lengths = f.geometry().link_lengths_m;
+        for k in 1..4 {
+            prop_assert!((frames[k].translation - points[k - 1]).length() < 1e-15);
+            let end = frames[k].transform_point(DVec3::X * lengths[k - 1]);
+            prop_assert!((end - points[k]).length() < 1e-15);
+            prop_assert!((frames[k].rotation * DVec3::Y - frames[1].rotation * DVec3::Y).length() < 1e-15);
+        }
+        prop_assert!((frames[0].rotation * DVec3::Z - DVec3::Z).length() < 1e-15);
+        let fixed = DVec3::new(0.004, -0.003, 0.002);
+        let h = 1e-6;
+        let (mut up, mut down) = (q, q);
+        up[2] += h;
+        down[2] -= h;
+        let derivative = (f.link_frames(&up)[3].transform_point(fixed)
+            - f.link_frames(&down)[3].transform_point(fixed))
+            / (2.0 * h);
+        let axis = -(frames[1].rotation * DVec3::Y);
+        let expected = axis.cross(frames[3].transform_point(fixed) - points[1]);
+        prop_assert!((derivative - expected).length() < 1e-8, "{derivative} {expected}");
+    }
+}

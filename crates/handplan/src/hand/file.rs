@@ -277,5 +277,6 @@ fn parse_finger(
     Ok(MountedFinger {
         finger,
         palm_from_base: DPose3::from_parts(DVec3::from_array(xyz), rotation),
+        link_shapes: Vec::new(),
     })
 }

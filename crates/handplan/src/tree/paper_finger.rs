@@ -146,6 +146,7 @@ impl KinematicTree {
                 link_radii_m: spec.link_radii_m,
                 joint_stiffness_nm_per_rad: drive.stiffness_nm_per_rad,
                 joint_damping_nms_per_rad: drive.damping_nms_per_rad,
+                link_shapes: Vec::new(),
             });
             found.push(finger);
         }
