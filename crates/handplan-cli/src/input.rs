@@ -80,7 +80,7 @@ pub fn load_hand_file(path: &Path, json: bool) -> Result<(Hand, Vec<PathBuf>), F
         )
         .map_err(|e| Failure::from_error(&e, json))?;
         for note in skipped {
-            eprintln!("note: {}: not a finger: {note}", path.display());
+            eprintln!("note: {}: {note}", path.display());
         }
         return Ok((hand, vec![path.to_path_buf()]));
     }
@@ -146,6 +146,9 @@ fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<Path
         )
         .map_err(fail)?;
     for (spec, finger) in spec.fingers.iter().zip(&found) {
+        for note in &finger.shape_notes {
+            eprintln!("note: {}: finger `{}`: {note}", path.display(), spec.name);
+        }
         if let Some((tendon, k)) = &finger.tendon_coupling {
             eprintln!(
                 "note: {}: finger `{}` plans with theta4 = {k} theta3 from the tendon `{tendon}` \

@@ -392,11 +392,57 @@ fn a_hand_built_from_the_exported_bh4_plans_as_the_bh4() {
             assert!((r - s).abs() < 1e-12);
         }
     }
+    // The export's link capsules come back as the links' shapes, the capsules they were (the
+    // semi-ball's sphere is not one): the same clearances, the same plan, clean.
+    for (m, original) in built.fingers.iter().zip(&hand.fingers) {
+        let links: Vec<usize> = m.link_shapes.iter().map(|s| s.link).collect();
+        assert_eq!(links, [2, 3, 4], "{:?}", m.link_shapes);
+        for shape in &m.link_shapes {
+            let k = shape.link - 2;
+            let g = original.finger.geometry();
+            let handplan::hand::ShapeModel::Capsule {
+                radius_m,
+                half_length_m,
+            } = shape.shape
+            else {
+                panic!("{shape:?}")
+            };
+            assert!((radius_m - g.link_radii_m[k]).abs() < 1e-15);
+            assert!((2.0 * half_length_m - g.link_lengths_m[k]).abs() < 1e-12);
+            let centre = shape.pose().translation;
+            assert!(
+                (centre - DVec3::X * half_length_m).length() < 1e-12,
+                "{centre}"
+            );
+        }
+    }
     let task = handplan::task::Task::ball();
     let (ours, theirs) = (
         handplan::planner::plan(&task, &built).unwrap(),
         handplan::planner::plan(&task, &hand).unwrap(),
     );
+    let options = handplan::check::CheckOptions::default();
+    let (checked, reference) = (
+        handplan::check::check_plan(&ours, &built, &options),
+        handplan::check::check_plan(&theirs, &hand, &options),
+    );
+    assert!(checked.clean, "{:?}", checked.interference);
+    assert_eq!(checked.pairs.len(), reference.pairs.len());
+    for pair in &checked.pairs {
+        let name = |n: &str| n.replace("#1", "");
+        let (a, b) = (name(&pair.a), name(&pair.b));
+        let twin = reference
+            .pairs
+            .iter()
+            .find(|p| (p.a == a && p.b == b) || (p.a == b && p.b == a))
+            .unwrap_or_else(|| panic!("no pair {a} - {b}"));
+        assert!(
+            (twin.min_distance_m - pair.min_distance_m).abs() < 1e-9,
+            "{a} - {b}: {} vs {}",
+            twin.min_distance_m,
+            pair.min_distance_m
+        );
+    }
     assert_eq!(ours.samples.len(), theirs.samples.len());
     for (s, t) in ours.samples.iter().zip(&theirs.samples) {
         for (f, g) in s.fingers.iter().zip(&t.fingers) {

@@ -7,7 +7,9 @@
 //! fingers, any finger body and the palm, any finger body and the object, and the palm and the
 //! object. A grasping finger's semi-ball and the object are the expected contact from the start of
 //! `grasp` to the end of the release in `return`: there they may touch, and only a penetration
-//! deeper than `contact_depth_m` is interference.
+//! deeper than `contact_depth_m` is interference. A model's shapes on a finger's links are not
+//! contacts: the semi-ball stands for the fingertip (an MJCF hand file puts it over the model's
+//! fingertip pad), and any other shape of the finger in the object is interference.
 //!
 //! Between samples the joints move linearly (as a position controller at the plan's rate does)
 //! and the object's pose is interpolated rigidly. No point of a finger then moves farther than
@@ -43,8 +45,16 @@ fn pairs(scene: &Scene<'_>, grasping: &[bool]) -> Vec<(usize, usize, bool)> {
         for b in a + 1..scene.parts.len() {
             let (pa, pb) = (scene.parts[a], scene.parts[b]);
             let (fa, fb) = (finger_of(pa), finger_of(pb));
-            // Links of one finger are jointed to each other.
+            // Links of one finger are jointed to each other, and its knuckle (link 1) to the
+            // palm.
             if fa.is_some() && fa == fb {
+                continue;
+            }
+            let knuckle = |p: Part| match p {
+                Part::Shape(i, n) => scene.hand.fingers[i].link_shapes[n].link == 1,
+                _ => false,
+            };
+            if (knuckle(pa) && pb == Part::Palm) || (knuckle(pb) && pa == Part::Palm) {
                 continue;
             }
             let contact = match (pa, pb) {

@@ -41,6 +41,9 @@ pub struct PaperFinger {
     /// ([`KinematicTree::tendon_coupling`]: its length shared equally), which the hand plans
     /// with ([`KinematicTree::paper_hand`] fills it in).
     pub tendon_coupling: Option<(String, f64)>,
+    /// What of the model's collision geometry on the finger a hand built by
+    /// [`KinematicTree::paper_hand`] does not use, and why.
+    pub shape_notes: Vec<String>,
 }
 
 impl PaperFinger {
@@ -81,7 +84,9 @@ pub struct TreeFingerSpec {
 impl KinematicTree {
     /// A hand of the paper's fingers found on this tree: the palm body `palm_body` (its frame
     /// is the palm frame), its shape `palm`, and the fingers `fingers`; with each finger's map
-    /// from the model's joints. Default joint drives (10 N m/rad, 0.1 N m s/rad).
+    /// from the model's joints. Default joint drives (10 N m/rad, 0.1 N m s/rad). The model's
+    /// colliding geoms on each finger's links become its link shapes
+    /// ([`KinematicTree::finger_link_shapes`]), in place of the capsules of those links.
     ///
     /// A finger's planning coupling is the model's (a joint equality, a `<mimic>`), else the
     /// spec's, else a fixed tendon's over its last two joints (see
@@ -155,6 +160,14 @@ impl KinematicTree {
             palm,
             fingers: models,
         };
+        let hand = crate::hand::Hand::from_model(&model, "built from a kinematic tree")?;
+        // The model's collision geoms on the fingers' links, in place of their capsules.
+        let mut model = model;
+        for (i, finger) in found.iter_mut().enumerate() {
+            let (shapes, notes) = self.finger_link_shapes(palm_index, finger, &hand.fingers[i]);
+            model.fingers[i].link_shapes = shapes;
+            finger.shape_notes = notes;
+        }
         let hand = crate::hand::Hand::from_model(&model, "built from a kinematic tree")?;
         Ok((hand, found))
     }
@@ -309,6 +322,7 @@ impl KinematicTree {
             joint_ranges_rad: ranges,
             coupling: None,
             tendon_coupling: None,
+            shape_notes: Vec::new(),
         };
         finger.coupling = self
             .couplings

@@ -700,8 +700,10 @@ fn link_shapes(tree: &KinematicTree, body: usize) -> LinkShapes {
 /// that carries a collision sphere is a finger: its semi-ball is that sphere, its links' radii
 /// the cylinders of the three links before it (the sphere's radius where a link has none), its
 /// name the leaf's without a trailing `_tip`, its coupling the model's `<mimic>`. The palm's
-/// shape is its link's (unrotated) collision box. Returns the hand and a note per leaf that is
-/// not a finger, with the reason. A model that leaves any of this out needs an MJCF hand file
+/// shape is its link's (unrotated) collision box; the fingers' links' collision geometry becomes
+/// their link shapes (see [`KinematicTree::finger_link_shapes`]). Returns the hand and notes: a
+/// note per leaf that is not a finger, with the reason, and per geometry a finger does not use.
+/// A model that leaves any of this out needs an MJCF hand file
 /// (`urdf = "..."`, [`super::sidecar`]): the errors say what is missing.
 pub fn hand_from_urdf_str(
     text: &str,
@@ -775,12 +777,14 @@ pub fn hand_from_urdf_str(
         let Some((tip_point, tip_radius)) = shapes.get(leaf_name.as_str()).and_then(|s| s.sphere)
         else {
             skipped.push(format!(
-                "`{leaf_name}`: no collision sphere for the fingertip"
+                "`{leaf_name}`: not a finger: no collision sphere for the fingertip"
             ));
             continue;
         };
         if let Err(e) = tree.paper_finger(palm_body, leaf, tip_point, tolerance) {
-            skipped.push(format!("`{leaf_name}`: not the paper's finger: {e}"));
+            skipped.push(format!(
+                "`{leaf_name}`: not a finger: not the paper's finger: {e}"
+            ));
             continue;
         }
         // The three moving links before the tip: link 4, 3, 2.
@@ -826,7 +830,12 @@ pub fn hand_from_urdf_str(
         .attribute("name")
         .unwrap_or("urdf-hand")
         .to_string();
-    let (hand, _) = tree.paper_hand(&name, &palm_name, palm, &specs, tolerance)?;
+    let (hand, found) = tree.paper_hand(&name, &palm_name, palm, &specs, tolerance)?;
+    for (spec, finger) in specs.iter().zip(&found) {
+        for note in &finger.shape_notes {
+            skipped.push(format!("finger `{}`: {note}", spec.name));
+        }
+    }
     Ok((hand, skipped))
 }
 
