@@ -382,3 +382,17 @@ fn bad_model_shapes_are_refused_naming_the_field() {
     let e = Hand::from_model(&model, "bad").unwrap_err().to_string();
     assert!(e.contains("link_from_shape") && e.contains("rigid"), "{e}");
 }
+
+#[test]
+fn a_plan_keeps_its_hands_model_shapes() {
+    let shaped = hand_with_shapes(1, (2..=4).map(link_capsule).collect());
+    let mut plan = demo_plan(200.0);
+    plan.hand = shaped.to_model();
+    let text = serde_json::to_string(&plan).unwrap();
+    let back: Plan = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.hand, plan.hand);
+    assert_eq!(back.hand.fingers[1].link_shapes.len(), 3);
+    // A hand without shapes writes none (plan files of the built-in hand are as before).
+    let plain = serde_json::to_string(&HAND.to_model()).unwrap();
+    assert!(!plain.contains("link_shapes"));
+}
