@@ -133,7 +133,20 @@ pub fn export_with_world(
         };
         let [a2, a3, a4] = g.link_lengths_m;
         let [r2, r3, r4] = g.link_radii_m;
-        let capsule = |name: &str, a: f64, r: f64| {
+        // A link's geoms: its capsule, or the model's shapes in its place (the bodies' frames
+        // are the links' frames of `Finger::link_frames`).
+        let link_geoms = |link: usize, a: f64, r: f64| {
+            let name = format!("{n}_link{link}");
+            let shapes: Vec<String> = m
+                .link_shapes
+                .iter()
+                .filter(|s| s.link == link)
+                .enumerate()
+                .map(|(k, s)| shape_geom(&format!("{name}_shape{}", k + 1), s))
+                .collect();
+            if !shapes.is_empty() {
+                return shapes.join(" ");
+            }
             format!(
                 r#"<geom name="{name}" type="capsule" fromto="0 0 0 {} 0 0" size="{}"/>"#,
                 f(a),
@@ -164,31 +177,27 @@ pub fn export_with_world(
             x,
             r#"          <inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>"#
         );
+        for (k, s) in m.link_shapes.iter().filter(|s| s.link == 1).enumerate() {
+            let name = format!("{n}_link1_shape{}", k + 1);
+            let _ = writeln!(x, "          {}", shape_geom(&name, s));
+        }
         let _ = writeln!(x, r#"          <body name="{n}_link2">"#);
         let _ = writeln!(x, "            {}", joint(1, "0 -1 0"));
-        let _ = writeln!(x, "            {}", capsule(&format!("{n}_link2"), a2, r2));
+        let _ = writeln!(x, "            {}", link_geoms(2, a2, r2));
         let _ = writeln!(
             x,
             r#"            <body name="{n}_link3" pos="{} 0 0">"#,
             f(a2)
         );
         let _ = writeln!(x, "              {}", joint(2, "0 -1 0"));
-        let _ = writeln!(
-            x,
-            "              {}",
-            capsule(&format!("{n}_link3"), a3, r3)
-        );
+        let _ = writeln!(x, "              {}", link_geoms(3, a3, r3));
         let _ = writeln!(
             x,
             r#"              <body name="{n}_link4" pos="{} 0 0">"#,
             f(a3)
         );
         let _ = writeln!(x, "                {}", joint(3, "0 -1 0"));
-        let _ = writeln!(
-            x,
-            "                {}",
-            capsule(&format!("{n}_link4"), a4, r4)
-        );
+        let _ = writeln!(x, "                {}", link_geoms(4, a4, r4));
         let _ = writeln!(
             x,
             r#"                <geom name="{n}_tip" type="sphere" size="{}" pos="{} 0 0"/>"#,
@@ -288,6 +297,33 @@ pub fn export_with_world(
     let _ = writeln!(x, "  </actuator>");
     let _ = writeln!(x, "</mujoco>");
     x
+}
+
+/// A model shape as a geom named `name` at its place in its link's body.
+fn shape_geom(name: &str, shape: &handplan::hand::LinkShape) -> String {
+    use handplan::hand::ShapeModel;
+    let pose = shape.pose();
+    let (kind, size) = match shape.shape {
+        ShapeModel::Sphere { radius_m } => ("sphere", f(radius_m)),
+        ShapeModel::Capsule {
+            radius_m,
+            half_length_m,
+        } => ("capsule", format!("{} {}", f(radius_m), f(half_length_m))),
+        ShapeModel::Cylinder {
+            radius_m,
+            half_length_m,
+        } => ("cylinder", format!("{} {}", f(radius_m), f(half_length_m))),
+        ShapeModel::Box { half_extents_m } => ("box", v3(half_extents_m)),
+    };
+    let (t, q) = (pose.translation, pose.rotation);
+    format!(
+        r#"<geom name="{name}" type="{kind}" size="{size}" pos="{}" quat="{} {} {} {}"/>"#,
+        v3(t.to_array()),
+        f(q.w),
+        f(q.x),
+        f(q.y),
+        f(q.z)
+    )
 }
 
 #[cfg(test)]

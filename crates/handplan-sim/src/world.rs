@@ -3,7 +3,7 @@
 use std::f64::consts::FRAC_PI_2;
 
 use glam::{DQuat, DVec3};
-use handplan::hand::{pose_from_row_major, Palm};
+use handplan::hand::{pose_from_row_major, LinkShape, Palm, ShapeModel};
 use handplan::object::Object;
 use handplan::plan::Plan;
 use handplan::{Hand, JointDrive};
@@ -121,6 +121,28 @@ fn body_name(names: &[String], role: BodyRole) -> String {
 
 /// The frame whose x axis is the base's z axis (theta1) and the one whose x axis is the finger
 /// plane's -y (theta2..theta4: positive angles turn +x towards +z).
+/// A model shape as a collider at its place in its link's frame.
+fn shape_collider(shape: &LinkShape) -> ColliderBuilder {
+    let pose = shape.pose();
+    match shape.shape {
+        ShapeModel::Sphere { radius_m } => ColliderBuilder::ball(radius_m),
+        ShapeModel::Capsule {
+            radius_m,
+            half_length_m,
+        } => ColliderBuilder::capsule_z(half_length_m, radius_m),
+        ShapeModel::Cylinder {
+            radius_m,
+            half_length_m,
+        } => {
+            // parry's cylinder stands along its y axis; the shape's along its z.
+            return ColliderBuilder::cylinder(half_length_m, radius_m)
+                .position(pose * DPose3::from_rotation(DQuat::from_rotation_x(FRAC_PI_2)));
+        }
+        ShapeModel::Box { half_extents_m: h } => ColliderBuilder::cuboid(h[0], h[1], h[2]),
+    }
+    .position(pose)
+}
+
 fn abduction_frame() -> DQuat {
     DQuat::from_rotation_y(-FRAC_PI_2)
 }
@@ -246,6 +268,8 @@ impl SimWorld {
                 );
                 let length = g.link_lengths_m[k];
                 let radius = g.link_radii_m[k];
+                // A link with the model's shapes has them in place of its capsule (below).
+                let shaped = mounted.link_shapes.iter().any(|s| s.link == k + 2);
                 let collider = if radius > 0.0 {
                     ColliderBuilder::capsule_from_endpoints(
                         DVec3::ZERO,
@@ -255,22 +279,24 @@ impl SimWorld {
                 } else {
                     ColliderBuilder::ball(1e-4).translation(DVec3::new(0.5 * length, 0.0, 0.0))
                 };
-                world.insert_collider(
-                    collider
-                        .density(o.link_density_kg_m3)
-                        .friction(o.finger_friction)
-                        .friction_combine_rule(CoefficientCombineRule::Min)
-                        .collision_groups(groups)
-                        .user_data(
-                            BodyRole::Link {
-                                finger: i,
-                                link: k + 2,
-                                tip: false,
-                            }
-                            .encode(),
-                        ),
-                    Some(body),
-                );
+                if !shaped {
+                    world.insert_collider(
+                        collider
+                            .density(o.link_density_kg_m3)
+                            .friction(o.finger_friction)
+                            .friction_combine_rule(CoefficientCombineRule::Min)
+                            .collision_groups(groups)
+                            .user_data(
+                                BodyRole::Link {
+                                    finger: i,
+                                    link: k + 2,
+                                    tip: false,
+                                }
+                                .encode(),
+                            ),
+                        Some(body),
+                    );
+                }
                 if k == 2 {
                     world.insert_collider(
                         ColliderBuilder::ball(g.tip_radius_m.max(1e-4))
@@ -291,6 +317,26 @@ impl SimWorld {
                     );
                 }
                 handles[k + 1] = body;
+            }
+            // The model's shapes, each on its link's body (whose frame is the link's frame of
+            // `Finger::link_frames`: the joints below turn it as the paper's angles do).
+            for shape in &mounted.link_shapes {
+                world.insert_collider(
+                    shape_collider(shape)
+                        .density(o.link_density_kg_m3)
+                        .friction(o.finger_friction)
+                        .friction_combine_rule(CoefficientCombineRule::Min)
+                        .collision_groups(groups)
+                        .user_data(
+                            BodyRole::Link {
+                                finger: i,
+                                link: shape.link,
+                                tip: false,
+                            }
+                            .encode(),
+                        ),
+                    Some(handles[shape.link - 1]),
+                );
             }
             let q0 = initial.fingers[i].joints_rad;
             let mut jh = Vec::with_capacity(4);

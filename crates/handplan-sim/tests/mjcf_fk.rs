@@ -451,6 +451,20 @@ fn a_hand_built_from_the_exported_bh4_plans_as_the_bh4() {
             }
         }
     }
+    // In rapier the shapes hold the ball as the capsules do.
+    let (held, reference) = (
+        handplan_sim::simulate(&ours, &built, &SimOptions::for_plan(&ours)).unwrap(),
+        handplan_sim::simulate(&theirs, &hand, &SimOptions::for_plan(&theirs)).unwrap(),
+    );
+    println!("shapes: {}\ncapsules: {}", held.verdict, reference.verdict);
+    assert!(held.held && reference.held, "{}", held.verdict);
+    assert!(
+        (held.final_position_error_mm - reference.final_position_error_mm).abs() < 0.05
+            && (held.final_rotation_error_deg - reference.final_rotation_error_deg).abs() < 0.05,
+        "{} / {}",
+        held.verdict,
+        reference.verdict
+    );
     // A finger whose model leaves theta4 free needs the coupling given.
     let free = xml
         .replace("<equality>", "<!--")
@@ -585,4 +599,96 @@ fn the_real_hands_written_as_mjcf_and_urdf_are_the_same_hands() {
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The BH-4 with model shapes on its index (a box, a cylinder, a sphere, a capsule; links 1-4)
+/// exported as MJCF: each shape's geom is where the check puts the shape (the MJCF reader's
+/// forward kinematics of the export, 200 postures), and MuJoCo puts every geom there too.
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn the_exported_shapes_are_where_the_check_puts_them() {
+    use handplan::hand::{pose_to_row_major, LinkShape, ShapeModel};
+    let turned = |x: f64, y: f64, z: f64, about: DVec3| {
+        pose_to_row_major(&DPose3::from_parts(
+            DVec3::new(x, y, z),
+            DQuat::from_axis_angle(about.normalize(), 0.7),
+        ))
+    };
+    let shapes = vec![
+        LinkShape {
+            link: 1,
+            shape: ShapeModel::Box {
+                half_extents_m: [0.005, 0.006, 0.004],
+            },
+            link_from_shape: turned(0.0, 0.0, 0.005, DVec3::X),
+        },
+        LinkShape {
+            link: 2,
+            shape: ShapeModel::Cylinder {
+                radius_m: 0.008,
+                half_length_m: 0.02,
+            },
+            link_from_shape: turned(0.027, 0.001, -0.002, DVec3::new(1.0, 2.0, 0.5)),
+        },
+        LinkShape {
+            link: 3,
+            shape: ShapeModel::Sphere { radius_m: 0.009 },
+            link_from_shape: turned(0.02, 0.0, 0.0, DVec3::Z),
+        },
+        LinkShape {
+            link: 4,
+            shape: ShapeModel::Capsule {
+                radius_m: 0.007,
+                half_length_m: 0.01,
+            },
+            link_from_shape: turned(0.012, 0.0, 0.003, DVec3::Y),
+        },
+    ];
+    let mut model = Hand::bh4().to_model();
+    model.fingers[1].link_shapes = shapes;
+    let hand = Hand::from_model(&model, "shaped").unwrap();
+    let xml = mjcf::export(&hand, None, &SimOptions::default().drives(&hand));
+    let tree = from_mjcf_str(&xml, "shaped.xml").unwrap();
+    let index = &hand.fingers[1];
+    let name = &mjcf::finger_names(&hand)[1];
+    let palm = tree.body("palm").unwrap();
+    let mut seed = 3u64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..200 {
+        let theta: [f64; 4] = std::array::from_fn(|j| {
+            let r = index.finger.geometry().joint_ranges_rad[j];
+            r.min + next() * (r.max - r.min)
+        });
+        let mut q = vec![0.0; tree.joints.len()];
+        for (j, t) in theta.iter().enumerate() {
+            q[tree.joint(&format!("{name}_theta{}", j + 1)).unwrap()] = *t;
+        }
+        let poses = tree.body_poses(&q).unwrap();
+        let frames = index.finger.link_frames(&theta);
+        for (k, shape) in index.link_shapes.iter().enumerate() {
+            let geom_name = format!("{name}_link{}_shape1", shape.link);
+            let geom = tree
+                .geoms
+                .iter()
+                .find(|g| g.name == geom_name)
+                .unwrap_or_else(|| panic!("no geom {geom_name} ({k})"));
+            let exported = poses[palm].inverse() * poses[geom.body] * geom.body_from_geom;
+            let ours = index.palm_from_base * frames[shape.link - 1] * shape.pose();
+            assert!((exported.translation - ours.translation).length() < 1e-12);
+            let d = exported.rotation * ours.rotation.conjugate();
+            assert!(2.0 * d.xyz().length().atan2(d.w.abs()) < 1e-12);
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("handplan-shapes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("shaped.xml");
+    std::fs::write(&path, &xml).unwrap();
+    let compared = tree_agrees_with_mujoco(&tree, &path, 200);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(compared > 0);
 }

@@ -476,3 +476,78 @@ fn the_planner_warns_before_physics_drops_the_ball_palm_down() {
         }
     }
 }
+
+/// The BH-4 with `shapes` on its index finger's links.
+fn index_with_shapes(shapes: Vec<handplan::hand::LinkShape>) -> Hand {
+    let mut model = Hand::bh4().to_model();
+    model.fingers[1].link_shapes = shapes;
+    Hand::from_model(&model, "with shapes").unwrap()
+}
+
+/// A shape in link `link` of the index, at `link_from_shape`.
+fn index_shape(
+    link: usize,
+    shape: handplan::hand::ShapeModel,
+    link_from_shape: handplan::glamx::DPose3,
+) -> handplan::hand::LinkShape {
+    handplan::hand::LinkShape {
+        link,
+        shape,
+        link_from_shape: handplan::hand::pose_to_row_major(&link_from_shape),
+    }
+}
+
+/// rapier puts the model's shapes where the check does: the index's own capsules given as
+/// shapes simulate the demo as its capsules do, and a plate on its distal link, reaching into
+/// the ball the semi-ball holds (the check finds it there), pushes the ball off its plan.
+#[test]
+fn model_shapes_are_the_fingers_colliders_in_physics() {
+    use handplan::glam::{DQuat, DVec3};
+    use handplan::glamx::DPose3;
+    use handplan::hand::ShapeModel;
+    let (hand, plan) = demo();
+    let options = SimOptions {
+        until_phase: "operate".into(),
+        ..SimOptions::for_plan(&plan)
+    };
+    let reference = simulate(&plan, &hand, &options).unwrap();
+    let g = hand.fingers[1].finger.geometry();
+    let capsules: Vec<_> = (0..3)
+        .map(|k| {
+            let length = g.link_lengths_m[k];
+            index_shape(
+                k + 2,
+                ShapeModel::Capsule {
+                    radius_m: g.link_radii_m[k],
+                    half_length_m: length / 2.0,
+                },
+                DPose3::from_parts(
+                    DVec3::new(length / 2.0, 0.0, 0.0),
+                    DQuat::from_rotation_y(std::f64::consts::FRAC_PI_2),
+                ),
+            )
+        })
+        .collect();
+    let same = simulate(&plan, &index_with_shapes(capsules), &options).unwrap();
+    println!(
+        "capsules: {}\nas shapes: {}",
+        reference.verdict, same.verdict
+    );
+    assert!(same.held);
+    assert!((same.max_position_error_mm - reference.max_position_error_mm).abs() < 0.02);
+    let a4 = g.link_lengths_m[2];
+    let plate = index_shape(
+        4,
+        ShapeModel::Box {
+            half_extents_m: [a4 / 2.0, 0.004, 0.02],
+        },
+        DPose3::from_translation(DVec3::new(a4 / 2.0, 0.0, 0.0)),
+    );
+    let pushed = simulate(&plan, &index_with_shapes(vec![plate]), &options).unwrap();
+    println!("plate: {}", pushed.verdict);
+    assert!(
+        pushed.max_position_error_mm > reference.max_position_error_mm + 1.0,
+        "{}",
+        pushed.verdict
+    );
+}
