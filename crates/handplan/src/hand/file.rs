@@ -9,7 +9,7 @@ use toml::Spanned;
 
 use crate::toml_path::{Exact, Triple};
 
-use super::{validate_palm, Hand, MountedFinger, Palm};
+use super::{pose_to_row_major, validate_palm, Hand, LinkShape, MountedFinger, Palm, ShapeModel};
 use crate::error::{Error, Result};
 use crate::finger::{Finger, FingerGeometry, JointDrive, JointRange};
 
@@ -45,6 +45,23 @@ struct FingerEntry {
     link_radii_m: Option<Spanned<Triple>>,
     joint_stiffness_nm_per_rad: Option<Spanned<Exact<f64, 4>>>,
     joint_damping_nms_per_rad: Option<Spanned<Exact<f64, 4>>>,
+    #[serde(default)]
+    link_shapes: Vec<Spanned<ShapeEntry>>,
+}
+
+/// `[[fingers.link_shapes]]`: a collision shape fixed in one of the finger's links, in place of
+/// that link's capsule ([`crate::hand::LinkShape`]).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShapeEntry {
+    link: usize,
+    shape: String,
+    radius_m: Option<f64>,
+    half_length_m: Option<f64>,
+    half_extents_m: Option<Triple>,
+    xyz_m: Option<Triple>,
+    rpy_deg: Option<Triple>,
+    rpy_rad: Option<Triple>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -274,9 +291,91 @@ fn parse_finger(
             DQuat::from_euler(EulerRot::ZYX, yaw, pitch, roll)
         }
     };
+    let mut link_shapes = Vec::with_capacity(entry.link_shapes.len());
+    for (k, spanned) in entry.link_shapes.iter().enumerate() {
+        let fail = |what: &str, reason: String| {
+            cx.error(
+                Some(&spanned.span()),
+                field(&format!("link_shapes[{k}]{what}")),
+                reason,
+            )
+        };
+        let shape = link_shape(spanned.get_ref()).map_err(|(what, reason)| fail(&what, reason))?;
+        if let Some((what, reason)) = shape.check() {
+            return Err(fail(&format!(".{what}"), reason));
+        }
+        link_shapes.push(shape);
+    }
     Ok(MountedFinger {
         finger,
         palm_from_base: DPose3::from_parts(DVec3::from_array(xyz), rotation),
-        link_shapes: Vec::new(),
+        link_shapes,
+    })
+}
+
+/// A `[[fingers.link_shapes]]` entry as a link shape; `Err((field suffix, reason))`.
+fn link_shape(entry: &ShapeEntry) -> std::result::Result<LinkShape, (String, String)> {
+    let need = |value: Option<f64>, name: &str| {
+        value.ok_or_else(|| {
+            (
+                format!(".{name}"),
+                format!("is missing; a {} needs it", entry.shape),
+            )
+        })
+    };
+    let shape = match entry.shape.as_str() {
+        "sphere" => ShapeModel::Sphere {
+            radius_m: need(entry.radius_m, "radius_m")?,
+        },
+        "capsule" => ShapeModel::Capsule {
+            radius_m: need(entry.radius_m, "radius_m")?,
+            half_length_m: need(entry.half_length_m, "half_length_m")?,
+        },
+        "cylinder" => ShapeModel::Cylinder {
+            radius_m: need(entry.radius_m, "radius_m")?,
+            half_length_m: need(entry.half_length_m, "half_length_m")?,
+        },
+        "box" => ShapeModel::Box {
+            half_extents_m: entry.half_extents_m.as_ref().map(|t| t.0).ok_or_else(|| {
+                (
+                    ".half_extents_m".to_string(),
+                    "is missing; a box needs it".to_string(),
+                )
+            })?,
+        },
+        other => {
+            return Err((
+                ".shape".into(),
+                format!(
+                    "is `{}`; give sphere, capsule, cylinder or box",
+                    crate::error::shown(other)
+                ),
+            ))
+        }
+    };
+    let xyz = entry.xyz_m.as_ref().map_or([0.0; 3], |t| t.0);
+    let rpy = match (&entry.rpy_rad, &entry.rpy_deg) {
+        (Some(_), Some(_)) => {
+            return Err((
+                ".rpy_deg".into(),
+                "both rpy_rad and rpy_deg are given; keep one".into(),
+            ))
+        }
+        (Some(rad), None) => rad.0,
+        (None, Some(deg)) => deg.0.map(f64::to_radians),
+        (None, None) => [0.0; 3],
+    };
+    if xyz.iter().chain(&rpy).any(|v| !v.is_finite()) {
+        return Err((".xyz_m".into(), "is not finite".into()));
+    }
+    let [roll, pitch, yaw] = rpy;
+    let pose = DPose3::from_parts(
+        DVec3::from_array(xyz),
+        DQuat::from_euler(EulerRot::ZYX, yaw, pitch, roll),
+    );
+    Ok(LinkShape {
+        link: entry.link,
+        shape,
+        link_from_shape: pose_to_row_major(&pose),
     })
 }

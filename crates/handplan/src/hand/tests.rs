@@ -312,3 +312,74 @@ fn a_negative_stiffness_is_named_with_its_line() {
         "{err}"
     );
 }
+
+/// The index of the BH-4 file with `shapes` (TOML) as its `[[fingers.link_shapes]]`.
+fn bh4_with_index_shapes(shapes: &str) -> String {
+    with_line(
+        BH4_TOML,
+        "base_rpy_deg = [0.0, 0.0, 60.0]\n",
+        &format!("base_rpy_deg = [0.0, 0.0, 60.0]\n{shapes}"),
+    )
+}
+
+#[test]
+fn link_shapes_in_the_hand_file() {
+    let text = bh4_with_index_shapes(
+        "[[fingers.link_shapes]]\nlink = 4\nshape = \"box\"\nhalf_extents_m = [0.013, 0.008, 0.006]\n\
+         xyz_m = [0.013, 0.0, 0.0]\nrpy_deg = [0.0, 0.0, 90.0]\n\
+         [[fingers.link_shapes]]\nlink = 2\nshape = \"capsule\"\nradius_m = 0.01\nhalf_length_m = 0.02\n",
+    );
+    let hand = Hand::from_toml_str(&text, "test.toml").unwrap();
+    let shapes = &hand.fingers[1].link_shapes;
+    assert_eq!(shapes.len(), 2);
+    assert!(hand.fingers[0].link_shapes.is_empty());
+    assert_eq!(
+        shapes[0].shape,
+        ShapeModel::Box {
+            half_extents_m: [0.013, 0.008, 0.006]
+        }
+    );
+    let pose = shapes[0].pose();
+    assert!((pose.translation - DVec3::new(0.013, 0.0, 0.0)).length() < 1e-15);
+    assert!((pose.rotation * DVec3::X - DVec3::Y).length() < 1e-12);
+    // They go into the model (and so into plan files) as they are.
+    let model = hand.to_model();
+    assert_eq!(model.fingers[1].link_shapes, *shapes);
+    for (shapes, field, words) in [
+        (
+            "[[fingers.link_shapes]]\nlink = 4\nshape = \"cone\"\nradius_m = 0.01\n",
+            "fingers[1].link_shapes[0].shape",
+            "cone",
+        ),
+        (
+            "[[fingers.link_shapes]]\nlink = 4\nshape = \"capsule\"\nradius_m = 0.01\n",
+            "fingers[1].link_shapes[0].half_length_m",
+            "missing",
+        ),
+        (
+            "[[fingers.link_shapes]]\nlink = 6\nshape = \"sphere\"\nradius_m = 0.01\n",
+            "fingers[1].link_shapes[0].link",
+            "1 to 4",
+        ),
+        (
+            "[[fingers.link_shapes]]\nlink = 3\nshape = \"sphere\"\nradius_m = -0.01\n",
+            "fingers[1].link_shapes[0].shape",
+            "above 0",
+        ),
+        (
+            "[[fingers.link_shapes]]\nlink = 3\nshape = \"sphere\"\nradius_m = 0.01\nrpy_deg = [0.0, 0.0, 1.0]\nrpy_rad = [0.0, 0.0, 1.0]\n",
+            "fingers[1].link_shapes[0].rpy_deg",
+            "keep one",
+        ),
+    ] {
+        let text = bh4_with_index_shapes(shapes);
+        let err = load_err(&text);
+        let line = line_of(&text, "[[fingers.link_shapes]]");
+        let shown = err.to_string();
+        assert!(
+            matches!(&err, Error::InvalidHand { field: f, line: Some(l), .. } if f == field && *l >= line),
+            "{shown}"
+        );
+        assert!(shown.contains(words), "{shown}");
+    }
+}
