@@ -301,21 +301,8 @@ pub fn export_with_world(
 
 /// A model shape as a geom named `name` at its place in its link's body.
 fn shape_geom(name: &str, shape: &handplan::hand::LinkShape) -> String {
-    use handplan::hand::ShapeModel;
-    let pose = shape.pose();
-    let (kind, size) = match shape.shape {
-        ShapeModel::Sphere { radius_m } => ("sphere", f(radius_m)),
-        ShapeModel::Capsule {
-            radius_m,
-            half_length_m,
-        } => ("capsule", format!("{} {}", f(radius_m), f(half_length_m))),
-        ShapeModel::Cylinder {
-            radius_m,
-            half_length_m,
-        } => ("cylinder", format!("{} {}", f(radius_m), f(half_length_m))),
-        ShapeModel::Box { half_extents_m } => ("box", v3(half_extents_m)),
-    };
-    let (t, q) = (pose.translation, pose.rotation);
+    let (kind, size) = handplan::tree::write::mjcf_shape(&shape.shape);
+    let (t, q) = (shape.pose().translation, shape.pose().rotation);
     format!(
         r#"<geom name="{name}" type="{kind}" size="{size}" pos="{}" quat="{} {} {} {}"/>"#,
         v3(t.to_array()),

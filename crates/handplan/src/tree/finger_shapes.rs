@@ -49,37 +49,17 @@ impl KinematicTree {
                 }
                 continue;
             }
-            let shape = match geom.shape {
-                GeomShape::Sphere { radius_m } => ShapeModel::Sphere { radius_m },
-                GeomShape::Capsule {
-                    radius_m,
-                    half_length_m,
-                } => ShapeModel::Capsule {
-                    radius_m,
-                    half_length_m,
-                },
-                GeomShape::Cylinder {
-                    radius_m,
-                    half_length_m,
-                } => ShapeModel::Cylinder {
-                    radius_m,
-                    half_length_m,
-                },
-                GeomShape::Box { half_extents_m } => ShapeModel::Box {
-                    half_extents_m: half_extents_m.to_array(),
-                },
-                GeomShape::Ellipsoid { .. } | GeomShape::Mesh { .. } => {
-                    let kind = if matches!(geom.shape, GeomShape::Mesh { .. }) {
-                        "mesh (its vertices are not read)"
-                    } else {
-                        "ellipsoid"
-                    };
-                    notes.push(format!(
-                        "a {kind} of `{}` is not used",
-                        self.bodies[geom.body].name
-                    ));
-                    continue;
-                }
+            let Some(shape) = geom.shape.primitive() else {
+                let kind = if matches!(geom.shape, GeomShape::Mesh { .. }) {
+                    "mesh (its vertices are not read)"
+                } else {
+                    "ellipsoid"
+                };
+                notes.push(format!(
+                    "a {kind} of `{}` is not used",
+                    self.bodies[geom.body].name
+                ));
+                continue;
             };
             // The paper's link frame and the body's are fixed in the same link.
             let palm_from_body = poses[palm].inverse() * poses[geom.body];

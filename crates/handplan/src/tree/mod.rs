@@ -128,6 +128,35 @@ pub enum GeomShape {
     },
 }
 
+impl GeomShape {
+    /// The shape as a hand's link shape, where it is one of those primitives (not an
+    /// ellipsoid or a mesh).
+    pub fn primitive(&self) -> Option<crate::hand::ShapeModel> {
+        use crate::hand::ShapeModel;
+        Some(match *self {
+            GeomShape::Sphere { radius_m } => ShapeModel::Sphere { radius_m },
+            GeomShape::Capsule {
+                radius_m,
+                half_length_m,
+            } => ShapeModel::Capsule {
+                radius_m,
+                half_length_m,
+            },
+            GeomShape::Cylinder {
+                radius_m,
+                half_length_m,
+            } => ShapeModel::Cylinder {
+                radius_m,
+                half_length_m,
+            },
+            GeomShape::Box { half_extents_m } => ShapeModel::Box {
+                half_extents_m: half_extents_m.to_array(),
+            },
+            GeomShape::Ellipsoid { .. } | GeomShape::Mesh { .. } => return None,
+        })
+    }
+}
+
 /// A shape fixed in a body: its collision geometry (or, in MJCF, a geom that does not collide:
 /// `collides` false).
 #[derive(Debug, Clone, PartialEq)]

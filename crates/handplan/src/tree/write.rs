@@ -41,6 +41,7 @@ use glamx::DPose3;
 
 use super::{GeomShape, KinematicTree, TreeGeom};
 use crate::error::{Error, Result};
+use crate::hand::ShapeModel;
 
 /// `text` safe inside a double-quoted XML attribute.
 fn attribute(text: &str) -> String {
@@ -416,29 +417,18 @@ impl KinematicTree {
 /// A geom as an MJCF `<geom>` (a mesh, whose asset is not read, as a comment).
 fn mjcf_geom(geom: &TreeGeom) -> String {
     let q = geom.body_from_geom.rotation;
-    let (kind, size) = match geom.shape {
-        GeomShape::Sphere { radius_m } => ("sphere", number(radius_m)),
-        GeomShape::Capsule {
-            radius_m,
-            half_length_m,
-        } => (
-            "capsule",
-            format!("{} {}", number(radius_m), number(half_length_m)),
-        ),
-        GeomShape::Cylinder {
-            radius_m,
-            half_length_m,
-        } => (
-            "cylinder",
-            format!("{} {}", number(radius_m), number(half_length_m)),
-        ),
-        GeomShape::Box { half_extents_m } => ("box", triple(half_extents_m)),
-        GeomShape::Ellipsoid { radii_m } => ("ellipsoid", triple(radii_m)),
-        GeomShape::Mesh { ref name, .. } => {
+    let (kind, size) = match (&geom.shape, geom.shape.primitive()) {
+        (_, Some(primitive)) => mjcf_shape(&primitive),
+        (GeomShape::Ellipsoid { radii_m }, None) => ("ellipsoid", triple(*radii_m)),
+        (shape, None) => {
+            let name = match shape {
+                GeomShape::Mesh { name, .. } => name.as_str(),
+                _ => "",
+            };
             return format!(
                 "<!-- mesh geom `{}` not written: its vertices are not read -->",
                 name.replace("--", "- -")
-            )
+            );
         }
     };
     let name = if geom.name.is_empty() {
@@ -459,6 +449,28 @@ fn mjcf_geom(geom: &TreeGeom) -> String {
         number(q.y),
         number(q.z)
     )
+}
+
+/// MuJoCo's `type` and `size` of a primitive shape (its radius, half length, half extents).
+pub fn mjcf_shape(shape: &ShapeModel) -> (&'static str, String) {
+    match *shape {
+        ShapeModel::Sphere { radius_m } => ("sphere", number(radius_m)),
+        ShapeModel::Capsule {
+            radius_m,
+            half_length_m,
+        } => (
+            "capsule",
+            format!("{} {}", number(radius_m), number(half_length_m)),
+        ),
+        ShapeModel::Cylinder {
+            radius_m,
+            half_length_m,
+        } => (
+            "cylinder",
+            format!("{} {}", number(radius_m), number(half_length_m)),
+        ),
+        ShapeModel::Box { half_extents_m } => ("box", triple(DVec3::from_array(half_extents_m))),
+    }
 }
 
 /// A geom as URDF `<geometry>` contents and their frames in the link's: a capsule (which URDF
