@@ -260,6 +260,22 @@ impl SimWorld {
                         DVec3::splat(1e-6),
                     )),
             );
+            // A collider of the finger: its material, its group, and which part it is.
+            let finger_part = |collider: ColliderBuilder, link: usize, tip: bool| {
+                collider
+                    .density(o.link_density_kg_m3)
+                    .friction(o.finger_friction)
+                    .friction_combine_rule(CoefficientCombineRule::Min)
+                    .collision_groups(groups)
+                    .user_data(
+                        BodyRole::Link {
+                            finger: i,
+                            link,
+                            tip,
+                        }
+                        .encode(),
+                    )
+            };
             for k in 0..3 {
                 let body = world.insert_body(
                     RigidBodyBuilder::dynamic()
@@ -280,41 +296,12 @@ impl SimWorld {
                     ColliderBuilder::ball(1e-4).translation(DVec3::new(0.5 * length, 0.0, 0.0))
                 };
                 if !shaped {
-                    world.insert_collider(
-                        collider
-                            .density(o.link_density_kg_m3)
-                            .friction(o.finger_friction)
-                            .friction_combine_rule(CoefficientCombineRule::Min)
-                            .collision_groups(groups)
-                            .user_data(
-                                BodyRole::Link {
-                                    finger: i,
-                                    link: k + 2,
-                                    tip: false,
-                                }
-                                .encode(),
-                            ),
-                        Some(body),
-                    );
+                    world.insert_collider(finger_part(collider, k + 2, false), Some(body));
                 }
                 if k == 2 {
-                    world.insert_collider(
-                        ColliderBuilder::ball(g.tip_radius_m.max(1e-4))
-                            .translation(DVec3::new(length, 0.0, 0.0))
-                            .density(o.link_density_kg_m3)
-                            .friction(o.finger_friction)
-                            .friction_combine_rule(CoefficientCombineRule::Min)
-                            .collision_groups(groups)
-                            .user_data(
-                                BodyRole::Link {
-                                    finger: i,
-                                    link: 4,
-                                    tip: true,
-                                }
-                                .encode(),
-                            ),
-                        Some(body),
-                    );
+                    let tip = ColliderBuilder::ball(g.tip_radius_m.max(1e-4))
+                        .translation(DVec3::new(length, 0.0, 0.0));
+                    world.insert_collider(finger_part(tip, 4, true), Some(body));
                 }
                 handles[k + 1] = body;
             }
@@ -322,19 +309,7 @@ impl SimWorld {
             // `Finger::link_frames`: the joints below turn it as the paper's angles do).
             for shape in &mounted.link_shapes {
                 world.insert_collider(
-                    shape_collider(shape)
-                        .density(o.link_density_kg_m3)
-                        .friction(o.finger_friction)
-                        .friction_combine_rule(CoefficientCombineRule::Min)
-                        .collision_groups(groups)
-                        .user_data(
-                            BodyRole::Link {
-                                finger: i,
-                                link: shape.link,
-                                tip: false,
-                            }
-                            .encode(),
-                        ),
+                    finger_part(shape_collider(shape), shape.link, false),
                     Some(handles[shape.link - 1]),
                 );
             }
