@@ -115,3 +115,64 @@ test("objectOutline and convexHull2D", () => {
   const hull = V.convexHull2D([[0, 0], [2, 0], [1, 1], [2, 2], [0, 2], [1, 0]]);
   assert.deepEqual(hull.map((p) => p.join(",")).sort(), ["0,0", "0,2", "2,0", "2,2"]);
 });
+
+// The model's link shapes (a hand built from a URDF or MJCF model): frames as handplan's
+// Finger::link_frames, shapes read from the plan's hand.
+test("link frames start at the joint points with x along the links", () => {
+  const finger = {
+    link_lengths_m: [0.054, 0.0384, 0.0267],
+    palm_from_base: [[0, -1, 0, 0.05], [1, 0, 0, 0.02], [0, 0, 1, 0.015], [0, 0, 0, 1]],
+  };
+  const q = [0.3, 2.0, 0.5, 0.33];
+  const pts = V.fingerPoints(finger, q);
+  for (let k = 2; k <= 4; k++) {
+    const f = V.linkFrame(finger, q, k);
+    closeVec(f.c, pts[k - 2], 1e-12, `link ${k} origin`);
+    const end = V.vAdd(f.c, V.m3Apply(f.R, [finger.link_lengths_m[k - 2], 0, 0]));
+    closeVec(end, pts[k - 1], 1e-12, `link ${k} end`);
+  }
+  // Link 1 turns about the base's z with theta1 only.
+  const f1 = V.linkFrame(finger, q, 1);
+  closeVec(V.m3Apply(f1.R, [0, 0, 1]), [0, 0, 1], 1e-12, "link 1 z");
+});
+
+test("link shapes are read, placed, and the unreadable ones warned of", () => {
+  const a4 = 0.0267;
+  // A capsule along link 4 (its z turned onto the link's x), a box, a sphere, a cylinder.
+  const along = [[0, 0, 1, a4 / 2], [0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1]];
+  const at = (x) => [[1, 0, 0, x], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]];
+  const warnings = [];
+  const shapes = V.parseLinkShapes([
+    { link: 4, shape: { type: "capsule", radius_m: 0.008, half_length_m: a4 / 2 }, link_from_shape: along },
+    { link: 3, shape: { type: "box", half_extents_m: [0.01, 0.005, 0.004] }, link_from_shape: at(0.02) },
+    { link: 2, shape: { type: "sphere", radius_m: 0.006 }, link_from_shape: at(0.01) },
+    { link: 1, shape: { type: "cylinder", radius_m: 0.01, half_length_m: 0.005 }, link_from_shape: at(0) },
+    { link: 5, shape: { type: "sphere", radius_m: 0.006 }, link_from_shape: at(0) },
+    { link: 2, shape: { type: "cone", radius_m: 0.006 }, link_from_shape: at(0) },
+  ], warnings);
+  assert.deepEqual(shapes.map((x) => x.kind), ["capsule", "box", "sphere", "cylinder"]);
+  assert.equal(warnings.length, 2);
+  assert.ok(warnings[1].includes("cone"), warnings[1]);
+  const finger = { link_lengths_m: [0.054, 0.0384, a4], palm_from_base: at(0.05) };
+  const q = [0.2, 1.9, 0.4, 0.27];
+  const pts = V.fingerPoints(finger, q);
+  const frame = V.linkShapeFrame(finger, q, shapes[0]);
+  const ends = [a4 / 2, -a4 / 2].map((h) => V.vAdd(frame.c, V.m3Apply(frame.R, [0, 0, h])));
+  // The capsule's axis runs from the link's first joint point to the semi-ball centre.
+  closeVec(ends[0], pts[3], 1e-12, "capsule's +z end at O4");
+  closeVec(ends[1], pts[2], 1e-12, "capsule's -z end at O3");
+  // A shape's part name in a check maps to its link.
+  assert.deepEqual(V.parsePartName("index.link4#2", ["thumb", "index"]), { kind: "link", finger: 1, link: 4 });
+});
+
+test("a plan whose hand has link shapes builds and carries them", () => {
+  const plan = planWith({ shape: "sphere", radius_m: 0.03, center_m: [0, 0, 0.09] });
+  plan.hand.fingers[1].link_shapes = [
+    { link: 3, shape: { type: "box", half_extents_m: [0.01, 0.005, 0.004] },
+      link_from_shape: [[1, 0, 0, 0.02], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]] },
+  ];
+  const model = V.buildModel(plan);
+  assert.equal(model.fingers[0].link_shapes.length, 0);
+  assert.equal(model.fingers[1].link_shapes.length, 1);
+  assert.equal(model.fingers[1].link_shapes[0].shape.kind, "box");
+});

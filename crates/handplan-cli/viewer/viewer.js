@@ -124,6 +124,75 @@ function fingerPoints(finger, joints) {
   return [o1, o2, o3, o4].map((p) => mat4ApplyPoint(m, p));
 }
 
+/**
+ * The frame of link `link` (1-4) of a finger at `joints`, in the palm frame, as handplan's
+ * `Finger::link_frames`: link 1 at the base turned by theta1 about z; link k at its first
+ * joint point, x along the link, turned about -y by the flexions before it. {R (row-major
+ * 3x3), c}.
+ */
+function linkFrame(finger, joints, link) {
+  const [a2, a3] = finger.link_lengths_m;
+  const t1 = joints[0];
+  const elevation = [0, joints[1], joints[1] + joints[2], joints[1] + joints[2] + joints[3]][link - 1];
+  const start = [[0, 0, 0], [0, 0, 0], vScale(linkDir(t1, joints[1]), a2),
+    vAdd(vScale(linkDir(t1, joints[1]), a2), vScale(linkDir(t1, joints[1] + joints[2]), a3))][link - 1];
+  const c1 = Math.cos(t1), s1 = Math.sin(t1);
+  const ce = Math.cos(elevation), se = Math.sin(elevation);
+  // Rz(t1) Ry(-elevation).
+  const inBase = [c1 * ce, -s1, -c1 * se, s1 * ce, c1, -s1 * se, se, 0, ce];
+  const m = finger.palm_from_base;
+  const palmR = [m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2]];
+  return { R: m3Mul(palmR, inBase), c: mat4ApplyPoint(m, start) };
+}
+
+/**
+ * A finger's model shapes (`link_shapes` of the plan's hand): each {link, kind, shape (as
+ * parseObject's, for boxes and cylinders), radius, half (capsules), pose {R, c} in the link's
+ * frame}. Shapes the viewer cannot read are left out with a warning.
+ */
+function parseLinkShapes(list, warnings = []) {
+  if (!Array.isArray(list)) return [];
+  const out = [];
+  const pos = (x) => isNum(x) && x > 0;
+  list.forEach((e, n) => {
+    const shape = e && e.shape;
+    const m = e && e.link_from_shape;
+    if (!e || ![1, 2, 3, 4].includes(e.link) || !shape || !isMat4(m)) {
+      warnings.push(`link_shapes[${n}] is not a link shape; not drawn`);
+      return;
+    }
+    const pose = {
+      R: [m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2]],
+      c: [m[0][3], m[1][3], m[2][3]],
+    };
+    const identity = [1, 0, 0, 0, 1, 0, 0, 0, 1];
+    if (shape.type === "sphere" && pos(shape.radius_m)) {
+      out.push({ link: e.link, kind: "sphere", radius: shape.radius_m, pose });
+    } else if (shape.type === "capsule" && pos(shape.radius_m) && pos(shape.half_length_m)) {
+      out.push({ link: e.link, kind: "capsule", radius: shape.radius_m, half: shape.half_length_m, pose });
+    } else if (shape.type === "cylinder" && pos(shape.radius_m) && pos(shape.half_length_m)) {
+      const length = 2 * shape.half_length_m;
+      out.push({ link: e.link, kind: "cylinder", pose, shape: {
+        kind: "cylinder", radius: shape.radius_m, length, r0: identity,
+        boundingRadius: Math.hypot(shape.radius_m, length / 2) } });
+    } else if (shape.type === "box" && isVec(shape.half_extents_m, 3) && shape.half_extents_m.every(pos)) {
+      const half = shape.half_extents_m.slice();
+      out.push({ link: e.link, kind: "box", pose, shape: {
+        kind: "box", half, size: half.map((x) => 2 * x), r0: identity,
+        boundingRadius: Math.hypot(half[0], half[1], half[2]) } });
+    } else {
+      warnings.push(`link_shapes[${n}] (${JSON.stringify(shape.type)}) is unknown to this viewer; not drawn`);
+    }
+  });
+  return out;
+}
+
+/** A link shape's frame in the palm frame at `joints`. */
+function linkShapeFrame(finger, joints, shape) {
+  const link = linkFrame(finger, joints, shape.link);
+  return { R: m3Mul(link.R, shape.pose.R), c: vAdd(link.c, m3Apply(link.R, shape.pose.c)) };
+}
+
 // ---------------------------------------------------------------------------
 // Camera: orthographic orbit camera around a target point.
 //
@@ -615,7 +684,8 @@ function parsePartName(name, fingerNames, worldNames = []) {
     const finger = fingerNames.indexOf(s.slice(0, dot));
     const rest = s.slice(dot + 1).toLowerCase();
     if (finger >= 0) {
-      const m = /^link\s*([234])$/.exec(rest);
+      // A link, or one of its model shapes (`link4#2`).
+      const m = /^link\s*([1234])(?:#\d+)?$/.exec(rest);
       if (m) return { kind: "link", finger, link: Number(m[1]) };
       if (rest === "tip" || rest === "fingertip") return { kind: "tip", finger };
     }
@@ -927,6 +997,7 @@ function buildModel(plan, opts = {}) {
     tip_radius_m: isNum(f.tip_radius_m) ? f.tip_radius_m : 0.01,
     link_radii_m: isVec(f.link_radii_m, 3) ? f.link_radii_m : [0.008, 0.008, 0.008],
     joint_ranges_rad: Array.isArray(f.joint_ranges_rad) ? f.joint_ranges_rad : null,
+    link_shapes: parseLinkShapes(f.link_shapes),
   }));
   const nf = fingers.length;
   const n = plan.samples.length;
@@ -1531,12 +1602,29 @@ function startViewer() {
       const color = FINGER_COLORS[k % FINGER_COLORS.length];
       const lifted = k === marks.lifted;
       for (let l = 0; l < 3; l++) {
+        // A link with the model's shapes is drawn as them.
+        if (f.link_shapes.some((sh) => sh.link === l + 2)) continue;
         const a = P(pts[l]);
         const b = P(pts[l + 1]);
         items.push({
           kind: "capsule", a, b, r: f.link_radii_m[l] * s, depth: (a[2] + b[2]) / 2,
           color, hilite: hiliteOf.get(`${k}:${l + 2}`), lifted,
         });
+      }
+      for (const sh of f.link_shapes) {
+        const frame = linkShapeFrame(f, state.joints[k], sh);
+        const hilite = hiliteOf.get(`${k}:${sh.link}`);
+        if (sh.kind === "sphere") {
+          const c = P(frame.c);
+          items.push({ kind: "sphere", c, r: sh.radius * s, depth: c[2], color, hilite, lifted });
+        } else if (sh.kind === "capsule") {
+          const a = P(objectToPalm(frame, [0, 0, sh.half]));
+          const b = P(objectToPalm(frame, [0, 0, -sh.half]));
+          items.push({ kind: "capsule", a, b, r: sh.radius * s, depth: (a[2] + b[2]) / 2, color, hilite, lifted });
+        } else {
+          const c = P(frame.c);
+          items.push({ kind: "object", shape: sh.shape, c, depth: c[2], color, hilite, frame });
+        }
       }
       const c = P(pts[3]);
       items.push({
@@ -1766,7 +1854,7 @@ function startViewer() {
 
   /** A box (shaded visible faces) or a cylinder (its silhouette and end caps). */
   function drawObject(ctx, it, P, basis) {
-    const shape = model.objectShape;
+    const shape = it.shape || model.objectShape;
     const pts = objectOutline(shape, it.frame, 32);
     const sc = pts.map(P);
     const path = (idx, close) => {
@@ -2366,7 +2454,7 @@ if (typeof document !== "undefined") {
 if (typeof module !== "undefined") {
   module.exports = {
     vAdd, vSub, vScale, vDot, vCross, vLen, vDist, mat4ApplyPoint,
-    linkDir, fingerPoints, armFrames, armBodies, worldBoxGeometry, rigidApply, ARM_BODY_NAMES,
+    linkDir, fingerPoints, linkFrame, parseLinkShapes, linkShapeFrame, armFrames, armBodies, worldBoxGeometry, rigidApply, ARM_BODY_NAMES,
     STANDARD_VIEWS, cameraBasis, makeProjector, project, withView, orbit, zoom, pan,
     fitCamera, boundingSphere,
     linearScale, niceStep, niceTicks,
