@@ -190,12 +190,12 @@ fn mujoco_size(shape: &GeomShape) -> (&'static str, [f64; 3]) {
     }
 }
 
-/// The real hands nobody here wrote (`scripts/fetch-real-hands`): the Menagerie's Shadow hand and
+/// The real hands nobody here wrote (`examples/hands`): the Menagerie's Shadow hand and
 /// the LEAP hand read from their MJCF, the Allegro hand from its URDF (MuJoCo reads it too, and
 /// fuses its fixed tip links into their parents: those are not compared), every body over 1,000
 /// postures.
 #[test]
-#[ignore = "needs python3 with mujoco and the real hands (scripts/fetch-real-hands)"]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
 fn every_body_of_the_real_hands_is_where_mujoco_puts_it() {
     for (model, bodies) in [
         ("shadow_hand/right_hand.xml", 25),
@@ -318,11 +318,11 @@ fn the_exported_bh4_comes_back_as_the_papers_fingers() {
     }
 }
 
-/// The Wonik Allegro hand's own URDF (`scripts/fetch-real-hands`): its index, middle and ring
+/// The Wonik Allegro hand's own URDF (`examples/hands`): its index, middle and ring
 /// fingers are the paper's, with the link lengths the BH-4 borrowed from it; its thumb is not
 /// (a joint before the abduction), and the error says why.
 #[test]
-#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+#[ignore = "slow in a debug build; run by scripts/test-all (the real hands: examples/hands)"]
 fn the_allegro_fingers_are_the_papers_and_its_thumb_is_not() {
     let path = real_hand("allegro_hand/urdf/allegro_right_hand.urdf");
     let tree = from_urdf_str(&std::fs::read_to_string(&path).unwrap(), "allegro").unwrap();
@@ -557,7 +557,7 @@ fn worst_round_trip(
 /// 1e-12 m over 1,000 postures, and MuJoCo, loading the written files, agrees with what was
 /// read back (and, on the MJCF, places its geoms there too).
 #[test]
-#[ignore = "needs python3 with mujoco and the real hands (scripts/fetch-real-hands)"]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
 fn the_real_hands_written_as_mjcf_and_urdf_are_the_same_hands() {
     let dir = std::env::temp_dir().join(format!("handplan-export-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -1,8 +1,7 @@
 //! The kinematic tree read from MJCF: forward kinematics of every body and the numerical
 //! position IK of a fingertip (issue 13: be faster than Pinocchio's DLS, about 1.6 us for a
 //! 3-joint finger), on the feature model's three-joint finger, targets from random postures;
-//! and on the real Allegro hand's index finger (four joints, from its URDF) when
-//! `scripts/fetch-real-hands` has fetched it.
+//! and on the real Allegro hand's index finger (four joints, from its URDF in `examples/hands`).
 
 use std::hint::black_box;
 
@@ -68,10 +67,10 @@ fn tree_kinematics(c: &mut Criterion) {
 /// solved from the middle of the ranges; `tools/pinocchio_ik.py` times Pinocchio on the same.
 fn allegro_ik(c: &mut Criterion) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../target/real-hands/allegro_hand/urdf/allegro_right_hand.urdf");
+        .join("../../examples/hands/allegro_hand/urdf/allegro_right_hand.urdf");
     let Ok(text) = std::fs::read_to_string(&path) else {
         eprintln!(
-            "{} is missing (bash scripts/fetch-real-hands): no Allegro benchmark",
+            "{} is missing: no Allegro benchmark",
             path.display()
         );
         return;

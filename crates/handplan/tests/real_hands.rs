@@ -1,10 +1,10 @@
-//! The numerical IK of `handplan::tree` on the fingers of real hands nobody here wrote (fetched by
-//! `scripts/fetch-real-hands`): the Menagerie's Shadow hand and the LEAP hand (MJCF) and the
+//! The numerical IK of `handplan::tree` on the fingers of real hands nobody here wrote (in
+//! `examples/hands`): the Menagerie's Shadow hand and the LEAP hand (MJCF) and the
 //! Wonik Allegro hand (URDF). Issue 13's bar: at least 99.9 % of targets made by forward
 //! kinematics of random postures are reached, to under 1e-9 m, within the joint ranges, each
 //! finger's chain starting at its palm (the Shadow hand's wrist stays as given).
 //!
-//! Run: `bash scripts/fetch-real-hands && cargo test -p handplan --test real_hands -- --ignored`.
+//! Run: `cargo test -p handplan --test real_hands -- --ignored` (the hands are in `examples/hands`).
 
 mod common {
     pub mod real_hands;
@@ -92,7 +92,7 @@ fn assert_reached(tree: &KinematicTree, palm: &str, fingers: &[(&str, DVec3)]) {
 }
 
 #[test]
-#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+#[ignore = "slow in a debug build; run by scripts/test-all (the real hands: examples/hands)"]
 fn the_shadow_hands_fingers_reach_their_targets() {
     let path = real_hand("shadow_hand/right_hand.xml");
     let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "shadow").unwrap();
@@ -118,7 +118,7 @@ fn the_shadow_hands_fingers_reach_their_targets() {
 }
 
 #[test]
-#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+#[ignore = "slow in a debug build; run by scripts/test-all (the real hands: examples/hands)"]
 fn the_leap_hands_fingers_reach_their_targets() {
     let path = real_hand("leap_hand/leap_rh_mjx.xml");
     let tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "leap").unwrap();
@@ -133,7 +133,7 @@ fn the_leap_hands_fingers_reach_their_targets() {
 }
 
 #[test]
-#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+#[ignore = "slow in a debug build; run by scripts/test-all (the real hands: examples/hands)"]
 fn the_allegro_hands_fingers_reach_their_targets() {
     let path = real_hand("allegro_hand/urdf/allegro_right_hand.urdf");
     let tree = from_urdf_str(&std::fs::read_to_string(&path).unwrap(), "allegro").unwrap();
@@ -154,7 +154,7 @@ fn the_allegro_hands_fingers_reach_their_targets() {
 /// little finger (five joints) and thumb are not, and say so. The hand built of the three puts
 /// each tip where the model does at postures that keep the tendon's split.
 #[test]
-#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+#[ignore = "slow in a debug build; run by scripts/test-all (the real hands: examples/hands)"]
 fn the_shadow_hands_fingers_are_the_papers_coupled_by_their_tendons() {
     use handplan::tree::paper_finger::TreeFingerSpec;
     let path = real_hand("shadow_hand/right_hand.xml");
@@ -325,7 +325,7 @@ fn link_shapes_against_the_model(
 /// the hand made from the model's collision geometry is where the model puts that geom, over
 /// 1,000 postures (the semi-ball's sphere, on the Allegro, is the semi-ball).
 #[test]
-#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+#[ignore = "slow in a debug build; run by scripts/test-all (the real hands: examples/hands)"]
 fn the_real_hands_link_shapes_are_where_their_models_put_them() {
     let path = real_hand("allegro_hand/urdf/allegro_right_hand.urdf");
     let allegro = from_urdf_str(&std::fs::read_to_string(&path).unwrap(), "allegro").unwrap();
@@ -357,7 +357,7 @@ fn the_real_hands_link_shapes_are_where_their_models_put_them() {
 /// spread at which the model's own boxes meet; with the boxes (the hand built from the URDF) it
 /// finds them meeting there.
 #[test]
-#[ignore = "needs the real hands (scripts/fetch-real-hands)"]
+#[ignore = "slow in a debug build; run by scripts/test-all (the real hands: examples/hands)"]
 fn the_allegro_boxes_collide_where_capsules_would_not() {
     use handplan::check::{check_posture, CheckOptions};
     use handplan::tree::paper_finger::TreeFingerSpec;

@@ -1,6 +1,6 @@
 //! The URDF cross-check: handplan's URDF reader against Pinocchio (`tools/urdf_fk.py`): the
-//! link origins of the BH-4 written as URDF, and of the Wonik Allegro hand's own URDF (fetched by
-//! `scripts/fetch-real-hands`), at random postures.
+//! link origins of the BH-4 written as URDF, and of the Wonik Allegro hand's own URDF (in
+//! `examples/hands`), at random postures.
 //!
 //! Needs `pip install -r tools/requirements-urdf.txt` (or HANDPLAN_PYTHON set to a python3 with
 //! pinocchio). Run: `cargo test -p handplan --test urdf_pinocchio -- --ignored`.
@@ -130,7 +130,7 @@ fn pinocchio_places_the_exported_bh4_as_handplan_does() {
 /// The Allegro hand's own URDF (Wonik's, not written here): every link where Pinocchio puts it,
 /// over 1,000 postures.
 #[test]
-#[ignore = "needs python3 with pinocchio and the real hands (scripts/fetch-real-hands)"]
+#[ignore = "needs python3 with pinocchio (tools/requirements-urdf.txt)"]
 fn pinocchio_places_the_allegro_hand_as_handplan_does() {
     let path = real_hand("allegro_hand/urdf/allegro_right_hand.urdf");
     let tree = from_urdf_str(&std::fs::read_to_string(&path).unwrap(), "allegro").unwrap();
@@ -145,7 +145,7 @@ fn pinocchio_places_the_allegro_hand_as_handplan_does() {
 /// Pinocchio puts every link of the written URDF where handplan's URDF reader does, over 1,000
 /// postures (`tests/mjcf_fk.rs` checks the written URDF against the original and MuJoCo).
 #[test]
-#[ignore = "needs python3 with pinocchio and the real hands (scripts/fetch-real-hands)"]
+#[ignore = "needs python3 with pinocchio (tools/requirements-urdf.txt)"]
 fn pinocchio_places_the_shadow_hand_written_as_urdf_as_handplan_does() {
     let path = real_hand("shadow_hand/right_hand.xml");
     let tree =

@@ -1,6 +1,7 @@
-//! The real hands `scripts/fetch-real-hands` puts in `target/real-hands` (or
-//! `$HANDPLAN_REAL_HANDS`): the Menagerie's Shadow hand, the LEAP hand and the Wonik Allegro hand,
-//! which the repository does not carry. Shared by the tests of `handplan` and `handplan-sim`.
+//! The real hands the repository carries in `examples/hands` (their XML and licences, without mesh
+//! files; `$HANDPLAN_REAL_HANDS` names another copy, such as `scripts/fetch-real-hands`' with the
+//! meshes): the Menagerie's Shadow hand, the LEAP hand and the Wonik Allegro hand. Shared by the
+//! tests of `handplan` and `handplan-sim`.
 
 use std::path::{Path, PathBuf};
 
@@ -8,11 +9,11 @@ use std::path::{Path, PathBuf};
 pub fn real_hand(relative: &str) -> PathBuf {
     let root = std::env::var_os("HANDPLAN_REAL_HANDS")
         .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/real-hands"));
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/hands"));
     let path = root.join(relative);
     assert!(
         path.exists(),
-        "{} is missing: run `bash scripts/fetch-real-hands` (or set HANDPLAN_REAL_HANDS)",
+        "{} is missing: the repository's examples/hands has it (or set HANDPLAN_REAL_HANDS)",
         path.display()
     );
     path
