@@ -69,10 +69,7 @@ fn allegro_ik(c: &mut Criterion) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples/hands/allegro_hand/urdf/allegro_right_hand.urdf");
     let Ok(text) = std::fs::read_to_string(&path) else {
-        eprintln!(
-            "{} is missing: no Allegro benchmark",
-            path.display()
-        );
+        eprintln!("{} is missing: no Allegro benchmark", path.display());
         return;
     };
     let tree = handplan::tree::urdf::from_urdf_str(&text, "allegro").expect("the Allegro");

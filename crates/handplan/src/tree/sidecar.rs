@@ -1,8 +1,13 @@
 //! The MJCF hand file (`format = "handplan.mjcf-hand/1"`): a small TOML beside an MJCF model (key
 //! `mjcf`) or a URDF model (key `urdf`, instead) that says what the model does not: which body is the palm and its shape, which bodies carry
 //! the fingertips and where, the tips' radii, and the planning coupling where the model has
-//! none. The command line reads the MJCF file it names (relative to it) and builds the hand with
-//! [`KinematicTree::paper_hand`](super::KinematicTree::paper_hand).
+//! none (where a fixed tendon drives the last two joints, its equal split is taken, with a note).
+//! The command line reads the MJCF file it names (relative to it) and builds the hand with
+//! [`KinematicTree::paper_hand`](super::KinematicTree::paper_hand): the model's colliding geoms on
+//! the fingers' links become their collision shapes; `link_radii_m` (optional) gives the capsules
+//! of the links that have none. Put the tip (`tip_point_m`, `tip_radius_m`) over the model's
+//! fingertip pad: the semi-ball is the contact, and any other shape of the finger in the object
+//! is interference.
 //!
 //! ```toml
 //! format = "handplan.mjcf-hand/1"
