@@ -136,11 +136,35 @@ fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<Path
         let xml = read_text(&model_path, "MJCF model", json)?;
         handplan::tree::mjcf::from_mjcf_str(&xml, &name).map_err(fail)?
     };
+    // The palm: the file's [palm], else the model's palm box.
+    let palm = match (&spec.palm, tree.body(&spec.palm_body)) {
+        (Some(palm), _) => palm.clone(),
+        (None, Some(body)) => tree.palm_box(body).ok_or_else(|| {
+            Failure::from_error(
+                &handplan::Error::InvalidHand {
+                    source_name: path.display().to_string(),
+                    line: None,
+                    field: "palm".into(),
+                    reason: format!(
+                        "is not given, and the palm body `{}` has no unrotated collision box to \
+                         take; give [palm] (shape = \"box\", half_extents_m, center_m)",
+                        spec.palm_body
+                    ),
+                },
+                json,
+            )
+        })?,
+        // paper_hand names the missing body.
+        (None, None) => handplan::hand::Palm::Box {
+            half_extents_m: [0.01; 3],
+            center_m: [0.0; 3],
+        },
+    };
     let (hand, found) = tree
         .paper_hand(
             &spec.name,
             &spec.palm_body,
-            spec.palm.clone(),
+            palm,
             &spec.fingers,
             spec.tolerance_m,
         )

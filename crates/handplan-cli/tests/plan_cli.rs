@@ -599,3 +599,49 @@ fn plan_warns_where_the_ball_is_not_held_still() {
         .success();
     assert!(!String::from_utf8_lossy(&out.get_output().stdout).contains("warning"));
 }
+
+/// An MJCF hand file without `[palm]` takes the model's palm box; where the palm body has none,
+/// the error says to give it.
+#[test]
+fn an_mjcf_hand_file_without_a_palm_takes_the_models_box() {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = dir.path().join("bh4.xml");
+    handplan()
+        .args(["export", "--format", "mjcf", "-o"])
+        .arg(&xml)
+        .assert()
+        .success();
+    let sidecar = bh4_hand_file("mjcf", "bh4.xml");
+    let start = sidecar.find("[palm]").unwrap();
+    let end = sidecar.find("[[fingers]]").unwrap();
+    let without = format!("{}{}", &sidecar[..start], &sidecar[end..]);
+    let side = dir.path().join("no-palm.toml");
+    std::fs::write(&side, &without).unwrap();
+    let out = handplan()
+        .args(["model", "--json", "--hand"])
+        .arg(&side)
+        .assert()
+        .success();
+    let model = json_of(&out.get_output().stdout);
+    let bh4 = serde_json::to_value(handplan::Hand::bh4().to_model()).unwrap();
+    assert_eq!(model["palm"], bh4["palm"]);
+    // A palm body without a box: the file must give [palm].
+    let text = std::fs::read_to_string(&xml).unwrap();
+    let no_box = text.replacen(
+        r#"<geom name="palm" type="box""#,
+        r#"<geom name="palm" type="sphere""#,
+        1,
+    );
+    assert_ne!(no_box, text);
+    std::fs::write(&xml, no_box).unwrap();
+    let out = handplan()
+        .args(["model", "--hand"])
+        .arg(&side)
+        .assert()
+        .code(1);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(
+        stderr.contains("palm") && stderr.contains("[palm]"),
+        "{stderr}"
+    );
+}

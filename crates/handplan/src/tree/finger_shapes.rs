@@ -1,16 +1,48 @@
-//! A model's collision geoms on a paper finger's links, as the hand's link shapes
-//! ([`crate::hand::LinkShape`]): what the check uses in place of the capsules.
+//! A model's collision geoms as a paper hand's shapes: on a finger's links, the hand's link
+//! shapes ([`crate::hand::LinkShape`]), what the check uses in place of the capsules; on the
+//! palm, the palm's box.
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
 use super::paper_finger::PaperFinger;
 use super::{GeomShape, KinematicTree};
-use crate::hand::{pose_to_row_major, LinkShape, MountedFinger, ShapeModel};
+use crate::hand::{pose_to_row_major, LinkShape, MountedFinger, Palm, ShapeModel};
 
 /// How close (m) a sphere must be to the semi-ball, centre and radius, to be taken for it.
 const SEMI_BALL_TOLERANCE_M: f64 = 1e-6;
 
 impl KinematicTree {
+    /// The palm's shape from body `palm`'s colliding geoms: its largest box not turned in the
+    /// body's frame (handplan's palm is one box in the palm frame); `None` where it has none.
+    ///
+    /// ```
+    /// use handplan::tree::mjcf::from_mjcf_str;
+    /// let tree = from_mjcf_str(r#"<mujoco><worldbody><body name="palm">
+    ///     <geom type="box" size="0.01 0.01 0.01"/>
+    ///     <geom type="box" size="0.05 0.04 0.01" pos="0 0 -0.01"/>
+    ///   </body></worldbody></mujoco>"#, "palm.xml").unwrap();
+    /// let handplan::hand::Palm::Box { half_extents_m, center_m } = tree.palm_box(0).unwrap();
+    /// assert_eq!((half_extents_m, center_m), ([0.05, 0.04, 0.01], [0.0, 0.0, -0.01]));
+    /// ```
+    pub fn palm_box(&self, palm: usize) -> Option<Palm> {
+        self.geoms
+            .iter()
+            .filter(|g| g.body == palm && g.collides)
+            .filter(|g| g.body_from_geom.rotation.angle_between(DQuat::IDENTITY) < 1e-12)
+            .filter_map(|g| match g.shape {
+                GeomShape::Box { half_extents_m } => Some((half_extents_m, g.body_from_geom)),
+                _ => None,
+            })
+            .max_by(|a, b| {
+                let volume = |h: DVec3| h.x * h.y * h.z;
+                volume(a.0).total_cmp(&volume(b.0))
+            })
+            .map(|(half, pose)| Palm::Box {
+                half_extents_m: half.to_array(),
+                center_m: pose.translation.to_array(),
+            })
+    }
+
     /// The colliding geoms of the bodies finger `found` moves (below body `palm`), in the frames
     /// of `mounted`'s links, and a note on what is left out (meshes, whose vertices are not
     /// read, ellipsoids, bodies moved by joints that are not the finger's). A sphere that is

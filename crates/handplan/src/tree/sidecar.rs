@@ -14,7 +14,7 @@
 //! name = "allegro-right"
 //! mjcf = "right_hand.xml"
 //! palm_body = "palm"
-//! [palm]
+//! [palm]   # optional: the palm body's largest unrotated collision box where it is left out
 //! shape = "box"
 //! half_extents_m = [0.02, 0.056, 0.047]
 //! center_m = [-0.009, 0.0, -0.047]
@@ -59,7 +59,7 @@ struct File {
     mjcf: Option<String>,
     urdf: Option<String>,
     palm_body: String,
-    palm: Palm,
+    palm: Option<Palm>,
     tolerance_m: Option<f64>,
     fingers: Vec<FingerEntry>,
 }
@@ -75,8 +75,9 @@ pub struct MjcfHandFile {
     pub urdf: bool,
     /// The body whose frame is the palm frame.
     pub palm_body: String,
-    /// The palm's shape in that frame.
-    pub palm: Palm,
+    /// The palm's shape in that frame; `None`: the model's (its palm body's largest unrotated
+    /// collision box, [`KinematicTree::palm_box`](super::KinematicTree::palm_box)).
+    pub palm: Option<Palm>,
     /// The tolerance (m, and as a sine for directions) of the paper's structure.
     pub tolerance_m: f64,
     /// The fingers.

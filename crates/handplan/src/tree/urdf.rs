@@ -659,12 +659,10 @@ pub fn hand_to_urdf(hand: &Hand) -> String {
 }
 
 /// The collision shapes of one link that a hand is read from: its first sphere (centre in the
-/// link frame, radius), its first unrotated box (centre, half extents) and its largest cylinder
-/// radius.
+/// link frame, radius) and its largest cylinder radius.
 #[derive(Debug, Clone, Copy, Default)]
 struct LinkShapes {
     sphere: Option<(DVec3, f64)>,
-    cuboid: Option<(DVec3, DVec3)>,
     cylinder_radius: Option<f64>,
 }
 
@@ -677,12 +675,6 @@ fn link_shapes(tree: &KinematicTree, body: usize) -> LinkShapes {
         match geom.shape {
             GeomShape::Sphere { radius_m } if shapes.sphere.is_none() => {
                 shapes.sphere = Some((pose.translation, radius_m));
-            }
-            GeomShape::Box { half_extents_m }
-                if shapes.cuboid.is_none()
-                    && pose.rotation.angle_between(DQuat::IDENTITY) < 1e-12 =>
-            {
-                shapes.cuboid = Some((pose.translation, half_extents_m));
             }
             GeomShape::Cylinder { radius_m, .. } => {
                 shapes.cylinder_radius =
@@ -700,7 +692,7 @@ fn link_shapes(tree: &KinematicTree, body: usize) -> LinkShapes {
 /// that carries a collision sphere is a finger: its semi-ball is that sphere, its links' radii
 /// the cylinders of the three links before it (the sphere's radius where a link has none), its
 /// name the leaf's without a trailing `_tip`, its coupling the model's `<mimic>`. The palm's
-/// shape is its link's (unrotated) collision box; the fingers' links' collision geometry becomes
+/// shape is its link's largest unrotated collision box ([`KinematicTree::palm_box`]); the fingers' links' collision geometry becomes
 /// their link shapes (see [`KinematicTree::finger_link_shapes`]). Returns the hand and notes: a
 /// note per leaf that is not a finger, with the reason, and per geometry a finger does not use.
 /// A model that leaves any of this out needs an MJCF hand file
@@ -758,17 +750,13 @@ pub fn hand_from_urdf_str(
     }
     let palm_body = chains[0][common - 1];
     let palm_name = tree.bodies[palm_body].name.clone();
-    let Some((center, half_extents)) = shapes.get(palm_name.as_str()).and_then(|s| s.cuboid) else {
+    let Some(palm) = tree.palm_box(palm_body) else {
         return Err(invalid(
             &format!("<link name=\"{palm_name}\">"),
             "the palm link has no (unrotated) collision box, which handplan takes as the palm's \
              shape; add one, or give an MJCF hand file (urdf = \"...\") with its [palm]"
                 .into(),
         ));
-    };
-    let palm = Palm::Box {
-        half_extents_m: half_extents.to_array(),
-        center_m: center.to_array(),
     };
     let mut specs = Vec::new();
     let mut skipped = Vec::new();
