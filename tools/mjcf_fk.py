@@ -42,11 +42,15 @@ bodies = [(b, mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b)) for b in ra
 # The geoms left (the meshes are deleted above): body, type name and size; their poses at the
 # first GEOM_SAMPLES samples.
 GEOM_SAMPLES = 100
+# (handplan reads a hand's geoms: not the world body's, nor planes, height fields or SDFs.)
+passed_over = {mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD, mujoco.mjtGeom.mjGEOM_SDF}
+kept = [g for g in range(model.ngeom)
+        if model.geom_bodyid[g] != 0 and mujoco.mjtGeom(model.geom_type[g]) not in passed_over]
 geoms = [{
     "body": mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]),
     "type": mujoco.mjtGeom(model.geom_type[g]).name.removeprefix("mjGEOM_").lower(),
     "size": [float(v) for v in model.geom_size[g]],
-} for g in range(model.ngeom)]
+} for g in kept]
 samples = []
 for k in range(count):
     q = np.zeros(model.nq)
@@ -62,7 +66,7 @@ for k in range(count):
     }
     if k < GEOM_SAMPLES:
         poses = []
-        for g in range(model.ngeom):
+        for g in kept:
             quat = np.zeros(4)
             mujoco.mju_mat2Quat(quat, data.geom_xmat[g])
             poses.append([*map(float, data.geom_xpos[g]), *map(float, quat)])

@@ -430,8 +430,9 @@ fn read_element(
                 read_element(cx, compiler, classes, child, Some(index), childclass, tree)?
             }
             "geom" => {
-                let geom = read_geom(cx, compiler, classes, child, index, childclass)?;
-                tree.geoms.push(geom);
+                if let Some(geom) = read_geom(cx, compiler, classes, child, index, childclass)? {
+                    tree.geoms.push(geom);
+                }
             }
             "site" => {
                 if let Some(name) = child.attribute("name") {
@@ -482,10 +483,14 @@ fn read_geom(
     node: Node<'_, '_>,
     body: usize,
     childclass: Option<&str>,
-) -> Result<super::TreeGeom> {
+) -> Result<Option<super::TreeGeom>> {
     use super::GeomShape;
     let class = element_class(cx, classes, node, childclass)?;
     let attribute = |attr: &str| classes.attribute(node, class, Kind::Geom, attr);
+    // A floor or a terrain is not a hand's: a scene's planes, height fields and SDFs are passed.
+    if matches!(attribute("type"), Some("plane" | "hfield" | "sdf")) {
+        return Ok(None);
+    }
     let numbers = |attr: &str| -> Result<Option<Vec<f64>>> {
         let Some(text) = attribute(attr) else {
             return Ok(None);
@@ -594,8 +599,8 @@ fn read_geom(
                 node,
                 "type",
                 format!(
-                    "is `{}`; a hand's geoms are spheres, capsules, cylinders, boxes, \
-                     ellipsoids or meshes",
+                    "is `{}`; give sphere, capsule, cylinder, box, ellipsoid or mesh (planes, \
+                     height fields and SDFs are passed over)",
                     shown(other)
                 ),
             ))
@@ -611,13 +616,13 @@ fn read_geom(
         }
     };
     let collides = flag("contype")? != 0 || flag("conaffinity")? != 0;
-    Ok(super::TreeGeom {
+    Ok(Some(super::TreeGeom {
         name: node.attribute("name").unwrap_or_default().to_string(),
         body,
         body_from_geom: DPose3::from_parts(position, rotation),
         shape,
         collides,
-    })
+    }))
 }
 
 fn read_joint(
@@ -943,6 +948,9 @@ mod tests {
                 </body></body></worldbody></mujoco>"#
             )
         };
+        // A floor is passed over.
+        let floor = from_mjcf_str(&model(r#"<geom type="plane" size="1 1 0.1"/>"#), "g.xml");
+        assert_eq!(floor.unwrap().geoms.len(), 2);
         let tree = from_mjcf_str(&model(r#"<geom name="g"/>"#), "g.xml").unwrap();
         let [visual, pad, ball] = &tree.geoms[..] else {
             panic!("{:?}", tree.geoms)
@@ -990,7 +998,7 @@ mod tests {
         for (geom, expect) in [
             (r#"<geom type="capsule" size="0.01"/>"#, "needs 2"),
             (r#"<geom type="sphere" size="-0.01"/>"#, "needs 1"),
-            (r#"<geom type="plane" size="1 1 1"/>"#, "plane"),
+            (r#"<geom type="capsul" size="0.01 0.02"/>"#, "capsul"),
             (r#"<geom size="0.01 0.02 0.03 0.04"/>"#, "size"),
             (
                 r#"<geom type="capsule" size="0.01" fromto="0 0 0 0 0 0"/>"#,

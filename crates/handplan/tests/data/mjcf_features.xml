@@ -1,9 +1,10 @@
 <!-- A small two-finger model written for handplan's MJCF reader: nested default classes, a
      childclass, all five orientation forms, joint anchors, a reference angle, limited and
      unlimited hinges, degrees and a mixed Euler sequence, geoms of every primitive type (sizes,
-     positions and orientations from classes, fromto, a geom that does not collide). tree::mjcf's
-     tests read it, and the MuJoCo cross-check (handplan-sim's tests/mjcf_fk.rs) compares its
-     forward kinematics and its geoms with MuJoCo's. -->
+     positions and orientations from classes, fromto, a geom that does not collide), and a floor
+     that is not the hand's. tree::mjcf's tests read it, and the MuJoCo cross-check
+     (handplan-sim's tests/mjcf_fk.rs) compares its forward kinematics and its geoms with
+     MuJoCo's. -->
 <mujoco model="mjcf_features">
   <compiler angle="degree" eulerseq="xYz"/>
   <default>
@@ -20,6 +21,7 @@
     </default>
   </default>
   <worldbody>
+    <geom name="floor" type="plane" size="1 1 0.1"/>
     <body name="palm" pos="0 0 0.1" quat="0.9238795 0 0.3826834 0">
       <geom/>
       <geom name="plate" type="box" size="0.03 0.02 0.004" pos="0 0 -0.005" contype="0" conaffinity="0"/>
