@@ -6,6 +6,7 @@
 //! and orientation); each of its hinges, in order, then turns the frame by `q - ref` about the
 //! joint's axis through the joint's anchor (both in the body's frame).
 
+pub mod chain_hand;
 mod finger_shapes;
 pub mod ik;
 pub mod mjcf;
