@@ -27,6 +27,7 @@ pub use crate::plan::report::{CheckOptions, CheckReport, InterferenceEvent, Pair
 use crate::plan::{phase_at, Plan, Sample};
 use crate::trajectory::lerp4;
 
+pub mod chain;
 mod scene;
 mod world;
 

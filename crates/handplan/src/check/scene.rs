@@ -225,8 +225,15 @@ fn has_shapes(m: &MountedFinger, link: usize) -> bool {
 /// A model shape in the palm frame, its link's frame from `frames` (the finger's
 /// [`link_frames`](crate::finger::Finger::link_frames) at its joints).
 fn shape_geometry(m: &MountedFinger, frames: &[DPose3; 4], shape: &LinkShape) -> Geometry {
-    let pose = m.palm_from_base * frames[shape.link - 1] * shape.pose();
-    match shape.shape {
+    placed_shape(
+        &shape.shape,
+        m.palm_from_base * frames[shape.link - 1] * shape.pose(),
+    )
+}
+
+/// A shape (in its own frame: capsules and cylinders along its `z`) placed at `pose`.
+pub(super) fn placed_shape(shape: &ShapeModel, pose: DPose3) -> Geometry {
+    match *shape {
         ShapeModel::Sphere { radius_m } => Geometry::Ball(pose.translation, radius_m),
         ShapeModel::Capsule {
             radius_m,

@@ -12,6 +12,7 @@ use crate::object::Object;
 use crate::task::PhysicsSetup;
 
 mod arm;
+pub mod chain;
 pub mod report;
 pub mod schedule;
 mod validate;

@@ -1,0 +1,532 @@
+//! Interference of a hand of chain fingers ([`ChainHand`]) with itself, its palm and a ball, on
+//! the model's own collision geoms (spheres, capsules, cylinders, boxes; meshes and ellipsoids
+//! are not read and are named in [`ChainScene::notes`]).
+//!
+//! The parts: every colliding primitive geom of the model, each fingertip's semi-ball (a
+//! model's sphere that is the semi-ball itself is not counted twice) and the ball. The pairs
+//! that must not touch: parts of different fingers; a finger's part and a part of the palm
+//! (every body that no finger of the hand moves: the palm, a wrist, a finger left out), except
+//! where one body is the other's parent (jointed to it, as MuJoCo leaves such pairs out); any
+//! part and the ball, except a semi-ball, whose touching the ball is the contact (only pressing
+//! deeper than `contact_depth_m` interferes); and pairs that already overlap at the hand's rest
+//! posture (a knuckle housed in the palm: the model's design), named in [`ChainScene::notes`].
+//!
+//! Between samples the joints move linearly. A point of a part then moves at most
+//! `sum_j |dq_j| R_j`, with `R_j` a posture-free bound on its distance from joint `j`'s anchor
+//! (the lengths of the fixed offsets and anchors between them, by the triangle inequality), so
+//! a pair's distance on an interval is at least `(d_start + d_end - D) / 2`; where that could
+//! hide interference or a smaller distance than the one reported (by more than
+//! `resolution_m`), the interval is halved, as [`check_plan`](super::check_plan) does.
+
+use glam::DVec3;
+use glamx::DPose3;
+
+use super::scene::{placed_shape, signed_distance, Geometry};
+use crate::hand::ShapeModel;
+use crate::plan::chain::ChainPlan;
+use crate::plan::{phase_at, CheckOptions, CheckReport, InterferenceEvent, PairClearance};
+use crate::tree::chain_hand::ChainHand;
+use crate::tree::GeomShape;
+
+/// How far a model sphere may be from the semi-ball (centre and radius, m) and be it.
+const SEMI_BALL_TOLERANCE_M: f64 = 1e-6;
+
+/// Distances beyond this (m) are not computed exactly.
+const WATCH_RANGE_M: f64 = 0.01;
+
+/// How often an interval may be halved.
+const MAX_DEPTH: usize = 16;
+
+/// Who a part belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Owner {
+    /// The palm and every body no finger of the hand moves.
+    Palm,
+    /// A finger's link.
+    Finger(usize),
+    /// A finger's semi-ball.
+    Tip(usize),
+    /// The ball.
+    Ball,
+}
+
+#[derive(Debug, Clone)]
+struct Part {
+    name: String,
+    /// `None`: the ball.
+    body: Option<usize>,
+    body_from_shape: DPose3,
+    shape: ShapeModel,
+    owner: Owner,
+    /// `(joint, R)`: the joints that move the part and the bound on its points' distance
+    /// from each joint's anchor (m).
+    levers: Vec<(usize, f64)>,
+}
+
+/// The parts of a chain hand and a ball, and the pairs that must not touch.
+#[derive(Debug, Clone)]
+pub struct ChainScene<'a> {
+    hand: &'a ChainHand,
+    parts: Vec<Part>,
+    /// `(a, b, contact)`: contact pairs are a semi-ball and the ball.
+    pairs: Vec<(usize, usize, bool)>,
+    /// The model's geoms the check does not use, and why.
+    pub notes: Vec<String>,
+}
+
+/// The worst of one posture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PostureClearance {
+    /// The smallest distance of a pair that must not touch, other than with the ball (m;
+    /// negative: overlap); 0.01 m when every pair is farther.
+    pub min_distance_m: f64,
+    /// The pair's names.
+    pub pair: (String, String),
+    /// The same for the pairs of a finger's shape (not its semi-ball) and the ball.
+    pub ball_distance_m: f64,
+    /// That pair's names.
+    pub ball_pair: (String, String),
+    /// The deepest a semi-ball presses into the ball (m; 0 when none does).
+    pub contact_depth_m: f64,
+}
+
+impl<'a> ChainScene<'a> {
+    /// The scene of `hand` with a ball of radius `ball_radius_m`.
+    pub fn new(hand: &'a ChainHand, ball_radius_m: f64) -> ChainScene<'a> {
+        let tree = &hand.tree;
+        let mut parts = Vec::new();
+        let mut notes = Vec::new();
+        let owner_name = |owner: Option<usize>| {
+            owner.map_or("palm".to_string(), |f| hand.fingers[f].name.clone())
+        };
+        let mut counts = vec![0usize; tree.bodies.len()];
+        for geom in tree.geoms.iter().filter(|g| g.collides) {
+            let owner = hand.owner[geom.body];
+            let Some(shape) = geom.shape.primitive() else {
+                let kind = if matches!(geom.shape, GeomShape::Mesh { .. }) {
+                    "mesh (its vertices are not read)"
+                } else {
+                    "ellipsoid"
+                };
+                notes.push(format!(
+                    "a {kind} of `{}` is not checked",
+                    tree.bodies[geom.body].name
+                ));
+                continue;
+            };
+            if let (Some(f), ShapeModel::Sphere { radius_m }) = (owner, shape) {
+                let finger = &hand.fingers[f];
+                if geom.body == finger.tip_body
+                    && (geom.body_from_geom.translation - finger.tip_point_m).length()
+                        < SEMI_BALL_TOLERANCE_M
+                    && (radius_m - finger.tip_radius_m).abs() < SEMI_BALL_TOLERANCE_M
+                {
+                    continue;
+                }
+            }
+            counts[geom.body] += 1;
+            parts.push(Part {
+                name: format!(
+                    "{}.{}#{}",
+                    owner_name(owner),
+                    tree.bodies[geom.body].name,
+                    counts[geom.body]
+                ),
+                body: Some(geom.body),
+                body_from_shape: geom.body_from_geom,
+                shape,
+                owner: owner.map_or(Owner::Palm, Owner::Finger),
+                levers: Vec::new(),
+            });
+        }
+        for (i, f) in hand.fingers.iter().enumerate() {
+            parts.push(Part {
+                name: format!("{}.tip", f.name),
+                body: Some(f.tip_body),
+                body_from_shape: DPose3::from_translation(f.tip_point_m),
+                shape: ShapeModel::Sphere {
+                    radius_m: f.tip_radius_m,
+                },
+                owner: Owner::Tip(i),
+                levers: Vec::new(),
+            });
+        }
+        parts.push(Part {
+            name: "object".into(),
+            body: None,
+            body_from_shape: DPose3::IDENTITY,
+            shape: ShapeModel::Sphere {
+                radius_m: ball_radius_m,
+            },
+            owner: Owner::Ball,
+            levers: Vec::new(),
+        });
+        for part in &mut parts {
+            part.levers = levers(hand, part);
+        }
+        let finger_of = |o: Owner| match o {
+            Owner::Finger(i) | Owner::Tip(i) => Some(i),
+            _ => None,
+        };
+        let adjacent = |a: &Part, b: &Part| match (a.body, b.body) {
+            (Some(x), Some(y)) => {
+                tree.bodies[x].parent == Some(y) || tree.bodies[y].parent == Some(x)
+            }
+            _ => false,
+        };
+        let mut pairs = Vec::new();
+        for a in 0..parts.len() {
+            for b in a + 1..parts.len() {
+                let (pa, pb) = (&parts[a], &parts[b]);
+                let (fa, fb) = (finger_of(pa.owner), finger_of(pb.owner));
+                let skip = match (pa.owner, pb.owner) {
+                    (Owner::Palm, Owner::Palm) => true,
+                    (Owner::Ball, _) | (_, Owner::Ball) => false,
+                    _ => (fa.is_some() && fa == fb) || adjacent(pa, pb),
+                };
+                if skip {
+                    continue;
+                }
+                let contact = matches!(
+                    (pa.owner, pb.owner),
+                    (Owner::Tip(_), Owner::Ball) | (Owner::Ball, Owner::Tip(_))
+                );
+                pairs.push((a, b, contact));
+            }
+        }
+        let mut scene = ChainScene {
+            hand,
+            parts,
+            pairs,
+            notes,
+        };
+        // Pairs that overlap at the rest posture are the model's design (a knuckle housed in
+        // the palm): left out, as a model's contact exclusions would.
+        let placed = scene.place(&hand.rest_q, DVec3::splat(1e3));
+        let parts = &scene.parts;
+        let mut kept = Vec::with_capacity(scene.pairs.len());
+        for &(a, b, contact) in &scene.pairs {
+            let housed = parts[a].owner != Owner::Ball
+                && parts[b].owner != Owner::Ball
+                && signed_distance(&placed[a], &placed[b], 0.0).is_some_and(|d| d < 0.0);
+            if housed {
+                scene.notes.push(format!(
+                    "`{}` and `{}` overlap at the rest posture (the model's design): the pair \
+                     is not checked",
+                    parts[a].name, parts[b].name
+                ));
+            } else {
+                kept.push((a, b, contact));
+            }
+        }
+        scene.pairs = kept;
+        scene
+    }
+
+    /// Every part placed (palm frame) at posture `q` with the ball centred at `ball_center`.
+    fn place(&self, q: &[f64], ball_center: DVec3) -> Vec<Geometry> {
+        let poses = self
+            .hand
+            .body_poses_in_palm(q)
+            .unwrap_or_else(|_| vec![DPose3::IDENTITY; self.hand.tree.bodies.len()]);
+        self.parts
+            .iter()
+            .map(|p| {
+                let pose = match p.body {
+                    Some(b) => poses[b] * p.body_from_shape,
+                    None => DPose3::from_translation(ball_center),
+                };
+                placed_shape(&p.shape, pose)
+            })
+            .collect()
+    }
+
+    /// The smallest distance of the pairs that must not touch at posture `q` (pairs farther
+    /// than 1 cm count as 1 cm), and the deepest contact. With `alone`, just the pairs of that
+    /// finger's parts with the palm and the ball (the other fingers may be anywhere).
+    pub fn posture(&self, q: &[f64], ball_center: DVec3, alone: Option<usize>) -> PostureClearance {
+        let placed = self.place(q, ball_center);
+        let mut out = PostureClearance {
+            min_distance_m: WATCH_RANGE_M,
+            pair: (String::new(), String::new()),
+            ball_distance_m: WATCH_RANGE_M,
+            ball_pair: (String::new(), String::new()),
+            contact_depth_m: 0.0,
+        };
+        let of_finger =
+            |p: &Part, f: usize| matches!(p.owner, Owner::Finger(i) | Owner::Tip(i) if i == f);
+        for &(a, b, contact) in &self.pairs {
+            if let Some(f) = alone {
+                let (pa, pb) = (&self.parts[a], &self.parts[b]);
+                let other = |p: &Part| matches!(p.owner, Owner::Palm | Owner::Ball);
+                if !((of_finger(pa, f) && other(pb)) || (of_finger(pb, f) && other(pa))) {
+                    continue;
+                }
+            }
+            let Some(d) = signed_distance(&placed[a], &placed[b], WATCH_RANGE_M) else {
+                continue;
+            };
+            let ball = self.parts[a].owner == Owner::Ball || self.parts[b].owner == Owner::Ball;
+            if contact {
+                out.contact_depth_m = out.contact_depth_m.max(-d);
+            } else if ball {
+                if d < out.ball_distance_m {
+                    out.ball_distance_m = d;
+                    out.ball_pair = (self.parts[a].name.clone(), self.parts[b].name.clone());
+                }
+            } else if d < out.min_distance_m {
+                out.min_distance_m = d;
+                out.pair = (self.parts[a].name.clone(), self.parts[b].name.clone());
+            }
+        }
+        out
+    }
+}
+
+/// The part's levers: for each joint that moves it (below the palm), a bound on the distance
+/// of its points from the joint's anchor.
+fn levers(hand: &ChainHand, part: &Part) -> Vec<(usize, f64)> {
+    let Some(body) = part.body else {
+        return Vec::new();
+    };
+    let tree = &hand.tree;
+    let radius = part.body_from_shape.translation.length() + bounding_radius(&part.shape);
+    // The bodies from just below the palm down to the part's.
+    let mut path = Vec::new();
+    let mut current = Some(body);
+    while let Some(b) = current {
+        if b == hand.palm_body {
+            break;
+        }
+        path.push(b);
+        current = tree.bodies[b].parent;
+    }
+    if current.is_none() {
+        // Not below the palm: the palm's, still.
+        return Vec::new();
+    }
+    path.reverse();
+    let mut out = Vec::new();
+    for (k, &b) in path.iter().enumerate() {
+        for (n, &j) in tree.bodies[b].joints.iter().enumerate() {
+            // From joint j's anchor to a point of the part: the rest of its body's joints,
+            // then every body below with its offset and joints.
+            let mut bound = radius + tree.joints[j].anchor_m.length();
+            for &later in &tree.bodies[b].joints[n + 1..] {
+                bound += 2.0 * tree.joints[later].anchor_m.length();
+            }
+            for &below in &path[k + 1..] {
+                bound += tree.bodies[below].parent_from_body.translation.length();
+                for &jj in &tree.bodies[below].joints {
+                    bound += 2.0 * tree.joints[jj].anchor_m.length();
+                }
+            }
+            out.push((j, bound));
+        }
+    }
+    out
+}
+
+/// The radius of a ball about the shape's origin that holds it.
+fn bounding_radius(shape: &ShapeModel) -> f64 {
+    match *shape {
+        ShapeModel::Sphere { radius_m } => radius_m,
+        ShapeModel::Capsule {
+            radius_m,
+            half_length_m,
+        } => radius_m + half_length_m,
+        ShapeModel::Cylinder {
+            radius_m,
+            half_length_m,
+        } => radius_m.hypot(half_length_m),
+        ShapeModel::Box { half_extents_m } => DVec3::from_array(half_extents_m).length(),
+    }
+}
+
+#[derive(Debug, Clone)]
+struct PairState {
+    min: f64,
+    t: f64,
+    interference: Option<InterferenceEvent>,
+}
+
+/// Interference along a whole chain plan: the closest pairs, every interfering pair, the
+/// deepest contact, sound between samples to `options.resolution_m`.
+pub fn check_chain_plan(plan: &ChainPlan, hand: &ChainHand, options: &CheckOptions) -> CheckReport {
+    let scene = ChainScene::new(hand, plan.ball.radius_m);
+    let centre = DVec3::from_array(plan.ball.center_m);
+    let mut states: Vec<PairState> = scene
+        .pairs
+        .iter()
+        .map(|_| PairState {
+            min: f64::INFINITY,
+            t: 0.0,
+            interference: None,
+        })
+        .collect();
+    let (mut queries, mut refinements, mut max_contact) = (0usize, 0usize, 0.0f64);
+    let mut measure = |q: &[f64], t: f64, which: &[usize], states: &mut [PairState]| {
+        let placed = scene.place(q, centre);
+        let mut d = vec![f64::INFINITY; scene.pairs.len()];
+        for &p in which {
+            let (a, b, contact) = scene.pairs[p];
+            queries += 1;
+            let Some(dist) = signed_distance(&placed[a], &placed[b], WATCH_RANGE_M) else {
+                continue;
+            };
+            d[p] = dist;
+            let state = &mut states[p];
+            let limit = if contact {
+                max_contact = max_contact.max(-dist);
+                -options.contact_depth_m
+            } else {
+                if dist < state.min {
+                    state.min = dist;
+                    state.t = t;
+                }
+                -options.tolerance_m
+            };
+            if dist < limit {
+                let depth = -dist;
+                let phase = phase_at(&plan.phases, t).to_string();
+                match &mut state.interference {
+                    Some(e) => {
+                        e.first_t = e.first_t.min(t);
+                        if depth > e.depth_m {
+                            (e.depth_m, e.t, e.phase) = (depth, t, phase);
+                        }
+                    }
+                    None => {
+                        state.interference = Some(InterferenceEvent {
+                            a: scene.parts[a].name.clone(),
+                            b: scene.parts[b].name.clone(),
+                            depth_m: depth,
+                            t,
+                            phase,
+                            first_t: t,
+                        })
+                    }
+                }
+            }
+        }
+        d
+    };
+    let all: Vec<usize> = (0..scene.pairs.len()).collect();
+    let Some(first) = plan.samples.first() else {
+        return report(&scene, plan, states, options, 0, 0, 0.0);
+    };
+    let mut previous = (
+        first.t,
+        first.q_rad.clone(),
+        measure(&first.q_rad, first.t, &all, &mut states),
+    );
+    for sample in &plan.samples[1..] {
+        let end = measure(&sample.q_rad, sample.t, &all, &mut states);
+        // Halve the intervals where a pair could come closer between the ends than reported.
+        let mut stack = vec![(
+            previous.0,
+            previous.1.clone(),
+            previous.2.clone(),
+            sample.t,
+            sample.q_rad.clone(),
+            end.clone(),
+            all.clone(),
+            0usize,
+        )];
+        while let Some((t0, q0, d0, t1, q1, d1, which, depth)) = stack.pop() {
+            let travel: Vec<f64> = scene
+                .parts
+                .iter()
+                .map(|p| {
+                    p.levers
+                        .iter()
+                        .map(|&(j, r)| (q1[j] - q0[j]).abs() * r)
+                        .sum()
+                })
+                .collect();
+            let needs: Vec<usize> = which
+                .iter()
+                .copied()
+                .filter(|&p| {
+                    let (a, b, contact) = scene.pairs[p];
+                    let reach = travel[a] + travel[b];
+                    let (e0, e1) = (d0[p].min(WATCH_RANGE_M), d1[p].min(WATCH_RANGE_M));
+                    let bound = (e0 + e1 - reach) / 2.0;
+                    let floor = if contact {
+                        -options.contact_depth_m
+                    } else {
+                        states[p].min.min(0.0)
+                    };
+                    reach > options.resolution_m && bound < floor - options.resolution_m
+                })
+                .collect();
+            if needs.is_empty() || depth >= MAX_DEPTH {
+                continue;
+            }
+            refinements += 1;
+            let tm = 0.5 * (t0 + t1);
+            let qm: Vec<f64> = q0.iter().zip(&q1).map(|(a, b)| 0.5 * (a + b)).collect();
+            let dm = measure(&qm, tm, &needs, &mut states);
+            stack.push((
+                t0,
+                q0,
+                d0,
+                tm,
+                qm.clone(),
+                dm.clone(),
+                needs.clone(),
+                depth + 1,
+            ));
+            stack.push((tm, qm, dm, t1, q1, d1, needs, depth + 1));
+        }
+        previous = (sample.t, sample.q_rad.clone(), end);
+    }
+    report(
+        &scene,
+        plan,
+        states,
+        options,
+        queries,
+        refinements,
+        max_contact,
+    )
+}
+
+fn report(
+    scene: &ChainScene<'_>,
+    plan: &ChainPlan,
+    states: Vec<PairState>,
+    options: &CheckOptions,
+    queries: usize,
+    refinements: usize,
+    max_contact: f64,
+) -> CheckReport {
+    let mut pairs: Vec<PairClearance> = scene
+        .pairs
+        .iter()
+        .zip(&states)
+        .filter(|(p, s)| !p.2 && s.min.is_finite())
+        .map(|(&(a, b, _), s)| PairClearance {
+            a: scene.parts[a].name.clone(),
+            b: scene.parts[b].name.clone(),
+            min_distance_m: s.min,
+            t: s.t,
+            phase: phase_at(&plan.phases, s.t).to_string(),
+        })
+        .collect();
+    pairs.sort_by(|x, y| x.min_distance_m.total_cmp(&y.min_distance_m));
+    let min_clearance = pairs.first().map_or(WATCH_RANGE_M, |p| p.min_distance_m);
+    pairs.truncate(options.closest_pairs);
+    let interference: Vec<InterferenceEvent> =
+        states.into_iter().filter_map(|s| s.interference).collect();
+    CheckReport {
+        clean: interference.is_empty(),
+        min_clearance_m: min_clearance,
+        pairs,
+        interference,
+        max_contact_depth_m: max_contact,
+        options: *options,
+        queries,
+        refinements,
+    }
+}

@@ -1,0 +1,167 @@
+//! The plan of a hand of chain fingers ([`crate::tree::chain_hand::ChainHand`]: any joints,
+//! any layout) grasping a ball, holding it and letting it go, as plain data: its file is the JSON
+//! of [`ChainPlan`] (`handplan.chain-plan/1`). Every sample carries the model's whole joint
+//! vector, by the model's joint names, so that any tool that reads the model (MuJoCo, Pinocchio)
+//! can replay it.
+
+use serde::{Deserialize, Serialize};
+
+use super::{CheckReport, Phase};
+use crate::error::{Error, Result};
+
+/// The `format` value of a chain plan file.
+pub const CHAIN_PLAN_FORMAT: &str = "handplan.chain-plan/1";
+
+/// The smallest share of the grip ([`ChainGraspReport::grip_shares`]) a finger takes: every
+/// finger presses (a finger with none would hold by its servo's give alone).
+pub const MIN_GRIP_SHARE: f64 = 0.3;
+
+/// The ball the hand grasps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainBall {
+    /// Its centre (palm frame, m).
+    pub center_m: [f64; 3],
+    /// Its radius (m).
+    pub radius_m: f64,
+    /// Its mass (kg), for physics.
+    pub mass_kg: f64,
+    /// The Coulomb coefficient of the fingertips on it.
+    pub friction: f64,
+}
+
+/// One finger of the plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainPlanFinger {
+    /// The finger's name.
+    pub name: String,
+    /// The body its semi-ball is fixed in.
+    pub tip_body: String,
+    /// The semi-ball's centre in that body's frame (m).
+    pub tip_point_m: [f64; 3],
+    /// The semi-ball's radius (m).
+    pub tip_radius_m: f64,
+    /// The model's joints that move it, root first.
+    pub joints: Vec<String>,
+    /// Where it touches the ball: the unit direction from the ball's centre (palm frame).
+    pub contact_normal: [f64; 3],
+    /// Its joints' smallest distance to a limit at the grasp, as a share of the range (0.5:
+    /// every joint at its centre).
+    pub joint_margin: f64,
+}
+
+/// Why the grasp is the one it is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainGraspReport {
+    /// The contacts are force closure with the ball's friction.
+    pub force_closure: bool,
+    /// The Ferrari-Canny epsilon of their L1 wrench space (N per N of total normal force,
+    /// torques over the ball's radius).
+    pub epsilon_l1: f64,
+    /// How much of the ball's weight the fingers balance pressing at most `grip_n` each,
+    /// whichever way gravity points (the smallest over 26 directions; at least 1 to hold).
+    pub holding_alpha: f64,
+    /// The normal force per finger the holding figure assumes (N).
+    pub grip_n: f64,
+    /// Per finger, its share of the grip (mean 1): the inward normals weighted by them come as
+    /// near to balancing as shares of at least [`MIN_GRIP_SHARE`] can, so that the grip
+    /// squeezes the ball without pushing it.
+    pub grip_shares: Vec<f64>,
+    /// Per finger: how many of the contact candidates on the ball it reaches, of how many.
+    pub reachable: Vec<[usize; 2]>,
+    /// What was chosen and why, in words.
+    pub notes: Vec<String>,
+}
+
+/// One instant of the plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainSample {
+    /// Time (s).
+    pub t: f64,
+    /// Every joint of the model (rad), in `joint_names`' order.
+    pub q_rad: Vec<f64>,
+    /// Every finger's semi-ball centre (palm frame, m).
+    pub tips_m: Vec<[f64; 3]>,
+}
+
+/// A grasp, hold and release of a ball by a hand of chain fingers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainPlan {
+    /// [`CHAIN_PLAN_FORMAT`].
+    pub format: String,
+    /// The hand's name.
+    pub hand: String,
+    /// The model's palm body (its frame is the palm frame).
+    pub palm_body: String,
+    /// The palm's normal on the ball's side (palm frame, unit): the thinnest axis of the palm
+    /// body's largest box, or, without one, the direction from the palm's origin to the ball.
+    /// "Palm up" is gravity against it.
+    pub palm_normal: [f64; 3],
+    /// The model's joints, the order of every sample's `q_rad`.
+    pub joint_names: Vec<String>,
+    /// The fingers that grasp.
+    pub fingers: Vec<ChainPlanFinger>,
+    /// The ball.
+    pub ball: ChainBall,
+    /// `approach`, `grasp`, `hold`, `return`.
+    pub phases: Vec<Phase>,
+    /// The samples, at the plan's rate.
+    pub samples: Vec<ChainSample>,
+    /// The grasp's quality and the planner's reasons.
+    pub grasp: ChainGraspReport,
+    /// The interference check along the whole motion, when it was run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checks: Option<CheckReport>,
+}
+
+impl ChainPlan {
+    /// Reads a chain plan file, checking its format and that every sample has every joint and
+    /// finger.
+    pub fn from_json_str(text: &str, source_name: &str) -> Result<ChainPlan> {
+        let invalid = |field: String, reason: String| Error::InvalidPlan {
+            source_name: source_name.to_string(),
+            field,
+            reason,
+        };
+        let plan: ChainPlan = serde_json::from_str(text).map_err(|e| {
+            invalid(
+                format!("line {} column {}", e.line(), e.column()),
+                format!("{e}; write the file with `handplan grasp`"),
+            )
+        })?;
+        if plan.format != CHAIN_PLAN_FORMAT {
+            return Err(invalid(
+                "format".into(),
+                format!(
+                    "is `{}`; this reader takes `{CHAIN_PLAN_FORMAT}`",
+                    plan.format
+                ),
+            ));
+        }
+        for (k, s) in plan.samples.iter().enumerate() {
+            if s.q_rad.len() != plan.joint_names.len() || s.tips_m.len() != plan.fingers.len() {
+                return Err(invalid(
+                    format!("samples[{k}]"),
+                    format!(
+                        "has {} joints and {} tips; the plan has {} joints and {} fingers",
+                        s.q_rad.len(),
+                        s.tips_m.len(),
+                        plan.joint_names.len(),
+                        plan.fingers.len()
+                    ),
+                ));
+            }
+            if !s.t.is_finite() || s.q_rad.iter().any(|v| !v.is_finite()) {
+                return Err(invalid(
+                    format!("samples[{k}]"),
+                    "has a value that is not a finite number".into(),
+                ));
+            }
+        }
+        Ok(plan)
+    }
+}
