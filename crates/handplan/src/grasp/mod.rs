@@ -18,6 +18,7 @@ pub mod holds;
 pub mod quality;
 pub mod reach;
 pub mod settle;
+pub mod surface;
 
 /// The link-4 axis must point within this angle's cosine of the inward contact normal: the
 /// contact lies on the semi-ball's face, not on its rim.

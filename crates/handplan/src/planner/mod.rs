@@ -843,6 +843,7 @@ fn unsettled_along(plan: &Plan, hand: &Hand, setup: &HoldSetup) -> Vec<Unsettled
 }
 
 pub mod arm;
+pub mod chain;
 mod clearway;
 mod gait;
 mod pivot;

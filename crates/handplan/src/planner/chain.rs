@@ -1,0 +1,361 @@
+//! The paper's four sub-processes for a hand of chain fingers ([`ChainHand`]), with the ball
+//! held still in place of the operation: approach (rest -> pre-grasp in joint space), grasp
+//! (each semi-ball along the straight line to its contact, the chain's IK tracked from sample
+//! to sample), hold, and return (back along the lines, then to rest in joint space). The grasp
+//! is [`ball_grasp`]'s; the whole motion is checked on the model's collision shapes
+//! ([`check_chain_plan`]) and re-planned with a larger pre-grasp clearance until it is clean.
+
+use glam::DVec3;
+
+use crate::check::chain::check_chain_plan;
+use crate::error::{Error, Result};
+use crate::grasp::surface::{ball_grasp, BallGrasp, BallGraspOptions};
+use crate::plan::chain::{ChainBall, ChainPlan, ChainPlanFinger, ChainSample, CHAIN_PLAN_FORMAT};
+use crate::plan::{CheckOptions, Phase, PhaseKind, RELEASE_SHARE};
+use crate::trajectory::{quintic, sample_times};
+use crate::tree::chain_hand::ChainHand;
+use crate::tree::ik::TreeIkOptions;
+
+/// The phases' durations and the sampling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainTiming {
+    /// Rest -> pre-grasp (s).
+    pub approach_s: f64,
+    /// Pre-grasp -> grasped (s).
+    pub grasp_s: f64,
+    /// Held still (s).
+    pub hold_s: f64,
+    /// Release and back to rest (s).
+    pub return_s: f64,
+    /// Samples per second.
+    pub rate_hz: f64,
+    /// How far (m) the semi-balls stand off the ball at the pre-grasp, at first.
+    pub pregrasp_clearance_m: f64,
+}
+
+impl Default for ChainTiming {
+    fn default() -> Self {
+        ChainTiming {
+            approach_s: 1.0,
+            grasp_s: 0.5,
+            hold_s: 1.0,
+            return_s: 1.0,
+            rate_hz: 100.0,
+            pregrasp_clearance_m: 0.015,
+        }
+    }
+}
+
+/// The largest joint step (rad) between two samples of a Cartesian line: more is a jump to
+/// another IK solution, which the hand could not follow.
+const MAX_LINE_STEP_RAD: f64 = 0.2;
+
+/// Pre-grasp clearances tried, as multiples of the timing's, until the motion is clean.
+const CLEARANCE_TRIES: [f64; 3] = [1.0, 2.0, 0.5];
+
+/// Plans the grasp, hold and release of `ball` by every finger of `hand`, checked.
+///
+/// Errors: what [`ball_grasp`] refuses; a timing that is not positive and finite
+/// ([`Error::InvalidTask`]); [`Error::Infeasible`] where a finger cannot follow its line to the
+/// contact. A plan whose motion interferes at every pre-grasp clearance tried is returned with
+/// its check (`checks.clean` false) for the caller to report.
+pub fn plan_chain_grasp(
+    hand: &ChainHand,
+    ball: ChainBall,
+    options: &BallGraspOptions,
+    timing: &ChainTiming,
+) -> Result<ChainPlan> {
+    validate_timing(timing)?;
+    let center = DVec3::from_array(ball.center_m);
+    let options = BallGraspOptions {
+        friction: ball.friction,
+        mass_kg: ball.mass_kg,
+        ..*options
+    };
+    let grasp = ball_grasp(hand, center, ball.radius_m, &options)?;
+    let mut last = None;
+    for factor in CLEARANCE_TRIES {
+        let clearance = timing.pregrasp_clearance_m * factor;
+        let mut plan = motion(hand, &ball, &grasp, timing, clearance)?;
+        let report = check_chain_plan(&plan, hand, &CheckOptions::default());
+        let clean = report.clean;
+        plan.checks = Some(report);
+        if clean {
+            if factor != 1.0 {
+                plan.grasp.notes.push(format!(
+                    "re-planned: the pre-grasp stands {:.1} mm off the ball (at {:.1} mm the \
+                     motion interfered)",
+                    clearance * 1e3,
+                    timing.pregrasp_clearance_m * 1e3
+                ));
+            }
+            return Ok(plan);
+        }
+        last = Some(plan);
+    }
+    last.ok_or_else(|| Error::Infeasible {
+        phase: "approach".into(),
+        finger: "all".into(),
+        time_s: 0.0,
+        reason: "no pre-grasp clearance was tried".into(),
+    })
+}
+
+fn validate_timing(timing: &ChainTiming) -> Result<()> {
+    let fields = [
+        ("timing.approach_s", timing.approach_s),
+        ("timing.grasp_s", timing.grasp_s),
+        ("timing.hold_s", timing.hold_s),
+        ("timing.return_s", timing.return_s),
+        ("timing.rate_hz", timing.rate_hz),
+        ("grasp.pregrasp_clearance_m", timing.pregrasp_clearance_m),
+    ];
+    for (field, value) in fields {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(Error::InvalidTask {
+                source_name: "chain grasp".into(),
+                line: None,
+                field: field.into(),
+                reason: format!("is {value}; give a positive number"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The samples of the four phases for one pre-grasp clearance.
+fn motion(
+    hand: &ChainHand,
+    ball: &ChainBall,
+    grasp: &BallGrasp,
+    timing: &ChainTiming,
+    clearance_m: f64,
+) -> Result<ChainPlan> {
+    let center = DVec3::from_array(ball.center_m);
+    let ik = TreeIkOptions {
+        tolerance_m: 1e-10,
+        ..TreeIkOptions::default()
+    };
+    let fingers = hand.fingers.len();
+    let contact_tip = |f: usize| {
+        center + (ball.radius_m + hand.fingers[f].tip_radius_m) * grasp.contacts[f].normal
+    };
+    let pre_tip = |f: usize| contact_tip(f) + clearance_m * grasp.contacts[f].normal;
+    // The pre-grasp: each finger solved from its grasp posture, so that the line between them
+    // stays near one IK solution.
+    let mut pre = grasp.q.clone();
+    for f in 0..fingers {
+        pre = hand
+            .solve_tip(f, pre_tip(f), &pre, &ik)
+            .map_err(|e| infeasible("approach", &hand.fingers[f].name, 0.0, e))?;
+    }
+    let t_grasp = timing.approach_s;
+    let t_hold = t_grasp + timing.grasp_s;
+    let t_return = t_hold + timing.hold_s;
+    let t_end = t_return + timing.return_s;
+    let t_release = t_return + RELEASE_SHARE * timing.return_s;
+    let mut samples = Vec::new();
+    let mut push = |t: f64, q: Vec<f64>| -> Result<()> {
+        let tips = (0..fingers)
+            .map(|f| hand.tip_in_palm(f, &q).map(|p| p.to_array()))
+            .collect::<Result<Vec<_>>>()?;
+        samples.push(ChainSample {
+            t,
+            q_rad: q,
+            tips_m: tips,
+        });
+        Ok(())
+    };
+    let blend = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+        a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
+    };
+    for t in sample_times(0.0, t_grasp, timing.rate_hz, false) {
+        push(t, blend(&hand.rest_q, &pre, quintic(t / timing.approach_s)))?;
+    }
+    // Along the lines: pre-grasp -> contact, tracked.
+    let line = |from: &[f64], start: f64, duration: f64, inward: bool, times: Vec<f64>| {
+        let mut q = from.to_vec();
+        let mut out = Vec::with_capacity(times.len());
+        for t in times {
+            let s = quintic((t - start) / duration);
+            let s = if inward { s } else { 1.0 - s };
+            let previous = q.clone();
+            for f in 0..fingers {
+                let target = pre_tip(f) + (contact_tip(f) - pre_tip(f)) * s;
+                q = hand
+                    .solve_tip(f, target, &q, &ik)
+                    .map_err(|e| infeasible("grasp", &hand.fingers[f].name, t, e))?;
+            }
+            let step = q
+                .iter()
+                .zip(&previous)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if step > MAX_LINE_STEP_RAD {
+                return Err(Error::Infeasible {
+                    phase: if inward { "grasp" } else { "return" }.into(),
+                    finger: "all".into(),
+                    time_s: t,
+                    reason: format!(
+                        "a joint jumps {step:.3} rad between two samples of the straight line \
+                         to the contact (the IK changed solution); move the ball or give a \
+                         smaller pre-grasp clearance"
+                    ),
+                });
+            }
+            out.push((t, q.clone()));
+        }
+        Ok::<_, Error>(out)
+    };
+    let closing = line(
+        &pre,
+        t_grasp,
+        timing.grasp_s,
+        true,
+        sample_times(t_grasp, t_hold, timing.rate_hz, false),
+    )?;
+    // The line's samples stop short of its end: the grasped posture is solved at the contacts,
+    // from the last of them.
+    let mut grasped = closing
+        .last()
+        .map_or_else(|| pre.clone(), |(_, q)| q.clone());
+    for f in 0..fingers {
+        grasped = hand
+            .solve_tip(f, contact_tip(f), &grasped, &ik)
+            .map_err(|e| infeasible("grasp", &hand.fingers[f].name, t_hold, e))?;
+    }
+    for (t, q) in closing {
+        push(t, q)?;
+    }
+    for t in sample_times(t_hold, t_return, timing.rate_hz, false) {
+        push(t, grasped.clone())?;
+    }
+    let opening = line(
+        &grasped,
+        t_return,
+        t_release - t_return,
+        false,
+        sample_times(t_return, t_release, timing.rate_hz, false),
+    )?;
+    let released = opening
+        .last()
+        .map_or_else(|| grasped.clone(), |(_, q)| q.clone());
+    for (t, q) in opening {
+        push(t, q)?;
+    }
+    for t in sample_times(t_release, t_end, timing.rate_hz, true) {
+        let s = quintic((t - t_release) / (t_end - t_release));
+        push(t, blend(&released, &hand.rest_q, s))?;
+    }
+    let phase =
+        |name: &str, kind: PhaseKind, start: f64, end: f64, holding: bool, note: &str| Phase {
+            name: name.into(),
+            start_s: start,
+            end_s: end,
+            kind,
+            holding: vec![holding; fingers],
+            finger: None,
+            note: note.into(),
+        };
+    let phases = vec![
+        phase(
+            "approach",
+            PhaseKind::Approach,
+            0.0,
+            t_grasp,
+            false,
+            "rest -> pre-grasp in joint space",
+        ),
+        phase(
+            "grasp",
+            PhaseKind::Grasp,
+            t_grasp,
+            t_hold,
+            false,
+            "each semi-ball along the straight line to its contact",
+        ),
+        phase(
+            "hold",
+            PhaseKind::Operate,
+            t_hold,
+            t_return,
+            true,
+            "the ball held still",
+        ),
+        phase(
+            "return",
+            PhaseKind::Return,
+            t_return,
+            t_end,
+            false,
+            "back along the lines, then to rest in joint space",
+        ),
+    ];
+    let tree = &hand.tree;
+    Ok(ChainPlan {
+        format: CHAIN_PLAN_FORMAT.into(),
+        hand: hand.name.clone(),
+        palm_body: tree.bodies[hand.palm_body].name.clone(),
+        palm_normal: palm_normal(hand, center).to_array(),
+        joint_names: tree.joints.iter().map(|j| j.name.clone()).collect(),
+        fingers: hand
+            .fingers
+            .iter()
+            .zip(&grasp.contacts)
+            .map(|(f, c)| ChainPlanFinger {
+                name: f.name.clone(),
+                tip_body: tree.bodies[f.tip_body].name.clone(),
+                tip_point_m: f.tip_point_m.to_array(),
+                tip_radius_m: f.tip_radius_m,
+                joints: f
+                    .joints()
+                    .iter()
+                    .map(|&j| tree.joints[j].name.clone())
+                    .collect(),
+                contact_normal: c.normal.to_array(),
+                joint_margin: c.margin,
+            })
+            .collect(),
+        ball: *ball,
+        phases,
+        samples,
+        grasp: grasp.report.clone(),
+        checks: None,
+    })
+}
+
+/// The palm's normal on the side of `ball_center` (see [`ChainPlan::palm_normal`]).
+fn palm_normal(hand: &ChainHand, ball_center: DVec3) -> DVec3 {
+    let from_box = hand.tree.palm_box(hand.palm_body).map(|palm| {
+        let crate::hand::Palm::Box {
+            half_extents_m,
+            center_m,
+        } = palm;
+        let h = DVec3::from_array(half_extents_m);
+        let axis = if h.x <= h.y && h.x <= h.z {
+            DVec3::X
+        } else if h.y <= h.z {
+            DVec3::Y
+        } else {
+            DVec3::Z
+        };
+        let side = (ball_center - DVec3::from_array(center_m)).dot(axis);
+        if side < 0.0 {
+            -axis
+        } else {
+            axis
+        }
+    });
+    from_box
+        .or_else(|| ball_center.try_normalize())
+        .unwrap_or(DVec3::Z)
+}
+
+fn infeasible(phase: &str, finger: &str, t: f64, e: Error) -> Error {
+    Error::Infeasible {
+        phase: phase.into(),
+        finger: finger.into(),
+        time_s: t,
+        reason: format!("its semi-ball cannot follow the line to its contact: {e}"),
+    }
+}

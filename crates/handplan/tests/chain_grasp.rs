@@ -1,0 +1,164 @@
+//! Grasps for any layout (issue 13): the Allegro hand, read from Wonik's URDF with its real
+//! thumb (a joint before its abduction, two flexions), grasps a ball by contacts found over the
+//! ball's surface, and the whole motion is checked on the model's own collision boxes.
+
+mod common {
+    pub mod real_hands;
+}
+
+use common::real_hands::real_hand;
+use handplan::check::chain::check_chain_plan;
+use handplan::glam::DVec3;
+use handplan::grasp::surface::{ball_grasp, BallGraspOptions};
+use handplan::plan::chain::{ChainBall, ChainPlan};
+use handplan::plan::CheckOptions;
+use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
+use handplan::tree::chain_hand::ChainHand;
+use handplan::tree::sidecar::parse_mjcf_hand;
+use handplan::tree::urdf::from_urdf_str;
+
+fn allegro() -> ChainHand {
+    let file = real_hand("allegro_hand/allegro.toml");
+    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "allegro.toml").unwrap();
+    assert!(spec.urdf);
+    let model = file.parent().unwrap().join(&spec.mjcf);
+    let tree = from_urdf_str(&std::fs::read_to_string(model).unwrap(), "allegro").unwrap();
+    ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap()
+}
+
+fn ball() -> ChainBall {
+    ChainBall {
+        center_m: [0.05, 0.01, 0.045],
+        radius_m: 0.03,
+        mass_kg: 0.1,
+        friction: 1.0,
+    }
+}
+
+#[test]
+fn the_allegro_grasps_a_ball_with_its_real_thumb_clean_on_its_boxes() {
+    let hand = allegro();
+    assert_eq!(hand.fingers[3].joints().len(), 4, "the thumb's four joints");
+    let plan = plan_chain_grasp(
+        &hand,
+        ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    let checks = plan.checks.as_ref().unwrap();
+    assert!(checks.clean, "{:?}", checks.interference);
+    assert!(plan.grasp.force_closure && plan.grasp.epsilon_l1 > 0.0);
+    assert!(
+        plan.grasp.holding_alpha >= 1.0,
+        "{}",
+        plan.grasp.holding_alpha
+    );
+    let center = DVec3::from_array(ball().center_m);
+    let hold = plan.phases.iter().find(|p| p.name == "hold").unwrap();
+    for s in plan
+        .samples
+        .iter()
+        .filter(|s| s.t >= hold.start_s && s.t < hold.end_s)
+    {
+        for (f, finger) in plan.fingers.iter().enumerate() {
+            // Each semi-ball on the ball at its chosen contact, by the model's own FK.
+            let tip = hand.tip_in_palm(f, &s.q_rad).unwrap();
+            let want = center
+                + (ball().radius_m + finger.tip_radius_m)
+                    * DVec3::from_array(finger.contact_normal);
+            assert!(
+                (tip - want).length() < 1e-9,
+                "{} off by {}",
+                finger.name,
+                (tip - want).length()
+            );
+        }
+    }
+    // Within the joint ranges throughout, and no jump between samples.
+    for s in &plan.samples {
+        for (j, joint) in hand.tree.joints.iter().enumerate() {
+            if let Some(r) = joint.range_rad {
+                assert!(
+                    s.q_rad[j] >= r.min - 1e-9 && s.q_rad[j] <= r.max + 1e-9,
+                    "{}",
+                    joint.name
+                );
+            }
+        }
+    }
+    for w in plan.samples.windows(2) {
+        let step = w[0]
+            .q_rad
+            .iter()
+            .zip(&w[1].q_rad)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(step < 0.2, "a jump of {step} rad at t = {}", w[1].t);
+    }
+    // The plan file round-trips.
+    let text = serde_json::to_string(&plan).unwrap();
+    assert_eq!(ChainPlan::from_json_str(&text, "plan.json").unwrap(), plan);
+    // The grip's shares balance the inward normals better than equal shares do.
+    let inward: Vec<DVec3> = plan
+        .fingers
+        .iter()
+        .map(|f| -DVec3::from_array(f.contact_normal))
+        .collect();
+    let push = |w: &[f64]| {
+        inward
+            .iter()
+            .zip(w)
+            .map(|(n, s)| *n * *s)
+            .sum::<DVec3>()
+            .length()
+    };
+    assert!(push(&plan.grasp.grip_shares) < push(&[1.0; 4]));
+}
+
+#[test]
+fn the_check_sees_fingers_in_a_larger_ball() {
+    // The negative control: the same motion around a ball 3 mm larger presses every semi-ball
+    // 3 mm in (more than the contact depth allowed) and the distal boxes into it.
+    let hand = allegro();
+    let mut plan = plan_chain_grasp(
+        &hand,
+        ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    plan.ball.radius_m += 0.003;
+    let report = check_chain_plan(&plan, &hand, &CheckOptions::default());
+    assert!(!report.clean);
+    assert!(
+        report.max_contact_depth_m > 0.0029,
+        "{}",
+        report.max_contact_depth_m
+    );
+    assert!(report
+        .interference
+        .iter()
+        .any(|e| e.a.ends_with(".tip") && e.b == "object" && e.depth_m > 0.0029));
+}
+
+#[test]
+fn a_ball_out_of_reach_names_the_finger_and_why() {
+    let hand = allegro();
+    let err = ball_grasp(
+        &hand,
+        DVec3::new(0.3, 0.0, 0.0),
+        0.03,
+        &BallGraspOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("grasp_synthesis") && err.contains("out of its reach"),
+        "{err}"
+    );
+    let err = ball_grasp(&hand, DVec3::ZERO, -1.0, &BallGraspOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("radius_m"), "{err}");
+}
