@@ -125,17 +125,7 @@ pub fn load_model_tree(path: &Path, json: bool) -> Result<handplan::tree::Kinema
 /// the paper's fingers found on the model's tree.
 fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<PathBuf>), Failure> {
     let fail = |e: handplan::Error| Failure::from_error(&e, json);
-    let spec = handplan::tree::sidecar::parse_mjcf_hand(text, &path.display().to_string())
-        .map_err(fail)?;
-    let model_path = path.parent().unwrap_or(Path::new(".")).join(&spec.mjcf);
-    let name = model_path.display().to_string();
-    let tree = if spec.urdf {
-        let xml = read_text(&model_path, "URDF model", json)?;
-        handplan::tree::urdf::from_urdf_str(&xml, &name).map_err(fail)?
-    } else {
-        let xml = read_text(&model_path, "MJCF model", json)?;
-        handplan::tree::mjcf::from_mjcf_str(&xml, &name).map_err(fail)?
-    };
+    let (spec, tree, model_path) = load_sidecar_model(path, text, json)?;
     // The palm: the file's [palm], else the model's palm box.
     let palm = match (&spec.palm, tree.body(&spec.palm_body)) {
         (Some(palm), _) => palm.clone(),
@@ -183,6 +173,65 @@ fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<Path
             );
         }
     }
+    Ok((hand, vec![path.to_path_buf(), model_path]))
+}
+
+/// An MJCF hand file's spec and the model it names (relative to it), with the model's path.
+fn load_sidecar_model(
+    path: &Path,
+    text: &str,
+    json: bool,
+) -> Result<
+    (
+        handplan::tree::sidecar::MjcfHandFile,
+        handplan::tree::KinematicTree,
+        PathBuf,
+    ),
+    Failure,
+> {
+    let fail = |e: handplan::Error| Failure::from_error(&e, json);
+    let spec = handplan::tree::sidecar::parse_mjcf_hand(text, &path.display().to_string())
+        .map_err(fail)?;
+    let model_path = path.parent().unwrap_or(Path::new(".")).join(&spec.mjcf);
+    let name = model_path.display().to_string();
+    let tree = if spec.urdf {
+        let xml = read_text(&model_path, "URDF model", json)?;
+        handplan::tree::urdf::from_urdf_str(&xml, &name).map_err(fail)?
+    } else {
+        let xml = read_text(&model_path, "MJCF model", json)?;
+        handplan::tree::mjcf::from_mjcf_str(&xml, &name).map_err(fail)?
+    };
+    Ok((spec, tree, model_path))
+}
+
+/// A hand of chain fingers (any joints) from an MJCF hand file (`handplan.mjcf-hand/1`) and the
+/// model it names, with the files read.
+pub fn load_chain_hand(
+    path: &Path,
+    json: bool,
+) -> Result<(handplan::tree::chain_hand::ChainHand, Vec<PathBuf>), Failure> {
+    let text = read_text(path, "hand file", json)?;
+    if !handplan::tree::sidecar::is_mjcf_hand(&text) {
+        return Err(Failure::new(
+            "invalid_hand",
+            format!(
+                "{}: is not an MJCF hand file; `handplan grasp` takes a TOML with format = \
+                 \"{}\" naming the hand's MJCF or URDF model, its palm body and its fingertips \
+                 (see examples/hands/allegro_hand/allegro.toml)",
+                path.display(),
+                handplan::tree::sidecar::MJCF_HAND_FORMAT
+            ),
+            json,
+        ));
+    }
+    let (spec, tree, model_path) = load_sidecar_model(path, &text, json)?;
+    let hand = handplan::tree::chain_hand::ChainHand::new(
+        tree,
+        &spec.name,
+        &spec.palm_body,
+        &spec.fingers,
+    )
+    .map_err(|e| Failure::from_error(&e, json))?;
     Ok((hand, vec![path.to_path_buf(), model_path]))
 }
 

@@ -128,6 +128,11 @@ enum Command {
     /// along each direction, and what stops each (a joint limit, full extension, a semi-ball's
     /// rim, interference).
     Reach(commands::reach::ReachArgs),
+    /// Grasp a ball with a hand of any fingers (an MJCF hand file over an MJCF or URDF model:
+    /// the Allegro's thumb, any chain of hinges): contacts found over the ball's surface, the
+    /// approach, grasp, hold and return planned and checked on the model's collision shapes.
+    /// Exit code 3 when the motion interferes.
+    Grasp(commands::grasp::GraspArgs),
     /// Simulate a plan with a physics engine (rapier): is the ball really held? Exit code 3 when
     /// it is dropped or fingers interfere.
     Simulate(commands::checks::SimulateArgs),
@@ -295,6 +300,7 @@ fn main() -> ExitCode {
         Command::Check { plan, json } => commands::checks::check(&plan, json),
         Command::Simulate(args) => commands::checks::run_simulate(&args),
         Command::Reach(args) => done(commands::reach::run(&args)),
+        Command::Grasp(args) => commands::grasp::run(&args),
         Command::Arm(args) => done(commands::arm::run(&args)),
         Command::Export {
             format,

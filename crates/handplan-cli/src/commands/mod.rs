@@ -2,6 +2,7 @@
 
 pub mod arm;
 pub mod checks;
+pub mod grasp;
 pub mod kinematics;
 pub mod plan;
 pub mod plot;

@@ -1,0 +1,189 @@
+//! `handplan grasp`: a ball grasped, held and let go by a hand of any fingers (an MJCF hand
+//! file over an MJCF or URDF model), the contacts found over the ball's surface, the motion
+//! checked on the model's own collision shapes.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use handplan::grasp::surface::BallGraspOptions;
+use handplan::plan::chain::ChainBall;
+use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
+
+use crate::input::load_chain_hand;
+use crate::output::files::Outputs;
+use crate::output::{parse_numbers, Failure};
+
+/// Arguments of `handplan grasp`.
+#[derive(Debug, Args)]
+pub struct GraspArgs {
+    /// The MJCF hand file (`format = "handplan.mjcf-hand/1"`, naming an MJCF or URDF model):
+    /// its fingers may be any chains of hinges.
+    hand: PathBuf,
+    /// The ball's centre in the palm body's frame (mm), `X,Y,Z`.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    ball_at_mm: String,
+    /// The ball's radius (mm).
+    #[arg(
+        long,
+        default_value_t = 30.0,
+        value_name = "MM",
+        allow_hyphen_values = true
+    )]
+    ball_radius_mm: f64,
+    /// The ball's mass (kg).
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        value_name = "KG",
+        allow_hyphen_values = true
+    )]
+    mass_kg: f64,
+    /// The Coulomb coefficient of the fingertips on the ball.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    friction: f64,
+    /// Write the plan (`handplan.chain-plan/1`, JSON).
+    #[arg(short = 'o', long, value_name = "plan.json")]
+    output: Option<PathBuf>,
+    /// Write the hand's model as MJCF (for `tools/mujoco_chain_hold.py`).
+    #[arg(long, value_name = "model.xml")]
+    mjcf: Option<PathBuf>,
+    /// Machine-readable summary on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Plans, checks, writes; exit 3 when the motion interferes at every clearance tried.
+pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
+    let json = args.json;
+    let [x, y, z] = parse_numbers::<3>("--ball-at-mm", &args.ball_at_mm, json)?;
+    for (flag, value) in [
+        ("--ball-radius-mm", args.ball_radius_mm),
+        ("--mass-kg", args.mass_kg),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(Failure::new(
+                "usage",
+                format!("{flag} {value}: give a positive number"),
+                json,
+            ));
+        }
+    }
+    let (hand, inputs) = load_chain_hand(&args.hand, json)?;
+    let ball = ChainBall {
+        center_m: [x * 1e-3, y * 1e-3, z * 1e-3],
+        radius_m: args.ball_radius_mm * 1e-3,
+        mass_kg: args.mass_kg,
+        friction: args.friction,
+    };
+    let plan = plan_chain_grasp(
+        &hand,
+        ball,
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .map_err(|e| Failure::from_error(&e, json))?;
+    let mut outputs = Outputs::new(json);
+    for input in &inputs {
+        outputs.input(input);
+    }
+    if let Some(path) = &args.output {
+        outputs.stage(path, |w| {
+            serde_json::to_writer(w, &plan)
+                .map_err(|e| Failure::new("io", format!("cannot write the plan: {e}"), json))
+        })?;
+    }
+    if let Some(path) = &args.mjcf {
+        outputs.stage_bytes(path, hand.tree.to_mjcf(&hand.name).as_bytes())?;
+    }
+    let written = outputs.commit()?;
+    let clean = plan.checks.as_ref().is_some_and(|c| c.clean);
+    if json {
+        let value = serde_json::json!({
+            "format": plan.format,
+            "hand": plan.hand,
+            "fingers": plan.fingers,
+            "grasp": plan.grasp,
+            "checks": plan.checks,
+            "files": written,
+        });
+        println!("{value}");
+    } else {
+        print!("{}", summary(&plan, &written));
+    }
+    Ok(if clean {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
+}
+
+fn summary(plan: &handplan::plan::chain::ChainPlan, written: &[PathBuf]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let c = plan.ball.center_m;
+    let _ = writeln!(
+        out,
+        "{}: a {:.1} mm ball at [{:.1}, {:.1}, {:.1}] mm (palm frame), {} fingers",
+        plan.hand,
+        plan.ball.radius_m * 1e3,
+        c[0] * 1e3,
+        c[1] * 1e3,
+        c[2] * 1e3,
+        plan.fingers.len()
+    );
+    for (f, share) in plan.fingers.iter().zip(&plan.grasp.grip_shares) {
+        let n = f.contact_normal;
+        let _ = writeln!(
+            out,
+            "  {:<8} contact at [{:+.2}, {:+.2}, {:+.2}] from the centre, joint margin {:.2}, \
+             grip share {share:.2} ({} joints)",
+            f.name,
+            n[0],
+            n[1],
+            n[2],
+            f.joint_margin,
+            f.joints.len()
+        );
+    }
+    let g = &plan.grasp;
+    let _ = writeln!(
+        out,
+        "grasp: force closure {}, epsilon {:.3}, holds {:.1} x its weight from any direction at \
+         {:.1} N a finger",
+        g.force_closure, g.epsilon_l1, g.holding_alpha, g.grip_n
+    );
+    for note in &g.notes {
+        let _ = writeln!(out, "  {note}");
+    }
+    if let Some(checks) = &plan.checks {
+        if checks.clean {
+            let _ = writeln!(
+                out,
+                "check: clean over {} samples, closest {:.2} mm ({})",
+                plan.samples.len(),
+                checks.min_clearance_m * 1e3,
+                checks
+                    .pairs
+                    .first()
+                    .map_or(String::new(), |p| format!("{} - {}", p.a, p.b))
+            );
+        } else {
+            for e in &checks.interference {
+                let _ = writeln!(
+                    out,
+                    "check: {} and {} interfere by {:.2} mm at t = {:.3} s ({})",
+                    e.a,
+                    e.b,
+                    e.depth_m * 1e3,
+                    e.t,
+                    e.phase
+                );
+            }
+        }
+    }
+    for path in written {
+        let _ = writeln!(out, "wrote {}", path.display());
+    }
+    out
+}

@@ -1,0 +1,74 @@
+//! `handplan grasp`: a ball grasped by a hand of any fingers, here the Allegro (Wonik's URDF,
+//! its real thumb), from the repository's MJCF hand file.
+
+mod common;
+
+use common::{handplan, json_of};
+
+const ALLEGRO: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../examples/hands/allegro_hand/allegro.toml"
+);
+
+#[test]
+fn the_allegro_grasps_a_ball_and_writes_a_plan_and_its_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.json");
+    let model = dir.path().join("model.xml");
+    let out = handplan()
+        .args(["grasp", ALLEGRO, "--ball-at-mm", "50,10,45", "--json", "-o"])
+        .arg(&plan)
+        .arg("--mjcf")
+        .arg(&model)
+        .assert()
+        .success();
+    let summary = json_of(&out.get_output().stdout);
+    assert_eq!(summary["checks"]["clean"], true);
+    assert_eq!(summary["grasp"]["force_closure"], true);
+    assert_eq!(summary["fingers"].as_array().unwrap().len(), 4);
+    let text = std::fs::read_to_string(&plan).unwrap();
+    let read = handplan::plan::chain::ChainPlan::from_json_str(&text, "plan.json").unwrap();
+    assert_eq!(read.fingers[3].name, "thumb");
+    assert_eq!(read.fingers[3].joints.len(), 4);
+    // The model written is the hand's, every joint of the plan in it.
+    let tree = handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(&model).unwrap(), "m")
+        .unwrap();
+    for name in &read.joint_names {
+        assert!(tree.joint(name).is_some(), "{name}");
+    }
+}
+
+#[test]
+fn bad_grasp_input_is_refused_naming_it_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.json");
+    let refused = |args: &[&str], code: i32, says: &str| {
+        let out = handplan()
+            .arg("grasp")
+            .args(args)
+            .arg("-o")
+            .arg(&plan)
+            .assert()
+            .code(code);
+        let stderr = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+        assert!(stderr.contains(says), "{stderr}");
+        assert!(!plan.exists());
+    };
+    refused(&[ALLEGRO, "--ball-at-mm", "50,10"], 2, "--ball-at-mm");
+    refused(
+        &[
+            ALLEGRO,
+            "--ball-at-mm",
+            "50,10,45",
+            "--ball-radius-mm",
+            "-3",
+        ],
+        2,
+        "--ball-radius-mm",
+    );
+    // Out of every finger's reach: which finger, and why.
+    refused(&[ALLEGRO, "--ball-at-mm", "300,0,0"], 1, "out of its reach");
+    // A hand file of the paper's kind is not an MJCF hand file.
+    let bh4 = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/bh4.toml");
+    refused(&[bh4, "--ball-at-mm", "0,0,115"], 1, "MJCF hand file");
+}
