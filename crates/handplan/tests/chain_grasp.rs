@@ -1,6 +1,7 @@
 //! Grasps for any layout (issue 13): the Allegro hand, read from Wonik's URDF with its real
 //! thumb (a joint before its abduction, two flexions), grasps a ball by contacts found over the
-//! ball's surface, and the whole motion is checked on the model's own collision boxes.
+//! ball's surface, and the whole motion is checked on the model's own collision boxes and held
+//! in MuJoCo (`-- --ignored`: `tools/mujoco_chain_hold.py`, run by scripts/test-all).
 
 mod common {
     pub mod real_hands;
@@ -161,4 +162,62 @@ fn a_ball_out_of_reach_names_the_finger_and_why() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("radius_m"), "{err}");
+}
+
+/// The MuJoCo replay of a chain plan on the hand's own model (`tools/mujoco_chain_hold.py`):
+/// its JSON report.
+fn mujoco_hold(hand: &ChainHand, plan: &ChainPlan, tag: &str, extra: &[&str]) -> serde_json::Value {
+    let dir = std::env::temp_dir().join(format!("handplan-chain-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (model, plan_file) = (dir.join("model.xml"), dir.join("plan.json"));
+    std::fs::write(&model, hand.tree.to_mjcf(&hand.name)).unwrap();
+    std::fs::write(&plan_file, serde_json::to_string(plan).unwrap()).unwrap();
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tools/mujoco_chain_hold.py"
+    );
+    let python = std::env::var("HANDPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
+    let out = std::process::Command::new(python)
+        .arg(script)
+        .arg(&model)
+        .arg(&plan_file)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+#[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
+fn the_allegro_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
+    let hand = allegro();
+    let plan = plan_chain_grasp(
+        &hand,
+        ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    for palm in ["up", "down", "sideways"] {
+        let report = mujoco_hold(&hand, &plan, palm, &["--palm", palm]);
+        assert_eq!(report["held"], true, "palm {palm}: {report}");
+        assert!(
+            report["max_offset_mm"].as_f64().unwrap() < 1.0,
+            "palm {palm}: {report}"
+        );
+    }
+    // The negative control: without the grip the fingers' servos alone let it fall out.
+    let report = mujoco_hold(
+        &hand,
+        &plan,
+        "nogrip",
+        &["--palm", "down", "--grip-force", "0"],
+    );
+    assert_eq!(report["held"], false, "{report}");
 }
