@@ -100,18 +100,16 @@ impl<'a> ChainScene<'a> {
             owner.map_or("palm".to_string(), |f| hand.fingers[f].name.clone())
         };
         let mut counts = vec![0usize; tree.bodies.len()];
+        let (mut meshes, mut ellipsoids) = (Vec::new(), Vec::new());
         for geom in tree.geoms.iter().filter(|g| g.collides) {
             let owner = hand.owner[geom.body];
             let Some(shape) = geom.shape.primitive() else {
-                let kind = if matches!(geom.shape, GeomShape::Mesh { .. }) {
-                    "mesh (its vertices are not read)"
+                let name = format!("`{}`", tree.bodies[geom.body].name);
+                if matches!(geom.shape, GeomShape::Mesh { .. }) {
+                    meshes.push(name);
                 } else {
-                    "ellipsoid"
-                };
-                notes.push(format!(
-                    "a {kind} of `{}` is not checked",
-                    tree.bodies[geom.body].name
-                ));
+                    ellipsoids.push(name);
+                }
                 continue;
             };
             if let (Some(f), ShapeModel::Sphere { radius_m }) = (owner, shape) {
@@ -138,6 +136,18 @@ impl<'a> ChainScene<'a> {
                 owner: owner.map_or(Owner::Palm, Owner::Finger),
                 levers: Vec::new(),
             });
+        }
+        for (kind, bodies) in [
+            ("mesh geoms (their vertices are not read)", meshes),
+            ("ellipsoids", ellipsoids),
+        ] {
+            if !bodies.is_empty() {
+                notes.push(format!(
+                    "{} {kind} are not checked: on {}",
+                    bodies.len(),
+                    bodies.join(", ")
+                ));
+            }
         }
         for (i, f) in hand.fingers.iter().enumerate() {
             parts.push(Part {

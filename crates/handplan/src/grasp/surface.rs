@@ -6,13 +6,15 @@
 //! 1. Candidates: `candidates` directions `n` spread evenly over the sphere (Fibonacci). Finger
 //!    `f` can take `n` when its semi-ball centre reaches `c + (R + r_f) n` within the joint
 //!    ranges (from its rest posture, multi-start) with its other shapes at least `clearance_m`
-//!    from the palm and `ball_clearance_m` from the ball.
+//!    from the palm and `ball_clearance_m` from the ball, and its pre-grasp point
+//!    `pregrasp_clearance_m` further out too.
 //! 2. Choice: one candidate per finger, the inward normals balancing (`|sum n_i|` small: the
 //!    fingers squeeze without pushing the ball away) with the joints well inside their ranges
 //!    (the smallest margin of each, capped at 0.2 of the range, rewarded), the semi-balls apart;
 //!    by coordinate descent from several starts.
-//! 3. Proof: the best choices by that cost that have every finger clear of every other and are
-//!    force closure with the ball's friction; of those, the one whose grip, shared by
+//! 3. Proof: the best choices by that cost that have every finger clear of every other, a clear
+//!    joint-space approach from rest to the pre-grasp (probed at ten postures; the plan's check
+//!    is the sound one) and are force closure with the ball's friction; of those, the one whose grip, shared by
 //!    [`balanced_shares`], pushes the ball least. Its Ferrari-Canny epsilon and how much of the
 //!    ball's weight it balances from any direction are reported.
 
@@ -43,6 +45,9 @@ pub struct BallGraspOptions {
     pub grip_n: f64,
     /// The ball's mass (kg).
     pub mass_kg: f64,
+    /// How far (m) each semi-ball stands off its contact, along the normal, before closing: a
+    /// contact whose pre-grasp point the finger cannot reach is not a candidate.
+    pub pregrasp_clearance_m: f64,
 }
 
 impl Default for BallGraspOptions {
@@ -50,7 +55,8 @@ impl Default for BallGraspOptions {
         BallGraspOptions {
             candidates: 1000,
             friction: 1.0,
-            clearance_m: 0.002,
+            clearance_m: 0.001,
+            pregrasp_clearance_m: 0.015,
             ball_clearance_m: 0.0005,
             grip_n: 2.0,
             mass_kg: 0.1,
@@ -89,8 +95,11 @@ const MARGIN_CAP: f64 = 0.2;
 /// How many starts the coordinate descent makes.
 const STARTS: usize = 12;
 
+/// How many postures along the joint-space approach a choice is checked at.
+const APPROACH_PROBES: usize = 10;
+
 /// How many of the best choices are proven before giving up.
-const PROVE: usize = 24;
+const PROVE: usize = 64;
 
 /// Every contact finger `finger` can make on the ball, and a count of why the others fail
 /// (`[out of reach, interferes]`).
@@ -139,6 +148,10 @@ pub fn finger_candidates(
             if clear.min_distance_m < options.clearance_m
                 || clear.ball_distance_m < options.ball_clearance_m
             {
+                continue;
+            }
+            let pregrasp = target + options.pregrasp_clearance_m * n;
+            if hand.solve_tip(finger, pregrasp, &q, &ik).is_err() {
                 continue;
             }
             let margin = hand.joint_margin(finger, &q);
@@ -218,7 +231,8 @@ pub fn ball_grasp(
                 time_s: 0.0,
                 reason: format!(
                     "reaches no point of the {:.1} mm ball at [{:.1}, {:.1}, {:.1}] mm: of {} \
-                     contact directions, {} are out of its reach and {} put its other links \
+                     contact directions, {} are out of its reach (or their pre-grasp {:.1} mm out is) \
+             and {} put its other links \
                      within {:.1} mm of the palm or {:.1} mm of the ball; move the ball towards the finger \
                      or leave the finger out",
                     radius_m * 1e3,
@@ -227,6 +241,7 @@ pub fn ball_grasp(
                     center.z * 1e3,
                     options.candidates,
                     fails[0],
+                    options.pregrasp_clearance_m * 1e3,
                     fails[1],
                     options.clearance_m * 1e3,
                     options.ball_clearance_m * 1e3
@@ -238,7 +253,7 @@ pub fn ball_grasp(
     let tips: Vec<f64> = hand.fingers.iter().map(|f| f.tip_radius_m).collect();
     let choices = descend(&lists, &tips, center, radius_m, options.clearance_m);
     let wrench = WrenchSpaceOptions::new(center, radius_m);
-    let mut refused = (0usize, 0usize);
+    let mut refused = (0usize, 0usize, 0usize);
     let mut passed: Vec<(f64, BallGrasp)> = Vec::new();
     for (cost, choice) in choices.iter().take(PROVE) {
         let mut q = hand.rest_q.clone();
@@ -250,6 +265,37 @@ pub fn ball_grasp(
             || clear.ball_distance_m < options.ball_clearance_m
         {
             refused.0 += 1;
+            continue;
+        }
+        // The approach: rest -> pre-grasp in joint space, clear of everything along the way.
+        let normals: Vec<DVec3> = choice
+            .iter()
+            .enumerate()
+            .map(|(f, &k)| lists[f][k].normal)
+            .collect();
+        let clear_path = pregrasp_posture(
+            hand,
+            &q,
+            &normals,
+            center,
+            radius_m,
+            options.pregrasp_clearance_m,
+        )
+        .is_ok_and(|pre| {
+            (1..=APPROACH_PROBES).all(|k| {
+                let s = k as f64 / APPROACH_PROBES as f64;
+                let at: Vec<f64> = hand
+                    .rest_q
+                    .iter()
+                    .zip(&pre)
+                    .map(|(a, b)| a + (b - a) * s)
+                    .collect();
+                let c = scene.posture(&at, center, None);
+                c.min_distance_m > 0.0 && c.ball_distance_m > 0.0
+            })
+        });
+        if !clear_path {
+            refused.2 += 1;
             continue;
         }
         let contacts: Vec<Contact> = choice
@@ -319,10 +365,12 @@ pub fn ball_grasp(
     if let Some((_, mut best)) = passed.into_iter().min_by(|a, b| a.0.total_cmp(&b.0)) {
         best.report.notes.push(format!(
             "the least-pushing of {tried} clear, force-closure choices; {} others were refused: \
-             {} put two fingers within {:.1} mm, {} were not force closure",
-            refused.0 + refused.1,
+             {} put two fingers within {:.1} mm, {} had no clear joint-space approach, {} were \
+             not force closure",
+            refused.0 + refused.1 + refused.2,
             refused.0,
             options.clearance_m * 1e3,
+            refused.2,
             refused.1
         ));
         best.report.notes.extend(scene.notes.iter().cloned());
@@ -334,16 +382,43 @@ pub fn ball_grasp(
         time_s: 0.0,
         reason: format!(
             "every finger reaches the ball ({} contacts each at least), but of the {} best \
-             choices {} put two fingers within {:.1} mm of each other and {} are not force \
-             closure with friction {}; move the ball or give a larger friction",
+             choices {} put two fingers within {:.1} mm of each other, {} have no clear \
+             joint-space approach from rest and {} are not force closure with friction {}; move \
+             the ball or give a larger friction",
             lists.iter().map(|l| l.len()).min().unwrap_or(0),
             choices.len().min(PROVE),
             refused.0,
             options.clearance_m * 1e3,
+            refused.2,
             refused.1,
             options.friction
         ),
     })
+}
+
+/// The pre-grasp posture of the grasp posture `q`: each semi-ball `clearance_m` out from its
+/// contact along its normal (`normals`, from the ball's centre), each finger solved from its
+/// grasp posture (so that the line between them stays near one IK solution).
+///
+/// Errors: [`Error::Infeasible`] (phase `ik`) when a finger cannot reach its pre-grasp point.
+pub fn pregrasp_posture(
+    hand: &ChainHand,
+    q: &[f64],
+    normals: &[DVec3],
+    center: DVec3,
+    radius_m: f64,
+    clearance_m: f64,
+) -> Result<Vec<f64>> {
+    let ik = TreeIkOptions {
+        tolerance_m: 1e-10,
+        ..TreeIkOptions::default()
+    };
+    let mut pre = q.to_vec();
+    for (f, n) in normals.iter().enumerate() {
+        let target = center + (radius_m + hand.fingers[f].tip_radius_m + clearance_m) * *n;
+        pre = hand.solve_tip(f, target, &pre, &ik)?;
+    }
+    Ok(pre)
 }
 
 /// The 26 directions of a cube's faces, edges and corners.

@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use crate::check::chain::check_chain_plan;
 use crate::error::{Error, Result};
-use crate::grasp::surface::{ball_grasp, BallGrasp, BallGraspOptions};
+use crate::grasp::surface::{ball_grasp, pregrasp_posture, BallGrasp, BallGraspOptions};
 use crate::plan::chain::{ChainBall, ChainPlan, ChainPlanFinger, ChainSample, CHAIN_PLAN_FORMAT};
 use crate::plan::{CheckOptions, Phase, PhaseKind, RELEASE_SHARE};
 use crate::trajectory::{quintic, sample_times};
@@ -51,7 +51,7 @@ impl Default for ChainTiming {
 const MAX_LINE_STEP_RAD: f64 = 0.2;
 
 /// Pre-grasp clearances tried, as multiples of the timing's, until the motion is clean.
-const CLEARANCE_TRIES: [f64; 3] = [1.0, 2.0, 0.5];
+const CLEARANCE_TRIES: [f64; 3] = [1.0, 0.5, 2.0];
 
 /// Plans the grasp, hold and release of `ball` by every finger of `hand`, checked.
 ///
@@ -70,13 +70,21 @@ pub fn plan_chain_grasp(
     let options = BallGraspOptions {
         friction: ball.friction,
         mass_kg: ball.mass_kg,
+        pregrasp_clearance_m: timing.pregrasp_clearance_m,
         ..*options
     };
     let grasp = ball_grasp(hand, center, ball.radius_m, &options)?;
-    let mut last = None;
+    let (mut last, mut first_error) = (None, None);
     for factor in CLEARANCE_TRIES {
         let clearance = timing.pregrasp_clearance_m * factor;
-        let mut plan = motion(hand, &ball, &grasp, timing, clearance)?;
+        // A farther pre-grasp than the synthesis proved may be out of reach: try the next.
+        let mut plan = match motion(hand, &ball, &grasp, timing, clearance) {
+            Ok(plan) => plan,
+            Err(e) => {
+                first_error.get_or_insert(e);
+                continue;
+            }
+        };
         let report = check_chain_plan(&plan, hand, &CheckOptions::default());
         let clean = report.clean;
         plan.checks = Some(report);
@@ -93,12 +101,16 @@ pub fn plan_chain_grasp(
         }
         last = Some(plan);
     }
-    last.ok_or_else(|| Error::Infeasible {
-        phase: "approach".into(),
-        finger: "all".into(),
-        time_s: 0.0,
-        reason: "no pre-grasp clearance was tried".into(),
-    })
+    match (last, first_error) {
+        (Some(plan), _) => Ok(plan),
+        (None, Some(e)) => Err(e),
+        (None, None) => Err(Error::Infeasible {
+            phase: "approach".into(),
+            finger: "all".into(),
+            time_s: 0.0,
+            reason: "no pre-grasp clearance was tried".into(),
+        }),
+    }
 }
 
 fn validate_timing(timing: &ChainTiming) -> Result<()> {
@@ -141,14 +153,9 @@ fn motion(
         center + (ball.radius_m + hand.fingers[f].tip_radius_m) * grasp.contacts[f].normal
     };
     let pre_tip = |f: usize| contact_tip(f) + clearance_m * grasp.contacts[f].normal;
-    // The pre-grasp: each finger solved from its grasp posture, so that the line between them
-    // stays near one IK solution.
-    let mut pre = grasp.q.clone();
-    for f in 0..fingers {
-        pre = hand
-            .solve_tip(f, pre_tip(f), &pre, &ik)
-            .map_err(|e| infeasible("approach", &hand.fingers[f].name, 0.0, e))?;
-    }
+    let normals: Vec<DVec3> = grasp.contacts.iter().map(|c| c.normal).collect();
+    let pre = pregrasp_posture(hand, &grasp.q, &normals, center, ball.radius_m, clearance_m)
+        .map_err(|e| infeasible("approach", "all", 0.0, e))?;
     let t_grasp = timing.approach_s;
     let t_hold = t_grasp + timing.grasp_s;
     let t_return = t_hold + timing.hold_s;
