@@ -14,8 +14,9 @@ from each other is handplan's check); the ball, a free body of the plan's radius
 friction, collides with them all.
 
 Every joint of the plan gets a position actuator following the plan's joints, linearly
-interpolated between samples, at a 1 ms step (kp `--kp` N m/rad, kv `--kv` N m s/rad, an
-armature of 1e-4 kg m^2 on the hinges). The ball is held at its planned pose (its free joint reset
+interpolated between samples, at a 1 ms step (a finger's: kp `--kp` N m/rad, kv `--kv` N m s/rad;
+a wrist's or a finger's the plan leaves out: 500 and 5, held; an armature of 1e-4 kg m^2 on the
+hinges). The ball's place is its planned centre in the palm, wherever the palm is. The ball is held at its planned pose (its free joint reset
 every step) until the end of `grasp`, then let go. The grip: each finger pushes its semi-ball
 towards the ball's planned centre with `--grip-force` N times its share (the plan's
 `grasp.grip_shares`, balanced so that the grip does not push the ball), as the joint torque J^T f
@@ -37,6 +38,11 @@ import sys
 
 import mujoco
 import numpy as np
+
+
+# The servo of a joint no grasping finger moves (a wrist, a finger left out): stiff enough that
+# the palm does not yield under the grip and the ball's weight.
+FROZEN_KP, FROZEN_KV = 500.0, 5.0
 
 
 def main():
@@ -97,10 +103,15 @@ def main():
         if joint.type == mujoco.mjtJoint.mjJNT_HINGE:
             joint.armature = max(joint.armature, 1e-4)
     names = plan["joint_names"]
+    finger_joints = {j for f in plan["fingers"] for j in f["joints"]}
     for name in names:
         act = spec.add_actuator(name=f"servo_{name}", target=name)
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.set_to_position(kp=args.kp, kv=args.kv)
+        if name in finger_joints:
+            act.set_to_position(kp=args.kp, kv=args.kv)
+        else:
+            # A wrist or a finger the plan leaves out: held where the plan puts it.
+            act.set_to_position(kp=FROZEN_KP, kv=FROZEN_KV)
     palm_name = plan["palm_body"]
     world_ball = spec.worldbody.add_body(name="ball")
     world_ball.add_freejoint(name="ball_free")
@@ -207,8 +218,11 @@ def main():
                 mujoco.mj_contactForce(model, data, i, f6)
                 b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
                 print(f"   {model.body(b1).name} - {model.body(b2).name}: depth {-c.dist * 1e3:.2f} mm, normal {f6[0]:.2f} N, tangential {np.linalg.norm(f6[1:3]):.2f} N", file=sys.stderr)
+        # Where the ball should be: its planned place in the palm, wherever the palm is now.
+        palm_r = data.xmat[palm].reshape(3, 3)
+        center_now = data.xpos[palm] + palm_r @ center_palm
         if grasp1 <= data.time <= hold1:
-            offset = np.linalg.norm(data.qpos[ball_q : ball_q + 3] - center_world)
+            offset = np.linalg.norm(data.qpos[ball_q : ball_q + 3] - center_now)
             if quat_at_release is None:
                 quat_at_release = data.qpos[ball_q + 3 : ball_q + 7].copy()
             if data.time >= hold0:
@@ -216,7 +230,7 @@ def main():
                 if offset > 0.010 and held:
                     held, why = False, f"the ball left its place by {offset * 1e3:.1f} mm at t = {data.time:.3f} s"
             final_offset = offset
-            offset_at_end = world_from_palm_r.T @ (data.qpos[ball_q : ball_q + 3] - center_world)
+            offset_at_end = palm_r.T @ (data.qpos[ball_q : ball_q + 3] - center_now)
             q = data.qpos[ball_q + 3 : ball_q + 7]
             dot = abs(float(np.dot(q, quat_at_release)))
             turn = max(turn, math.degrees(2 * math.acos(min(1.0, dot))))
