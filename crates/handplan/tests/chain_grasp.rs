@@ -212,12 +212,83 @@ fn the_allegro_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
             "palm {palm}: {report}"
         );
     }
-    // The negative control: without the grip the fingers' servos alone let it fall out.
-    let report = mujoco_hold(
-        &hand,
-        &plan,
-        "nogrip",
-        &["--palm", "down", "--grip-force", "0"],
-    );
+    // The negative control: the same plan with the fingers left at the pre-grasp, 15 mm off
+    // the ball, drops it.
+    let grasp_start = plan
+        .phases
+        .iter()
+        .find(|p| p.name == "grasp")
+        .unwrap()
+        .start_s;
+    let pregrasp = plan
+        .samples
+        .iter()
+        .rfind(|s| s.t < grasp_start)
+        .unwrap()
+        .clone();
+    let mut open = plan.clone();
+    for s in open.samples.iter_mut().filter(|s| s.t >= grasp_start) {
+        s.q_rad = pregrasp.q_rad.clone();
+    }
+    let report = mujoco_hold(&hand, &open, "open", &["--palm", "down"]);
     assert_eq!(report["held"], false, "{report}");
+}
+
+fn shadow() -> ChainHand {
+    let file = real_hand("shadow_hand/shadow.toml");
+    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "shadow.toml").unwrap();
+    let model = file.parent().unwrap().join(&spec.mjcf);
+    let tree =
+        handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(model).unwrap(), "shadow")
+            .unwrap();
+    ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap()
+}
+
+fn shadow_ball() -> ChainBall {
+    ChainBall {
+        center_m: [0.01, -0.045, 0.1],
+        ..ball()
+    }
+}
+
+#[test]
+fn the_shadow_grasps_a_ball_with_its_thumb_opposed_clean() {
+    // A human layout: fingers side by side, the five-joint thumb opposite.
+    let hand = shadow();
+    assert_eq!(hand.fingers[3].joints().len(), 5, "the thumb's five joints");
+    let plan = plan_chain_grasp(
+        &hand,
+        shadow_ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    let checks = plan.checks.as_ref().unwrap();
+    assert!(checks.clean, "{:?}", checks.interference);
+    assert!(plan.grasp.force_closure && plan.grasp.holding_alpha >= 1.0);
+    // The thumb opposes the fingers: its contact on the far side of the ball from theirs.
+    let n = |f: usize| DVec3::from_array(plan.fingers[f].contact_normal);
+    let fingers = (n(0) + n(1) + n(2)).normalize();
+    assert!(n(3).dot(fingers) < -0.3, "{} vs {}", n(3), fingers);
+}
+
+#[test]
+#[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
+fn the_shadow_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
+    let hand = shadow();
+    let plan = plan_chain_grasp(
+        &hand,
+        shadow_ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    for palm in ["up", "down", "sideways"] {
+        let report = mujoco_hold(&hand, &plan, &format!("shadow-{palm}"), &["--palm", palm]);
+        assert_eq!(report["held"], true, "palm {palm}: {report}");
+        assert!(
+            report["max_offset_mm"].as_f64().unwrap() < 1.0,
+            "palm {palm}: {report}"
+        );
+    }
 }
