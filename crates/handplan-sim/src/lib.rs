@@ -16,6 +16,7 @@
 
 #![warn(missing_docs)]
 
+pub mod chain;
 mod feedback;
 pub mod mjcf;
 mod world;

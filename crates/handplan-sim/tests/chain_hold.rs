@@ -1,0 +1,108 @@
+//! Rapier holds the balls the chain planner grasps with real hands (issue 13): the Allegro
+//! (Wonik's URDF, its real thumb) and the Shadow (the Menagerie's MJCF), palm up, down and
+//! sideways; a plan whose fingers stay open drops the ball.
+
+#[path = "../../handplan/tests/common/real_hands.rs"]
+mod real_hands;
+
+use handplan::grasp::surface::BallGraspOptions;
+use handplan::plan::chain::{ChainBall, ChainPlan};
+use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
+use handplan::tree::chain_hand::ChainHand;
+use handplan::tree::sidecar::parse_mjcf_hand;
+use handplan_sim::chain::{simulate_chain, ChainSimOptions, PalmFacing};
+use real_hands::real_hand;
+
+fn hand(file: &str) -> ChainHand {
+    let file = real_hand(file);
+    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "hand.toml").unwrap();
+    let xml = std::fs::read_to_string(file.parent().unwrap().join(&spec.mjcf)).unwrap();
+    let tree = if spec.urdf {
+        handplan::tree::urdf::from_urdf_str(&xml, "model").unwrap()
+    } else {
+        handplan::tree::mjcf::from_mjcf_str(&xml, "model").unwrap()
+    };
+    ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap()
+}
+
+fn plan(hand: &ChainHand, center_m: [f64; 3]) -> ChainPlan {
+    let ball = ChainBall {
+        center_m,
+        radius_m: 0.03,
+        mass_kg: 0.1,
+        friction: 1.0,
+    };
+    let plan = plan_chain_grasp(
+        hand,
+        ball,
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    assert!(plan.checks.as_ref().unwrap().clean);
+    plan
+}
+
+fn held_every_way(hand: &ChainHand, plan: &ChainPlan) {
+    for palm in [PalmFacing::Up, PalmFacing::Down, PalmFacing::Sideways] {
+        let options = ChainSimOptions {
+            palm,
+            ..Default::default()
+        };
+        let report = simulate_chain(plan, hand, &options).unwrap();
+        assert!(report.held, "palm {palm:?}: {report:?}");
+        assert!(report.max_offset_mm < 1.0, "palm {palm:?}: {report:?}");
+        // The simulated fingertips are where the plan puts them, less the servos' give.
+        assert!(report.tip_error_mm < 3.0, "palm {palm:?}: {report:?}");
+    }
+}
+
+/// The plan with every finger left at its pre-grasp from the start of `grasp` on.
+fn left_open(plan: &ChainPlan) -> ChainPlan {
+    let grasp_start = plan
+        .phases
+        .iter()
+        .find(|p| p.name == "grasp")
+        .unwrap()
+        .start_s;
+    let pregrasp = plan
+        .samples
+        .iter()
+        .rfind(|s| s.t < grasp_start)
+        .unwrap()
+        .clone();
+    let mut open = plan.clone();
+    for s in open.samples.iter_mut().filter(|s| s.t >= grasp_start) {
+        s.q_rad = pregrasp.q_rad.clone();
+    }
+    open
+}
+
+#[test]
+fn rapier_holds_the_allegros_ball_whichever_way_the_palm_faces() {
+    let hand = hand("allegro_hand/allegro.toml");
+    let plan = plan(&hand, [0.05, 0.01, 0.045]);
+    held_every_way(&hand, &plan);
+    let options = ChainSimOptions {
+        palm: PalmFacing::Down,
+        ..Default::default()
+    };
+    let open = simulate_chain(&left_open(&plan), &hand, &options).unwrap();
+    assert!(!open.held, "{open:?}");
+}
+
+#[test]
+fn rapier_holds_the_shadows_ball_whichever_way_the_palm_faces() {
+    let hand = hand("shadow_hand/shadow.toml");
+    let plan = plan(&hand, [0.01, -0.045, 0.1]);
+    held_every_way(&hand, &plan);
+}
+
+#[test]
+fn a_plan_of_another_hand_is_refused() {
+    let allegro = hand("allegro_hand/allegro.toml");
+    let shadow = hand("shadow_hand/shadow.toml");
+    let plan = plan(&allegro, [0.05, 0.01, 0.045]);
+    let err = simulate_chain(&plan, &shadow, &ChainSimOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("allegro-right"), "{err}");
+}
