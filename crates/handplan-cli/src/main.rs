@@ -130,8 +130,9 @@ enum Command {
     Reach(commands::reach::ReachArgs),
     /// Grasp a ball with a hand of any fingers (an MJCF hand file over an MJCF or URDF model:
     /// the Allegro's thumb, any chain of hinges): contacts found over the ball's surface, the
-    /// approach, grasp, hold and return planned and checked on the model's collision shapes.
-    /// Exit code 3 when the motion interferes.
+    /// approach, grasp, hold and return planned and checked on the model's collision shapes
+    /// (`--simulate`: and held in rapier). Exit code 3 when the motion interferes or the ball is
+    /// dropped.
     Grasp(commands::grasp::GraspArgs),
     /// Simulate a plan with a physics engine (rapier): is the ball really held? Exit code 3 when
     /// it is dropped or fingers interfere.

@@ -16,7 +16,15 @@ fn the_allegro_grasps_a_ball_and_writes_a_plan_and_its_model() {
     let plan = dir.path().join("plan.json");
     let model = dir.path().join("model.xml");
     let out = handplan()
-        .args(["grasp", ALLEGRO, "--ball-at-mm", "50,10,45", "--json", "-o"])
+        .args([
+            "grasp",
+            ALLEGRO,
+            "--ball-at-mm",
+            "50,10,45",
+            "--simulate",
+            "--json",
+            "-o",
+        ])
         .arg(&plan)
         .arg("--mjcf")
         .arg(&model)
@@ -26,6 +34,11 @@ fn the_allegro_grasps_a_ball_and_writes_a_plan_and_its_model() {
     assert_eq!(summary["checks"]["clean"], true);
     assert_eq!(summary["grasp"]["force_closure"], true);
     assert_eq!(summary["fingers"].as_array().unwrap().len(), 4);
+    let physics = summary["physics"].as_array().unwrap();
+    assert_eq!(physics.len(), 3);
+    for run in physics {
+        assert_eq!(run["report"]["held"], true, "{run}");
+    }
     let text = std::fs::read_to_string(&plan).unwrap();
     let read = handplan::plan::chain::ChainPlan::from_json_str(&text, "plan.json").unwrap();
     assert_eq!(read.fingers[3].name, "thumb");

@@ -48,12 +48,17 @@ pub struct GraspArgs {
     /// Write the hand's model as MJCF (for `tools/mujoco_chain_hold.py`).
     #[arg(long, value_name = "model.xml")]
     mjcf: Option<PathBuf>,
+    /// Replay the plan in rapier with the palm up, down and sideways: is the ball held? Exit
+    /// code 3 when it is dropped.
+    #[arg(long)]
+    simulate: bool,
     /// Machine-readable summary on stdout.
     #[arg(long)]
     json: bool,
 }
 
-/// Plans, checks, writes; exit 3 when the motion interferes at every clearance tried.
+/// Plans, checks, writes (and with `--simulate` replays in rapier); exit 3 when the motion
+/// interferes at every clearance tried or the ball is dropped.
 pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
     let json = args.json;
     let [x, y, z] = parse_numbers::<3>("--ball-at-mm", &args.ball_at_mm, json)?;
@@ -98,6 +103,20 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
     }
     let written = outputs.commit()?;
     let clean = plan.checks.as_ref().is_some_and(|c| c.clean);
+    let mut physics = Vec::new();
+    if args.simulate {
+        use handplan_sim::chain::{simulate_chain, ChainSimOptions, PalmFacing};
+        for palm in [PalmFacing::Up, PalmFacing::Down, PalmFacing::Sideways] {
+            let options = ChainSimOptions {
+                palm,
+                ..Default::default()
+            };
+            let report = simulate_chain(&plan, &hand, &options)
+                .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
+            physics.push((palm, report));
+        }
+    }
+    let held = physics.iter().all(|(_, r)| r.held);
     if json {
         let value = serde_json::json!({
             "format": plan.format,
@@ -105,13 +124,35 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
             "fingers": plan.fingers,
             "grasp": plan.grasp,
             "checks": plan.checks,
+            "physics": physics
+                .iter()
+                .map(|(palm, r)| serde_json::json!({"palm": palm, "report": r}))
+                .collect::<Vec<_>>(),
             "files": written,
         });
         println!("{value}");
     } else {
         print!("{}", summary(&plan, &written));
+        for (palm, r) in &physics {
+            let verdict = if r.held {
+                "held".to_string()
+            } else {
+                format!("dropped: {}", r.why)
+            };
+            println!(
+                "physics (rapier), palm {}: {verdict}; the ball {:.2} mm off its place at \
+                 most, turned {:.2} deg; {:.2} s wall per simulated second",
+                serde_json::to_value(palm)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default(),
+                r.max_offset_mm,
+                r.turn_deg,
+                r.real_time_factor
+            );
+        }
     }
-    Ok(if clean {
+    Ok(if clean && held {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(3)
