@@ -1,5 +1,6 @@
 //! The whole demo plan (the paper's ball task on the BH-4), all four phases, sampled at 1 kHz,
-//! without and with the interference check; the turning demos likewise.
+//! without and with the interference check; the turning demos likewise; and a real hand's ball
+//! grasp planned as a chain hand (the Allegro: synthesis over the ball's surface, motion, check).
 //!
 //! `cargo bench -p handplan --bench plan`.
 
@@ -66,5 +67,48 @@ fn turning_plans(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, demo_plan, turning_plans);
+fn chain_grasp(c: &mut Criterion) {
+    use handplan::grasp::surface::BallGraspOptions;
+    use handplan::plan::chain::ChainBall;
+    use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
+    let dir = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/allegro_hand"
+    );
+    let text = std::fs::read_to_string(format!("{dir}/allegro.toml")).expect("the hand file");
+    let spec = handplan::tree::sidecar::parse_mjcf_hand(&text, "allegro.toml").expect("parses");
+    let xml = std::fs::read_to_string(format!("{dir}/{}", spec.mjcf)).expect("the URDF");
+    let tree = handplan::tree::urdf::from_urdf_str(&xml, "allegro").expect("the URDF parses");
+    let hand = handplan::tree::chain_hand::ChainHand::new(
+        tree,
+        &spec.name,
+        &spec.palm_body,
+        &spec.fingers,
+    )
+    .expect("the hand");
+    let ball = ChainBall {
+        center_m: [0.05, 0.01, 0.045],
+        radius_m: 0.03,
+        mass_kg: 0.1,
+        friction: 1.0,
+    };
+    let mut group = c.benchmark_group("chain");
+    group.sample_size(10);
+    group.bench_function("allegro_ball_grasp_with_check", |b| {
+        b.iter(|| {
+            black_box(
+                plan_chain_grasp(
+                    &hand,
+                    ball,
+                    &BallGraspOptions::default(),
+                    &ChainTiming::default(),
+                )
+                .expect("plans"),
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, demo_plan, turning_plans, chain_grasp);
 criterion_main!(benches);
