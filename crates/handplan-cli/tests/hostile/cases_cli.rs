@@ -204,5 +204,66 @@ pub fn flag_cases(dir: &Path) -> Vec<Case> {
         "",
     );
     add("demo into a file", &["demo", "--out", &task], &[1], "");
+    // grasp (a hand of any fingers): the ball's place, size, mass and friction, and the hand
+    let allegro = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/allegro_hand/allegro.toml"
+    );
+    for (at, codes, names) in [
+        ("nan,10,45", &[2][..], "--ball-at-mm"),
+        ("inf,10,45", &[2], "--ball-at-mm"),
+        ("50,10", &[2], "--ball-at-mm"),
+        ("", &[2], "--ball-at-mm"),
+        (big.as_str(), &[2], "--ball-at-mm"),
+        ("1e308,0,0", &[1], "out of its reach"),
+    ] {
+        add(
+            &format!(
+                "grasp --ball-at-mm {}",
+                at.chars().take(20).collect::<String>()
+            ),
+            &["grasp", allegro, "--ball-at-mm", at, "-o", "g.json"],
+            codes,
+            names,
+        );
+    }
+    for (flag, value, code, names) in [
+        ("--ball-radius-mm", "nan", 2, "--ball-radius-mm"),
+        ("--ball-radius-mm", "-30", 2, "--ball-radius-mm"),
+        ("--ball-radius-mm", "0", 2, "--ball-radius-mm"),
+        ("--ball-radius-mm", "1e308", 1, "out of its reach"),
+        ("--mass-kg", "0", 2, "--mass-kg"),
+        ("--mass-kg", "inf", 2, "--mass-kg"),
+        ("--friction", "nan", 1, "friction"),
+        ("--friction", "-1", 1, "friction"),
+    ] {
+        add(
+            &format!("grasp {flag} {value}"),
+            &[
+                "grasp",
+                allegro,
+                "--ball-at-mm",
+                "50,10,45",
+                flag,
+                value,
+                "-o",
+                "g.json",
+            ],
+            &[code],
+            names,
+        );
+    }
+    add(
+        "grasp a missing hand file",
+        &["grasp", "missing.toml", "--ball-at-mm", "0,0,0"],
+        &[1],
+        "missing.toml",
+    );
+    add(
+        "grasp with a task for a hand",
+        &["grasp", &task, "--ball-at-mm", "0,0,0"],
+        &[1],
+        "MJCF hand file",
+    );
     cases
 }

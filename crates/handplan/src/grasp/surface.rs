@@ -23,7 +23,7 @@ use glam::DVec3;
 use super::quality::{epsilon_l1, force_closure, holding, Contact, WrenchSpaceOptions};
 use super::reach::fibonacci_sphere;
 use crate::check::chain::ChainScene;
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 use crate::plan::chain::{ChainGraspReport, MIN_GRIP_SHARE};
 use crate::tree::chain_hand::ChainHand;
 use crate::tree::ik::TreeIkOptions;
@@ -193,19 +193,27 @@ pub fn ball_grasp(
     if !(radius_m.is_finite() && radius_m > 0.0) {
         return Err(invalid(
             "radius_m",
-            format!("is {radius_m}; give the ball's radius in metres (> 0)"),
+            format!(
+                "is {}; give the ball's radius in metres (> 0)",
+                num(radius_m)
+            ),
         ));
     }
     if !center.is_finite() {
         return Err(invalid(
             "center_m",
-            format!("is {center}; give finite coordinates (palm frame, m)"),
+            format!(
+                "is [{}, {}, {}]; give finite coordinates (palm frame, m)",
+                num(center.x),
+                num(center.y),
+                num(center.z)
+            ),
         ));
     }
     if !(options.friction.is_finite() && options.friction >= 0.0) {
         return Err(invalid(
             "friction",
-            format!("is {}; give a coefficient >= 0", options.friction),
+            format!("is {}; give a coefficient >= 0", num(options.friction)),
         ));
     }
     if hand.fingers.is_empty() {
@@ -230,15 +238,15 @@ pub fn ball_grasp(
                 finger: hand.fingers[f].name.clone(),
                 time_s: 0.0,
                 reason: format!(
-                    "reaches no point of the {:.1} mm ball at [{:.1}, {:.1}, {:.1}] mm: of {} \
+                    "reaches no point of the {} mm ball at [{}, {}, {}] mm: of {} \
                      contact directions, {} are out of its reach (or their pre-grasp {:.1} mm out is) \
              and {} put its other links \
                      within {:.1} mm of the palm or {:.1} mm of the ball; move the ball towards the finger \
                      or leave the finger out",
-                    radius_m * 1e3,
-                    center.x * 1e3,
-                    center.y * 1e3,
-                    center.z * 1e3,
+                    mm(radius_m),
+                    mm(center.x),
+                    mm(center.y),
+                    mm(center.z),
                     options.candidates,
                     fails[0],
                     options.pregrasp_clearance_m * 1e3,
@@ -391,7 +399,7 @@ pub fn ball_grasp(
             options.clearance_m * 1e3,
             refused.2,
             refused.1,
-            options.friction
+            num(options.friction)
         ),
     })
 }
@@ -419,6 +427,11 @@ pub fn pregrasp_posture(
         pre = hand.solve_tip(f, target, &pre, &ik)?;
     }
     Ok(pre)
+}
+
+/// A length (m) in millimetres to 0.1 mm for a message, in exponent form when huge.
+fn mm(metres: f64) -> impl std::fmt::Display {
+    num((metres * 1e4).round() / 10.0)
 }
 
 /// The 26 directions of a cube's faces, edges and corners.
