@@ -300,7 +300,7 @@ fn levers(hand: &ChainHand, part: &Part) -> Vec<(usize, f64)> {
         return Vec::new();
     };
     let tree = &hand.tree;
-    let radius = part.body_from_shape.translation.length() + bounding_radius(&part.shape);
+    let radius = part.body_from_shape.translation.length() + part.shape.bounding_radius_m();
     // The bodies from just below the palm down to the part's.
     let mut path = Vec::new();
     let mut current = Some(body);
@@ -335,22 +335,6 @@ fn levers(hand: &ChainHand, part: &Part) -> Vec<(usize, f64)> {
         }
     }
     out
-}
-
-/// The radius of a ball about the shape's origin that holds it.
-fn bounding_radius(shape: &ShapeModel) -> f64 {
-    match *shape {
-        ShapeModel::Sphere { radius_m } => radius_m,
-        ShapeModel::Capsule {
-            radius_m,
-            half_length_m,
-        } => radius_m + half_length_m,
-        ShapeModel::Cylinder {
-            radius_m,
-            half_length_m,
-        } => radius_m.hypot(half_length_m),
-        ShapeModel::Box { half_extents_m } => DVec3::from_array(half_extents_m).length(),
-    }
 }
 
 #[derive(Debug, Clone)]

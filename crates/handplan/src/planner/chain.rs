@@ -187,11 +187,12 @@ fn motion(
             let s = quintic((t - start) / duration);
             let s = if inward { s } else { 1.0 - s };
             let previous = q.clone();
+            let phase = if inward { "grasp" } else { "return" };
             for f in 0..fingers {
                 let target = pre_tip(f) + (contact_tip(f) - pre_tip(f)) * s;
                 q = hand
                     .solve_tip(f, target, &q, &ik)
-                    .map_err(|e| infeasible("grasp", &hand.fingers[f].name, t, e))?;
+                    .map_err(|e| infeasible(phase, &hand.fingers[f].name, t, e))?;
             }
             let step = q
                 .iter()
@@ -200,7 +201,7 @@ fn motion(
                 .fold(0.0, f64::max);
             if step > MAX_LINE_STEP_RAD {
                 return Err(Error::Infeasible {
-                    phase: if inward { "grasp" } else { "return" }.into(),
+                    phase: phase.into(),
                     finger: "all".into(),
                     time_s: t,
                     reason: format!(
