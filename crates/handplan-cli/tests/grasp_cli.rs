@@ -15,6 +15,7 @@ fn the_allegro_grasps_a_ball_and_writes_a_plan_and_its_model() {
     let dir = tempfile::tempdir().unwrap();
     let plan = dir.path().join("plan.json");
     let model = dir.path().join("model.xml");
+    let png = dir.path().join("grasp.png");
     let out = handplan()
         .args([
             "grasp",
@@ -28,8 +29,11 @@ fn the_allegro_grasps_a_ball_and_writes_a_plan_and_its_model() {
         .arg(&plan)
         .arg("--mjcf")
         .arg(&model)
+        .arg("--picture")
+        .arg(&png)
         .assert()
         .success();
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
     let summary = json_of(&out.get_output().stdout);
     assert_eq!(summary["checks"]["clean"], true);
     assert_eq!(summary["grasp"]["force_closure"], true);
@@ -84,4 +88,23 @@ fn bad_grasp_input_is_refused_naming_it_and_writes_nothing() {
     // A hand file of the paper's kind is not an MJCF hand file.
     let bh4 = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/bh4.toml");
     refused(&[bh4, "--ball-at-mm", "0,0,115"], 1, "MJCF hand file");
+}
+
+#[test]
+fn the_picture_is_svg_unless_named_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("grasp.svg");
+    handplan()
+        .args(["grasp", ALLEGRO, "--ball-at-mm", "50,10,45", "--picture"])
+        .arg(&svg)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.starts_with("<svg") && text.contains("onto the palm"),
+        "{}",
+        &text[..80]
+    );
+    // Every finger's semi-ball and the ball drawn: at least 4 + 1 polygons beyond the links.
+    assert!(text.matches("<polygon").count() > 5);
 }

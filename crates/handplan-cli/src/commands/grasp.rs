@@ -48,6 +48,10 @@ pub struct GraspArgs {
     /// Write the hand's model as MJCF (for `tools/mujoco_chain_hold.py`).
     #[arg(long, value_name = "model.xml")]
     mjcf: Option<PathBuf>,
+    /// Draw the hand and the ball at the middle of the hold, from the model's collision shapes
+    /// (PNG when the name ends in `.png`, else SVG).
+    #[arg(long, value_name = "grasp.png")]
+    picture: Option<PathBuf>,
     /// Replay the plan in rapier with the palm up, down and sideways: is the ball held? Exit
     /// code 3 when it is dropped.
     #[arg(long)]
@@ -97,6 +101,11 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
             serde_json::to_writer(w, &plan)
                 .map_err(|e| Failure::new("io", format!("cannot write the plan: {e}"), json))
         })?;
+    }
+    if let Some(path) = &args.picture {
+        let bytes = crate::commands::grasp_picture::picture(&plan, &hand, path)
+            .map_err(|e| Failure::new("io", format!("cannot draw the picture: {e}"), json))?;
+        outputs.stage_bytes(path, &bytes)?;
     }
     if let Some(path) = &args.mjcf {
         outputs.stage_bytes(path, hand.tree.to_mjcf(&hand.name).as_bytes())?;

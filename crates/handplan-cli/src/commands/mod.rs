@@ -3,6 +3,7 @@
 pub mod arm;
 pub mod checks;
 pub mod grasp;
+pub mod grasp_picture;
 pub mod kinematics;
 pub mod plan;
 pub mod plot;

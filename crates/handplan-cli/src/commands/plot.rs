@@ -29,14 +29,14 @@ use serde_json::Value;
 use data::Plan;
 use figures::draw_figure;
 pub(crate) use png::register_font;
-use png::{encode_png, PngBackend};
+pub(crate) use png::{encode_png, PngBackend};
 
 /// At most this many points are drawn per series (min/max per bucket beyond it).
 pub const MAX_POINTS: usize = 2000;
 /// Figure size in pixels (SVG user units).
 const SIZE: (u32, u32) = (1200, 900);
 /// The font family registered for, and asked for by, every text.
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// Colour-blind-safe series colours (Okabe & Ito), in order of use.
 const PALETTE: [RGBColor; 7] = [

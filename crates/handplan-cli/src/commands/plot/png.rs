@@ -21,7 +21,7 @@ pub(crate) fn register_font() -> Result<(), String> {
         .clone()
 }
 
-pub(super) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, Box<dyn Error>> {
+pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, Box<dyn Error>> {
     let mut bytes = Vec::new();
     let mut encoder = png::Encoder::new(&mut bytes, w, h);
     encoder.set_color(png::ColorType::Rgb);
@@ -36,7 +36,7 @@ pub(super) fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, Box<dyn 
 /// left side bearing and truncates its position to whole pixels, which gives uneven letter
 /// spacing; this places glyphs at their exact (subpixel) pen position with kerning, at the same
 /// em size as the SVG's `font-size`, so the PNG and SVG figures look alike.
-pub(super) struct PngBackend<'a>(pub(super) BitMapBackend<'a>);
+pub(crate) struct PngBackend<'a>(pub(crate) BitMapBackend<'a>);
 
 /// Noto Sans Regular, parsed once.
 fn png_font() -> &'static FontRef<'static> {
