@@ -232,6 +232,9 @@ pub fn load_chain_hand(
         &spec.fingers,
     )
     .map_err(|e| Failure::from_error(&e, json))?;
+    for note in &hand.notes {
+        eprintln!("note: {}: {note}", path.display());
+    }
     Ok((hand, vec![path.to_path_buf(), model_path]))
 }
 

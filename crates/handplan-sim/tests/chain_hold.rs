@@ -94,7 +94,7 @@ fn rapier_holds_the_allegros_ball_whichever_way_the_palm_faces() {
 #[test]
 fn rapier_holds_the_shadows_ball_whichever_way_the_palm_faces() {
     let hand = hand("shadow_hand/shadow.toml");
-    let plan = plan(&hand, [0.01, -0.045, 0.1]);
+    let plan = plan(&hand, [0.01, -0.05, 0.1]);
     held_every_way(&hand, &plan);
 }
 

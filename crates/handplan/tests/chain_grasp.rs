@@ -246,7 +246,7 @@ fn shadow() -> ChainHand {
 
 fn shadow_ball() -> ChainBall {
     ChainBall {
-        center_m: [0.01, -0.045, 0.1],
+        center_m: [0.01, -0.05, 0.1],
         ..ball()
     }
 }
@@ -266,6 +266,14 @@ fn the_shadow_grasps_a_ball_with_its_thumb_opposed_clean() {
     let checks = plan.checks.as_ref().unwrap();
     assert!(checks.clean, "{:?}", checks.interference);
     assert!(plan.grasp.force_closure && plan.grasp.holding_alpha >= 1.0);
+    // The J0 tendon's equal split holds throughout: J1 = J2 on first, middle and ring.
+    for f in ["FF", "MF", "RF"] {
+        let j1 = hand.tree.joint(&format!("rh_{f}J1")).unwrap();
+        let j2 = hand.tree.joint(&format!("rh_{f}J2")).unwrap();
+        for s in &plan.samples {
+            assert!((s.q_rad[j1] - s.q_rad[j2]).abs() < 1e-12, "{f} at {}", s.t);
+        }
+    }
     // The thumb opposes the fingers: its contact on the far side of the ball from theirs.
     let n = |f: usize| DVec3::from_array(plan.fingers[f].contact_normal);
     let fingers = (n(0) + n(1) + n(2)).normalize();

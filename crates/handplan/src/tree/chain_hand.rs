@@ -14,7 +14,7 @@ use glamx::DPose3;
 use super::ik::{ChainIk, TreeIkOptions};
 use super::paper_finger::TreeFingerSpec;
 use super::KinematicTree;
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 
 /// One finger: a chain of the tree and its fingertip's semi-ball.
 #[derive(Debug, Clone)]
@@ -59,10 +59,15 @@ pub struct ChainHand {
     /// Which finger each body belongs to (`None`: the palm and everything that does not move
     /// with a finger of the hand).
     pub owner: Vec<Option<usize>>,
+    /// What the hand assumes that the model does not say (a tendon's split as a coupling).
+    pub notes: Vec<String>,
 }
 
 impl ChainHand {
-    /// The hand of the fingers `fingers` on `tree` below the body `palm_body`.
+    /// The hand of the fingers `fingers` on `tree` below the body `palm_body`. A fixed tendon
+    /// over exactly two joints of one finger, neither coupled by the model, couples them with
+    /// its length shared equally ([`KinematicTree::tendon_coupling`]; the Shadow's `J1 = J2`),
+    /// said in [`ChainHand::notes`].
     ///
     /// Errors: a palm or tip body the model does not have, a tip body not below the palm, two
     /// fingers sharing a body below the palm, a tip radius that is not finite and positive.
@@ -98,6 +103,55 @@ impl ChainHand {
                 format!("names the body `{palm_body}`, which the model does not have"),
             )
         })?;
+        // A fixed tendon over two joints of one finger, neither coupled by the model (the
+        // Shadow's J0 tendon is J1 + J2), plans with its length shared equally, as the paper's
+        // fingers do ([`KinematicTree::tendon_coupling`]).
+        let mut tree = tree;
+        let palm_chain = tree.chain_of(palm).len();
+        let mut notes = Vec::new();
+        for spec in fingers {
+            let Some(tip) = tree.body(&spec.tip_body) else {
+                continue;
+            };
+            let chain: Vec<usize> = tree
+                .chain_of(tip)
+                .get(palm_chain..)
+                .unwrap_or_default()
+                .to_vec();
+            let free =
+                |j: usize, tree: &KinematicTree| !tree.couplings.iter().any(|c| c.follower == j);
+            let pairs: Vec<(usize, usize)> = tree
+                .tendons
+                .iter()
+                .filter_map(|t| match t.joints[..] {
+                    [(a, _), (b, _)] => {
+                        let (ia, ib) = (
+                            chain.iter().position(|&j| j == a)?,
+                            chain.iter().position(|&j| j == b)?,
+                        );
+                        Some(if ia < ib { (a, b) } else { (b, a) })
+                    }
+                    _ => None,
+                })
+                .collect();
+            for (leader, follower) in pairs {
+                if !(free(leader, &tree) && free(follower, &tree)) {
+                    continue;
+                }
+                if let Some((tendon, coupling)) = tree.tendon_coupling(follower, leader) {
+                    notes.push(format!(
+                        "finger `{}` plans with `{}` = {} x `{}` from the tendon `{}` (its length \
+                         shared equally by the two joints)",
+                        spec.name,
+                        tree.joints[follower].name,
+                        num(coupling.polycoef[1]),
+                        tree.joints[leader].name,
+                        tendon.name
+                    ));
+                    tree.couplings.push(coupling);
+                }
+            }
+        }
         let mut rest_q: Vec<f64> = tree
             .joints
             .iter()
@@ -176,6 +230,7 @@ impl ChainHand {
             fingers: chain_fingers,
             rest_q,
             owner,
+            notes,
         })
     }
 
@@ -304,6 +359,34 @@ mod tests {
         assert!((hand.tip_in_palm(0, &solved).unwrap() - target).length() < 1e-9);
         assert_eq!(solved[2], hand.rest_q[2], "the other finger stays");
         assert!((hand.joint_margin(1, &hand.rest_q)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_two_joint_tendon_couples_its_joints_equally() {
+        let with_tendon = TWO_FINGERS.replace(
+            "</worldbody>",
+            "</worldbody><tendon><fixed name=\"a_j0\"><joint joint=\"a_j1\" coef=\"1\"/>\
+             <joint joint=\"a_j2\" coef=\"1\"/></fixed></tendon>",
+        );
+        let tree = from_mjcf_str(&with_tendon, "tendon.xml").unwrap();
+        let hand = ChainHand::new(tree, "t", "palm", &[spec("a_tip")]).unwrap();
+        assert_eq!(hand.notes.len(), 1, "{:?}", hand.notes);
+        assert!(
+            hand.notes[0].contains("`a_j2` = 1 x `a_j1`"),
+            "{}",
+            hand.notes[0]
+        );
+        // The IK moves a_j2 with a_j1: one free joint left for a point, solved where it can be.
+        let mut q = hand.rest_q.clone();
+        q[0] = 0.4;
+        hand.tree.apply_couplings(&mut q);
+        assert_eq!(q[1], 0.4);
+        let target = hand.tip_in_palm(0, &q).unwrap();
+        let solved = hand
+            .solve_tip(0, target, &hand.rest_q, &TreeIkOptions::default())
+            .unwrap();
+        assert!((solved[0] - solved[1]).abs() < 1e-12);
+        assert!((hand.tip_in_palm(0, &solved).unwrap() - target).length() < 1e-9);
     }
 
     #[test]
