@@ -47,6 +47,21 @@ fn the_allegro_grasps_a_ball_and_writes_a_plan_and_its_model() {
     let read = handplan::plan::chain::ChainPlan::from_json_str(&text, "plan.json").unwrap();
     assert_eq!(read.fingers[3].name, "thumb");
     assert_eq!(read.fingers[3].joints.len(), 4);
+    // The plan file carries its hand: `check` and `simulate --plan` take it alone.
+    let out = handplan().arg("check").arg(&plan).assert().success();
+    assert!(String::from_utf8_lossy(&out.get_output().stdout).contains("clean"));
+    let out = handplan()
+        .args(["simulate", "--palm", "down", "--json", "--plan"])
+        .arg(&plan)
+        .assert()
+        .success();
+    assert_eq!(json_of(&out.get_output().stdout)["held"], true);
+    let out = handplan()
+        .args(["simulate", "--friction", "0.5", "--plan"])
+        .arg(&plan)
+        .assert()
+        .code(2);
+    assert!(String::from_utf8_lossy(&out.get_output().stderr).contains("chain plan"));
     // The model written is the hand's, every joint of the plan in it.
     let tree = handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(&model).unwrap(), "m")
         .unwrap();

@@ -39,6 +39,17 @@ pub enum PalmFacing {
     Sideways,
 }
 
+impl PalmFacing {
+    /// `up`, `down`, `sideways`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PalmFacing::Up => "up",
+            PalmFacing::Down => "down",
+            PalmFacing::Sideways => "sideways",
+        }
+    }
+}
+
 /// How the replay runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainSimOptions {

@@ -97,9 +97,21 @@ fn the_allegro_grasps_a_ball_with_its_real_thumb_clean_on_its_boxes() {
             .fold(0.0, f64::max);
         assert!(step < 0.2, "a jump of {step} rad at t = {}", w[1].t);
     }
-    // The plan file round-trips.
+    // The plan file round-trips, and carries its hand: rebuilt from the file alone it puts
+    // every fingertip where the plan does and checks the same.
     let text = serde_json::to_string(&plan).unwrap();
-    assert_eq!(ChainPlan::from_json_str(&text, "plan.json").unwrap(), plan);
+    let read = ChainPlan::from_json_str(&text, "plan.json").unwrap();
+    assert_eq!(read, plan);
+    let (read, rebuilt) = read.with_hand().unwrap();
+    for s in read.samples.iter().step_by(25) {
+        for (f, tip) in s.tips_m.iter().enumerate() {
+            let at = rebuilt.tip_in_palm(f, &s.q_rad).unwrap();
+            assert!((at - DVec3::from_array(*tip)).length() < 1e-12);
+        }
+    }
+    let again = check_chain_plan(&read, &rebuilt, &CheckOptions::default());
+    assert_eq!(again.clean, checks.clean);
+    assert!((again.min_clearance_m - checks.min_clearance_m).abs() < 1e-12);
     // The grip's shares balance the inward normals better than equal shares do.
     let inward: Vec<DVec3> = plan
         .fingers

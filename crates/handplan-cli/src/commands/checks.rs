@@ -16,14 +16,117 @@ use crate::output::{Failure, Outputs, FAILED_CHECK};
 
 /// `handplan check`.
 pub fn check(plan_path: &Path, json: bool) -> Result<ExitCode, Failure> {
-    let (plan, hand) = read_typed_plan(plan_path, json)?;
-    let report = check_plan(&plan, &hand, &CheckOptions::default());
+    let report = match read_chain_plan(plan_path, json)? {
+        Some((plan, hand)) => {
+            handplan::check::chain::check_chain_plan(&plan, &hand, &CheckOptions::default())
+        }
+        None => {
+            let (plan, hand) = read_typed_plan(plan_path, json)?;
+            check_plan(&plan, &hand, &CheckOptions::default())
+        }
+    };
     if json {
         println!("{}", serde_json::to_string(&report).unwrap_or_default());
     } else {
         print!("{}", check_table(&report));
     }
     Ok(if report.clean {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(FAILED_CHECK)
+    })
+}
+
+/// A chain plan (`handplan.chain-plan/1`, from `handplan grasp`) and its hand rebuilt from it;
+/// `None` when the file is another kind of plan.
+fn read_chain_plan(
+    path: &Path,
+    json: bool,
+) -> Result<
+    Option<(
+        handplan::plan::chain::ChainPlan,
+        handplan::tree::chain_hand::ChainHand,
+    )>,
+    Failure,
+> {
+    let text = crate::input::read_text(path, "plan file", json)?;
+    let is_chain = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_string))
+        .is_some_and(|f| f == handplan::plan::chain::CHAIN_PLAN_FORMAT);
+    if !is_chain {
+        return Ok(None);
+    }
+    let fail = |e: handplan::Error| Failure::from_error(&e, json);
+    let plan = handplan::plan::chain::ChainPlan::from_json_str(&text, &path.display().to_string())
+        .map_err(fail)?;
+    Ok(Some(plan.with_hand().map_err(fail)?))
+}
+
+/// `simulate --plan` of a chain plan: rapier on the plan's own model, the palm as `--palm`
+/// says (down when not given: the ball must be held against falling out).
+fn simulate_chain_plan(
+    args: &SimulateArgs,
+    plan: &handplan::plan::chain::ChainPlan,
+    hand: &handplan::tree::chain_hand::ChainHand,
+) -> Result<ExitCode, Failure> {
+    use handplan_sim::chain::{simulate_chain, ChainSimOptions, PalmFacing as Facing};
+    let json = args.json;
+    if args.update_plan || args.feedback || args.friction.is_some() || args.ball_mass.is_some() {
+        return Err(Failure::new(
+            "usage",
+            "a chain plan (handplan grasp) is simulated with --palm, --grip, --stiffness and \
+             --step-ms only; its ball's mass and friction are the plan's",
+            json,
+        ));
+    }
+    let defaults = ChainSimOptions::default();
+    let options = ChainSimOptions {
+        palm: match args.palm.unwrap_or(PalmFacing::Down) {
+            PalmFacing::Down => Facing::Down,
+            PalmFacing::Up => Facing::Up,
+            PalmFacing::Sideways => Facing::Sideways,
+        },
+        grip_n: args.grip.unwrap_or(defaults.grip_n),
+        kp_nm_per_rad: args.stiffness.unwrap_or(defaults.kp_nm_per_rad),
+        dt_s: args.step_ms * 1e-3,
+        ..defaults
+    };
+    for (flag, value) in [
+        ("--grip", options.grip_n),
+        ("--stiffness", options.kp_nm_per_rad),
+        ("--step-ms", options.dt_s),
+    ] {
+        if !(value.is_finite() && value >= 0.0) || (flag != "--grip" && value == 0.0) {
+            return Err(Failure::new(
+                "usage",
+                format!("invalid {flag}: {value} is not a positive number"),
+                json,
+            ));
+        }
+    }
+    let report = simulate_chain(plan, hand, &options)
+        .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
+    if json {
+        println!("{}", serde_json::to_string(&report).unwrap_or_default());
+    } else if report.held {
+        println!(
+            "held (rapier, palm {}): the ball {:.2} mm off its place at most, {:.2} mm at the \
+             end of hold, turned {:.2} deg; fingertips {:.2} mm from the plan",
+            options.palm.name(),
+            report.max_offset_mm,
+            report.final_offset_mm,
+            report.turn_deg,
+            report.tip_error_mm
+        );
+    } else {
+        println!(
+            "dropped (rapier, palm {}): {}",
+            options.palm.name(),
+            report.why
+        );
+    }
+    Ok(if report.held {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(FAILED_CHECK)
@@ -142,6 +245,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
              plan.json (a task file is planned afresh and has no plan file to update)",
             json,
         ));
+    }
+    if let Some(path) = &args.plan {
+        if let Some((plan, hand)) = read_chain_plan(path, json)? {
+            return simulate_chain_plan(args, &plan, &hand);
+        }
     }
     let (mut plan, hand) = match (&args.task, &args.plan) {
         (_, Some(path)) => read_typed_plan(path, json)?,

@@ -151,10 +151,7 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
             println!(
                 "physics (rapier), palm {}: {verdict}; the ball {:.2} mm off its place at \
                  most, turned {:.2} deg; {:.2} s wall per simulated second",
-                serde_json::to_value(palm)
-                    .ok()
-                    .and_then(|v| v.as_str().map(str::to_string))
-                    .unwrap_or_default(),
+                palm.name(),
                 r.max_offset_mm,
                 r.turn_deg,
                 r.real_time_factor

@@ -97,6 +97,9 @@ pub struct ChainPlan {
     pub hand: String,
     /// The model's palm body (its frame is the palm frame).
     pub palm_body: String,
+    /// The hand's model as MJCF (`KinematicTree::to_mjcf`: bodies, hinges, couplings, tendons,
+    /// geoms), so that the plan file alone can be checked and simulated ([`ChainPlan::hand`]).
+    pub model_mjcf: String,
     /// The palm's normal on the ball's side (palm frame, unit): the thinnest axis of the palm
     /// body's largest box, or, without one, the direction from the palm's origin to the ball.
     /// "Palm up" is gravity against it.
@@ -119,6 +122,49 @@ pub struct ChainPlan {
 }
 
 impl ChainPlan {
+    /// The hand the plan was made with, rebuilt from the plan's model and fingers, and the plan
+    /// with its joints in the rebuilt model's order (MJCF orders a URDF's joints depth first).
+    ///
+    /// Errors: a model that does not read, fingers it does not have, or joints other than the
+    /// plan's.
+    pub fn with_hand(mut self) -> Result<(ChainPlan, crate::tree::chain_hand::ChainHand)> {
+        let tree = crate::tree::mjcf::from_mjcf_str(&self.model_mjcf, "the plan's model_mjcf")?;
+        let fingers: Vec<crate::tree::paper_finger::TreeFingerSpec> = self
+            .fingers
+            .iter()
+            .map(|f| crate::tree::paper_finger::TreeFingerSpec {
+                name: f.name.clone(),
+                tip_body: f.tip_body.clone(),
+                tip_point_m: glam::DVec3::from_array(f.tip_point_m),
+                tip_radius_m: f.tip_radius_m,
+                coupling: None,
+                link_radii_m: [0.0; 3],
+            })
+            .collect();
+        let hand =
+            crate::tree::chain_hand::ChainHand::new(tree, &self.hand, &self.palm_body, &fingers)?;
+        // Where each of the model's joints is in the plan's samples.
+        let from: Vec<usize> = hand
+            .tree
+            .joints
+            .iter()
+            .map(|j| self.joint_names.iter().position(|n| *n == j.name))
+            .collect::<Option<_>>()
+            .filter(|v: &Vec<usize>| v.len() == self.joint_names.len())
+            .ok_or_else(|| Error::InvalidPlan {
+                source_name: "chain plan".into(),
+                field: "model_mjcf".into(),
+                reason: "its joints are not the plan's joint_names; write the plan again with \
+                         `handplan grasp`"
+                    .into(),
+            })?;
+        for s in &mut self.samples {
+            s.q_rad = from.iter().map(|&k| s.q_rad[k]).collect();
+        }
+        self.joint_names = hand.tree.joints.iter().map(|j| j.name.clone()).collect();
+        Ok((self, hand))
+    }
+
     /// Reads a chain plan file, checking its format and that every sample has every joint and
     /// finger.
     pub fn from_json_str(text: &str, source_name: &str) -> Result<ChainPlan> {

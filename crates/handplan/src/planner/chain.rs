@@ -304,6 +304,7 @@ fn motion(
         format: CHAIN_PLAN_FORMAT.into(),
         hand: hand.name.clone(),
         palm_body: tree.bodies[hand.palm_body].name.clone(),
+        model_mjcf: tree.to_mjcf(&hand.name),
         palm_normal: palm_normal(hand, center).to_array(),
         joint_names: tree.joints.iter().map(|j| j.name.clone()).collect(),
         fingers: hand
