@@ -225,13 +225,14 @@ pub fn load_chain_hand(
         ));
     }
     let (spec, tree, model_path) = load_sidecar_model(path, &text, json)?;
-    let hand = handplan::tree::chain_hand::ChainHand::new(
+    let mut hand = handplan::tree::chain_hand::ChainHand::new(
         tree,
         &spec.name,
         &spec.palm_body,
         &spec.fingers,
     )
     .map_err(|e| Failure::from_error(&e, json))?;
+    hand.palm_normal = spec.palm_normal;
     for note in &hand.notes {
         eprintln!("note: {}: {note}", path.display());
     }

@@ -1,6 +1,6 @@
 //! Rapier holds the balls the chain planner grasps with real hands (issue 13): the Allegro
-//! (Wonik's URDF, its real thumb) and the Shadow (the Menagerie's MJCF), palm up, down and
-//! sideways; a plan whose fingers stay open drops the ball.
+//! (Wonik's URDF, its real thumb), the Shadow (the Menagerie's MJCF) and the LEAP, palm up,
+//! down and sideways; a plan whose fingers stay open drops the ball.
 
 #[path = "../../handplan/tests/common/real_hands.rs"]
 mod real_hands;
@@ -22,7 +22,9 @@ fn hand(file: &str) -> ChainHand {
     } else {
         handplan::tree::mjcf::from_mjcf_str(&xml, "model").unwrap()
     };
-    ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap()
+    let mut hand = ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap();
+    hand.palm_normal = spec.palm_normal;
+    hand
 }
 
 fn plan(hand: &ChainHand, center_m: [f64; 3]) -> ChainPlan {
@@ -95,6 +97,13 @@ fn rapier_holds_the_allegros_ball_whichever_way_the_palm_faces() {
 fn rapier_holds_the_shadows_ball_whichever_way_the_palm_faces() {
     let hand = hand("shadow_hand/shadow.toml");
     let plan = plan(&hand, [0.01, -0.05, 0.1]);
+    held_every_way(&hand, &plan);
+}
+
+#[test]
+fn rapier_holds_the_leaps_ball_whichever_way_the_palm_faces() {
+    let hand = hand("leap_hand/leap.toml");
+    let plan = plan(&hand, [-0.04, -0.035, -0.08]);
     held_every_way(&hand, &plan);
 }
 

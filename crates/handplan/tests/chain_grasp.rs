@@ -1,5 +1,6 @@
 //! Grasps for any layout (issue 13): the Allegro hand, read from Wonik's URDF with its real
-//! thumb (a joint before its abduction, two flexions), grasps a ball by contacts found over the
+//! thumb (a joint before its abduction, two flexions), the Shadow (the Menagerie's MJCF, its
+//! five-joint thumb) and the LEAP (its abduction second) grasp a ball by contacts found over the
 //! ball's surface, and the whole motion is checked on the model's own collision boxes and held
 //! in MuJoCo (`-- --ignored`: `tools/mujoco_chain_hold.py`, run by scripts/test-all).
 
@@ -305,6 +306,64 @@ fn the_shadow_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
     .unwrap();
     for palm in ["up", "down", "sideways"] {
         let report = mujoco_hold(&hand, &plan, &format!("shadow-{palm}"), &["--palm", palm]);
+        assert_eq!(report["held"], true, "palm {palm}: {report}");
+        assert!(
+            report["max_offset_mm"].as_f64().unwrap() < 1.0,
+            "palm {palm}: {report}"
+        );
+    }
+}
+
+fn leap() -> ChainHand {
+    let file = real_hand("leap_hand/leap.toml");
+    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "leap.toml").unwrap();
+    let model = file.parent().unwrap().join(&spec.mjcf);
+    let tree =
+        handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(model).unwrap(), "leap")
+            .unwrap();
+    let mut hand = ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap();
+    hand.palm_normal = spec.palm_normal;
+    hand
+}
+
+fn leap_ball() -> ChainBall {
+    ChainBall {
+        center_m: [-0.04, -0.035, -0.08],
+        ..ball()
+    }
+}
+
+#[test]
+fn the_leap_grasps_a_ball_clean() {
+    // Its first joint a flexion, the abduction second, links bent at zero.
+    let hand = leap();
+    let plan = plan_chain_grasp(
+        &hand,
+        leap_ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    let checks = plan.checks.as_ref().unwrap();
+    assert!(checks.clean, "{:?}", checks.interference);
+    assert!(plan.grasp.force_closure && plan.grasp.holding_alpha >= 1.0);
+    // The hand file's palm normal, not the palm box's thinnest axis.
+    assert_eq!(plan.palm_normal, [0.0, 0.0, -1.0]);
+}
+
+#[test]
+#[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
+fn the_leap_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
+    let hand = leap();
+    let plan = plan_chain_grasp(
+        &hand,
+        leap_ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    for palm in ["up", "down", "sideways"] {
+        let report = mujoco_hold(&hand, &plan, &format!("leap-{palm}"), &["--palm", palm]);
         assert_eq!(report["held"], true, "palm {palm}: {report}");
         assert!(
             report["max_offset_mm"].as_f64().unwrap() < 1.0,

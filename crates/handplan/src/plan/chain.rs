@@ -100,8 +100,9 @@ pub struct ChainPlan {
     /// The hand's model as MJCF (`KinematicTree::to_mjcf`: bodies, hinges, couplings, tendons,
     /// geoms), so that the plan file alone can be checked and simulated ([`ChainPlan::hand`]).
     pub model_mjcf: String,
-    /// The palm's normal on the ball's side (palm frame, unit): the thinnest axis of the palm
-    /// body's largest box, or, without one, the direction from the palm's origin to the ball.
+    /// The palm's normal (palm frame, unit): the hand file's `palm_normal`, else the thinnest
+    /// axis of the palm body's largest box on the ball's side, or, without one, the direction
+    /// from the palm's origin to the ball.
     /// "Palm up" is gravity against it.
     pub palm_normal: [f64; 3],
     /// The model's joints, the order of every sample's `q_rad`.
@@ -141,8 +142,9 @@ impl ChainPlan {
                 link_radii_m: [0.0; 3],
             })
             .collect();
-        let hand =
+        let mut hand =
             crate::tree::chain_hand::ChainHand::new(tree, &self.hand, &self.palm_body, &fingers)?;
+        hand.palm_normal = Some(glam::DVec3::from_array(self.palm_normal));
         // Where each of the model's joints is in the plan's samples.
         let from: Vec<usize> = hand
             .tree

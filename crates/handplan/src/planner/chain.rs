@@ -333,8 +333,12 @@ fn motion(
     })
 }
 
-/// The palm's normal on the side of `ball_center` (see [`ChainPlan::palm_normal`]).
+/// The palm's normal: the hand file's, else the palm box's thinnest axis on the side of
+/// `ball_center` (see [`ChainPlan::palm_normal`]).
 fn palm_normal(hand: &ChainHand, ball_center: DVec3) -> DVec3 {
+    if let Some(normal) = hand.palm_normal {
+        return normal;
+    }
     let from_box = hand.tree.palm_box(hand.palm_body).map(|palm| {
         let crate::hand::Palm::Box {
             half_extents_m,

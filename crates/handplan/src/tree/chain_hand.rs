@@ -61,6 +61,9 @@ pub struct ChainHand {
     pub owner: Vec<Option<usize>>,
     /// What the hand assumes that the model does not say (a tendon's split as a coupling).
     pub notes: Vec<String>,
+    /// The palm's normal (palm frame, unit) where the hand file gives it; `None`: the planner
+    /// takes the thinnest axis of the palm body's largest box.
+    pub palm_normal: Option<DVec3>,
 }
 
 impl ChainHand {
@@ -231,6 +234,7 @@ impl ChainHand {
             rest_q,
             owner,
             notes,
+            palm_normal: None,
         })
     }
 

@@ -14,6 +14,7 @@
 //! name = "allegro-right"
 //! mjcf = "right_hand.xml"
 //! palm_body = "palm"
+//! palm_normal = [1.0, 0.0, 0.0]   # optional: towards where the fingers close (handplan grasp)
 //! [palm]   # optional: the palm body's largest unrotated collision box where it is left out
 //! shape = "box"
 //! half_extents_m = [0.02, 0.056, 0.047]
@@ -60,6 +61,7 @@ struct File {
     urdf: Option<String>,
     palm_body: String,
     palm: Option<Palm>,
+    palm_normal: Option<Triple>,
     tolerance_m: Option<f64>,
     fingers: Vec<FingerEntry>,
 }
@@ -78,6 +80,9 @@ pub struct MjcfHandFile {
     /// The palm's shape in that frame; `None`: the model's (its palm body's largest unrotated
     /// collision box, [`KinematicTree::palm_box`](super::KinematicTree::palm_box)).
     pub palm: Option<Palm>,
+    /// The palm's normal in the palm frame (unit), towards where the fingers close: "palm up"
+    /// is gravity against it. `None`: the thinnest axis of the palm body's largest box.
+    pub palm_normal: Option<DVec3>,
     /// The tolerance (m, and as a sine for directions) of the paper's structure.
     pub tolerance_m: f64,
     /// The fingers.
@@ -162,6 +167,23 @@ pub fn parse_mjcf_hand(text: &str, source_name: &str) -> Result<MjcfHandFile> {
             format!("is {}; give a value in (0, 0.01]", num(tolerance_m)),
         ));
     }
+    let palm_normal = match file.palm_normal {
+        None => None,
+        Some(t) => {
+            let v = DVec3::from_array(t.0);
+            Some(v.try_normalize().filter(|_| v.is_finite()).ok_or_else(|| {
+                invalid(
+                    "palm_normal".into(),
+                    format!(
+                        "is [{}, {}, {}]; give a finite direction that is not zero (palm frame)",
+                        num(v.x),
+                        num(v.y),
+                        num(v.z)
+                    ),
+                )
+            })?)
+        }
+    };
     let mut fingers = Vec::with_capacity(file.fingers.len());
     for (i, f) in file.fingers.into_iter().enumerate() {
         let field = |name: &str| format!("fingers[{i}].{name}");
@@ -211,6 +233,7 @@ pub fn parse_mjcf_hand(text: &str, source_name: &str) -> Result<MjcfHandFile> {
         urdf,
         palm_body: file.palm_body,
         palm: file.palm,
+        palm_normal,
         tolerance_m,
         fingers,
     })
@@ -224,6 +247,7 @@ mod tests {
 name = "allegro-right"
 mjcf = "right_hand.xml"
 palm_body = "palm"
+palm_normal = [1.0, 0.0, 0.0]
 [palm]
 shape = "box"
 half_extents_m = [0.02, 0.056, 0.047]
@@ -243,6 +267,7 @@ coupling = 0.6667
         let file = parse_mjcf_hand(DOC, "allegro.toml").unwrap();
         assert_eq!(file.fingers.len(), 1);
         assert_eq!(file.fingers[0].coupling, Some(0.6667));
+        assert_eq!(file.palm_normal, Some(DVec3::X));
         for (bad, field) in [
             (
                 DOC.replace("tip_radius_m = 0.012", "tip_radius_m = -1"),
@@ -259,6 +284,13 @@ coupling = 0.6667
             (
                 DOC.replace("tip_body = \"ff_tip\"", "tip_bod = \"ff_tip\""),
                 "tip_bod",
+            ),
+            (
+                DOC.replace(
+                    "palm_normal = [1.0, 0.0, 0.0]",
+                    "palm_normal = [0.0, 0.0, 0.0]",
+                ),
+                "palm_normal",
             ),
         ] {
             let e = parse_mjcf_hand(&bad, "allegro.toml").unwrap_err();
