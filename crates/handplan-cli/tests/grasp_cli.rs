@@ -123,3 +123,18 @@ fn the_picture_is_svg_unless_named_png() {
     // Every finger's semi-ball and the ball drawn: at least 4 + 1 polygons beyond the links.
     assert!(text.matches("<polygon").count() > 5);
 }
+
+#[test]
+fn without_a_place_the_ball_goes_where_the_fingertips_reach_it() {
+    let out = handplan()
+        .args(["grasp", ALLEGRO, "--json"])
+        .assert()
+        .success();
+    let summary = json_of(&out.get_output().stdout);
+    assert_eq!(summary["checks"]["clean"], true);
+    let notes = summary["grasp"]["notes"].as_array().unwrap();
+    assert!(
+        notes[0].as_str().unwrap().contains("the ball placed at"),
+        "{notes:?}"
+    );
+}

@@ -20,9 +20,10 @@ pub struct GraspArgs {
     /// The MJCF hand file (`format = "handplan.mjcf-hand/1"`, naming an MJCF or URDF model):
     /// its fingers may be any chains of hinges.
     hand: PathBuf,
-    /// The ball's centre in the palm body's frame (mm), `X,Y,Z`.
+    /// The ball's centre in the palm body's frame (mm), `X,Y,Z`; without it the ball is placed
+    /// where the fingertips' workspaces overlap best, trying the best places in turn.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-    ball_at_mm: String,
+    ball_at_mm: Option<String>,
     /// The ball's radius (mm).
     #[arg(
         long,
@@ -65,7 +66,10 @@ pub struct GraspArgs {
 /// interferes at every clearance tried or the ball is dropped.
 pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
     let json = args.json;
-    let [x, y, z] = parse_numbers::<3>("--ball-at-mm", &args.ball_at_mm, json)?;
+    let at = match &args.ball_at_mm {
+        Some(text) => Some(parse_numbers::<3>("--ball-at-mm", text, json)?),
+        None => None,
+    };
     for (flag, value) in [
         ("--ball-radius-mm", args.ball_radius_mm),
         ("--mass-kg", args.mass_kg),
@@ -79,19 +83,26 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
         }
     }
     let (hand, inputs) = load_chain_hand(&args.hand, json)?;
-    let ball = ChainBall {
-        center_m: [x * 1e-3, y * 1e-3, z * 1e-3],
+    let ball_at = |center_m: [f64; 3]| ChainBall {
+        center_m,
         radius_m: args.ball_radius_mm * 1e-3,
         mass_kg: args.mass_kg,
         friction: args.friction,
     };
-    let plan = plan_chain_grasp(
-        &hand,
-        ball,
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-    )
-    .map_err(|e| Failure::from_error(&e, json))?;
+    let plan_at = |center_m: [f64; 3]| {
+        plan_chain_grasp(
+            &hand,
+            ball_at(center_m),
+            &BallGraspOptions::default(),
+            &ChainTiming::default(),
+        )
+    };
+    let plan = match at {
+        Some([x, y, z]) => {
+            plan_at([x * 1e-3, y * 1e-3, z * 1e-3]).map_err(|e| Failure::from_error(&e, json))?
+        }
+        None => place_and_plan(&hand, args, &plan_at)?,
+    };
     let mut outputs = Outputs::new(json);
     for input in &inputs {
         outputs.input(input);
@@ -163,6 +174,78 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
     } else {
         ExitCode::from(3)
     })
+}
+
+/// Places tried when the ball's centre is not given.
+const PLACES: usize = 6;
+
+/// The ball placed where the fingertips' workspaces overlap best: the best places in turn until
+/// one plans clean.
+fn place_and_plan(
+    hand: &handplan::tree::chain_hand::ChainHand,
+    args: &GraspArgs,
+    plan_at: &dyn Fn([f64; 3]) -> handplan::Result<handplan::plan::chain::ChainPlan>,
+) -> Result<handplan::plan::chain::ChainPlan, Failure> {
+    let radius = args.ball_radius_mm * 1e-3;
+    let places = handplan::grasp::placement::ball_places(hand, radius, PLACES, 1500, 0.01);
+    let mut tried = Vec::new();
+    for (n, place) in places.iter().enumerate() {
+        let c = place.center_m;
+        match plan_at(c.to_array()) {
+            Ok(mut plan) if plan.checks.as_ref().is_some_and(|k| k.clean) => {
+                plan.grasp.notes.insert(
+                    0,
+                    format!(
+                        "the ball placed at [{:.0}, {:.0}, {:.0}] mm, the {} of {} places where \
+                         the fingertips' workspaces overlap best (give --ball-at-mm to choose)",
+                        c.x * 1e3,
+                        c.y * 1e3,
+                        c.z * 1e3,
+                        ordinal(n + 1),
+                        places.len()
+                    ),
+                );
+                return Ok(plan);
+            }
+            Ok(_) => tried.push(format!(
+                "[{:.0}, {:.0}, {:.0}] mm: the motion interferes",
+                c.x * 1e3,
+                c.y * 1e3,
+                c.z * 1e3
+            )),
+            Err(e) => tried.push(format!(
+                "[{:.0}, {:.0}, {:.0}] mm: {e}",
+                c.x * 1e3,
+                c.y * 1e3,
+                c.z * 1e3
+            )),
+        }
+    }
+    Err(Failure::new(
+        "infeasible",
+        if tried.is_empty() {
+            format!(
+                "no place for a {} mm ball is in reach of every finger; give a smaller \
+                 --ball-radius-mm or --ball-at-mm",
+                handplan::error::num(args.ball_radius_mm)
+            )
+        } else {
+            format!(
+                "no place tried plans clean; give --ball-at-mm. Tried: {}",
+                tried.join("; ")
+            )
+        },
+        args.json,
+    ))
+}
+
+fn ordinal(n: usize) -> String {
+    match n {
+        1 => "best".into(),
+        2 => "2nd".into(),
+        3 => "3rd".into(),
+        _ => format!("{n}th"),
+    }
 }
 
 fn summary(plan: &handplan::plan::chain::ChainPlan, written: &[PathBuf]) -> String {

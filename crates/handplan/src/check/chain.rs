@@ -251,6 +251,19 @@ impl<'a> ChainScene<'a> {
             .collect()
     }
 
+    /// How far (m) a ball centred at `ball_center` is from the palm's parts (every body no
+    /// finger of the hand moves, at the rest posture); 1 cm when farther.
+    pub fn palm_distance(&self, ball_center: DVec3) -> f64 {
+        let placed = self.place(&self.hand.rest_q, ball_center);
+        let ball = self.parts.len() - 1;
+        self.parts
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.owner == Owner::Palm)
+            .filter_map(|(k, _)| signed_distance(&placed[k], &placed[ball], WATCH_RANGE_M))
+            .fold(WATCH_RANGE_M, f64::min)
+    }
+
     /// The smallest distance of the pairs that must not touch at posture `q` (pairs farther
     /// than 1 cm count as 1 cm), and the deepest contact. With `alone`, just the pairs of that
     /// finger's parts with the palm and the ball (the other fingers may be anywhere).

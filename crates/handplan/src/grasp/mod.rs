@@ -15,6 +15,7 @@ use crate::taxonomy::GraspType;
 
 pub mod grip;
 pub mod holds;
+pub mod placement;
 pub mod quality;
 pub mod reach;
 pub mod settle;
