@@ -2,29 +2,20 @@
 //! (Wonik's URDF, its real thumb), the Shadow (the Menagerie's MJCF) and the LEAP, palm up,
 //! down and sideways; a plan whose fingers stay open drops the ball.
 
+#[path = "../../handplan/tests/common/chain_hands.rs"]
+mod chain_hands;
 #[path = "../../handplan/tests/common/real_hands.rs"]
 mod real_hands;
 
+use chain_hands::{chain_hand, left_open};
 use handplan::grasp::surface::BallGraspOptions;
 use handplan::plan::chain::{ChainBall, ChainPlan};
 use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
 use handplan::tree::chain_hand::ChainHand;
-use handplan::tree::sidecar::parse_mjcf_hand;
 use handplan_sim::chain::{simulate_chain, ChainSimOptions, PalmFacing};
-use real_hands::real_hand;
 
 fn hand(file: &str) -> ChainHand {
-    let file = real_hand(file);
-    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "hand.toml").unwrap();
-    let xml = std::fs::read_to_string(file.parent().unwrap().join(&spec.mjcf)).unwrap();
-    let tree = if spec.urdf {
-        handplan::tree::urdf::from_urdf_str(&xml, "model").unwrap()
-    } else {
-        handplan::tree::mjcf::from_mjcf_str(&xml, "model").unwrap()
-    };
-    let mut hand = ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap();
-    hand.palm_normal = spec.palm_normal;
-    hand
+    chain_hand(file)
 }
 
 fn plan(hand: &ChainHand, center_m: [f64; 3]) -> ChainPlan {
@@ -57,27 +48,6 @@ fn held_every_way(hand: &ChainHand, plan: &ChainPlan) {
         // The simulated fingertips are where the plan puts them, less the servos' give.
         assert!(report.tip_error_mm < 3.0, "palm {palm:?}: {report:?}");
     }
-}
-
-/// The plan with every finger left at its pre-grasp from the start of `grasp` on.
-fn left_open(plan: &ChainPlan) -> ChainPlan {
-    let grasp_start = plan
-        .phases
-        .iter()
-        .find(|p| p.name == "grasp")
-        .unwrap()
-        .start_s;
-    let pregrasp = plan
-        .samples
-        .iter()
-        .rfind(|s| s.t < grasp_start)
-        .unwrap()
-        .clone();
-    let mut open = plan.clone();
-    for s in open.samples.iter_mut().filter(|s| s.t >= grasp_start) {
-        s.q_rad = pregrasp.q_rad.clone();
-    }
-    open
 }
 
 #[test]

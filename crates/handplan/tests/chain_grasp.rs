@@ -5,10 +5,11 @@
 //! in MuJoCo (`-- --ignored`: `tools/mujoco_chain_hold.py`, run by scripts/test-all).
 
 mod common {
+    pub mod chain_hands;
     pub mod real_hands;
 }
 
-use common::real_hands::real_hand;
+use common::chain_hands::{chain_hand, left_open};
 use handplan::check::chain::check_chain_plan;
 use handplan::glam::DVec3;
 use handplan::grasp::surface::{ball_grasp, BallGraspOptions};
@@ -16,16 +17,9 @@ use handplan::plan::chain::{ChainBall, ChainPlan};
 use handplan::plan::CheckOptions;
 use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
 use handplan::tree::chain_hand::ChainHand;
-use handplan::tree::sidecar::parse_mjcf_hand;
-use handplan::tree::urdf::from_urdf_str;
 
 fn allegro() -> ChainHand {
-    let file = real_hand("allegro_hand/allegro.toml");
-    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "allegro.toml").unwrap();
-    assert!(spec.urdf);
-    let model = file.parent().unwrap().join(&spec.mjcf);
-    let tree = from_urdf_str(&std::fs::read_to_string(model).unwrap(), "allegro").unwrap();
-    ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap()
+    chain_hand("allegro_hand/allegro.toml")
 }
 
 fn ball() -> ChainBall {
@@ -227,34 +221,13 @@ fn the_allegro_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
     }
     // The negative control: the same plan with the fingers left at the pre-grasp, 15 mm off
     // the ball, drops it.
-    let grasp_start = plan
-        .phases
-        .iter()
-        .find(|p| p.name == "grasp")
-        .unwrap()
-        .start_s;
-    let pregrasp = plan
-        .samples
-        .iter()
-        .rfind(|s| s.t < grasp_start)
-        .unwrap()
-        .clone();
-    let mut open = plan.clone();
-    for s in open.samples.iter_mut().filter(|s| s.t >= grasp_start) {
-        s.q_rad = pregrasp.q_rad.clone();
-    }
+    let open = left_open(&plan);
     let report = mujoco_hold(&hand, &open, "open", &["--palm", "down"]);
     assert_eq!(report["held"], false, "{report}");
 }
 
 fn shadow() -> ChainHand {
-    let file = real_hand("shadow_hand/shadow.toml");
-    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "shadow.toml").unwrap();
-    let model = file.parent().unwrap().join(&spec.mjcf);
-    let tree =
-        handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(model).unwrap(), "shadow")
-            .unwrap();
-    ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap()
+    chain_hand("shadow_hand/shadow.toml")
 }
 
 fn shadow_ball() -> ChainBall {
@@ -315,15 +288,7 @@ fn the_shadow_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
 }
 
 fn leap() -> ChainHand {
-    let file = real_hand("leap_hand/leap.toml");
-    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), "leap.toml").unwrap();
-    let model = file.parent().unwrap().join(&spec.mjcf);
-    let tree =
-        handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(model).unwrap(), "leap")
-            .unwrap();
-    let mut hand = ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap();
-    hand.palm_normal = spec.palm_normal;
-    hand
+    chain_hand("leap_hand/leap.toml")
 }
 
 fn leap_ball() -> ChainBall {

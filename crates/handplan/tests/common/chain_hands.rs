@@ -1,0 +1,45 @@
+//! The real hands of `examples/hands` as chain hands, from their MJCF hand files, and the plan
+//! of a grasp with its fingers left open (the physics tests' negative control). Shared by the
+//! tests of `handplan` and `handplan-sim`.
+
+use handplan::plan::chain::ChainPlan;
+use handplan::tree::chain_hand::ChainHand;
+use handplan::tree::sidecar::parse_mjcf_hand;
+
+use super::real_hands::real_hand;
+
+/// The chain hand of the MJCF hand file `relative` (in `examples/hands`), as the CLI loads it.
+pub fn chain_hand(relative: &str) -> ChainHand {
+    let file = real_hand(relative);
+    let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), relative).unwrap();
+    let xml = std::fs::read_to_string(file.parent().unwrap().join(&spec.mjcf)).unwrap();
+    let tree = if spec.urdf {
+        handplan::tree::urdf::from_urdf_str(&xml, &spec.mjcf).unwrap()
+    } else {
+        handplan::tree::mjcf::from_mjcf_str(&xml, &spec.mjcf).unwrap()
+    };
+    let mut hand = ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap();
+    hand.palm_normal = spec.palm_normal;
+    hand
+}
+
+/// The plan with every finger left at its pre-grasp from the start of `grasp` on.
+pub fn left_open(plan: &ChainPlan) -> ChainPlan {
+    let grasp_start = plan
+        .phases
+        .iter()
+        .find(|p| p.name == "grasp")
+        .unwrap()
+        .start_s;
+    let pregrasp = plan
+        .samples
+        .iter()
+        .rfind(|s| s.t < grasp_start)
+        .unwrap()
+        .clone();
+    let mut open = plan.clone();
+    for s in open.samples.iter_mut().filter(|s| s.t >= grasp_start) {
+        s.q_rad = pregrasp.q_rad.clone();
+    }
+    open
+}
