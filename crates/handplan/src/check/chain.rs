@@ -537,3 +537,124 @@ fn report(
         refinements,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::plan::chain::{ChainBall, ChainGraspReport, ChainSample, CHAIN_PLAN_FORMAT};
+    use crate::tree::mjcf::from_mjcf_str;
+    use crate::tree::paper_finger::TreeFingerSpec;
+
+    /// Two fingers of boxes and capsules that can swing into each other and into a ball between
+    /// them, on a palm box.
+    const HAND: &str = r#"<mujoco><compiler angle="radian"/><worldbody>
+      <body name="palm"><geom type="box" size="0.05 0.03 0.005" pos="0 0 -0.005"/>
+        <body name="a1" pos="-0.03 0 0"><joint name="a1" axis="0 1 0" range="-1.2 1.2"/>
+          <geom type="capsule" size="0.008 0.02" pos="0 0 0.025"/>
+          <body name="a2" pos="0 0 0.05"><joint name="a2" axis="1 0 0" range="-1 1"/>
+            <geom type="box" size="0.007 0.009 0.015" pos="0 0 0.015"/>
+            <body name="atip" pos="0 0 0.035"/></body></body>
+        <body name="b1" pos="0.03 0 0"><joint name="b1" axis="0 1 0" range="-1.2 1.2"/>
+          <geom type="cylinder" size="0.008 0.02" pos="0 0 0.025"/>
+          <body name="b2" pos="0 0 0.05"><joint name="b2" axis="0 1 0" range="-1.5 1.5"/>
+            <geom type="capsule" size="0.007 0.015" pos="0 0 0.015"/>
+            <body name="btip" pos="0 0 0.035"/></body></body>
+      </body></worldbody></mujoco>"#;
+
+    fn hand() -> ChainHand {
+        let tree = from_mjcf_str(HAND, "two.xml").unwrap();
+        let spec = |n: &str| TreeFingerSpec {
+            name: n.into(),
+            tip_body: format!("{n}tip"),
+            tip_point_m: DVec3::ZERO,
+            tip_radius_m: 0.008,
+            coupling: None,
+            link_radii_m: [0.0; 3],
+        };
+        ChainHand::new(tree, "two", "palm", &[spec("a"), spec("b")]).unwrap()
+    }
+
+    fn plan(hand: &ChainHand, q0: Vec<f64>, q1: Vec<f64>) -> ChainPlan {
+        let sample = |t: f64, q: Vec<f64>| ChainSample {
+            t,
+            tips_m: (0..2)
+                .map(|f| hand.tip_in_palm(f, &q).unwrap().to_array())
+                .collect(),
+            q_rad: q,
+        };
+        ChainPlan {
+            format: CHAIN_PLAN_FORMAT.into(),
+            hand: "two".into(),
+            palm_body: "palm".into(),
+            model_mjcf: String::new(),
+            palm_normal: [0.0, 0.0, 1.0],
+            joint_names: hand.tree.joints.iter().map(|j| j.name.clone()).collect(),
+            fingers: Vec::new(),
+            ball: ChainBall {
+                center_m: [0.0, 0.0, 0.07],
+                radius_m: 0.015,
+                mass_kg: 0.1,
+                friction: 1.0,
+            },
+            phases: Vec::new(),
+            samples: vec![sample(0.0, q0), sample(0.01, q1)],
+            grasp: ChainGraspReport {
+                force_closure: false,
+                epsilon_l1: 0.0,
+                holding_alpha: 0.0,
+                grip_n: 0.0,
+                grip_shares: Vec::new(),
+                reachable: Vec::new(),
+                notes: Vec::new(),
+            },
+            checks: None,
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Between two samples the check reports the closest approach of the continuous motion
+        /// to its resolution (where it comes no deeper than 2 mm), and sees any interference
+        /// the motion has: against 400 postures along the interval.
+        #[test]
+        fn the_check_is_sound_between_samples(
+            a in prop::array::uniform4(-1.0f64..1.0),
+            b in prop::array::uniform4(-1.0f64..1.0),
+        ) {
+            let hand = hand();
+            let plan = plan(&hand, a.to_vec(), b.to_vec());
+            let options = CheckOptions::default();
+            let report = check_chain_plan(&plan, &hand, &options);
+            let scene = ChainScene::new(&hand, plan.ball.radius_m);
+            let centre = DVec3::from_array(plan.ball.center_m);
+            let mut truth = f64::INFINITY;
+            for k in 0..=400 {
+                let s = k as f64 / 400.0;
+                let q: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x + (y - x) * s).collect();
+                let c = scene.posture(&q, centre, None);
+                truth = truth.min(c.min_distance_m).min(c.ball_distance_m);
+            }
+            // Depths of deep overlaps are parry's EPA's, which is not continuous there (a
+            // capsule's core across a cylinder's axis reads 16 mm, then 0, then 16 mm again,
+            // 2.5 mrad apart): the closest approach is held to the resolution where the motion
+            // stays within 2 mm of touching; any overlap must be seen either way.
+            if truth < WATCH_RANGE_M - options.resolution_m && truth > -0.002 {
+                prop_assert!(report.min_clearance_m <= truth + options.resolution_m,
+                    "reported {} but the motion comes to {}", report.min_clearance_m, truth);
+                // Each reported distance is measured at some instant; 400 postures miss the
+                // motion's minimum by at most what two parts travel between two of them (no
+                // point of this hand is 0.12 m from a joint).
+                let spacing: f64 = a.iter().zip(&b).map(|(x, y)| (y - x).abs()).sum::<f64>()
+                    * 0.12 * 2.0 / 400.0;
+                prop_assert!(report.min_clearance_m >= truth - spacing - 1e-9,
+                    "reported {} below the truth {}", report.min_clearance_m, truth);
+            }
+            if truth < -options.resolution_m {
+                prop_assert!(!report.clean, "the motion interferes by {}", -truth);
+            }
+        }
+    }
+}
