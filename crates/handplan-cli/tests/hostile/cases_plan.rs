@@ -376,3 +376,107 @@ pub fn plan_cases(dir: &Path) -> Vec<Case> {
     }
     cases
 }
+
+/// Hostile chain plans (`handplan.chain-plan/1`, from `handplan grasp`): `check` and
+/// `simulate --plan` refuse them naming the field, before they index or simulate anything.
+pub fn chain_plan_cases(dir: &Path) -> Vec<Case> {
+    let d = folder(dir, "chain-plans");
+    let out = d.join("grasp.json");
+    let allegro = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/allegro_hand/allegro.toml"
+    );
+    let status = Command::new(assert_cmd::cargo::cargo_bin("handplan"))
+        .args([
+            "grasp",
+            allegro,
+            "--ball-at-mm",
+            "50,10,45",
+            "-o",
+            &arg(&out),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let good: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let edit = |f: &dyn Fn(&mut Value)| {
+        let mut p = good.clone();
+        f(&mut p);
+        p.to_string().into_bytes()
+    };
+    let mutations: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "a future format",
+            edit(&|p| p["format"] = json!("handplan.chain-plan/9")),
+            "format",
+        ),
+        (
+            "a sample short of a joint",
+            edit(&|p| {
+                p["samples"][3]["q_rad"].as_array_mut().unwrap().pop();
+            }),
+            "samples[3]",
+        ),
+        (
+            "a joint value that is not a number",
+            edit(&|p| p["samples"][3]["q_rad"][0] = json!(null)),
+            "line 1",
+        ),
+        (
+            "time running backwards",
+            edit(&|p| p["samples"][5]["t"] = json!(0.0)),
+            "samples[5].t",
+        ),
+        (
+            "a negative ball",
+            edit(&|p| p["ball"]["radius_m"] = json!(-0.03)),
+            "ball.radius_m",
+        ),
+        (
+            "a zero palm normal",
+            edit(&|p| p["palm_normal"] = json!([0.0, 0.0, 0.0])),
+            "palm_normal",
+        ),
+        (
+            "a phase ending before it starts",
+            edit(&|p| p["phases"][1]["end_s"] = json!(-1.0)),
+            "phases[1]",
+        ),
+        (
+            "a model that is not MJCF",
+            edit(&|p| p["model_mjcf"] = json!("<robot name=\"x\"/>")),
+            "model_mjcf",
+        ),
+        (
+            "a finger the model does not have",
+            edit(&|p| p["fingers"][0]["tip_body"] = json!("no_such_link")),
+            "tip_body",
+        ),
+    ];
+    let mut cases = Vec::new();
+    for (k, (name, bytes, field)) in mutations.into_iter().enumerate() {
+        let cd = folder(&d, &format!("c{k}"));
+        let plan = file(&cd, "plan.json", &bytes);
+        for args in [
+            vec!["check".to_string(), arg(&plan), "--json".into()],
+            vec![
+                "simulate".into(),
+                "--plan".into(),
+                arg(&plan),
+                "--json".into(),
+            ],
+        ] {
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            cases.push(
+                Case::new(format!("chain plan: {name}"), &cd, &args, &[1])
+                    .naming(field)
+                    .protecting(&plan),
+            );
+        }
+    }
+    cases
+}

@@ -28,6 +28,7 @@ fn every_hostile_case_keeps_every_promise() {
     cases.extend(cases_files::task_cases(dir.path()));
     cases.extend(cases_files::points_cases(dir.path()));
     cases.extend(cases_plan::plan_cases(dir.path()));
+    cases.extend(cases_plan::chain_plan_cases(dir.path()));
     cases.extend(cases_cli::flag_cases(dir.path()));
     cases.extend(cases_outputs::output_cases(dir.path()));
     assert!(

@@ -123,6 +123,70 @@ pub struct ChainPlan {
 }
 
 impl ChainPlan {
+    /// The ball, the palm normal, the fingers and the phases as a reader relies on them.
+    fn validate_header(&self, invalid: &dyn Fn(String, String) -> Error) -> Result<()> {
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(
+                    field.into(),
+                    format!("is {}; give a positive number", crate::error::num(v)),
+                ))
+            }
+        };
+        positive("ball.radius_m", self.ball.radius_m)?;
+        positive("ball.mass_kg", self.ball.mass_kg)?;
+        if !(self.ball.friction.is_finite() && self.ball.friction >= 0.0) {
+            return Err(invalid(
+                "ball.friction".into(),
+                format!(
+                    "is {}; give a coefficient >= 0",
+                    crate::error::num(self.ball.friction)
+                ),
+            ));
+        }
+        if self.ball.center_m.iter().any(|v| !v.is_finite()) {
+            return Err(invalid(
+                "ball.center_m".into(),
+                "has a value that is not a finite number".into(),
+            ));
+        }
+        let normal = glam::DVec3::from_array(self.palm_normal);
+        if !(normal.is_finite() && (normal.length() - 1.0).abs() < 1e-6) {
+            return Err(invalid(
+                "palm_normal".into(),
+                "is not a unit vector; write the plan again with `handplan grasp`".into(),
+            ));
+        }
+        for (i, f) in self.fingers.iter().enumerate() {
+            positive(&format!("fingers[{i}].tip_radius_m"), f.tip_radius_m)?;
+            if f.tip_point_m
+                .iter()
+                .chain(&f.contact_normal)
+                .any(|v| !v.is_finite())
+            {
+                return Err(invalid(
+                    format!("fingers[{i}]"),
+                    "has a value that is not a finite number".into(),
+                ));
+            }
+        }
+        for (i, p) in self.phases.iter().enumerate() {
+            if !(p.start_s.is_finite() && p.end_s.is_finite() && p.start_s <= p.end_s) {
+                return Err(invalid(
+                    format!("phases[{i}]"),
+                    format!(
+                        "runs from {} to {} s; give finite times, start before end",
+                        crate::error::num(p.start_s),
+                        crate::error::num(p.end_s)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The hand the plan was made with, rebuilt from the plan's model and fingers, and the plan
     /// with its joints in the rebuilt model's order (MJCF orders a URDF's joints depth first).
     ///
@@ -190,7 +254,20 @@ impl ChainPlan {
                 ),
             ));
         }
+        plan.validate_header(&invalid)?;
+        let mut previous = f64::NEG_INFINITY;
         for (k, s) in plan.samples.iter().enumerate() {
+            if s.t <= previous {
+                return Err(invalid(
+                    format!("samples[{k}].t"),
+                    format!(
+                        "is {} after {}; sample times must increase",
+                        crate::error::num(s.t),
+                        crate::error::num(previous)
+                    ),
+                ));
+            }
+            previous = s.t;
             if s.q_rad.len() != plan.joint_names.len() || s.tips_m.len() != plan.fingers.len() {
                 return Err(invalid(
                     format!("samples[{k}]"),
@@ -203,7 +280,10 @@ impl ChainPlan {
                     ),
                 ));
             }
-            if !s.t.is_finite() || s.q_rad.iter().any(|v| !v.is_finite()) {
+            if !s.t.is_finite()
+                || s.q_rad.iter().any(|v| !v.is_finite())
+                || s.tips_m.iter().flatten().any(|v| !v.is_finite())
+            {
                 return Err(invalid(
                     format!("samples[{k}]"),
                     "has a value that is not a finite number".into(),
