@@ -200,25 +200,45 @@ fn mujoco_hold(hand: &ChainHand, plan: &ChainPlan, tag: &str, extra: &[&str]) ->
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-#[test]
-#[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
-fn the_allegro_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
-    let hand = allegro();
+/// The plan of `ball` by `hand`, with the default options, asserted clean, force closure and
+/// holding the ball's weight from every direction.
+fn clean_plan(hand: &ChainHand, ball: ChainBall) -> ChainPlan {
     let plan = plan_chain_grasp(
-        &hand,
-        ball(),
+        hand,
+        ball,
         &BallGraspOptions::default(),
         &ChainTiming::default(),
     )
     .unwrap();
+    let checks = plan.checks.as_ref().unwrap();
+    assert!(checks.clean, "{:?}", checks.interference);
+    assert!(plan.grasp.force_closure && plan.grasp.holding_alpha >= 1.0);
+    plan
+}
+
+/// MuJoCo holds the plan's ball within 1 mm palm up, down and sideways.
+fn held_in_mujoco_every_way(hand: &ChainHand, plan: &ChainPlan) {
     for palm in ["up", "down", "sideways"] {
-        let report = mujoco_hold(&hand, &plan, palm, &["--palm", palm]);
+        let report = mujoco_hold(
+            hand,
+            plan,
+            &format!("{}-{palm}", hand.name),
+            &["--palm", palm],
+        );
         assert_eq!(report["held"], true, "palm {palm}: {report}");
         assert!(
             report["max_offset_mm"].as_f64().unwrap() < 1.0,
             "palm {palm}: {report}"
         );
     }
+}
+
+#[test]
+#[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
+fn the_allegro_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
+    let hand = allegro();
+    let plan = clean_plan(&hand, ball());
+    held_in_mujoco_every_way(&hand, &plan);
     // The negative control: the same plan with the fingers left at the pre-grasp, 15 mm off
     // the ball, drops it.
     let open = left_open(&plan);
@@ -242,16 +262,7 @@ fn the_shadow_grasps_a_ball_with_its_thumb_opposed_clean() {
     // A human layout: fingers side by side, the five-joint thumb opposite.
     let hand = shadow();
     assert_eq!(hand.fingers[3].joints().len(), 5, "the thumb's five joints");
-    let plan = plan_chain_grasp(
-        &hand,
-        shadow_ball(),
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-    )
-    .unwrap();
-    let checks = plan.checks.as_ref().unwrap();
-    assert!(checks.clean, "{:?}", checks.interference);
-    assert!(plan.grasp.force_closure && plan.grasp.holding_alpha >= 1.0);
+    let plan = clean_plan(&hand, shadow_ball());
     // The J0 tendon's equal split holds throughout: J1 = J2 on first, middle and ring.
     for f in ["FF", "MF", "RF"] {
         let j1 = hand.tree.joint(&format!("rh_{f}J1")).unwrap();
@@ -270,21 +281,7 @@ fn the_shadow_grasps_a_ball_with_its_thumb_opposed_clean() {
 #[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
 fn the_shadow_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
     let hand = shadow();
-    let plan = plan_chain_grasp(
-        &hand,
-        shadow_ball(),
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-    )
-    .unwrap();
-    for palm in ["up", "down", "sideways"] {
-        let report = mujoco_hold(&hand, &plan, &format!("shadow-{palm}"), &["--palm", palm]);
-        assert_eq!(report["held"], true, "palm {palm}: {report}");
-        assert!(
-            report["max_offset_mm"].as_f64().unwrap() < 1.0,
-            "palm {palm}: {report}"
-        );
-    }
+    held_in_mujoco_every_way(&hand, &clean_plan(&hand, shadow_ball()));
 }
 
 fn leap() -> ChainHand {
@@ -302,16 +299,7 @@ fn leap_ball() -> ChainBall {
 fn the_leap_grasps_a_ball_clean() {
     // Its first joint a flexion, the abduction second, links bent at zero.
     let hand = leap();
-    let plan = plan_chain_grasp(
-        &hand,
-        leap_ball(),
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-    )
-    .unwrap();
-    let checks = plan.checks.as_ref().unwrap();
-    assert!(checks.clean, "{:?}", checks.interference);
-    assert!(plan.grasp.force_closure && plan.grasp.holding_alpha >= 1.0);
+    let plan = clean_plan(&hand, leap_ball());
     // The hand file's palm normal, not the palm box's thinnest axis.
     assert_eq!(plan.palm_normal, [0.0, 0.0, -1.0]);
 }
@@ -320,19 +308,5 @@ fn the_leap_grasps_a_ball_clean() {
 #[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
 fn the_leap_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
     let hand = leap();
-    let plan = plan_chain_grasp(
-        &hand,
-        leap_ball(),
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-    )
-    .unwrap();
-    for palm in ["up", "down", "sideways"] {
-        let report = mujoco_hold(&hand, &plan, &format!("leap-{palm}"), &["--palm", palm]);
-        assert_eq!(report["held"], true, "palm {palm}: {report}");
-        assert!(
-            report["max_offset_mm"].as_f64().unwrap() < 1.0,
-            "palm {palm}: {report}"
-        );
-    }
+    held_in_mujoco_every_way(&hand, &clean_plan(&hand, leap_ball()));
 }

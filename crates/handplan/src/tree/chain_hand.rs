@@ -185,7 +185,7 @@ impl ChainHand {
                     ),
                 ));
             }
-            let path = ancestors(&tree, tip);
+            let path = tree.path_to(tip);
             let below = path.iter().position(|&b| b == palm).ok_or_else(|| {
                 refuse(
                     format!("fingers[{i}].tip_body"),
@@ -203,7 +203,7 @@ impl ChainHand {
                 )
             })?;
             for (b, owned) in owner.iter_mut().enumerate() {
-                if ancestors(&tree, b).contains(&first_body) {
+                if tree.path_to(b).contains(&first_body) {
                     if let Some(other) = *owned {
                         return Err(refuse(
                             format!("fingers[{i}].tip_body"),
@@ -303,18 +303,6 @@ impl ChainHand {
             })
             .fold(0.5, f64::min)
     }
-}
-
-/// The bodies from the root down to `body`.
-fn ancestors(tree: &KinematicTree, body: usize) -> Vec<usize> {
-    let mut path = Vec::new();
-    let mut current = Some(body);
-    while let Some(b) = current {
-        path.push(b);
-        current = tree.bodies[b].parent;
-    }
-    path.reverse();
-    path
 }
 
 #[cfg(test)]

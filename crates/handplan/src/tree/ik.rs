@@ -193,7 +193,7 @@ impl KinematicTree {
     }
 
     /// The bodies from the root down to `body`.
-    fn path_to(&self, body: usize) -> Vec<usize> {
+    pub(crate) fn path_to(&self, body: usize) -> Vec<usize> {
         let mut path = Vec::new();
         let mut current = Some(body);
         while let Some(b) = current {
