@@ -121,6 +121,38 @@ pub fn simulate_chain(
     options: &ChainSimOptions,
 ) -> Result<ChainHold, SimError> {
     let started = std::time::Instant::now();
+    for (field, value, ok) in [
+        (
+            "dt_s",
+            options.dt_s,
+            options.dt_s > 0.0 && options.dt_s <= 0.01,
+        ),
+        (
+            "kp_nm_per_rad",
+            options.kp_nm_per_rad,
+            options.kp_nm_per_rad > 0.0,
+        ),
+        (
+            "kv_nms_per_rad",
+            options.kv_nms_per_rad,
+            options.kv_nms_per_rad >= 0.0,
+        ),
+        ("grip_n", options.grip_n, options.grip_n >= 0.0),
+        (
+            "gravity_m_s2",
+            options.gravity_m_s2,
+            options.gravity_m_s2 >= 0.0,
+        ),
+    ] {
+        if !(value.is_finite() && ok) {
+            return Err(SimError::InvalidOption {
+                field: field.into(),
+                reason: format!(
+                    "is {value}; give a finite value (dt_s in (0, 0.01] s, kp > 0, the rest >= 0)"
+                ),
+            });
+        }
+    }
     let tree = &hand.tree;
     if plan.joint_names.len() != tree.joints.len()
         || plan

@@ -78,6 +78,38 @@ fn rapier_holds_the_leaps_ball_whichever_way_the_palm_faces() {
 }
 
 #[test]
+fn bad_options_are_refused_naming_them() {
+    let allegro = hand("allegro_hand/allegro.toml");
+    let plan = plan(&allegro, [0.05, 0.01, 0.045]);
+    for (options, field) in [
+        (
+            ChainSimOptions {
+                dt_s: 0.0,
+                ..Default::default()
+            },
+            "dt_s",
+        ),
+        (
+            ChainSimOptions {
+                kp_nm_per_rad: f64::NAN,
+                ..Default::default()
+            },
+            "kp_nm_per_rad",
+        ),
+        (
+            ChainSimOptions {
+                grip_n: -1.0,
+                ..Default::default()
+            },
+            "grip_n",
+        ),
+    ] {
+        let err = simulate_chain(&plan, &allegro, &options).unwrap_err();
+        assert!(err.to_string().contains(field), "{err}");
+    }
+}
+
+#[test]
 fn a_plan_of_another_hand_is_refused() {
     let allegro = hand("allegro_hand/allegro.toml");
     let shadow = hand("shadow_hand/shadow.toml");
