@@ -125,17 +125,19 @@ pub fn simulate_chain(
         (
             "dt_s",
             options.dt_s,
-            options.dt_s > 0.0 && options.dt_s <= 0.01,
+            (crate::STEP_RANGE_S.0..=crate::STEP_RANGE_S.1).contains(&options.dt_s),
         ),
         (
             "kp_nm_per_rad",
             options.kp_nm_per_rad,
-            options.kp_nm_per_rad > 0.0,
+            options.kp_nm_per_rad > 0.0
+                && options.kp_nm_per_rad <= handplan::finger::MAX_STIFFNESS_NM_PER_RAD,
         ),
         (
             "kv_nms_per_rad",
             options.kv_nms_per_rad,
-            options.kv_nms_per_rad >= 0.0,
+            options.kv_nms_per_rad >= 0.0
+                && options.kv_nms_per_rad <= handplan::finger::MAX_DAMPING_NMS_PER_RAD,
         ),
         ("grip_n", options.grip_n, options.grip_n >= 0.0),
         (
@@ -148,7 +150,8 @@ pub fn simulate_chain(
             return Err(SimError::InvalidOption {
                 field: field.into(),
                 reason: format!(
-                    "is {value}; give a finite value (dt_s in (0, 0.01] s, kp > 0, the rest >= 0)"
+                    "is {}; give a finite value (dt_s in [1e-5, 1e-2] s, kp in (0, 1e6], kv in [0, 1e4], the rest >= 0)",
+                    handplan::error::num(value)
                 ),
             });
         }

@@ -100,13 +100,30 @@ fn simulate_chain_plan(
         if !(value.is_finite() && value >= 0.0) || (flag != "--grip" && value == 0.0) {
             return Err(Failure::new(
                 "usage",
-                format!("invalid {flag}: {value} is not a positive number"),
+                format!(
+                    "invalid {flag}: {} is not a positive number",
+                    handplan::error::num(value)
+                ),
                 json,
             ));
         }
     }
-    let report = simulate_chain(plan, hand, &options)
-        .map_err(|e| Failure::new("simulation", e.to_string(), json))?;
+    let report = simulate_chain(plan, hand, &options).map_err(|e| match e {
+        // Name the flag the user typed.
+        handplan_sim::SimError::InvalidOption { field, reason } => Failure::new(
+            "usage",
+            format!(
+                "invalid {} (`{field}`): {reason}",
+                match field.as_str() {
+                    "dt_s" => "--step-ms (converted to s)",
+                    "grip_n" => "--grip",
+                    _ => "--stiffness",
+                }
+            ),
+            json,
+        ),
+        other => Failure::new("simulation", other.to_string(), json),
+    })?;
     if json {
         println!("{}", serde_json::to_string(&report).unwrap_or_default());
     } else if report.held {

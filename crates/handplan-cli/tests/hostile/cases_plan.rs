@@ -458,6 +458,29 @@ pub fn chain_plan_cases(dir: &Path) -> Vec<Case> {
         ),
     ];
     let mut cases = Vec::new();
+    // A valid chain plan with flags physics must refuse (a step that would run for ever).
+    let cd = folder(&d, "flags");
+    let plan = file(&cd, "plan.json", good.to_string());
+    for (flag, value) in [
+        ("--step-ms", "1e-6"),
+        ("--step-ms", "1e9"),
+        ("--step-ms", "0"),
+        ("--step-ms", "nan"),
+        ("--stiffness", "-5"),
+        ("--stiffness", "1e308"),
+        ("--grip", "-1"),
+    ] {
+        cases.push(
+            Case::new(
+                format!("chain plan: simulate {flag} {value}"),
+                &cd,
+                &["simulate", "--plan", &arg(&plan), flag, value],
+                &[2],
+            )
+            .naming(flag)
+            .protecting(&plan),
+        );
+    }
     for (k, (name, bytes, field)) in mutations.into_iter().enumerate() {
         let cd = folder(&d, &format!("c{k}"));
         let plan = file(&cd, "plan.json", &bytes);
