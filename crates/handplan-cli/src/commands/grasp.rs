@@ -77,7 +77,10 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
         if !(value.is_finite() && value > 0.0) {
             return Err(Failure::new(
                 "usage",
-                format!("{flag} {value}: give a positive number"),
+                format!(
+                    "{flag} {}: give a positive number",
+                    handplan::error::num(value)
+                ),
                 json,
             ));
         }

@@ -232,6 +232,7 @@ pub fn flag_cases(dir: &Path) -> Vec<Case> {
         ("--ball-radius-mm", "-30", 2, "--ball-radius-mm"),
         ("--ball-radius-mm", "0", 2, "--ball-radius-mm"),
         ("--ball-radius-mm", "1e308", 1, "out of its reach"),
+        ("--ball-radius-mm", "-1e308", 2, "--ball-radius-mm"),
         ("--mass-kg", "0", 2, "--mass-kg"),
         ("--mass-kg", "inf", 2, "--mass-kg"),
         ("--friction", "nan", 1, "friction"),
