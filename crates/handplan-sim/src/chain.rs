@@ -18,7 +18,6 @@
 use std::f64::consts::PI;
 
 use glam::{DQuat, DVec3};
-use handplan::hand::ShapeModel;
 use handplan::plan::chain::ChainPlan;
 use handplan::tree::chain_hand::ChainHand;
 use rapier3d_f64::glamx::DPose3;
@@ -313,7 +312,10 @@ pub fn simulate_chain(
             continue;
         };
         let pose = body_in_link * geom.body_from_geom;
-        world.insert_collider(hand_collider(shape_collider(&shape, pose)), Some(rb));
+        world.insert_collider(
+            hand_collider(crate::world::placed_collider(&shape, pose)),
+            Some(rb),
+        );
     }
     let mut tips = Vec::with_capacity(hand.fingers.len());
     for f in &hand.fingers {
@@ -520,27 +522,6 @@ fn set_displacements(
         if let Some((mb, _)) = world.multibody_joints.get_mut(handle) {
             mb.forward_kinematics(&world.bodies, true);
             mb.update_rigid_bodies(&mut world.bodies, true);
-        }
-    }
-}
-
-/// A shape (in its own frame: capsules and cylinders along its `z`) as a collider at `pose`.
-fn shape_collider(shape: &ShapeModel, pose: DPose3) -> ColliderBuilder {
-    match *shape {
-        ShapeModel::Sphere { radius_m } => ColliderBuilder::ball(radius_m).position(pose),
-        ShapeModel::Capsule {
-            radius_m,
-            half_length_m,
-        } => ColliderBuilder::capsule_z(half_length_m, radius_m).position(pose),
-        // parry's cylinder stands along its y axis; the shape's along its z.
-        ShapeModel::Cylinder {
-            radius_m,
-            half_length_m,
-        } => ColliderBuilder::cylinder(half_length_m, radius_m).position(
-            pose * DPose3::from_rotation(DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2)),
-        ),
-        ShapeModel::Box { half_extents_m: h } => {
-            ColliderBuilder::cuboid(h[0], h[1], h[2]).position(pose)
         }
     }
 }

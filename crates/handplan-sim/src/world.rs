@@ -123,8 +123,13 @@ fn body_name(names: &[String], role: BodyRole) -> String {
 /// plane's -y (theta2..theta4: positive angles turn +x towards +z).
 /// A model shape as a collider at its place in its link's frame.
 fn shape_collider(shape: &LinkShape) -> ColliderBuilder {
-    let pose = shape.pose();
-    match shape.shape {
+    placed_collider(&shape.shape, shape.pose())
+}
+
+/// A shape (in its own frame: capsules and cylinders along its `z`) as a collider at `pose` in
+/// its body's frame.
+pub(crate) fn placed_collider(shape: &ShapeModel, pose: DPose3) -> ColliderBuilder {
+    match *shape {
         ShapeModel::Sphere { radius_m } => ColliderBuilder::ball(radius_m),
         ShapeModel::Capsule {
             radius_m,

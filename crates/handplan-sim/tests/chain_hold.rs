@@ -7,10 +7,8 @@ mod chain_hands;
 #[path = "../../handplan/tests/common/real_hands.rs"]
 mod real_hands;
 
-use chain_hands::{chain_hand, left_open};
-use handplan::grasp::surface::BallGraspOptions;
+use chain_hands::{chain_hand, left_open, planned_clean};
 use handplan::plan::chain::{ChainBall, ChainPlan};
-use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
 use handplan::tree::chain_hand::ChainHand;
 use handplan_sim::chain::{simulate_chain, ChainSimOptions, PalmFacing};
 
@@ -25,15 +23,7 @@ fn plan(hand: &ChainHand, center_m: [f64; 3]) -> ChainPlan {
         mass_kg: 0.1,
         friction: 1.0,
     };
-    let plan = plan_chain_grasp(
-        hand,
-        ball,
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-    )
-    .unwrap();
-    assert!(plan.checks.as_ref().unwrap().clean);
-    plan
+    planned_clean(hand, ball)
 }
 
 fn held_every_way(hand: &ChainHand, plan: &ChainPlan) {

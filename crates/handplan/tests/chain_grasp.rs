@@ -9,7 +9,7 @@ mod common {
     pub mod real_hands;
 }
 
-use common::chain_hands::{chain_hand, left_open};
+use common::chain_hands::{chain_hand, left_open, planned_clean};
 use handplan::check::chain::check_chain_plan;
 use handplan::glam::DVec3;
 use handplan::grasp::surface::{ball_grasp, BallGraspOptions};
@@ -203,15 +203,7 @@ fn mujoco_hold(hand: &ChainHand, plan: &ChainPlan, tag: &str, extra: &[&str]) ->
 /// The plan of `ball` by `hand`, with the default options, asserted clean, force closure and
 /// holding the ball's weight from every direction.
 fn clean_plan(hand: &ChainHand, ball: ChainBall) -> ChainPlan {
-    let plan = plan_chain_grasp(
-        hand,
-        ball,
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-    )
-    .unwrap();
-    let checks = plan.checks.as_ref().unwrap();
-    assert!(checks.clean, "{:?}", checks.interference);
+    let plan = planned_clean(hand, ball);
     assert!(plan.grasp.force_closure && plan.grasp.holding_alpha >= 1.0);
     plan
 }

@@ -1,8 +1,10 @@
-//! The real hands of `examples/hands` as chain hands, from their MJCF hand files, and the plan
-//! of a grasp with its fingers left open (the physics tests' negative control). Shared by the
+//! The real hands of `examples/hands` as chain hands, from their MJCF hand files, their plans
+//! of a ball asserted clean, and the plan of a grasp with its fingers left open (the physics tests' negative control). Shared by the
 //! tests of `handplan` and `handplan-sim`.
 
-use handplan::plan::chain::ChainPlan;
+use handplan::grasp::surface::BallGraspOptions;
+use handplan::plan::chain::{ChainBall, ChainPlan};
+use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
 use handplan::tree::chain_hand::ChainHand;
 use handplan::tree::sidecar::parse_mjcf_hand;
 
@@ -42,4 +44,18 @@ pub fn left_open(plan: &ChainPlan) -> ChainPlan {
         s.q_rad = pregrasp.q_rad.clone();
     }
     open
+}
+
+/// The plan of `ball` by `hand` with the default options, asserted clean.
+pub fn planned_clean(hand: &ChainHand, ball: ChainBall) -> ChainPlan {
+    let plan = plan_chain_grasp(
+        hand,
+        ball,
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+    )
+    .unwrap();
+    let checks = plan.checks.as_ref().unwrap();
+    assert!(checks.clean, "{:?}", checks.interference);
+    plan
 }
