@@ -92,17 +92,20 @@ impl From<JointRange> for [f64; 2] {
 
 impl JointRange {
     /// Whether `angle` lies in the range, allowing [`ANGLE_TOLERANCE_RAD`] at both ends.
+    #[inline]
     pub fn contains(&self, angle: f64) -> bool {
         angle >= self.min - ANGLE_TOLERANCE_RAD && angle <= self.max + ANGLE_TOLERANCE_RAD
     }
 
     /// How far `angle` lies outside the range (0 inside).
+    #[inline]
     pub fn violation(&self, angle: f64) -> f64 {
         (self.min - angle).max(angle - self.max).max(0.0)
     }
 
     /// The representative `angle + 2 pi n` that lies in the range, if any: an angle from `atan2`
     /// is only known modulo a turn.
+    #[inline]
     pub fn wrap_into(&self, angle: f64) -> Option<f64> {
         use std::f64::consts::TAU;
         if self.contains(angle) {
