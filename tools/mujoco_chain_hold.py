@@ -7,9 +7,9 @@ hand's own model: is the ball really held?
     python3 tools/mujoco_chain_hold.py model.xml plan.json [--palm up|down|sideways]
 
 The model is the hand's MJCF (`handplan grasp --mjcf` writes the model it planned with, a URDF's
-included); its mesh geoms are dropped (handplan does not read their vertices, the fingertips'
-semi-balls stand for the pads), and each finger's semi-ball is added as a sphere on its tip body
-where the model has none there. The hand's geoms collide with the ball only (their clearance
+included: its collision meshes as the convex hulls handplan checked, inline, which is what MuJoCo
+collides with too), and each finger's semi-ball is added as a sphere on its tip body where the
+model has none there. The hand's geoms collide with the ball only (their clearance
 from each other is handplan's check); the ball, a free body of the plan's radius, mass and
 friction, collides with them all.
 
@@ -62,10 +62,6 @@ def main():
         sys.exit(f"{args.plan}: format is {plan.get('format')!r}; give a handplan.chain-plan/1 file")
 
     spec = mujoco.MjSpec.from_file(args.model)
-    for geom in [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]:
-        spec.delete(geom)
-    for mesh in list(spec.meshes):
-        spec.delete(mesh)
     spec.compiler.boundmass = 1e-6
     spec.compiler.boundinertia = 1e-12
     spec.compiler.balanceinertia = True

@@ -113,12 +113,16 @@ fn is_urdf(path: &Path, text: &str) -> bool {
 pub fn load_model_tree(path: &Path, json: bool) -> Result<handplan::tree::KinematicTree, Failure> {
     let text = read_text(path, "model file", json)?;
     let name = path.display().to_string();
-    let tree = if is_urdf(path, &text) {
+    let mut tree = if is_urdf(path, &text) {
         handplan::tree::urdf::from_urdf_str(&text, &name)
     } else {
         handplan::tree::mjcf::from_mjcf_str(&text, &name)
-    };
-    tree.map_err(|e| Failure::from_error(&e, json))
+    }
+    .map_err(|e| Failure::from_error(&e, json))?;
+    let model_dir = path.parent().unwrap_or(Path::new("."));
+    handplan::tree::mesh::resolve_meshes(&mut tree, model_dir, &name)
+        .map_err(|e| Failure::from_error(&e, json))?;
+    Ok(tree)
 }
 
 /// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF or URDF model it names (relative to it):
@@ -194,13 +198,15 @@ fn load_sidecar_model(
         .map_err(fail)?;
     let model_path = path.parent().unwrap_or(Path::new(".")).join(&spec.mjcf);
     let name = model_path.display().to_string();
-    let tree = if spec.urdf {
+    let mut tree = if spec.urdf {
         let xml = read_text(&model_path, "URDF model", json)?;
         handplan::tree::urdf::from_urdf_str(&xml, &name).map_err(fail)?
     } else {
         let xml = read_text(&model_path, "MJCF model", json)?;
         handplan::tree::mjcf::from_mjcf_str(&xml, &name).map_err(fail)?
     };
+    let model_dir = model_path.parent().unwrap_or(Path::new("."));
+    handplan::tree::mesh::resolve_meshes(&mut tree, model_dir, &name).map_err(fail)?;
     Ok((spec, tree, model_path))
 }
 

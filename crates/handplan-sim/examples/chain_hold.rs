@@ -14,11 +14,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .parent()
         .unwrap_or(std::path::Path::new("."));
     let xml = std::fs::read_to_string(dir.join(&spec.mjcf))?;
-    let tree = if spec.urdf {
+    let mut tree = if spec.urdf {
         handplan::tree::urdf::from_urdf_str(&xml, &spec.mjcf)?
     } else {
         handplan::tree::mjcf::from_mjcf_str(&xml, &spec.mjcf)?
     };
+    let model_dir = dir.join(&spec.mjcf);
+    let model_dir = model_dir.parent().unwrap_or(dir);
+    handplan::tree::mesh::resolve_meshes(&mut tree, model_dir, &spec.mjcf)?;
     let hand = handplan::tree::chain_hand::ChainHand::new(
         tree,
         &spec.name,

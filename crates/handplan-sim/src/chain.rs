@@ -305,17 +305,24 @@ pub fn simulate_chain(
             }
         }
     }
-    // The colliders: the model's primitive geoms, and the semi-balls.
+    // The colliders: the model's primitive geoms and meshes' convex hulls (as MuJoCo collides
+    // with a mesh), and the semi-balls.
     for geom in tree.geoms.iter().filter(|g| g.collides) {
-        let (Some(shape), Some((rb, body_in_link))) = (geom.shape.primitive(), link_of[geom.body])
-        else {
+        let Some((rb, body_in_link)) = link_of[geom.body] else {
             continue;
         };
         let pose = body_in_link * geom.body_from_geom;
-        world.insert_collider(
-            hand_collider(crate::world::placed_collider(&shape, pose)),
-            Some(rb),
-        );
+        let collider = match (&geom.shape, geom.shape.primitive()) {
+            (_, Some(shape)) => crate::world::placed_collider(&shape, pose),
+            (handplan::tree::GeomShape::Hull { points_m, .. }, None) => {
+                match ColliderBuilder::convex_hull(points_m) {
+                    Some(hull) => hull.position(pose),
+                    None => continue,
+                }
+            }
+            _ => continue,
+        };
+        world.insert_collider(hand_collider(collider), Some(rb));
     }
     let mut tips = Vec::with_capacity(hand.fingers.len());
     for f in &hand.fingers {

@@ -54,7 +54,7 @@ fn tree_agrees_with_mujoco(tree: &KinematicTree, path: &Path, count: usize) -> u
     let geoms: Vec<&handplan::tree::TreeGeom> = tree
         .geoms
         .iter()
-        .filter(|g| !matches!(g.shape, GeomShape::Mesh { .. }))
+        .filter(|g| !matches!(g.shape, GeomShape::Mesh { .. } | GeomShape::Hull { .. }))
         .collect();
     if is_mjcf {
         let theirs = reference["geoms"].as_array().unwrap();
@@ -186,7 +186,7 @@ fn mujoco_size(shape: &GeomShape) -> (&'static str, [f64; 3]) {
         } => ("cylinder", [radius_m, half_length_m, 0.0]),
         GeomShape::Box { half_extents_m } => ("box", half_extents_m.to_array()),
         GeomShape::Ellipsoid { radii_m } => ("ellipsoid", radii_m.to_array()),
-        GeomShape::Mesh { .. } => ("mesh", [0.0; 3]),
+        GeomShape::Mesh { .. } | GeomShape::Hull { .. } => ("mesh", [0.0; 3]),
     }
 }
 
@@ -691,4 +691,98 @@ fn the_exported_shapes_are_where_the_check_puts_them() {
     let compared = tree_agrees_with_mujoco(&tree, &path, 200);
     let _ = std::fs::remove_dir_all(&dir);
     assert!(compared > 0);
+}
+
+/// The largest difference of two point sets' support functions over 200 directions: 0 when
+/// their convex hulls are the same.
+fn hull_difference(ours: &[DVec3], theirs: &[DVec3]) -> f64 {
+    let support = |points: &[DVec3], d: DVec3| {
+        points
+            .iter()
+            .map(|p| p.dot(d))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    (0..200)
+        .map(|k| {
+            // A Fibonacci sphere of directions.
+            let z = 1.0 - (2 * k + 1) as f64 / 200.0;
+            let turn = k as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            let r = (1.0 - z * z).sqrt();
+            let d = DVec3::new(r * turn.cos(), r * turn.sin(), z);
+            (support(ours, d) - support(theirs, d)).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The colliding meshes of `tree` (hulls) where MuJoCo puts the meshes of the model at `path`,
+/// at one random posture: how many compared.
+fn hulls_agree_with_mujoco(tree: &KinematicTree, path: &Path) -> usize {
+    let reference = run_tool("mujoco_hulls.py", [path.as_os_str()]);
+    let mut q = vec![0.0; tree.joints.len()];
+    for (name, value) in reference["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(reference["q"].as_array().unwrap())
+    {
+        q[tree.joint(name.as_str().unwrap()).unwrap()] = value.as_f64().unwrap();
+    }
+    let poses = tree.body_poses(&q).unwrap();
+    let hulls: Vec<&handplan::tree::TreeGeom> = tree
+        .geoms
+        .iter()
+        .filter(|g| matches!(g.shape, GeomShape::Hull { .. }))
+        .collect();
+    let theirs = reference["geoms"].as_array().unwrap();
+    assert_eq!(hulls.len(), theirs.len(), "colliding meshes");
+    for (geom, mj) in hulls.iter().zip(theirs) {
+        let body = &tree.bodies[geom.body].name;
+        assert_eq!(mj["body"].as_str().unwrap(), body);
+        let GeomShape::Hull { points_m, .. } = &geom.shape else {
+            unreachable!()
+        };
+        let pose = poses[geom.body] * geom.body_from_geom;
+        let ours: Vec<DVec3> = points_m.iter().map(|p| pose.transform_point(*p)).collect();
+        let mj: Vec<DVec3> = mj["vertices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| {
+                let v: Vec<f64> = v
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
+                DVec3::new(v[0], v[1], v[2])
+            })
+            .collect();
+        // MuJoCo keeps mesh vertices in single precision (mesh_vert is float32): a few 1e-9 m
+        // at the forearm's 0.2 m from its centre.
+        let off = hull_difference(&ours, &mj);
+        assert!(off < 1e-7, "{body}: hulls {off:e} m apart");
+    }
+    hulls.len()
+}
+
+/// The Shadow hand's collision meshes (its distal phalanges and forearm), read as convex hulls,
+/// are where MuJoCo puts them, read from the model's files and written back as handplan's inline
+/// hulls.
+#[test]
+#[ignore = "needs python3 with the mujoco package (tools/requirements-mujoco.txt)"]
+fn the_shadow_hands_collision_hulls_are_where_mujoco_puts_its_meshes() {
+    let path = real_hand("shadow_hand/right_hand.xml");
+    let mut tree = from_mjcf_str(&std::fs::read_to_string(&path).unwrap(), "right_hand.xml")
+        .expect("handplan reads it");
+    handplan::tree::mesh::resolve_meshes(&mut tree, path.parent().unwrap(), "right_hand.xml")
+        .expect("its collision meshes are carried");
+    assert_eq!(hulls_agree_with_mujoco(&tree, &path), 6);
+    let dir = std::env::temp_dir().join(format!("handplan-hulls-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let written = dir.join("shadow_hulls.xml");
+    std::fs::write(&written, tree.to_mjcf("shadow")).unwrap();
+    let back = from_mjcf_str(&std::fs::read_to_string(&written).unwrap(), "back.xml").unwrap();
+    let compared = hulls_agree_with_mujoco(&back, &written);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(compared, 6);
 }

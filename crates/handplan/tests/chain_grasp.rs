@@ -17,6 +17,7 @@ use handplan::plan::chain::{ChainBall, ChainPlan};
 use handplan::plan::CheckOptions;
 use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
 use handplan::tree::chain_hand::ChainHand;
+use handplan::tree::GeomShape;
 
 fn allegro() -> ChainHand {
     chain_hand("allegro_hand/allegro.toml")
@@ -267,6 +268,40 @@ fn the_shadow_grasps_a_ball_with_its_thumb_opposed_clean() {
     let n = |f: usize| DVec3::from_array(plan.fingers[f].contact_normal);
     let fingers = (n(0) + n(1) + n(2)).normalize();
     assert!(n(3).dot(fingers) < -0.3, "{} vs {}", n(3), fingers);
+    // Checked on its real collision shapes: the distal phalanges' and the forearm's meshes as
+    // their convex hulls, none left out.
+    let hulls = hand
+        .tree
+        .geoms
+        .iter()
+        .filter(|g| matches!(g.shape, GeomShape::Hull { .. }))
+        .count();
+    assert_eq!(hulls, 6);
+    let scene = handplan::check::chain::ChainScene::new(&hand, shadow_ball().radius_m);
+    assert!(
+        scene.notes.iter().all(|n| !n.contains("mesh")),
+        "{:?}",
+        scene.notes
+    );
+    // Negative control: the same plan on pads 10% larger (about their phalanx's origin) sinks
+    // them into the ball.
+    let mut fat = hand.clone();
+    for geom in fat.tree.geoms.iter_mut() {
+        if let GeomShape::Hull { name, points_m } = &geom.shape {
+            if name.contains("distal") {
+                let points: Vec<DVec3> = points_m.iter().map(|p| *p * 1.1).collect();
+                geom.shape = GeomShape::Hull {
+                    name: name.clone(),
+                    points_m: points.into(),
+                };
+            }
+        }
+    }
+    let report = check_chain_plan(&plan, &fat, &CheckOptions::default());
+    assert!(
+        !report.clean && report.max_contact_depth_m > 0.001,
+        "{report:?}"
+    );
 }
 
 #[test]

@@ -20,6 +20,7 @@
 
 use glam::DVec3;
 use glamx::DPose3;
+use parry3d_f64::shape::ConvexPolyhedron;
 
 use super::scene::{placed_shape, signed_distance, Geometry};
 use crate::hand::ShapeModel;
@@ -56,11 +57,35 @@ struct Part {
     /// `None`: the ball.
     body: Option<usize>,
     body_from_shape: DPose3,
-    shape: ShapeModel,
+    shape: PartShape,
     owner: Owner,
     /// `(joint, R)`: the joints that move the part and the bound on its points' distance
     /// from each joint's anchor (m).
     levers: Vec<(usize, f64)>,
+}
+
+/// A part's shape: a primitive, or a collision mesh's convex hull (in parry's form, shared
+/// by every placement) with the largest distance of its vertices from its frame's origin.
+#[derive(Debug, Clone)]
+enum PartShape {
+    Primitive(ShapeModel),
+    Hull(std::sync::Arc<ConvexPolyhedron>, f64),
+}
+
+impl PartShape {
+    fn placed(&self, pose: DPose3) -> Geometry {
+        match self {
+            PartShape::Primitive(shape) => placed_shape(shape, pose),
+            PartShape::Hull(hull, _) => Geometry::Hull(pose, hull.clone()),
+        }
+    }
+
+    fn bounding_radius_m(&self) -> f64 {
+        match self {
+            PartShape::Primitive(shape) => shape.bounding_radius_m(),
+            PartShape::Hull(_, radius) => *radius,
+        }
+    }
 }
 
 /// The parts of a chain hand and a ball, and the pairs that must not touch.
@@ -103,16 +128,28 @@ impl<'a> ChainScene<'a> {
         let (mut meshes, mut ellipsoids) = (Vec::new(), Vec::new());
         for geom in tree.geoms.iter().filter(|g| g.collides) {
             let owner = hand.owner[geom.body];
-            let Some(shape) = geom.shape.primitive() else {
-                let name = format!("`{}`", tree.bodies[geom.body].name);
-                if matches!(geom.shape, GeomShape::Mesh { .. }) {
-                    meshes.push(name);
-                } else {
-                    ellipsoids.push(name);
+            let shape = match (&geom.shape, geom.shape.primitive()) {
+                (_, Some(shape)) => PartShape::Primitive(shape),
+                (GeomShape::Hull { points_m, .. }, None) => {
+                    let Some(hull) = ConvexPolyhedron::from_convex_hull(points_m) else {
+                        meshes.push(format!("`{}`", tree.bodies[geom.body].name));
+                        continue;
+                    };
+                    let radius = points_m.iter().map(|p| p.length()).fold(0.0, f64::max);
+                    PartShape::Hull(std::sync::Arc::new(hull), radius)
                 }
-                continue;
+                (GeomShape::Mesh { .. }, None) => {
+                    meshes.push(format!("`{}`", tree.bodies[geom.body].name));
+                    continue;
+                }
+                _ => {
+                    ellipsoids.push(format!("`{}`", tree.bodies[geom.body].name));
+                    continue;
+                }
             };
-            if let (Some(f), ShapeModel::Sphere { radius_m }) = (owner, shape) {
+            if let (Some(f), PartShape::Primitive(ShapeModel::Sphere { radius_m })) =
+                (owner, &shape)
+            {
                 let finger = &hand.fingers[f];
                 if geom.body == finger.tip_body
                     && (geom.body_from_geom.translation - finger.tip_point_m).length()
@@ -122,6 +159,10 @@ impl<'a> ChainScene<'a> {
                     continue;
                 }
             }
+            // A hull on a fingertip's body is its pad (the Shadow's distal phalanges): meeting
+            // the ball is its contact, checked against the contact depth as the semi-ball is.
+            let pad = matches!(shape, PartShape::Hull(..))
+                && owner.is_some_and(|f| hand.fingers[f].tip_body == geom.body);
             counts[geom.body] += 1;
             parts.push(Part {
                 name: format!(
@@ -133,12 +174,16 @@ impl<'a> ChainScene<'a> {
                 body: Some(geom.body),
                 body_from_shape: geom.body_from_geom,
                 shape,
-                owner: owner.map_or(Owner::Palm, Owner::Finger),
+                owner: match owner {
+                    Some(f) if pad => Owner::Tip(f),
+                    Some(f) => Owner::Finger(f),
+                    None => Owner::Palm,
+                },
                 levers: Vec::new(),
             });
         }
         for (kind, bodies) in [
-            ("mesh geoms (their vertices are not read)", meshes),
+            ("mesh geoms (their vertices are not read, or flat)", meshes),
             ("ellipsoids", ellipsoids),
         ] {
             if !bodies.is_empty() {
@@ -154,9 +199,9 @@ impl<'a> ChainScene<'a> {
                 name: format!("{}.tip", f.name),
                 body: Some(f.tip_body),
                 body_from_shape: DPose3::from_translation(f.tip_point_m),
-                shape: ShapeModel::Sphere {
+                shape: PartShape::Primitive(ShapeModel::Sphere {
                     radius_m: f.tip_radius_m,
-                },
+                }),
                 owner: Owner::Tip(i),
                 levers: Vec::new(),
             });
@@ -165,9 +210,9 @@ impl<'a> ChainScene<'a> {
             name: "object".into(),
             body: None,
             body_from_shape: DPose3::IDENTITY,
-            shape: ShapeModel::Sphere {
+            shape: PartShape::Primitive(ShapeModel::Sphere {
                 radius_m: ball_radius_m,
-            },
+            }),
             owner: Owner::Ball,
             levers: Vec::new(),
         });
@@ -246,7 +291,7 @@ impl<'a> ChainScene<'a> {
                     Some(b) => poses[b] * p.body_from_shape,
                     None => DPose3::from_translation(ball_center),
                 };
-                placed_shape(&p.shape, pose)
+                p.shape.placed(pose)
             })
             .collect()
     }
@@ -610,6 +655,118 @@ mod tests {
                 notes: Vec::new(),
             },
             checks: None,
+        }
+    }
+
+    /// `HAND` with the box of `a2` given as a mesh of its eight corners (inline, as handplan
+    /// writes hulls), and `atip` carrying a pad: a hull reaching `pad_m` past the semi-ball's
+    /// surface along the tip body's z.
+    fn meshed_hand(pad_m: f64) -> ChainHand {
+        let corners: Vec<String> = (0..8)
+            .map(|k| {
+                let sign = |bit: usize| if k >> bit & 1 == 1 { 1.0 } else { -1.0 };
+                format!(
+                    "{} {} {}",
+                    0.007 * sign(0),
+                    0.009 * sign(1),
+                    0.015 * sign(2)
+                )
+            })
+            .collect();
+        let reach = 0.008 + pad_m;
+        let pad = format!("-0.003 -0.003 0 0.003 -0.003 0 0 0.003 0 0 0 {reach}");
+        let xml = HAND
+            .replace(
+                "<compiler angle=\"radian\"/>",
+                &format!(
+                    "<compiler angle=\"radian\"/><asset><mesh name=\"block\" vertex=\"{}\"/>\
+                     <mesh name=\"pad\" vertex=\"{pad}\"/></asset>",
+                    corners.join(" ")
+                ),
+            )
+            .replace(
+                "<geom type=\"box\" size=\"0.007 0.009 0.015\" pos=\"0 0 0.015\"/>",
+                "<geom type=\"mesh\" mesh=\"block\" pos=\"0 0 0.015\"/>",
+            )
+            .replace(
+                "<body name=\"atip\" pos=\"0 0 0.035\"/>",
+                "<body name=\"atip\" pos=\"0 0 0.035\"><geom type=\"mesh\" mesh=\"pad\"/></body>",
+            );
+        let tree = from_mjcf_str(&xml, "meshed.xml").unwrap();
+        assert!(matches!(
+            tree.geoms
+                .iter()
+                .find(|g| g.body == tree.body("a2").unwrap())
+                .unwrap()
+                .shape,
+            GeomShape::Hull { .. }
+        ));
+        let spec = |n: &str| TreeFingerSpec {
+            name: n.into(),
+            tip_body: format!("{n}tip"),
+            tip_point_m: DVec3::ZERO,
+            tip_radius_m: 0.008,
+            coupling: None,
+            link_radii_m: [0.0; 3],
+        };
+        ChainHand::new(tree, "two", "palm", &[spec("a"), spec("b")]).unwrap()
+    }
+
+    /// A box given as its corners' hull is checked as the box is: the same clearances, pair by
+    /// pair, over random postures.
+    #[test]
+    fn a_hull_is_checked_as_the_primitive_it_is() {
+        let (plain, meshed) = (hand(), meshed_hand(-0.004));
+        let (a, b) = (
+            ChainScene::new(&plain, 0.015),
+            ChainScene::new(&meshed, 0.015),
+        );
+        let centre = DVec3::new(0.0, 0.0, 0.07);
+        let mut seed = 7u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut close = 0;
+        for _ in 0..300 {
+            let q: Vec<f64> = (0..4).map(|_| 2.4 * next() - 1.2).collect();
+            let (p, m) = (a.posture(&q, centre, None), b.posture(&q, centre, None));
+            assert!(
+                (p.min_distance_m - m.min_distance_m).abs() < 1e-7
+                    && (p.ball_distance_m - m.ball_distance_m).abs() < 1e-7,
+                "{q:?}: box {p:?}, hull {m:?}"
+            );
+            close += usize::from(p.min_distance_m < 0.005);
+        }
+        assert!(
+            close > 10,
+            "the postures must bring the parts near: {close}"
+        );
+    }
+
+    /// A pad hull on a fingertip's body meets the ball as its contact: its depth counts as
+    /// the semi-ball's, so a pad reaching past the semi-ball sinks in where the semi-ball only
+    /// touches.
+    #[test]
+    fn a_pad_past_the_semi_ball_is_its_contact_depth() {
+        for (pad, wanted) in [(0.001, 0.001), (-0.001, 0.0)] {
+            let hand = meshed_hand(pad);
+            let scene = ChainScene::new(&hand, 0.015);
+            let q = vec![0.0; 4];
+            let tip = hand.tip_in_palm(0, &q).unwrap();
+            // The ball touching the semi-ball along the tip body's z (the palm's z here).
+            let centre = tip + DVec3::Z * (0.015 + 0.008);
+            let c = scene.posture(&q, centre, None);
+            assert!(
+                (c.contact_depth_m - wanted).abs() < 1e-6,
+                "pad {pad}: {c:?}"
+            );
+            assert!(
+                c.ball_distance_m > 0.0,
+                "a pad is not a link in the ball: {c:?}"
+            );
         }
     }
 

@@ -3,7 +3,7 @@
 use glam::DVec3;
 use glamx::DPose3;
 use parry3d_f64::query;
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape};
+use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, Shape};
 
 use crate::hand::{Hand, LinkShape, MountedFinger, Palm, ShapeModel};
 use crate::object::Object;
@@ -22,7 +22,7 @@ pub(super) enum Part {
 }
 
 /// A body's shape at one instant, in the palm frame.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(super) enum Geometry {
     Capsule(DVec3, DVec3, f64),
     Ball(DVec3, f64),
@@ -31,6 +31,8 @@ pub(super) enum Geometry {
     Cylinder(DPose3, f64, f64),
     /// A box at a pose, half extents.
     OrientedBox(DPose3, DVec3),
+    /// A convex hull at a pose (a model's collision mesh).
+    Hull(DPose3, std::sync::Arc<ConvexPolyhedron>),
 }
 
 impl Geometry {
@@ -39,10 +41,11 @@ impl Geometry {
             Geometry::Capsule(a, b, r) => (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r)),
             Geometry::Ball(c, r) => (c - DVec3::splat(r), c + DVec3::splat(r)),
             Geometry::Box(c, h) => (c - h, c + h),
-            Geometry::Cylinder(..) | Geometry::OrientedBox(..) => self.with_shape(|pose, shape| {
-                let aabb = shape.compute_aabb(pose);
-                (aabb.mins, aabb.maxs)
-            }),
+            Geometry::Cylinder(..) | Geometry::OrientedBox(..) | Geometry::Hull(..) => self
+                .with_shape(|pose, shape| {
+                    let aabb = shape.compute_aabb(pose);
+                    (aabb.mins, aabb.maxs)
+                }),
         }
     }
 
@@ -54,6 +57,7 @@ impl Geometry {
             Geometry::Box(c, h) => f(&DPose3::from_translation(c), &Cuboid::new(h)),
             Geometry::Cylinder(pose, half_height, r) => f(&pose, &Cylinder::new(half_height, r)),
             Geometry::OrientedBox(pose, h) => f(&pose, &Cuboid::new(h)),
+            Geometry::Hull(pose, ref hull) => f(&pose, &**hull),
         }
     }
 }

@@ -88,7 +88,7 @@ impl System<'_> {
             }
             Body::Hand(part) => to_world(&self.scene.body(part, &state.fingers, DVec3::ZERO), palm),
             Body::Object => object_geometry(&self.object, &state.object),
-            Body::Box(i) => self.boxes[i],
+            Body::Box(i) => self.boxes[i].clone(),
         }
     }
 
@@ -154,6 +154,7 @@ fn to_world(g: &Geometry, palm: &DPose3) -> Geometry {
         ),
         Geometry::Cylinder(pose, hh, r) => Geometry::Cylinder(*palm * pose, hh, r),
         Geometry::OrientedBox(pose, h) => Geometry::OrientedBox(*palm * pose, h),
+        Geometry::Hull(pose, ref hull) => Geometry::Hull(*palm * pose, hull.clone()),
     }
 }
 

@@ -101,6 +101,11 @@ const APPROACH_PROBES: usize = 10;
 /// How many of the best choices are proven before giving up.
 const PROVE: usize = 64;
 
+/// How deep (m) a fingertip's own collision shape (its pad: the Shadow's distal meshes) may
+/// reach into the ball while the semi-ball just touches it: half the plan check's contact depth.
+/// Deeper, the pad and not the semi-ball would meet the ball there.
+pub const PAD_DEPTH_M: f64 = 2.5e-4;
+
 /// Every contact finger `finger` can make on the ball, and a count of why the others fail
 /// (`[out of reach, interferes]`).
 pub fn finger_candidates(
@@ -147,6 +152,7 @@ pub fn finger_candidates(
             let clear = scene.posture(&q, center, Some(finger));
             if clear.min_distance_m < options.clearance_m
                 || clear.ball_distance_m < options.ball_clearance_m
+                || clear.contact_depth_m > PAD_DEPTH_M
             {
                 continue;
             }
@@ -271,6 +277,7 @@ pub fn ball_grasp(
         let clear = scene.posture(&q, center, None);
         if clear.min_distance_m < options.clearance_m
             || clear.ball_distance_m < options.ball_clearance_m
+            || clear.contact_depth_m > PAD_DEPTH_M
         {
             refused.0 += 1;
             continue;

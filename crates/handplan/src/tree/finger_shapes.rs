@@ -82,10 +82,12 @@ impl KinematicTree {
                 continue;
             }
             let Some(shape) = geom.shape.primitive() else {
-                let kind = if matches!(geom.shape, GeomShape::Mesh { .. }) {
-                    "mesh (its vertices are not read)"
-                } else {
-                    "ellipsoid"
+                let kind = match geom.shape {
+                    GeomShape::Mesh { .. } => "mesh (its vertices are not read)",
+                    GeomShape::Hull { .. } => {
+                        "mesh's convex hull (the paper's fingers carry primitive shapes only)"
+                    }
+                    _ => "ellipsoid",
                 };
                 notes.push(format!(
                     "a {kind} of `{}` is not used",

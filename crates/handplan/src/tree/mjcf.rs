@@ -4,12 +4,15 @@
 //! and `<geom>` attributes), bodies with `pos` and any one of `quat`, `axisangle`, `euler`,
 //! `xyaxes`, `zaxis`, `childclass`, hinge joints (`class`, `axis`, `pos`, `range`, `limited`,
 //! `ref`), geoms (`type` sphere, capsule, cylinder, box, ellipsoid or mesh by name, `size` or
-//! `fromto`, `pos`, orientation, `contype`/`conaffinity`: whether it collides), joint
+//! `fromto`, `pos`, orientation, `contype`/`conaffinity`: whether it collides), mesh assets
+//! (`<asset><mesh>`: `file` under the compiler's `meshdir`, `scale`, its own or its class's; an
+//! inline `vertex` list becomes its convex hull at once, files are read by
+//! [`super::mesh::resolve_meshes`]), joint
 //! equalities (`<equality><joint joint1 joint2 polycoef>`: couplings; other equalities are not
 //! read), fixed tendons (`<tendon><fixed><joint joint coef>`: not couplings, see
 //! [`KinematicTree::tendon_coupling`]; spatial tendons are not read), and named sites (their
-//! positions: fingertip points). Inertials, actuators, meshes' vertices and the rest do not move
-//! bodies and are skipped. Refused with the element, its line and what to change: `<include>`
+//! positions: fingertip points). Inertials, actuators and the rest do not move bodies and are
+//! skipped. Refused with the element, its line and what to change: `<include>`
 //! (give one file), `<frame>`, slide, ball and free joints (a hand's fingers turn), malformed or
 //! non-finite numbers, zero axes, geoms without the size their type needs.
 
@@ -58,6 +61,12 @@ pub fn from_mjcf_str(text: &str, source_name: &str) -> Result<KinematicTree> {
     }
     for node in root.children().filter(|n| n.has_tag_name("default")) {
         classes.read(&cx, node, None)?;
+    }
+    for asset in root.children().filter(|n| n.has_tag_name("asset")) {
+        for node in asset.children().filter(|n| n.has_tag_name("mesh")) {
+            let (name, mesh) = read_mesh_asset(&cx, &classes, node)?;
+            compiler.meshes.insert(name, mesh);
+        }
     }
     let mut tree = KinematicTree::default();
     for world in root.children().filter(|n| n.has_tag_name("worldbody")) {
@@ -217,6 +226,17 @@ struct Compiler {
     degrees: bool,
     /// `eulerseq`: the axes and whether each turns with the frame (lower case).
     euler_sequence: [(DVec3, bool); 3],
+    /// `meshdir` (else `assetdir`): where mesh files are, relative to the model file.
+    mesh_dir: Option<String>,
+    /// The `<asset><mesh>` elements by name.
+    meshes: HashMap<String, MeshAsset>,
+}
+
+/// An `<asset><mesh>`: its file (under the mesh directory) or its inline vertices, and scale.
+struct MeshAsset {
+    file: Option<String>,
+    vertices: Option<Vec<DVec3>>,
+    scale: DVec3,
 }
 
 impl Default for Compiler {
@@ -224,12 +244,17 @@ impl Default for Compiler {
         Compiler {
             degrees: true,
             euler_sequence: [(DVec3::X, true), (DVec3::Y, true), (DVec3::Z, true)],
+            mesh_dir: None,
+            meshes: HashMap::new(),
         }
     }
 }
 
 impl Compiler {
     fn read(&mut self, cx: &Context<'_, '_>, node: Node<'_, '_>) -> Result<()> {
+        if let Some(dir) = node.attribute("meshdir").or(node.attribute("assetdir")) {
+            self.mesh_dir = Some(dir.to_string());
+        }
         match node.attribute("angle") {
             None => {}
             Some("degree") => self.degrees = true,
@@ -284,6 +309,7 @@ impl Compiler {
 enum Kind {
     Joint,
     Geom,
+    Mesh,
 }
 
 /// One `<default>` class: its parent and its `<joint>` and `<geom>` attributes.
@@ -291,6 +317,7 @@ struct Class {
     parent: Option<String>,
     joint: HashMap<String, String>,
     geom: HashMap<String, String>,
+    mesh: HashMap<String, String>,
 }
 
 /// The `<default>` classes.
@@ -330,6 +357,7 @@ impl Classes {
             parent: parent.map(str::to_string),
             joint: attributes("joint"),
             geom: attributes("geom"),
+            mesh: attributes("mesh"),
         };
         self.classes.insert(name.clone(), class);
         for child in node.children().filter(|n| n.has_tag_name("default")) {
@@ -362,6 +390,7 @@ impl Classes {
             let attrs = match kind {
                 Kind::Joint => &c.joint,
                 Kind::Geom => &c.geom,
+                Kind::Mesh => &c.mesh,
             };
             if let Some(value) = attrs.get(attr) {
                 return Some(value.as_str());
@@ -374,6 +403,73 @@ impl Classes {
         }
         None
     }
+}
+
+/// An `<asset><mesh>`: its name (else its file's name without directory and extension) and
+/// what it holds (`file`, or inline `vertex`; `scale`, its own or its class's).
+fn read_mesh_asset(
+    cx: &Context<'_, '_>,
+    classes: &Classes,
+    node: Node<'_, '_>,
+) -> Result<(String, MeshAsset)> {
+    let class = node.attribute("class").unwrap_or("main");
+    if node.attribute("class").is_some() && !classes.classes.contains_key(class) {
+        return Err(cx.error(
+            node,
+            "class",
+            format!("is `{}`, which no <default> defines", shown(class)),
+        ));
+    }
+    let attribute = |attr: &str| classes.attribute(node, class, Kind::Mesh, attr);
+    let scale = match attribute("scale") {
+        Some(text) => {
+            let values = parse_numbers::<3>(text).map_err(|r| cx.error(node, "scale", r))?;
+            DVec3::from_array(values)
+        }
+        None => DVec3::ONE,
+    };
+    let file = node.attribute("file").map(str::to_string);
+    let vertices = match node.attribute("vertex") {
+        None => None,
+        Some(text) => {
+            let words: Vec<&str> = text.split_whitespace().collect();
+            if words.len() % 3 != 0 || words.is_empty() {
+                return Err(cx.error(
+                    node,
+                    "vertex",
+                    format!("has {} numbers; give three per vertex", words.len()),
+                ));
+            }
+            let mut points = Vec::with_capacity(words.len() / 3);
+            for xyz in words.chunks_exact(3) {
+                let p =
+                    parse_numbers::<3>(&xyz.join(" ")).map_err(|r| cx.error(node, "vertex", r))?;
+                points.push(DVec3::from_array(p));
+            }
+            Some(points)
+        }
+    };
+    let name = match (node.attribute("name"), &file) {
+        (Some(name), _) => name.to_string(),
+        (None, Some(file)) => std::path::Path::new(file)
+            .file_stem()
+            .map_or_else(|| file.clone(), |s| s.to_string_lossy().into_owned()),
+        (None, None) => {
+            return Err(cx.error(
+                node,
+                "",
+                "has neither a name nor a file; give one of them".into(),
+            ))
+        }
+    };
+    Ok((
+        name,
+        MeshAsset {
+            file,
+            vertices,
+            scale,
+        },
+    ))
 }
 
 /// Reads `node` (a child of the world or of body `parent`) into the tree.
@@ -590,10 +686,37 @@ fn read_geom(
                 GeomShape::Ellipsoid { radii_m: half }
             }
         }
-        "mesh" => GeomShape::Mesh {
-            name: attribute("mesh").unwrap_or_default().to_string(),
-            scale: DVec3::ONE,
-        },
+        "mesh" => {
+            let name = attribute("mesh").unwrap_or_default().to_string();
+            match compiler.meshes.get(&name) {
+                Some(MeshAsset {
+                    vertices: Some(vertices),
+                    scale,
+                    ..
+                }) => {
+                    let scaled: Vec<DVec3> = vertices.iter().map(|v| *v * *scale).collect();
+                    let hull = super::mesh::hull_vertices(&scaled)
+                        .map_err(|reason| cx.error(node, "mesh", format!("`{name}` {reason}")))?;
+                    GeomShape::Hull {
+                        name,
+                        points_m: hull.into(),
+                    }
+                }
+                Some(asset) => GeomShape::Mesh {
+                    scale: asset.scale,
+                    file: asset.file.as_ref().map(|file| match &compiler.mesh_dir {
+                        Some(dir) if !file.starts_with('/') => format!("{dir}/{file}"),
+                        _ => file.clone(),
+                    }),
+                    name,
+                },
+                None => GeomShape::Mesh {
+                    name,
+                    scale: DVec3::ONE,
+                    file: None,
+                },
+            }
+        }
         other => {
             return Err(cx.error(
                 node,

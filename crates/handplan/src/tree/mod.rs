@@ -9,6 +9,7 @@
 pub mod chain_hand;
 mod finger_shapes;
 pub mod ik;
+pub mod mesh;
 pub mod mjcf;
 pub mod paper_finger;
 pub mod sidecar;
@@ -120,12 +121,24 @@ pub enum GeomShape {
         /// Its radii along its axes (m).
         radii_m: DVec3,
     },
-    /// A mesh, not read: MJCF's mesh asset name or URDF's file name, and URDF's scale.
+    /// A mesh not (yet) read: MJCF's mesh asset name or URDF's file name, its scale and the
+    /// file its vertices are in ([`mesh::resolve_meshes`] reads the colliding ones).
     Mesh {
         /// What names it.
         name: String,
-        /// URDF's `scale` (1 where not given).
+        /// Its scale (URDF's `scale`, MJCF's mesh asset's; 1 where not given).
         scale: DVec3,
+        /// Its file as the model names it (MJCF: under the compiler's `meshdir`); `None`
+        /// where the model gives none.
+        file: Option<String>,
+    },
+    /// A mesh's convex hull (what MuJoCo collides with): the hull's vertices, scaled, in the
+    /// geom's frame.
+    Hull {
+        /// The mesh it is the hull of.
+        name: String,
+        /// The hull's vertices (m).
+        points_m: std::sync::Arc<[DVec3]>,
     },
 }
 
@@ -153,7 +166,9 @@ impl GeomShape {
             GeomShape::Box { half_extents_m } => ShapeModel::Box {
                 half_extents_m: half_extents_m.to_array(),
             },
-            GeomShape::Ellipsoid { .. } | GeomShape::Mesh { .. } => return None,
+            GeomShape::Ellipsoid { .. } | GeomShape::Mesh { .. } | GeomShape::Hull { .. } => {
+                return None
+            }
         })
     }
 }

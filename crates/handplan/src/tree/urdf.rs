@@ -315,12 +315,16 @@ fn read_collision(
             radius_m: positive("radius")?,
             half_length_m: positive("length")? / 2.0,
         },
-        "mesh" => GeomShape::Mesh {
-            name: required(cx, shape, "filename")?.to_string(),
-            scale: cx
-                .numbers::<3>(shape, "scale")?
-                .map_or(DVec3::ONE, DVec3::from_array),
-        },
+        "mesh" => {
+            let file = required(cx, shape, "filename")?.to_string();
+            GeomShape::Mesh {
+                name: file.clone(),
+                scale: cx
+                    .numbers::<3>(shape, "scale")?
+                    .map_or(DVec3::ONE, DVec3::from_array),
+                file: Some(file),
+            }
+        }
         other => {
             return Err(cx.error(
                 shape,
@@ -945,7 +949,7 @@ mod tests {
         )
         .unwrap();
         assert!(
-            matches!(&mesh.geoms[0].shape, GeomShape::Mesh { name, scale } if name.ends_with("link.stl") && scale.x == 0.001)
+            matches!(&mesh.geoms[0].shape, GeomShape::Mesh { name, scale, .. } if name.ends_with("link.stl") && scale.x == 0.001)
         );
         for (geometry, expect) in [
             (r#"<box size="0.02 0 0.06"/>"#, "size"),

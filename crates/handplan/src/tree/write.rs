@@ -259,7 +259,8 @@ impl KinematicTree {
 
     /// The tree as an MJCF model named `model_name`: nested bodies with their `pos` and `quat`,
     /// hinge joints with their axes, anchors, ranges and reference values, sites, and couplings
-    /// as `<equality><joint polycoef>`, fixed tendons, geoms (meshes as comments); angles in
+    /// as `<equality><joint polycoef>`, fixed tendons, geoms (convex hulls as inline meshes,
+    /// meshes whose vertices were not read as comments); angles in
     /// radians. Its bodies have no inertia of their own: `boundmass` and `boundinertia` let
     /// MuJoCo compile the bodies without geoms. A
     /// jointless root body `world` at the origin (a URDF's root link `world`) is MuJoCo's world
@@ -316,9 +317,37 @@ impl KinematicTree {
             x,
             r#"  <compiler angle="radian" boundmass="1e-6" boundinertia="1e-12"/>"#
         );
+        // Convex hulls as inline meshes (MuJoCo collides with a mesh's hull).
+        let hulls: Vec<(usize, &[DVec3])> = self
+            .geoms
+            .iter()
+            .enumerate()
+            .filter_map(|(k, g)| match &g.shape {
+                GeomShape::Hull { points_m, .. } => Some((k, &points_m[..])),
+                _ => None,
+            })
+            .collect();
+        if !hulls.is_empty() {
+            let _ = writeln!(x, "  <asset>");
+            for (k, points) in hulls {
+                let vertex: Vec<String> = points.iter().map(|p| triple(*p)).collect();
+                let _ = writeln!(
+                    x,
+                    r#"    <mesh name="{}" vertex="{}"/>"#,
+                    hull_name(k),
+                    vertex.join(" ")
+                );
+            }
+            let _ = writeln!(x, "  </asset>");
+        }
         let _ = writeln!(x, "  <worldbody>");
-        for geom in self.geoms.iter().filter(|g| folded(g.body)) {
-            let _ = writeln!(x, "    {}", mjcf_geom(geom));
+        for (k, geom) in self
+            .geoms
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| folded(g.body))
+        {
+            let _ = writeln!(x, "    {}", mjcf_geom(k, geom));
         }
         for site in self.sites.iter().filter(|s| folded(s.body)) {
             site_element(&mut x, "    ", site);
@@ -366,8 +395,8 @@ impl KinematicTree {
                     number(joint.reference_rad)
                 );
             }
-            for geom in self.geoms.iter().filter(|g| g.body == b) {
-                let _ = writeln!(x, "{pad}  {}", mjcf_geom(geom));
+            for (k, geom) in self.geoms.iter().enumerate().filter(|(_, g)| g.body == b) {
+                let _ = writeln!(x, "{pad}  {}", mjcf_geom(k, geom));
             }
             for site in self.sites.iter().filter(|s| s.body == b) {
                 site_element(&mut x, &format!("{pad}  "), site);
@@ -414,12 +443,19 @@ impl KinematicTree {
     }
 }
 
-/// A geom as an MJCF `<geom>` (a mesh, whose asset is not read, as a comment).
-fn mjcf_geom(geom: &TreeGeom) -> String {
+/// The inline mesh asset of geom `k`'s convex hull.
+fn hull_name(k: usize) -> String {
+    format!("handplan_hull_{k}")
+}
+
+/// Geom `k` as an MJCF `<geom>` (a convex hull as its inline mesh asset; a mesh whose vertices
+/// were not read, as a comment).
+fn mjcf_geom(k: usize, geom: &TreeGeom) -> String {
     let q = geom.body_from_geom.rotation;
     let (kind, size) = match (&geom.shape, geom.shape.primitive()) {
         (_, Some(primitive)) => mjcf_shape(&primitive),
         (GeomShape::Ellipsoid { radii_m }, None) => ("ellipsoid", triple(*radii_m)),
+        (GeomShape::Hull { .. }, None) => ("mesh", String::new()),
         (shape, None) => {
             let name = match shape {
                 GeomShape::Mesh { name, .. } => name.as_str(),
@@ -441,8 +477,13 @@ fn mjcf_geom(geom: &TreeGeom) -> String {
     } else {
         r#" contype="0" conaffinity="0""#
     };
+    let size = if kind == "mesh" {
+        format!(r#"mesh="{}""#, hull_name(k))
+    } else {
+        format!(r#"size="{size}""#)
+    };
     format!(
-        r#"<geom{name} type="{kind}" size="{size}" pos="{}" quat="{} {} {} {}"{collides}/>"#,
+        r#"<geom{name} type="{kind}" {size} pos="{}" quat="{} {} {} {}"{collides}/>"#,
         triple(geom.body_from_geom.translation),
         number(q.w),
         number(q.x),
@@ -518,7 +559,11 @@ pub fn urdf_collisions(geom: &TreeGeom) -> Vec<(String, DPose3)> {
             pose,
         )],
         GeomShape::Ellipsoid { .. } => Vec::new(),
-        GeomShape::Mesh { ref name, scale } => {
+        // URDF has no inline meshes, and the hull's file is not written.
+        GeomShape::Hull { .. } => Vec::new(),
+        GeomShape::Mesh {
+            ref name, scale, ..
+        } => {
             let is_file = std::path::Path::new(name).extension().is_some();
             if !is_file {
                 return Vec::new();

@@ -14,12 +14,14 @@ use super::real_hands::real_hand;
 pub fn chain_hand(relative: &str) -> ChainHand {
     let file = real_hand(relative);
     let spec = parse_mjcf_hand(&std::fs::read_to_string(&file).unwrap(), relative).unwrap();
-    let xml = std::fs::read_to_string(file.parent().unwrap().join(&spec.mjcf)).unwrap();
-    let tree = if spec.urdf {
+    let model = file.parent().unwrap().join(&spec.mjcf);
+    let xml = std::fs::read_to_string(&model).unwrap();
+    let mut tree = if spec.urdf {
         handplan::tree::urdf::from_urdf_str(&xml, &spec.mjcf).unwrap()
     } else {
         handplan::tree::mjcf::from_mjcf_str(&xml, &spec.mjcf).unwrap()
     };
+    handplan::tree::mesh::resolve_meshes(&mut tree, model.parent().unwrap(), &spec.mjcf).unwrap();
     let mut hand = ChainHand::new(tree, &spec.name, &spec.palm_body, &spec.fingers).unwrap();
     hand.palm_normal = spec.palm_normal;
     hand
