@@ -103,6 +103,55 @@ fn bad_grasp_input_is_refused_naming_it_and_writes_nothing() {
     // A hand file of the paper's kind is not an MJCF hand file.
     let bh4 = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/bh4.toml");
     refused(&[bh4, "--ball-at-mm", "0,0,115"], 1, "MJCF hand file");
+    // The Shadow's hand file with a collision mesh missing or not a mesh: the body, the geom and
+    // the file are named.
+    let shadow = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/shadow_hand"
+    ));
+    for (mesh, says) in [
+        (None, "cannot be read"),
+        (Some("v 0 0 nan\n"), "not a finite coordinate"),
+        (Some("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n"), "flat"),
+    ] {
+        let copy = dir.path().join("shadow");
+        std::fs::create_dir_all(copy.join("assets")).unwrap();
+        for file in ["shadow.toml", "right_hand.xml"] {
+            std::fs::copy(shadow.join(file), copy.join(file)).unwrap();
+        }
+        for file in ["forearm_collision.obj", "th_distal_pst.obj"] {
+            std::fs::copy(
+                shadow.join("assets").join(file),
+                copy.join("assets").join(file),
+            )
+            .unwrap();
+        }
+        let distal = copy.join("assets/f_distal_pst.obj");
+        let _ = std::fs::remove_file(&distal);
+        if let Some(text) = mesh {
+            std::fs::write(&distal, text).unwrap();
+        }
+        let toml = copy.join("shadow.toml");
+        refused(
+            &[toml.to_str().unwrap(), "--ball-at-mm", "10,-50,100"],
+            1,
+            says,
+        );
+        let out = handplan()
+            .args([
+                "grasp",
+                toml.to_str().unwrap(),
+                "--ball-at-mm",
+                "10,-50,100",
+            ])
+            .assert()
+            .code(1);
+        let stderr = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+        assert!(
+            stderr.contains("rh_ffdistal") && stderr.contains("f_distal_pst.obj"),
+            "{stderr}"
+        );
+    }
 }
 
 #[test]

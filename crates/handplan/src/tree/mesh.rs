@@ -271,7 +271,7 @@ pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &
             continue;
         }
         let body = &tree.bodies[geom.body].name;
-        let field = format!("body `{body}` mesh geom `{name}`");
+        let field = format!("<geom mesh=\"{name}\"> of body \"{body}\"");
         let path = mesh_path(model_dir, file);
         let fail = |reason: String| {
             mesh_error(
@@ -459,7 +459,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("model.xml") && e.contains("body `link`") && e.contains("cube.obj"),
+            e.contains("model.xml") && e.contains("body \"link\"") && e.contains("cube.obj"),
             "{e}"
         );
         std::fs::remove_dir_all(&dir).unwrap();
