@@ -52,15 +52,15 @@ pub fn picture(plan: &ChainPlan, hand: &ChainHand, path: &Path) -> Result<Vec<u8
     let poses = hand.body_poses_in_palm(&sample.q_rad)?;
     let mut shapes = Vec::new();
     for geom in hand.tree.geoms.iter().filter(|g| g.collides) {
-        let Some(shape) = geom.shape.primitive() else {
-            continue;
+        // A shape's outline points (a hull's are its vertices), drawn as their 2D hull.
+        let local = match (&geom.shape, geom.shape.primitive()) {
+            (_, Some(shape)) => outline(&shape),
+            (handplan::tree::GeomShape::Hull { points_m, .. }, None) => points_m.to_vec(),
+            _ => continue,
         };
         let pose = poses[geom.body] * geom.body_from_geom;
         let colour = hand.owner[geom.body].map_or(PALM, |f| FINGER_COLOURS[f % 6]);
-        let points = outline(&shape)
-            .into_iter()
-            .map(|p| pose.transform_point(p))
-            .collect();
+        let points = local.into_iter().map(|p| pose.transform_point(p)).collect();
         shapes.push(Shape {
             points,
             centre: pose.translation,
