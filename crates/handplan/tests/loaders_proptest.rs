@@ -205,4 +205,92 @@ proptest! {
             prop_assert!(poses.iter().all(|p| p.translation.is_finite() && p.rotation.is_finite()));
         }
     }
+
+    /// Mesh files (the Shadow's forearm collision mesh as OBJ, and as binary STL): what loads
+    /// is finite, and its hull, where it has one, is finite too.
+    #[test]
+    fn mutated_mesh_files_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..27000, len in 1usize..40, pick in 0usize..100,
+        binary in any::<bool>(),
+    ) {
+        let obj = include_str!("../../../examples/hands/shadow_hand/assets/forearm_collision.obj");
+        let (bytes, name) = if binary {
+            let original = binary_stl_of(obj);
+            let at = at % original.len();
+            let mut bytes = original.clone();
+            // Binary: a span cut, or bytes overwritten with hostile floats (NaN, infinities).
+            match kind % 3 {
+                0 => {
+                    bytes.drain(at..(at + len).min(original.len()));
+                }
+                1 => {
+                    let hostile = [f32::NAN, f32::INFINITY, -1e38, 0.0][pick % 4].to_le_bytes();
+                    for (k, b) in bytes.iter_mut().skip(at).take(len).enumerate() {
+                        *b = hostile[k % 4];
+                    }
+                }
+                _ => bytes[at] ^= 0xff,
+            }
+            (bytes, "mutated.stl")
+        } else {
+            (mutate(obj, kind, at, len, pick).into_bytes(), "mutated.obj")
+        };
+        if let Ok(points) = handplan::tree::mesh::mesh_vertices(&bytes, name) {
+            prop_assert!(points.iter().all(|p| p.is_finite()));
+            if let Ok(hull) = handplan::tree::mesh::hull_vertices(&points) {
+                prop_assert!(hull.len() >= 4 && hull.iter().all(|p| p.is_finite()));
+            }
+        }
+    }
+
+    /// MJCF with mesh assets (an inline hull, a class's scale): what loads has finite hulls.
+    #[test]
+    fn mutated_mjcf_meshes_load_or_fail_typed(
+        kind in 0u8..5, at in 0usize..700, len in 1usize..40, pick in 0usize..100,
+    ) {
+        let text = mutate(MESH_MODEL, kind, at, len, pick);
+        if let Ok(tree) = handplan::tree::mjcf::from_mjcf_str(&text, "mutated.xml") {
+            for geom in &tree.geoms {
+                if let handplan::tree::GeomShape::Hull { points_m, .. } = &geom.shape {
+                    prop_assert!(points_m.len() >= 4 && points_m.iter().all(|p| p.is_finite()));
+                }
+            }
+        }
+    }
+}
+
+/// A model with an inline mesh, scaled by its class, and a mesh named by file.
+const MESH_MODEL: &str = r#"<mujoco><compiler meshdir="assets"/>
+  <default><default class="hand"><mesh scale="0.001 0.001 0.001"/></default></default>
+  <asset>
+    <mesh name="tet" class="hand" vertex="0 0 0 10 0 0 0 10 0 0 0 10 2 2 2"/>
+    <mesh file="pad.obj" scale="1 1 2"/>
+  </asset>
+  <worldbody><body name="b" pos="0 0 0.1"><joint name="j" axis="0 1 0"/>
+    <geom type="mesh" mesh="tet" pos="0 0 0.01"/><geom type="mesh" mesh="pad"/>
+  </body></worldbody></mujoco>"#;
+
+/// The OBJ's vertices as a binary STL of triangles of consecutive vertices.
+fn binary_stl_of(obj: &str) -> Vec<u8> {
+    let vertices: Vec<[f32; 3]> = obj
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    let triangles: Vec<&[[f32; 3]]> = vertices.chunks_exact(3).collect();
+    let mut bytes = vec![0u8; 80];
+    bytes.extend((triangles.len() as u32).to_le_bytes());
+    for t in triangles {
+        bytes.extend([0u8; 12]);
+        for v in t {
+            for c in v {
+                bytes.extend(c.to_le_bytes());
+            }
+        }
+        bytes.extend([0u8; 2]);
+    }
+    bytes
 }

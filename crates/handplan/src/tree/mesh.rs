@@ -188,13 +188,28 @@ pub fn hull_vertices(points: &[DVec3]) -> std::result::Result<Vec<DVec3>, String
             points.len()
         ));
     }
-    let flat = || "is flat (its vertices lie in a plane or on a line): no solid hull".to_string();
-    if thickness(points) <= 1e-9 * extent(points) {
+    let flat = || {
+        "is flat (its vertices lie in a plane or on a line, or nearly: thinner than a \
+         millionth of its size): no solid hull"
+            .to_string()
+    };
+    // parry drops the vertices of a sliver within its tolerance: the hull it gives is checked
+    // as the points are.
+    let solid =
+        |points: &[DVec3]| points.len() >= 4 && thickness(points) > MIN_THICKNESS * extent(points);
+    if !solid(points) {
         return Err(flat());
     }
     let hull = ConvexPolyhedron::from_convex_hull(points).ok_or_else(flat)?;
-    Ok(hull.points().to_vec())
+    let vertices = hull.points().to_vec();
+    if !solid(&vertices) {
+        return Err(flat());
+    }
+    Ok(vertices)
 }
+
+/// The thinnest a hull may be, relative to its size.
+const MIN_THICKNESS: f64 = 1e-6;
 
 /// The largest distance of any point from the first.
 fn extent(points: &[DVec3]) -> f64 {
@@ -381,6 +396,14 @@ mod tests {
         }
         let flat = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::new(1.0, 1.0, 0.0)];
         assert!(hull_vertices(&flat).unwrap_err().contains("flat"));
+        // A sliver whose fourth vertex parry's hull drops (found by the loaders' property test).
+        let sliver = [
+            DVec3::ZERO,
+            DVec3::X * -10.0,
+            DVec3::Y * 0.01,
+            DVec3::Z * 0.01,
+        ];
+        assert!(hull_vertices(&sliver).unwrap_err().contains("flat"));
         assert!(hull_vertices(&flat[..3]).unwrap_err().contains("four"));
     }
 
