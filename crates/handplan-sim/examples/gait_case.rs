@@ -1,7 +1,7 @@
 //! One gait in physics, phase by phase: where the ball's pose leaves the plan.
 //!
 //! `cargo run --release -p handplan-sim --example gait_case -- AX AY AZ DEG [up|down|sideways]`
-//! (`HANDPLAN_FEEDBACK=1`: with ball-pose feedback).
+//! (`HANDPLAN_FEEDBACK=1`: with ball-pose and grip force feedback).
 
 use handplan::glam::{DQuat, DVec3, EulerRot};
 use handplan::planner::plan;
@@ -34,6 +34,7 @@ fn main() {
         keep_series: true,
         // HANDPLAN_FEEDBACK=1: with ball-pose feedback.
         pose_feedback: std::env::var("HANDPLAN_FEEDBACK").is_ok_and(|v| v == "1"),
+        grip_feedback: std::env::var("HANDPLAN_FEEDBACK").is_ok_and(|v| v == "1"),
         ..SimOptions::for_plan(&p)
     };
     let r = simulate(&p, &hand, &options).expect("simulates");

@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p handplan-sim --example gait_sweep [-- AXES [PALM] [--no-physics]
 //! [--feedback] [--angles A,B,..]]` (AXES random axes per angle, default 20; PALM up, down or
-//! sideways, default up; `--feedback` simulates with ball-pose feedback). The `warned` column is
+//! sideways, default up; `--feedback` simulates with ball-pose and grip force feedback). The `warned` column is
 //! the planner's own warning (`plan.unsettled`) that the ball is not held still somewhere.
 
 use std::time::Instant;
@@ -118,6 +118,7 @@ fn main() {
                     until_phase: "operate".into(),
                     keep_series: false,
                     pose_feedback,
+                    grip_feedback: pose_feedback,
                     ..SimOptions::for_plan(&p)
                 };
                 match simulate(&p, &hand, &options) {
@@ -145,7 +146,11 @@ fn main() {
         tally.3 += held_count - held_before;
         tally.4 += unwarned_falls - unwarned_before;
     }
-    let mode = if pose_feedback { ", pose feedback" } else { "" };
+    let mode = if pose_feedback {
+        ", pose and grip feedback"
+    } else {
+        ""
+    };
     println!(
         "\n| rotation | cases | plan | held (palm {palm}{mode}) | dropped unwarned |\n|---|---|---|---|---|"
     );

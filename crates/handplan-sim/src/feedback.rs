@@ -13,8 +13,16 @@
 //! fingers that stay while another is re-placed, the lifted one while it unloads) hold it where
 //! the corrected stroke left it. Where the correction cannot be rolled (a joint range, a
 //! singular posture, a measured tip off the ball) the stroke runs as planned.
+//!
+//! The same hand senses its contact forces (fingertip force sensors, or the motors' currents):
+//! with feedback each finger's grip is regulated on its measured normal force ([`GripRegulator`]).
+//! Open loop the grip is a feed-forward force on top of the position servo, and where the ball
+//! drifts a few tenths of a millimetre from a finger's planned contact the servo's stiffness
+//! takes the grip away (on the BH-4 about 4 N/mm at the tip against a 1-2 N grip): the finger
+//! stops pressing, the two left pinch the ball, and it rolls out between them (seen in rapier in
+//! long gaits and palm down).
 
-use handplan::glam::DQuat;
+use handplan::glam::{DQuat, DVec3};
 use handplan::glamx::DPose3;
 use handplan::hand::pose_from_row_major;
 use handplan::plan::{PhaseKind, Plan};
@@ -30,6 +38,57 @@ const MAX_TIP_GAP_M: f64 = 1e-3;
 /// The most a joint (rad) of the corrected stroke's first sample may differ from the measured
 /// posture: more means the IK put the finger on another branch.
 const MAX_START_JUMP_RAD: f64 = 0.05;
+
+/// How fast (1/s) the grip's correction follows a finger's normal force error: the force
+/// error is integrated, so a lost grip comes back within about 10 ms.
+pub const GRIP_FEEDBACK_RATE: f64 = 100.0;
+
+/// Each finger's grip regulated on its measured normal force, one way: the commanded force is
+/// the planned one plus the integral of the shortfall (what the plan asks less what the ball
+/// feels), never less than planned and at most two grips more (a finger that lost its contact
+/// does not wind up); reset whenever the plan asks that finger for no grip. Only a lost grip is
+/// restored: a finger that feels more than its share is carrying the ball's weight, which the
+/// planned shares (a squeeze balanced without gravity) leave out, and easing it off lets the ball
+/// slide (tried: regulated both ways, rapier held 2 of 19 turns of 90 deg with the palm
+/// sideways, 10 without the regulation, 11 one way).
+#[derive(Debug, Clone)]
+pub(crate) struct GripRegulator {
+    extra_n: Vec<f64>,
+}
+
+impl GripRegulator {
+    pub(crate) fn new(fingers: usize) -> GripRegulator {
+        GripRegulator {
+            extra_n: vec![0.0; fingers],
+        }
+    }
+
+    /// Corrects the planned grip `forces` (per finger, along its inward normal) by the normal
+    /// forces `measured_n` of the step before, over a step of `dt_s`; `grip_n` is the grip of a
+    /// fully pressing finger.
+    pub(crate) fn regulate(
+        &mut self,
+        forces: &mut [DVec3],
+        measured_n: &[f64],
+        dt_s: f64,
+        grip_n: f64,
+    ) {
+        for ((force, extra), measured) in forces
+            .iter_mut()
+            .zip(self.extra_n.iter_mut())
+            .zip(measured_n)
+        {
+            let wanted = force.length();
+            if wanted <= 0.0 {
+                *extra = 0.0;
+                continue;
+            }
+            *extra =
+                (*extra + GRIP_FEEDBACK_RATE * (wanted - measured) * dt_s).clamp(0.0, 2.0 * grip_n);
+            *force *= (wanted + *extra) / wanted;
+        }
+    }
+}
 
 /// Rolls operate phase `phase` of `executed` from the measured ball pose and joints, writing the
 /// corrected joints into `executed`'s samples; `false` (and `executed` untouched) where it
@@ -171,9 +230,37 @@ fn rolled_stroke(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use handplan::glam::DVec3;
     use handplan::planner::plan;
     use handplan::task::Task;
+
+    /// A finger that feels less than it is asked for presses harder, one that feels more
+    /// presses as planned, within the bounds; a finger asked for nothing is reset.
+    #[test]
+    fn the_grip_follows_the_measured_force() {
+        let mut regulator = GripRegulator::new(3);
+        let planned = [DVec3::X, -DVec3::X, DVec3::ZERO];
+        let mut forces = planned;
+        // 10 ms at 1 kHz with the first finger feeling nothing and the second twice its grip.
+        for _ in 0..10 {
+            forces = planned;
+            regulator.regulate(&mut forces, &[0.0, 2.0, 0.0], 1e-3, 1.0);
+        }
+        assert!((forces[0].x - 2.0).abs() < 1e-12, "{forces:?}");
+        assert!((forces[1].x + 1.0).abs() < 1e-12, "{forces:?}");
+        assert_eq!(forces[2], DVec3::ZERO);
+        // Wound up no further than two grips more.
+        for _ in 0..1000 {
+            forces = planned;
+            regulator.regulate(&mut forces, &[0.0, 2.0, 0.0], 1e-3, 1.0);
+        }
+        assert!((forces[0].x - 3.0).abs() < 1e-12, "{forces:?}");
+        // Asked for nothing: reset.
+        let mut off = [DVec3::ZERO; 3];
+        regulator.regulate(&mut off, &[0.0; 3], 1e-3, 1.0);
+        let mut on = planned;
+        regulator.regulate(&mut on, &[1.0, 1.0, 0.0], 1e-3, 1.0);
+        assert!((on[0].x - 1.0).abs() < 1e-12, "{on:?}");
+    }
 
     /// The demo ball turned 90 deg about the palm normal (one stroke), the stroke's phase index,
     /// the planned ball pose and joints at its start.

@@ -130,6 +130,10 @@ pub struct SimOptions {
     /// Ball-pose feedback: start every stroke from the ball's measured pose, as a hand that
     /// senses it would (see `feedback.rs`); the plan runs open loop without it. Default false.
     pub pose_feedback: bool,
+    /// Grip force feedback: regulate each finger's grip on its measured contact normal force
+    /// (`feedback::GripRegulator`), as a hand with fingertip force sensing would; without it the
+    /// grip is feed-forward on the position servo. Default false.
+    pub grip_feedback: bool,
 }
 
 impl Default for SimOptions {
@@ -161,6 +165,7 @@ impl Default for SimOptions {
             velocity_feedforward: true,
             grip_force_n: 1.0,
             pose_feedback: false,
+            grip_feedback: false,
         }
     }
 }
@@ -756,6 +761,11 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     let mut force_sums = vec![(0.0f64, 0.0f64); hand.fingers.len()];
     let mut force_steps = 0usize;
     let mut grip_was_on = false;
+    // With feedback the grip follows the contact forces felt in the step before.
+    let mut grip_regulator = options
+        .grip_feedback
+        .then(|| feedback::GripRegulator::new(hand.fingers.len()));
+    let mut felt_n = vec![0.0f64; hand.fingers.len()];
     // What runs: the plan, or with pose feedback a copy whose strokes are rolled from the
     // measured ball as each begins.
     let mut executed = std::borrow::Cow::Borrowed(plan);
@@ -805,7 +815,10 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
             .iter()
             .any(|&w| w > 0.0);
         if gripping || grip_was_on {
-            let forces = grip_forces_at(plan, t, options.grip_force_n);
+            let mut forces = grip_forces_at(plan, t, options.grip_force_n);
+            if let Some(regulator) = grip_regulator.as_mut() {
+                regulator.regulate(&mut forces, &felt_n, dt, options.grip_force_n);
+            }
             world.set_grip_forces(&forces);
             grip_was_on = gripping;
         }
@@ -847,6 +860,7 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
 
         // Contacts: grip forces and interference.
         let contacts = world.contacts();
+        felt_n.clone_from(&contacts.ball_normal);
         for (sum, (n, f)) in force_sums
             .iter_mut()
             .zip(contacts.ball_normal.iter().zip(&contacts.ball_friction))
@@ -1191,11 +1205,16 @@ pub fn simulate(plan: &Plan, hand: &Hand, options: &SimOptions) -> Result<SimRep
     } else {
         verdict
     };
-    let verdict = if options.pose_feedback {
-        format!("{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured ball)")
-    } else {
-        verdict
-    };
+    let verdict =
+        match (options.pose_feedback, options.grip_feedback) {
+            (true, grip) => format!(
+            "{verdict} (ball-pose feedback: {feedback_strokes} stroke(s) rolled from the measured \
+             ball{})",
+            if grip { "; the grip on the measured contact forces" } else { "" }
+        ),
+            (false, true) => format!("{verdict} (the grip on the measured contact forces)"),
+            (false, false) => verdict,
+        };
 
     Ok(SimReport {
         held,

@@ -477,6 +477,40 @@ fn the_planner_warns_before_physics_drops_the_ball_palm_down() {
     }
 }
 
+/// Palm down, the gait the planner warns of and open loop rapier drops (above) is held when the
+/// grip follows the measured contact forces: open loop, a finger whose contact drifts a few
+/// tenths of a millimetre away stops pressing (its servo's stiffness takes the grip away), and
+/// the two left pinch the ball until it rolls out between them. Ball-pose feedback alone does
+/// not hold it; with grip force feedback too it ends within 1 mm and 1 deg.
+#[test]
+fn grip_force_feedback_holds_palm_down_what_open_loop_drops() {
+    use handplan::glam::{DQuat, DVec3, EulerRot};
+    let hand = Hand::bh4();
+    let mut task = Task::ball();
+    task.operation.translation_m = [0.0; 3];
+    let axis = DVec3::new(0.68, -0.73, -0.07).normalize();
+    let (z, y, x) = DQuat::from_axis_angle(axis, 45f64.to_radians()).to_euler(EulerRot::ZYX);
+    task.operation.rotation_xyz_rad = [x, y, z];
+    task.physics.world_from_palm = PALM_DOWN;
+    let plan = handplan::planner::plan(&task, &hand).expect("plans");
+    assert!(replacements(&plan) >= 1 && !plan.unsettled.is_empty());
+    let run = |pose_feedback: bool, grip_feedback: bool| {
+        let options = SimOptions {
+            pose_feedback,
+            grip_feedback,
+            ..SimOptions::for_plan(&plan)
+        };
+        let r = simulate(&plan, &hand, &options).unwrap();
+        println!("pose {pose_feedback}, grip {grip_feedback}: {}", r.verdict);
+        r
+    };
+    assert!(!run(false, false).held);
+    assert!(!run(true, false).held);
+    let r = run(true, true);
+    assert!(r.held, "{}", r.verdict);
+    assert!(r.final_position_error_mm <= 1.0 && r.final_rotation_error_deg <= 1.0);
+}
+
 /// The BH-4 with `shapes` on its index finger's links.
 fn index_with_shapes(shapes: Vec<handplan::hand::LinkShape>) -> Hand {
     let mut model = Hand::bh4().to_model();

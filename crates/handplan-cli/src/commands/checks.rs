@@ -200,9 +200,10 @@ pub struct SimulateArgs {
     /// (palm down).
     #[arg(long, value_enum)]
     palm: Option<PalmFacing>,
-    /// Ball-pose feedback: start every stroke of the operation from the ball's measured pose
-    /// (the fingers rolled from where it is to where the stroke ends), as a hand that senses
-    /// the ball would; without it the plan runs open loop.
+    /// Feedback: start every stroke of the operation from the ball's measured pose (the
+    /// fingers rolled from where it is to where the stroke ends) and regulate each finger's
+    /// grip on its measured contact force, as a hand that senses both would; without it the
+    /// plan runs open loop.
     #[arg(long)]
     feedback: bool,
     /// The full report as JSON on stdout.
@@ -290,6 +291,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
         dt_s: args.step_ms * 1e-3,
         stiffness_nm_per_rad: args.stiffness,
         pose_feedback: args.feedback,
+        grip_feedback: args.feedback,
         ..SimOptions::for_plan(&plan)
     };
     if let Some(grip) = args.grip {
