@@ -608,16 +608,20 @@ mod tests {
             <body name="btip" pos="0 0 0.035"/></body></body>
       </body></worldbody></mujoco>"#;
 
-    fn hand() -> ChainHand {
-        let tree = from_mjcf_str(HAND, "two.xml").unwrap();
-        let spec = |n: &str| TreeFingerSpec {
+    /// Finger `n` of the two: its tip an 8 mm semi-ball at the tip body's origin.
+    fn spec(n: &str) -> TreeFingerSpec {
+        TreeFingerSpec {
             name: n.into(),
             tip_body: format!("{n}tip"),
             tip_point_m: DVec3::ZERO,
             tip_radius_m: 0.008,
             coupling: None,
             link_radii_m: [0.0; 3],
-        };
+        }
+    }
+
+    fn hand() -> ChainHand {
+        let tree = from_mjcf_str(HAND, "two.xml").unwrap();
         ChainHand::new(tree, "two", "palm", &[spec("a"), spec("b")]).unwrap()
     }
 
@@ -701,14 +705,6 @@ mod tests {
                 .shape,
             GeomShape::Hull { .. }
         ));
-        let spec = |n: &str| TreeFingerSpec {
-            name: n.into(),
-            tip_body: format!("{n}tip"),
-            tip_point_m: DVec3::ZERO,
-            tip_radius_m: 0.008,
-            coupling: None,
-            link_radii_m: [0.0; 3],
-        };
         ChainHand::new(tree, "two", "palm", &[spec("a"), spec("b")]).unwrap()
     }
 

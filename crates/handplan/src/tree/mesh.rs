@@ -274,12 +274,7 @@ pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &
     let mut read: HashMap<PathBuf, Arc<[DVec3]>> = HashMap::new();
     for k in 0..tree.geoms.len() {
         let geom = &tree.geoms[k];
-        let GeomShape::Mesh {
-            name,
-            scale,
-            file: Some(file),
-        } = &geom.shape
-        else {
+        let GeomShape::Mesh { name, scale, file } = &geom.shape else {
             continue;
         };
         if !geom.collides {
@@ -287,6 +282,16 @@ pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &
         }
         let body = &tree.bodies[geom.body].name;
         let field = format!("<geom mesh=\"{name}\"> of body \"{body}\"");
+        let Some(file) = file else {
+            return Err(mesh_error(
+                source_name,
+                field,
+                format!(
+                    "names the mesh `{name}`, which no <asset><mesh> of the model defines; \
+                     define it (file or vertex), or give the geom a primitive shape"
+                ),
+            ));
+        };
         let path = mesh_path(model_dir, file);
         let fail = |reason: String| {
             mesh_error(
@@ -486,6 +491,20 @@ mod tests {
             "{e}"
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_colliding_geom_of_an_undefined_mesh_is_refused() {
+        let xml = r#"<mujoco><worldbody><body name="b"><geom type="mesh" mesh="nowhere"/>
+            </body></worldbody></mujoco>"#;
+        let mut tree = crate::tree::mjcf::from_mjcf_str(xml, "m.xml").unwrap();
+        let e = resolve_meshes(&mut tree, Path::new("."), "m.xml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("nowhere") && e.contains("no <asset><mesh>"),
+            "{e}"
+        );
     }
 
     #[test]
