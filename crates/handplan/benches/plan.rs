@@ -1,6 +1,7 @@
 //! The whole demo plan (the paper's ball task on the BH-4), all four phases, sampled at 1 kHz,
-//! without and with the interference check; the turning demos likewise; and a real hand's ball
-//! grasp planned as a chain hand (the Allegro: synthesis over the ball's surface, motion, check).
+//! without and with the interference check; the turning demos likewise; and real hands' ball
+//! grasps planned as chain hands (synthesis over the ball's surface, motion, check): the Allegro
+//! on its boxes, the Shadow on its distal meshes' convex hulls.
 //!
 //! `cargo bench -p handplan --bench plan`.
 
@@ -10,6 +11,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use handplan::planner::{plan, plan_with, PlanOptions};
 use handplan::task::Task;
 use handplan::Hand;
+
+#[path = "../tests/common/real_hands.rs"]
+mod real_hands;
+// Shared with the tests, which use the rest of it.
+#[allow(dead_code)]
+#[path = "../tests/common/chain_hands.rs"]
+mod chain_hands;
 
 fn demo_plan(c: &mut Criterion) {
     let hand = Hand::bh4();
@@ -71,42 +79,41 @@ fn chain_grasp(c: &mut Criterion) {
     use handplan::grasp::surface::BallGraspOptions;
     use handplan::plan::chain::ChainBall;
     use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
-    let dir = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/hands/allegro_hand"
-    );
-    let text = std::fs::read_to_string(format!("{dir}/allegro.toml")).expect("the hand file");
-    let spec = handplan::tree::sidecar::parse_mjcf_hand(&text, "allegro.toml").expect("parses");
-    let xml = std::fs::read_to_string(format!("{dir}/{}", spec.mjcf)).expect("the URDF");
-    let tree = handplan::tree::urdf::from_urdf_str(&xml, "allegro").expect("the URDF parses");
-    let hand = handplan::tree::chain_hand::ChainHand::new(
-        tree,
-        &spec.name,
-        &spec.palm_body,
-        &spec.fingers,
-    )
-    .expect("the hand");
-    let ball = ChainBall {
-        center_m: [0.05, 0.01, 0.045],
+    let ball = |center_m: [f64; 3]| ChainBall {
+        center_m,
         radius_m: 0.03,
         mass_kg: 0.1,
         friction: 1.0,
     };
     let mut group = c.benchmark_group("chain");
     group.sample_size(10);
-    group.bench_function("allegro_ball_grasp_with_check", |b| {
-        b.iter(|| {
-            black_box(
-                plan_chain_grasp(
-                    &hand,
-                    ball,
-                    &BallGraspOptions::default(),
-                    &ChainTiming::default(),
+    for (name, file, at) in [
+        (
+            "allegro_ball_grasp_with_check",
+            "allegro_hand/allegro.toml",
+            [0.05, 0.01, 0.045],
+        ),
+        (
+            "shadow_ball_grasp_with_check",
+            "shadow_hand/shadow.toml",
+            [0.01, -0.05, 0.1],
+        ),
+    ] {
+        let hand = chain_hands::chain_hand(file);
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                black_box(
+                    plan_chain_grasp(
+                        &hand,
+                        ball(at),
+                        &BallGraspOptions::default(),
+                        &ChainTiming::default(),
+                    )
+                    .expect("plans"),
                 )
-                .expect("plans"),
-            )
-        })
-    });
+            })
+        });
+    }
     group.finish();
 }
 

@@ -1,6 +1,6 @@
-//! The real hands the repository carries in `examples/hands` (their XML and licences, without mesh
-//! files; `$HANDPLAN_REAL_HANDS` names another copy, such as `scripts/fetch-real-hands`' with the
-//! meshes): the Menagerie's Shadow hand, the LEAP hand and the Wonik Allegro hand. Shared by the
+//! The real hands the repository carries in `examples/hands` (their XML and licences, of their
+//! meshes only the Shadow's collision meshes; `$HANDPLAN_REAL_HANDS` names another copy, such as
+//! `scripts/fetch-real-hands`' with all the meshes): the Menagerie's Shadow hand, the LEAP hand and the Wonik Allegro hand. Shared by the
 //! tests of `handplan` and `handplan-sim`.
 
 use std::path::{Path, PathBuf};
