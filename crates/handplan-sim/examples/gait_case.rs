@@ -32,7 +32,7 @@ fn main() {
     let options = SimOptions {
         until_phase: "operate".into(),
         keep_series: true,
-        // HANDPLAN_FEEDBACK=1: with ball-pose feedback.
+        // HANDPLAN_FEEDBACK=1: with ball-pose and grip force feedback.
         pose_feedback: std::env::var("HANDPLAN_FEEDBACK").is_ok_and(|v| v == "1"),
         grip_feedback: std::env::var("HANDPLAN_FEEDBACK").is_ok_and(|v| v == "1"),
         ..SimOptions::for_plan(&p)

@@ -4,8 +4,9 @@
 //!
 //! `cargo run --release -p handplan-sim --example gait_sweep [-- AXES [PALM] [--no-physics]
 //! [--feedback] [--angles A,B,..]]` (AXES random axes per angle, default 20; PALM up, down or
-//! sideways, default up; `--feedback` simulates with ball-pose and grip force feedback). The `warned` column is
-//! the planner's own warning (`plan.unsettled`) that the ball is not held still somewhere.
+//! sideways, default up; `--feedback` simulates with ball-pose and grip force feedback). The
+//! `warned` column is the planner's own warning (`plan.unsettled`) that the ball is not held
+//! still somewhere.
 
 use std::time::Instant;
 

@@ -380,8 +380,8 @@ pub fn ball_grasp(
     if let Some((_, mut best)) = passed.into_iter().min_by(|a, b| a.0.total_cmp(&b.0)) {
         best.report.notes.push(format!(
             "the least-pushing of {tried} clear, force-closure choices; {} others were refused: \
-             {} put two fingers within {:.1} mm, {} had no clear joint-space approach, {} were \
-             not force closure",
+             {} put two fingers within {:.1} mm (or a link near the ball, or a pad into it), {} \
+             had no clear joint-space approach, {} were not force closure",
             refused.0 + refused.1 + refused.2,
             refused.0,
             options.clearance_m * 1e3,
@@ -397,9 +397,9 @@ pub fn ball_grasp(
         time_s: 0.0,
         reason: format!(
             "every finger reaches the ball ({} contacts each at least), but of the {} best \
-             choices {} put two fingers within {:.1} mm of each other, {} have no clear \
-             joint-space approach from rest and {} are not force closure with friction {}; move \
-             the ball or give a larger friction",
+             choices {} put two fingers within {:.1} mm of each other (or a link near the ball, \
+             or a fingertip's pad into it), {} have no clear joint-space approach from rest and \
+             {} are not force closure with friction {}; move the ball or give a larger friction",
             lists.iter().map(|l| l.len()).min().unwrap_or(0),
             choices.len().min(PROVE),
             refused.0,
