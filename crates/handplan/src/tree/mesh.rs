@@ -267,11 +267,13 @@ pub fn mesh_path(model_dir: &Path, name: &str) -> PathBuf {
 }
 
 /// Reads every colliding mesh geom of `tree` (a model read from a file in `model_dir`, named
-/// `source_name` in errors) and puts its convex hull in its place, each file read once.
+/// `source_name` in errors) and puts its convex hull in its place, each file read once and each
+/// hull (a file at a scale) computed once.
 /// Errors: a file that is missing, too large, malformed, or flat, naming the geom's body and
 /// the file.
 pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &str) -> Result<()> {
     let mut read: HashMap<PathBuf, Arc<[DVec3]>> = HashMap::new();
+    let mut hulls: HashMap<(PathBuf, [u64; 3]), Arc<[DVec3]>> = HashMap::new();
     for k in 0..tree.geoms.len() {
         let geom = &tree.geoms[k];
         let GeomShape::Mesh { name, scale, file } = &geom.shape else {
@@ -329,12 +331,21 @@ pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &
                 points
             }
         };
-        let scaled: Vec<DVec3> = raw.iter().map(|p| *p * *scale).collect();
-        let hull = hull_vertices(&scaled).map_err(fail)?;
+        // Geoms of one mesh at one scale (the Shadow's four finger phalanges) share its hull.
+        let key = (path.clone(), scale.to_array().map(f64::to_bits));
+        let hull = match hulls.get(&key) {
+            Some(hull) => hull.clone(),
+            None => {
+                let scaled: Vec<DVec3> = raw.iter().map(|p| *p * *scale).collect();
+                let hull: Arc<[DVec3]> = hull_vertices(&scaled).map_err(fail)?.into();
+                hulls.insert(key, hull.clone());
+                hull
+            }
+        };
         let name = name.clone();
         tree.geoms[k].shape = GeomShape::Hull {
             name,
-            points_m: hull.into(),
+            points_m: hull,
         };
     }
     Ok(())
