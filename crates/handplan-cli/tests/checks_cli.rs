@@ -431,3 +431,79 @@ fn export_model_refuses_what_urdf_cannot_say_and_writes_nothing() {
     }
     assert!(std::fs::read_to_string(&mjcf).unwrap().contains("0.1 0 0"));
 }
+
+/// The Shadow hand's MJCF, its collision meshes read as convex hulls, exported to URDF: each
+/// hull goes to an OBJ file beside the URDF, and the URDF read back (through the files) has the
+/// same hulls in the same places as the MJCF.
+#[test]
+fn export_model_writes_the_hulls_beside_a_urdf() {
+    use handplan::glam::DVec3;
+    use handplan::tree::{mesh::resolve_meshes, GeomShape, KinematicTree};
+    let shadow = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/shadow_hand/right_hand.xml"
+    ));
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = dir.path().join("shadow.urdf");
+    let out = handplan()
+        .args(["export", "--json", "--format", "urdf", "--model"])
+        .arg(shadow)
+        .arg("-o")
+        .arg(&urdf)
+        .assert()
+        .success();
+    let report = json_of(&out.get_output().stdout);
+    let meshes = report["hull_meshes"].as_array().unwrap();
+    // Four finger tips, the thumb's and the forearm.
+    assert_eq!(meshes.len(), 6, "{report}");
+    for mesh in meshes {
+        let path = std::path::Path::new(mesh.as_str().unwrap());
+        assert!(path.starts_with(dir.path()) && path.exists(), "{path:?}");
+        let name = path.file_name().unwrap().to_string_lossy();
+        assert!(name.starts_with("shadow_hull_") && name.ends_with(".obj"));
+    }
+    // World-frame hulls at the zero posture, per body.
+    let hulls = |tree: &KinematicTree| -> Vec<(String, Vec<DVec3>)> {
+        let poses = tree.body_poses(&vec![0.0; tree.joints.len()]).unwrap();
+        let mut hulls: Vec<(String, Vec<DVec3>)> = tree
+            .geoms
+            .iter()
+            .filter_map(|g| match &g.shape {
+                GeomShape::Hull { points_m, .. } if g.collides => Some((
+                    tree.bodies[g.body].name.clone(),
+                    points_m
+                        .iter()
+                        .map(|p| (poses[g.body] * g.body_from_geom).transform_point(*p))
+                        .collect(),
+                )),
+                _ => None,
+            })
+            .collect();
+        hulls.sort_by(|a, b| a.0.cmp(&b.0));
+        hulls
+    };
+    let mut original =
+        handplan::tree::mjcf::from_mjcf_str(&std::fs::read_to_string(shadow).unwrap(), "s")
+            .unwrap();
+    resolve_meshes(&mut original, shadow.parent().unwrap(), "s").unwrap();
+    let mut back =
+        handplan::tree::urdf::from_urdf_str(&std::fs::read_to_string(&urdf).unwrap(), "u").unwrap();
+    resolve_meshes(&mut back, dir.path(), "u").unwrap();
+    let (a, b) = (hulls(&original), hulls(&back));
+    assert_eq!(a.len(), 6);
+    assert_eq!(
+        a.iter().map(|h| &h.0).collect::<Vec<_>>(),
+        b.iter().map(|h| &h.0).collect::<Vec<_>>()
+    );
+    // The same support in every direction: the same convex set.
+    for ((_, p), (_, q)) in a.iter().zip(&b) {
+        for k in 0..100 {
+            let (z, phi) = (1.0 - (2 * k + 1) as f64 / 100.0, k as f64 * 2.399963);
+            let r = (1.0 - z * z).sqrt();
+            let d = DVec3::new(r * phi.cos(), r * phi.sin(), z);
+            let support =
+                |points: &[DVec3]| points.iter().map(|x| x.dot(d)).fold(f64::MIN, f64::max);
+            assert!((support(p) - support(q)).abs() < 1e-12);
+        }
+    }
+}

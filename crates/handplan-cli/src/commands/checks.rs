@@ -398,6 +398,13 @@ pub fn export_model(
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("model");
+    // The hulls' OBJ files go beside a URDF, named after it (URDF names meshes by file).
+    let hull_prefix = output
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .filter(|s| !s.is_empty())
+        .unwrap_or(name);
+    let mut hull_meshes = Vec::new();
     let text = match format {
         ExportFormat::Mjcf => tree.to_mjcf(name),
         ExportFormat::Urdf => {
@@ -409,8 +416,11 @@ pub fn export_model(
                     names.join(", ")
                 );
             }
-            tree.to_urdf(name)
-                .map_err(|e| Failure::from_error(&e, json))?
+            let model = tree
+                .to_urdf_with_hulls(name, hull_prefix)
+                .map_err(|e| Failure::from_error(&e, json))?;
+            hull_meshes = model.hull_meshes;
+            model.urdf
         }
     };
     // What of the geometry the format cannot carry, said once.
@@ -419,7 +429,7 @@ pub fn export_model(
         .iter()
         .filter(|g| match format {
             ExportFormat::Mjcf => matches!(g.shape, GeomShape::Mesh { .. }),
-            ExportFormat::Urdf => g.collides && urdf_collisions(g).is_empty(),
+            ExportFormat::Urdf => g.collides && urdf_collisions(g, Some("hull.obj")).is_empty(),
         })
         .map(|g| match &g.shape {
             GeomShape::Mesh { .. } => "mesh",
@@ -431,7 +441,7 @@ pub fn export_model(
         .iter()
         .filter(|g| match format {
             ExportFormat::Mjcf => !matches!(g.shape, GeomShape::Mesh { .. }),
-            ExportFormat::Urdf => g.collides && !urdf_collisions(g).is_empty(),
+            ExportFormat::Urdf => g.collides && !urdf_collisions(g, Some("hull.obj")).is_empty(),
         })
         .count();
     if !left_out.is_empty() {
@@ -444,6 +454,10 @@ pub fn export_model(
         );
     }
     outputs.stage_bytes(output, text.as_bytes())?;
+    let folder = output.parent().unwrap_or(Path::new(""));
+    for mesh in &hull_meshes {
+        outputs.stage_bytes(&folder.join(&mesh.file_name), mesh.obj.as_bytes())?;
+    }
     outputs.commit()?;
     let (bodies, joints, couplings) = (tree.bodies.len(), tree.joints.len(), tree.couplings.len());
     if json {
@@ -457,6 +471,10 @@ pub fn export_model(
                 "sites": tree.sites.len(),
                 "geoms_written": written,
                 "geoms_not_written": left_out.len(),
+                "hull_meshes": hull_meshes
+                    .iter()
+                    .map(|m| folder.join(&m.file_name))
+                    .collect::<Vec<_>>(),
             })
         );
     } else {
@@ -467,6 +485,13 @@ pub fn export_model(
             tree.sites.len(),
             written
         );
+        if !hull_meshes.is_empty() {
+            println!(
+                "wrote {} convex hull mesh(es) beside it: {}_hull_K.obj",
+                hull_meshes.len(),
+                folder.join(hull_prefix).display()
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

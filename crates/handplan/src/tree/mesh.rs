@@ -208,6 +208,35 @@ pub fn hull_vertices(points: &[DVec3]) -> std::result::Result<Vec<DVec3>, String
     Ok(vertices)
 }
 
+/// A convex hull as a Wavefront OBJ mesh: its vertices (m, `v` lines, full precision) and the
+/// triangles of its faces (`f` lines, wound outwards), for a model format that names meshes by
+/// file (URDF). Read back with [`mesh_vertices`], its hull is `points`' again.
+///
+/// ```
+/// use handplan::glam::DVec3;
+/// use handplan::tree::mesh::{hull_obj, hull_vertices, mesh_vertices};
+/// let corners: Vec<DVec3> = (0..8)
+///     .map(|k| DVec3::new((k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64) * 0.01)
+///     .collect();
+/// let obj = hull_obj(&corners);
+/// assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 12);
+/// let back = hull_vertices(&mesh_vertices(obj.as_bytes(), "cube.obj").unwrap()).unwrap();
+/// assert_eq!(back.len(), 8);
+/// ```
+pub fn hull_obj(points: &[DVec3]) -> String {
+    use std::fmt::Write;
+    let (vertices, triangles) = parry3d_f64::transformation::convex_hull(points);
+    let mut obj = String::from("# a convex hull, written by handplan (m)\n");
+    for v in &vertices {
+        // `{:?}` of an f64 is the shortest text that reads back to the same number.
+        let _ = writeln!(obj, "v {:?} {:?} {:?}", v.x, v.y, v.z);
+    }
+    for [a, b, c] in &triangles {
+        let _ = writeln!(obj, "f {} {} {}", a + 1, b + 1, c + 1);
+    }
+    obj
+}
+
 /// The thinnest a hull may be, relative to its size.
 const MIN_THICKNESS: f64 = 1e-6;
 
@@ -487,6 +516,71 @@ mod tests {
             assert!(points_m.iter().any(|q| (*p - *q).length() < 1e-15), "{p}");
         }
         assert_eq!(back.geoms[0].body_from_geom, tree.geoms[0].body_from_geom);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A hull written to URDF goes to an OBJ file of its own, wound outwards; the URDF and the
+    /// file read back give the same hull in the same place.
+    #[test]
+    fn a_hull_goes_to_urdf_as_an_obj_file_and_back() {
+        let dir = model_dir("urdf", true);
+        let mut tree = crate::tree::mjcf::from_mjcf_str(MODEL, "model.xml").unwrap();
+        resolve_meshes(&mut tree, &dir, "model.xml").unwrap();
+        let GeomShape::Hull { points_m, .. } = &tree.geoms[0].shape else {
+            panic!("{:?}", tree.geoms[0].shape)
+        };
+        let model = tree.to_urdf_with_hulls("m", "out").unwrap();
+        assert_eq!(model.hull_meshes.len(), 1);
+        let mesh = &model.hull_meshes[0];
+        // Every triangle faces away from the hull's centre.
+        let vertices = mesh_vertices(mesh.obj.as_bytes(), "out_hull_0.obj").unwrap();
+        let centre = vertices.iter().copied().sum::<DVec3>() / vertices.len() as f64;
+        let triangles: Vec<[usize; 3]> = mesh
+            .obj
+            .lines()
+            .filter_map(|l| l.strip_prefix("f "))
+            .map(|l| {
+                let k: Vec<usize> = l
+                    .split(' ')
+                    .map(|w| w.parse::<usize>().unwrap() - 1)
+                    .collect();
+                [k[0], k[1], k[2]]
+            })
+            .collect();
+        assert_eq!(triangles.len(), 12);
+        for [a, b, c] in triangles {
+            let (a, b, c) = (vertices[a], vertices[b], vertices[c]);
+            assert!((b - a).cross(c - a).dot(a - centre) > 0.0);
+        }
+        // Without the files the hull is left out, as before.
+        assert!(!tree.to_urdf("m").unwrap().contains("<mesh"));
+        std::fs::write(dir.join(&mesh.file_name), &mesh.obj).unwrap();
+        let mut back = crate::tree::urdf::from_urdf_str(&model.urdf, "out.urdf").unwrap();
+        resolve_meshes(&mut back, &dir, "out.urdf").unwrap();
+        let hulls: Vec<_> = back
+            .geoms
+            .iter()
+            .filter_map(|g| match &g.shape {
+                GeomShape::Hull { points_m, .. } => Some((g, points_m)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(hulls.len(), 1);
+        let (geom, again) = hulls[0];
+        assert_eq!(
+            back.bodies[geom.body].name,
+            tree.bodies[tree.geoms[0].body].name
+        );
+        let place = |pose: glamx::DPose3, p: DVec3| pose.transform_point(p);
+        for p in again.iter() {
+            let p = place(geom.body_from_geom, *p);
+            assert!(
+                points_m
+                    .iter()
+                    .any(|q| (place(tree.geoms[0].body_from_geom, *q) - p).length() < 1e-15),
+                "{p}"
+            );
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

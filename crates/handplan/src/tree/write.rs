@@ -104,9 +104,35 @@ impl KinematicTree {
     /// revolute joints with their limits (continuous where unlimited), couplings as `<mimic>`
     /// (see the [module](self) for how anchors, reference values and sites are written).
     ///
+    /// Convex hulls (read meshes) are left out: URDF names meshes by file; see
+    /// [`KinematicTree::to_urdf_with_hulls`].
+    ///
     /// Errors: a coupling URDF cannot say (a polynomial one, or a joint held at a value
     /// without a leader), named with what to change.
     pub fn to_urdf(&self, robot_name: &str) -> Result<String> {
+        Ok(self.urdf_model(robot_name, None)?.urdf)
+    }
+
+    /// [`KinematicTree::to_urdf`] with the convex hulls too: each as a `<mesh filename>` of a
+    /// Wavefront OBJ file `{hull_prefix}_hull_{K}.obj` (K the geom's index), relative to the
+    /// URDF's folder, whose text is returned beside the URDF's for the caller to write there.
+    ///
+    /// ```
+    /// use handplan::tree::mjcf::from_mjcf_str;
+    /// let tree = from_mjcf_str(r#"<mujoco><asset>
+    ///     <mesh name="tet" vertex="0 0 0  0.01 0 0  0 0.01 0  0 0 0.01"/></asset>
+    ///   <worldbody><body name="link"><geom type="mesh" mesh="tet"/></body></worldbody>
+    ///   </mujoco>"#, "tet.xml").unwrap();
+    /// let model = tree.to_urdf_with_hulls("tet", "tet").unwrap();
+    /// assert_eq!(model.hull_meshes.len(), 1);
+    /// assert_eq!(model.hull_meshes[0].file_name, "tet_hull_0.obj");
+    /// assert!(model.urdf.contains(r#"<mesh filename="tet_hull_0.obj"/>"#));
+    /// ```
+    pub fn to_urdf_with_hulls(&self, robot_name: &str, hull_prefix: &str) -> Result<UrdfModel> {
+        self.urdf_model(robot_name, Some(hull_prefix))
+    }
+
+    fn urdf_model(&self, robot_name: &str, hull_prefix: Option<&str>) -> Result<UrdfModel> {
         let mut couplings = Vec::with_capacity(self.couplings.len());
         for c in &self.couplings {
             let follower = &self.joints[c.follower];
@@ -171,7 +197,7 @@ impl KinematicTree {
                     links.take(&format!("{}__{}", body.name, joint.name))
                 };
                 let own = (child == body_links[b]).then_some(b);
-                self.urdf_link(&mut x, &child, own);
+                self.urdf_link(&mut x, &child, own, hull_prefix);
                 let kind = if joint.range_rad.is_some() {
                     "revolute"
                 } else {
@@ -209,7 +235,7 @@ impl KinematicTree {
                 origin = DPose3::from_translation(-joint.anchor_m);
             }
             if parent_link != body_links[b] {
-                self.urdf_link(&mut x, &body_links[b], Some(b));
+                self.urdf_link(&mut x, &body_links[b], Some(b), hull_prefix);
                 let name = joint_names.take(&format!("{}_fixed", body.name));
                 fixed(&mut x, &name, &parent_link, &body_links[b], origin);
             }
@@ -227,18 +253,44 @@ impl KinematicTree {
             );
         }
         let _ = writeln!(x, "</robot>");
-        Ok(x)
+        let hull_meshes = self
+            .geoms
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| g.collides)
+            .filter_map(|(k, g)| match (&g.shape, hull_prefix) {
+                (GeomShape::Hull { points_m, .. }, Some(prefix)) => Some(HullMesh {
+                    file_name: hull_file_name(prefix, k),
+                    obj: super::mesh::hull_obj(points_m),
+                }),
+                _ => None,
+            })
+            .collect();
+        Ok(UrdfModel {
+            urdf: x,
+            hull_meshes,
+        })
     }
 
     /// A URDF `<link>` named `name`, with the collision geometry of body `body` when it is
     /// that body's own link.
-    fn urdf_link(&self, x: &mut String, name: &str, body: Option<usize>) {
+    fn urdf_link(
+        &self,
+        x: &mut String,
+        name: &str,
+        body: Option<usize>,
+        hull_prefix: Option<&str>,
+    ) {
         let collisions: Vec<(String, DPose3)> = body
             .map(|b| {
                 self.geoms
                     .iter()
-                    .filter(|g| g.body == b && g.collides)
-                    .flat_map(urdf_collisions)
+                    .enumerate()
+                    .filter(|(_, g)| g.body == b && g.collides)
+                    .flat_map(|(k, g)| {
+                        let hull_file = hull_prefix.map(|p| hull_file_name(p, k));
+                        urdf_collisions(g, hull_file.as_deref())
+                    })
                     .collect()
             })
             .unwrap_or_default();
@@ -514,10 +566,34 @@ pub fn mjcf_shape(shape: &ShapeModel) -> (&'static str, String) {
     }
 }
 
+/// A URDF model and the mesh files it names ([`KinematicTree::to_urdf_with_hulls`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfModel {
+    /// The URDF's text.
+    pub urdf: String,
+    /// The convex hulls' OBJ files, to be written beside it.
+    pub hull_meshes: Vec<HullMesh>,
+}
+
+/// One convex hull's mesh file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HullMesh {
+    /// Its file name, as the URDF names it (relative to the URDF's folder).
+    pub file_name: String,
+    /// Its Wavefront OBJ text ([`super::mesh::hull_obj`]).
+    pub obj: String,
+}
+
+/// The file geom `k`'s hull is written to.
+fn hull_file_name(prefix: &str, k: usize) -> String {
+    format!("{prefix}_hull_{k}.obj")
+}
+
 /// A geom as URDF `<geometry>` contents and their frames in the link's: a capsule (which URDF
-/// lacks) as its cylinder and its two end balls, exactly its volume; an ellipsoid (which URDF
-/// lacks) and a mesh not named by a file (an MJCF asset) are not written.
-pub fn urdf_collisions(geom: &TreeGeom) -> Vec<(String, DPose3)> {
+/// lacks) as its cylinder and its two end balls, exactly its volume; a convex hull as a mesh of
+/// the file `hull_file` (not written without one); an ellipsoid (which URDF lacks) and a mesh
+/// not named by a file (an MJCF asset) are not written.
+pub fn urdf_collisions(geom: &TreeGeom, hull_file: Option<&str>) -> Vec<(String, DPose3)> {
     let pose = geom.body_from_geom;
     match geom.shape {
         GeomShape::Sphere { radius_m } => {
@@ -559,8 +635,11 @@ pub fn urdf_collisions(geom: &TreeGeom) -> Vec<(String, DPose3)> {
             pose,
         )],
         GeomShape::Ellipsoid { .. } => Vec::new(),
-        // URDF has no inline meshes, and the hull's file is not written.
-        GeomShape::Hull { .. } => Vec::new(),
+        // URDF has no inline meshes: the hull is written to a file of its own.
+        GeomShape::Hull { .. } => hull_file
+            .map(|file| (format!(r#"<mesh filename="{}"/>"#, attribute(file)), pose))
+            .into_iter()
+            .collect(),
         GeomShape::Mesh {
             ref name, scale, ..
         } => {
