@@ -50,7 +50,9 @@ pub const GRIP_FEEDBACK_RATE: f64 = 100.0;
 /// restored: a finger that feels more than its share is carrying the ball's weight, which the
 /// planned shares (a squeeze balanced without gravity) leave out, and easing it off lets the ball
 /// slide (tried: regulated both ways, rapier held 2 of 19 turns of 90 deg with the palm
-/// sideways, 10 without the regulation, 11 one way).
+/// sideways, 10 without the regulation, 11 one way). It integrates from the moment a finger's
+/// grip comes on, before the finger touches, so a re-placed finger touches down pressing harder
+/// than planned; waiting for the touch held fewer turns palm down (46 of the sweep's 83, not 49).
 #[derive(Debug, Clone)]
 pub(crate) struct GripRegulator {
     extra_n: Vec<f64>,
