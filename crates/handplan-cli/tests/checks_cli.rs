@@ -462,6 +462,15 @@ fn export_model_writes_the_hulls_beside_a_urdf() {
         let name = path.file_name().unwrap().to_string_lossy();
         assert!(name.starts_with("shadow_hull_") && name.ends_with(".obj"));
     }
+    // A stream cannot have files beside it: refused, nothing written.
+    let out = handplan()
+        .args(["export", "--format", "urdf", "--model"])
+        .arg(shadow)
+        .args(["-o", "/dev/null"])
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("not a file"), "{stderr}");
     // World-frame hulls at the zero posture, per body.
     let hulls = |tree: &KinematicTree| -> Vec<(String, Vec<DVec3>)> {
         let poses = tree.body_poses(&vec![0.0; tree.joints.len()]).unwrap();

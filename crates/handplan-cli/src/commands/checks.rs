@@ -453,6 +453,20 @@ pub fn export_model(
             left_out.len() - meshes
         );
     }
+    let streamed = std::fs::metadata(output).is_ok_and(|m| !m.is_file());
+    if streamed && !hull_meshes.is_empty() {
+        return Err(Failure::new(
+            "usage",
+            format!(
+                "{}: the URDF names {} convex hull mesh file(s), written beside it, and the \
+                 output {} is not a file; give a file path for -o",
+                model.display(),
+                hull_meshes.len(),
+                output.display()
+            ),
+            json,
+        ));
+    }
     outputs.stage_bytes(output, text.as_bytes())?;
     let folder = output.parent().unwrap_or(Path::new(""));
     for mesh in &hull_meshes {
