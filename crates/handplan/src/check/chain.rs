@@ -76,7 +76,7 @@ impl PartShape {
     fn placed(&self, pose: DPose3) -> Geometry {
         match self {
             PartShape::Primitive(shape) => placed_shape(shape, pose),
-            PartShape::Hull(hull, _) => Geometry::Hull(pose, hull.clone()),
+            PartShape::Hull(hull, radius) => Geometry::Hull(pose, hull.clone(), *radius),
         }
     }
 

@@ -31,8 +31,9 @@ pub(super) enum Geometry {
     Cylinder(DPose3, f64, f64),
     /// A box at a pose, half extents.
     OrientedBox(DPose3, DVec3),
-    /// A convex hull at a pose (a model's collision mesh).
-    Hull(DPose3, std::sync::Arc<ConvexPolyhedron>),
+    /// A convex hull at a pose (a model's collision mesh), and the largest distance of its
+    /// vertices from the pose's origin.
+    Hull(DPose3, std::sync::Arc<ConvexPolyhedron>, f64),
 }
 
 impl Geometry {
@@ -49,6 +50,18 @@ impl Geometry {
         }
     }
 
+    /// A ball that holds the shape: its centre and radius.
+    fn bounding_ball(&self) -> (DVec3, f64) {
+        match *self {
+            Geometry::Capsule(a, b, r) => ((a + b) / 2.0, (b - a).length() / 2.0 + r),
+            Geometry::Ball(c, r) => (c, r),
+            Geometry::Box(c, h) => (c, h.length()),
+            Geometry::Cylinder(pose, half_height, r) => (pose.translation, half_height.hypot(r)),
+            Geometry::OrientedBox(pose, h) => (pose.translation, h.length()),
+            Geometry::Hull(pose, _, radius) => (pose.translation, radius),
+        }
+    }
+
     /// parry's shape and its pose.
     pub(super) fn with_shape<T>(&self, f: impl FnOnce(&DPose3, &dyn Shape) -> T) -> T {
         match *self {
@@ -57,7 +70,7 @@ impl Geometry {
             Geometry::Box(c, h) => f(&DPose3::from_translation(c), &Cuboid::new(h)),
             Geometry::Cylinder(pose, half_height, r) => f(&pose, &Cylinder::new(half_height, r)),
             Geometry::OrientedBox(pose, h) => f(&pose, &Cuboid::new(h)),
-            Geometry::Hull(pose, ref hull) => f(&pose, &**hull),
+            Geometry::Hull(pose, ref hull, _) => f(&pose, &**hull),
         }
     }
 }
@@ -101,6 +114,14 @@ pub(super) fn signed_distance(a: &Geometry, b: &Geometry, prediction: f64) -> Op
         if d > 0.0 {
             let d = d - r;
             return (d <= prediction).then_some(d);
+        }
+    }
+    // A hull's GJK scans all its vertices at every step (the Shadow's distal meshes have more
+    // than a thousand): first the bounding balls, which cost nothing.
+    if matches!(a, Geometry::Hull(..)) || matches!(b, Geometry::Hull(..)) {
+        let ((ca, ra), (cb, rb)) = (a.bounding_ball(), b.bounding_ball());
+        if ca.distance(cb) - ra - rb > prediction {
+            return None;
         }
     }
     a.with_shape(|pa, sa| {
@@ -438,5 +459,61 @@ impl<'a> Scene<'a> {
         (0..4)
             .map(|j| (to[finger][j] - from[finger][j]).abs() * self.levers[finger][j])
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// parry's answer alone, without the bounding balls.
+    fn gjk(a: &Geometry, b: &Geometry, prediction: f64) -> Option<f64> {
+        a.with_shape(|pa, sa| {
+            b.with_shape(|pb, sb| {
+                query::contact(pa, sa, pb, sb, prediction)
+                    .ok()
+                    .flatten()
+                    .map(|c| c.dist)
+            })
+        })
+    }
+
+    proptest! {
+        /// The bounding balls only leave out pairs parry finds beyond the prediction: a hull
+        /// (a slab of a box, off its frame's origin) against a ball, a capsule and another hull
+        /// anywhere near it gets parry's distance or, beyond the prediction, none.
+        #[test]
+        fn the_bounding_balls_leave_out_only_what_is_out_of_range(
+            x in -0.06f64..0.06, y in -0.06f64..0.06, z in -0.06f64..0.06,
+            angle in -3.0f64..3.0,
+        ) {
+            let corners: Vec<DVec3> = (0..8)
+                .map(|k| {
+                    DVec3::new(
+                        0.01 + 0.02 * (k & 1) as f64,
+                        -0.005 + 0.01 * ((k >> 1) & 1) as f64,
+                        0.003 * ((k >> 2) & 1) as f64,
+                    )
+                })
+                .collect();
+            let radius = corners.iter().map(|p| p.length()).fold(0.0, f64::max);
+            let hull = std::sync::Arc::new(ConvexPolyhedron::from_convex_hull(&corners).unwrap());
+            let pose = DPose3::from_parts(
+                DVec3::new(x, y, z),
+                glam::DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), angle),
+            );
+            let a = Geometry::Hull(DPose3::IDENTITY, hull.clone(), radius);
+            let others = [
+                Geometry::Ball(DVec3::new(x, y, z), 0.008),
+                Geometry::Capsule(DVec3::new(x, y, z), DVec3::new(x, y + 0.02, z), 0.004),
+                Geometry::Hull(pose, hull, radius),
+            ];
+            let prediction = 0.01;
+            for b in &others {
+                let (culled, exact) = (signed_distance(&a, b, prediction), gjk(&a, b, prediction));
+                prop_assert_eq!(culled, exact);
+            }
+        }
     }
 }

@@ -154,7 +154,9 @@ fn to_world(g: &Geometry, palm: &DPose3) -> Geometry {
         ),
         Geometry::Cylinder(pose, hh, r) => Geometry::Cylinder(*palm * pose, hh, r),
         Geometry::OrientedBox(pose, h) => Geometry::OrientedBox(*palm * pose, h),
-        Geometry::Hull(pose, ref hull) => Geometry::Hull(*palm * pose, hull.clone()),
+        Geometry::Hull(pose, ref hull, radius) => {
+            Geometry::Hull(*palm * pose, hull.clone(), radius)
+        }
     }
 }
 
