@@ -187,3 +187,55 @@ fn without_a_place_the_ball_goes_where_the_fingertips_reach_it() {
         "{notes:?}"
     );
 }
+
+/// `--reach-axes`: how far the Allegro's grasp turns the ball with its fingers rolling, per
+/// axis, with what stopped it; too many axes is a usage error.
+#[test]
+fn the_grasp_reports_how_far_its_fingers_can_roll_the_ball() {
+    let out = handplan()
+        .args([
+            "grasp",
+            ALLEGRO,
+            "--ball-at-mm",
+            "50,10,45",
+            "--reach-axes",
+            "12",
+            "--json",
+        ])
+        .assert()
+        .success();
+    let summary = json_of(&out.get_output().stdout);
+    let reach = summary["reach"].as_array().unwrap();
+    assert_eq!(reach.len(), 12);
+    for axis in reach {
+        let angle = axis["angle_deg"].as_f64().unwrap();
+        assert!(angle > 0.0 && angle <= 180.0, "{axis}");
+        let kinds = ["joint_limit", "singular", "interference", "contact_lost"];
+        assert!(
+            axis["stop"].is_null() || kinds.contains(&axis["stop"]["kind"].as_str().unwrap()),
+            "{axis}"
+        );
+    }
+    let out = handplan()
+        .args([
+            "grasp",
+            ALLEGRO,
+            "--ball-at-mm",
+            "50,10,45",
+            "--reach-axes",
+            "6",
+        ])
+        .assert()
+        .success();
+    let text = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
+    assert!(
+        text.contains("reach (fingers rolling, 6 axes)") && text.contains("the weakest axis"),
+        "{text}"
+    );
+    let out = handplan()
+        .args(["grasp", ALLEGRO, "--reach-axes", "20000"])
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("--reach-axes 20000"), "{stderr}");
+}

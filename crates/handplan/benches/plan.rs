@@ -114,6 +114,45 @@ fn chain_grasp(c: &mut Criterion) {
             })
         });
     }
+    // How far the Allegro's grasp rolls the ball about 200 even axes, on one core (the CLI's
+    // `grasp --reach-axes` spreads them over both).
+    let hand = chain_hands::chain_hand("allegro_hand/allegro.toml");
+    let at = [0.05, 0.01, 0.045];
+    let grasp = handplan::grasp::surface::ball_grasp(
+        &hand,
+        handplan::glam::DVec3::from_array(at),
+        0.03,
+        &BallGraspOptions::default(),
+    )
+    .expect("grasps");
+    let held = handplan::planner::chain_roll::HeldBall {
+        center_m: handplan::glam::DVec3::from_array(at),
+        radius_m: 0.03,
+    };
+    let scene = handplan::check::chain::ChainScene::new(&hand, 0.03);
+    let setup = handplan::planner::chain_roll::RollSetup {
+        hand: &hand,
+        scene: &scene,
+        ball: held,
+        clearance_m: 0.0,
+    };
+    let axes = handplan::grasp::reach::fibonacci_sphere(200);
+    group.bench_function("allegro_reach_200_axes", |b| {
+        b.iter(|| {
+            for &axis in &axes {
+                black_box(
+                    handplan::planner::chain_roll::chain_reach(
+                        &setup,
+                        &grasp.q,
+                        axis,
+                        std::f64::consts::PI,
+                        0.05f64.to_radians(),
+                    )
+                    .expect("rolls"),
+                );
+            }
+        })
+    });
     group.finish();
 }
 

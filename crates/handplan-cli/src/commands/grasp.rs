@@ -57,9 +57,108 @@ pub struct GraspArgs {
     /// code 3 when it is dropped.
     #[arg(long)]
     simulate: bool,
+    /// How far the grasp can turn the ball with its fingers rolling, along N axes spread evenly
+    /// over the sphere (both senses are points of it): the largest turn about each before a
+    /// joint leaves its range, a finger comes near a singular posture, a body touches another
+    /// or the ball, or a semi-ball cannot stay on the ball (to 0.05 deg, up to 180 deg).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    reach_axes: usize,
     /// Machine-readable summary on stdout.
     #[arg(long)]
     json: bool,
+}
+
+/// The most axes `--reach-axes` takes.
+const MAX_REACH_AXES: usize = 10_000;
+
+/// One axis of `--reach-axes`.
+#[derive(Debug, serde::Serialize)]
+struct AxisReach {
+    /// The axis (palm frame, unit).
+    axis: [f64; 3],
+    /// The largest turn about it that rolls (deg).
+    angle_deg: f64,
+    /// What stopped it (`null`: it reached 180 deg).
+    stop: Option<handplan::planner::chain_roll::ChainRollStop>,
+}
+
+/// The reach of the plan's hold posture along `axes` even axes, on both cores.
+fn reach(
+    hand: &handplan::tree::chain_hand::ChainHand,
+    plan: &handplan::plan::chain::ChainPlan,
+    axes: usize,
+    json: bool,
+) -> Result<Vec<AxisReach>, Failure> {
+    use handplan::planner::chain_roll::{chain_reach, HeldBall, RollSetup};
+    use rayon::prelude::*;
+    let hold = plan.phases.iter().find(|p| p.name == "hold");
+    let q = hold
+        .and_then(|h| plan.samples.iter().find(|s| s.t >= h.start_s))
+        .map(|s| s.q_rad.clone())
+        .ok_or_else(|| Failure::new("infeasible", "the plan has no hold to turn from", json))?;
+    let ball = HeldBall {
+        center_m: handplan::glam::DVec3::from_array(plan.ball.center_m),
+        radius_m: plan.ball.radius_m,
+    };
+    let scene = handplan::check::chain::ChainScene::new(hand, ball.radius_m);
+    let setup = RollSetup {
+        hand,
+        scene: &scene,
+        ball,
+        clearance_m: 0.0,
+    };
+    handplan::grasp::reach::fibonacci_sphere(axes)
+        .par_iter()
+        .map(|&axis| {
+            let (angle, stop) =
+                chain_reach(&setup, &q, axis, std::f64::consts::PI, 0.05f64.to_radians())
+                    .map_err(|e| Failure::from_error(&e, json))?;
+            Ok(AxisReach {
+                axis: axis.to_array(),
+                angle_deg: angle.to_degrees(),
+                stop,
+            })
+        })
+        .collect()
+}
+
+/// The reach's summary: min / median / max and what stopped the axes.
+fn reach_summary(reach: &[AxisReach]) -> String {
+    use handplan::planner::chain_roll::ChainRollStop;
+    let mut angles: Vec<f64> = reach.iter().map(|r| r.angle_deg).collect();
+    angles.sort_by(f64::total_cmp);
+    let Some((&lo, &hi)) = angles.first().zip(angles.last()) else {
+        return String::new();
+    };
+    let median = angles[angles.len() / 2];
+    let count = |pick: &dyn Fn(&ChainRollStop) -> bool| {
+        reach
+            .iter()
+            .filter(|r| r.stop.as_ref().is_some_and(pick))
+            .count()
+    };
+    let weakest = reach
+        .iter()
+        .min_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg))
+        .and_then(|r| r.stop.as_ref().map(|s| (r.axis, s)));
+    let mut out = format!(
+        "reach (fingers rolling, {} axes): {lo:.1} / {median:.1} / {hi:.1} deg (min / median / \
+         max); stopped by a joint limit {}, a singular posture {}, a body touching {}, a lost \
+         contact {}, none (180 deg) {}\n",
+        reach.len(),
+        count(&|s| matches!(s, ChainRollStop::JointLimit { .. })),
+        count(&|s| matches!(s, ChainRollStop::Singular { .. })),
+        count(&|s| matches!(s, ChainRollStop::Interference { .. })),
+        count(&|s| matches!(s, ChainRollStop::ContactLost { .. })),
+        reach.iter().filter(|r| r.stop.is_none()).count(),
+    );
+    if let Some((axis, stop)) = weakest {
+        out.push_str(&format!(
+            "  the weakest axis, [{:.2}, {:.2}, {:.2}] (palm frame): {stop}\n",
+            axis[0], axis[1], axis[2]
+        ));
+    }
+    out
 }
 
 /// Plans, checks, writes (and with `--simulate` replays in rapier); exit 3 when the motion
@@ -85,6 +184,16 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
             ));
         }
     }
+    if args.reach_axes > MAX_REACH_AXES {
+        return Err(Failure::new(
+            "usage",
+            format!(
+                "--reach-axes {}: give at most {MAX_REACH_AXES}",
+                args.reach_axes
+            ),
+            json,
+        ));
+    }
     let (hand, inputs) = load_chain_hand(&args.hand, json)?;
     let ball_at = |center_m: [f64; 3]| ChainBall {
         center_m,
@@ -105,6 +214,11 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
             plan_at([x * 1e-3, y * 1e-3, z * 1e-3]).map_err(|e| Failure::from_error(&e, json))?
         }
         None => place_and_plan(&hand, args, &plan_at)?,
+    };
+    let reached = if args.reach_axes > 0 {
+        reach(&hand, &plan, args.reach_axes, json)?
+    } else {
+        Vec::new()
     };
     let mut outputs = Outputs::new(json);
     for input in &inputs {
@@ -152,10 +266,12 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
                 .map(|(palm, r)| serde_json::json!({"palm": palm, "report": r}))
                 .collect::<Vec<_>>(),
             "files": written,
+            "reach": reached,
         });
         println!("{value}");
     } else {
         print!("{}", summary(&plan, &written));
+        print!("{}", reach_summary(&reached));
         for (palm, r) in &physics {
             let verdict = if r.held {
                 "held".to_string()

@@ -1,0 +1,152 @@
+//! Rolling a held ball with a chain hand's fingers (`planner::chain_roll`): the Allegro, read
+//! from Wonik's URDF, holds a ball at its synthesised grasp and turns it, its semi-balls rolling.
+
+mod common {
+    // Shared with the other tests, which use the rest of it.
+    #[allow(dead_code)]
+    pub mod chain_hands;
+    pub mod real_hands;
+}
+
+use common::chain_hands::chain_hand;
+use handplan::check::chain::ChainScene;
+use handplan::glam::{DQuat, DVec3};
+use handplan::grasp::surface::{ball_grasp, BallGraspOptions};
+use handplan::planner::chain_roll::{chain_reach, roll_ball, ChainRollStop, HeldBall, RollSetup};
+use handplan::tree::chain_hand::ChainHand;
+
+const CLEARANCE_M: f64 = 0.0;
+
+fn held() -> (ChainHand, HeldBall, Vec<f64>) {
+    let hand = chain_hand("allegro_hand/allegro.toml");
+    let ball = HeldBall {
+        center_m: DVec3::new(0.05, 0.01, 0.045),
+        radius_m: 0.03,
+    };
+    let grasp = ball_grasp(
+        &hand,
+        ball.center_m,
+        ball.radius_m,
+        &BallGraspOptions::default(),
+    )
+    .unwrap();
+    (hand, ball, grasp.q)
+}
+
+/// No slip: over a small turn each finger's material point at the contact moves with the ball's
+/// (to second order in the turn), and every semi-ball stays on its sphere about the ball.
+#[test]
+fn the_semi_balls_roll_without_slipping() {
+    let (hand, ball, q) = held();
+    let scene = ChainScene::new(&hand, ball.radius_m);
+    let setup = RollSetup {
+        hand: &hand,
+        scene: &scene,
+        ball,
+        clearance_m: CLEARANCE_M,
+    };
+    let axis = DVec3::new(0.3, -0.5, 0.8).normalize();
+    let poses = hand.body_poses_in_palm(&q).unwrap();
+    let mut slips = Vec::new();
+    for turn in [0.2f64.to_radians(), 0.1f64.to_radians()] {
+        let rolled = roll_ball(&setup, &q, axis, turn)
+            .unwrap()
+            .expect("a small turn rolls");
+        let after = hand.body_poses_in_palm(&rolled).unwrap();
+        let rotation = DQuat::from_axis_angle(axis, turn);
+        for (f, finger) in hand.fingers.iter().enumerate() {
+            let centre = hand.tip_in_palm(f, &q).unwrap();
+            let n = (centre - ball.center_m).normalize();
+            let contact = centre - finger.tip_radius_m * n;
+            // The finger's material point there, and where the ball carries its own.
+            let in_body = poses[finger.tip_body].inverse().transform_point(contact);
+            let finger_moved = after[finger.tip_body].transform_point(in_body);
+            let ball_moved = ball.center_m + rotation * (contact - ball.center_m);
+            let slip = (finger_moved - ball_moved).length();
+            assert!(
+                slip < ball.radius_m * turn * turn,
+                "{}: slip {slip:.3e} m over {turn} rad",
+                finger.name
+            );
+            slips.push(slip);
+            // It moved at all (the contact rolls).
+            assert!((finger_moved - contact).length() > 0.5 * ball.radius_m * turn * 0.01);
+            let gap = (hand.tip_in_palm(f, &rolled).unwrap() - ball.center_m).length()
+                - ball.radius_m
+                - finger.tip_radius_m;
+            assert!(gap.abs() < 1e-9, "{}: {gap:.3e} m off", finger.name);
+        }
+    }
+    // Second order: half the turn, a quarter of the slip (a first-order error would halve).
+    let fingers = hand.fingers.len();
+    for f in 0..fingers {
+        let (whole, half) = (slips[f], slips[fingers + f]);
+        assert!(
+            half < 0.35 * whole,
+            "{}: {whole:.3e} -> {half:.3e}",
+            hand.fingers[f].name
+        );
+    }
+}
+
+/// The reach about an axis is the largest turn that rolls: by the angle found the ball rolls,
+/// by a little more it stops, for the reason reported.
+#[test]
+fn the_reach_is_the_largest_turn_that_rolls() {
+    let (hand, ball, q) = held();
+    let scene = ChainScene::new(&hand, ball.radius_m);
+    let setup = RollSetup {
+        hand: &hand,
+        scene: &scene,
+        ball,
+        clearance_m: CLEARANCE_M,
+    };
+    let resolution = 0.05f64.to_radians();
+    let mut stopped = 0;
+    for axis in [
+        DVec3::X,
+        DVec3::Y,
+        DVec3::Z,
+        -DVec3::Z,
+        DVec3::new(0.6, 0.0, -0.8),
+    ] {
+        let (angle, stop) =
+            chain_reach(&setup, &q, axis, std::f64::consts::PI, resolution).unwrap();
+        println!("{axis}: {:.2} deg, {stop:?}", angle.to_degrees());
+        assert!(angle > 0.0, "{axis}: {stop:?}");
+        roll_ball(&setup, &q, axis, angle)
+            .unwrap()
+            .expect("the angle found rolls");
+        if let Some(stop) = stop {
+            stopped += 1;
+            let (why, _) = roll_ball(&setup, &q, axis, angle + resolution)
+                .unwrap()
+                .expect_err("a resolution more stops");
+            assert_eq!(
+                std::mem::discriminant(&why),
+                std::mem::discriminant(&stop),
+                "{why} / {stop}"
+            );
+            assert!(!stop.to_string().is_empty());
+        }
+    }
+    assert!(stopped > 0);
+}
+
+/// A bad axis is an error, not a panic.
+#[test]
+fn a_zero_axis_is_refused() {
+    let (hand, ball, q) = held();
+    let scene = ChainScene::new(&hand, ball.radius_m);
+    let setup = RollSetup {
+        hand: &hand,
+        scene: &scene,
+        ball,
+        clearance_m: CLEARANCE_M,
+    };
+    let error = roll_ball(&setup, &q, DVec3::ZERO, 0.1).unwrap_err();
+    assert!(error.to_string().contains("axis"), "{error}");
+    let _ = ChainRollStop::ContactLost {
+        finger: String::new(),
+    };
+}
