@@ -58,8 +58,8 @@ def main():
     args = parser.parse_args()
     with open(args.plan) as f:
         plan = json.load(f)
-    if plan.get("format") != "handplan.chain-plan/1":
-        sys.exit(f"{args.plan}: format is {plan.get('format')!r}; give a handplan.chain-plan/1 file")
+    if plan.get("format") not in ("handplan.chain-plan/1", "handplan.chain-plan/2"):
+        sys.exit(f"{args.plan}: format is {plan.get('format')!r}; give a handplan.chain-plan/2 (or /1) file")
 
     spec = mujoco.MjSpec.from_file(args.model)
     spec.compiler.boundmass = 1e-6

@@ -239,3 +239,59 @@ fn the_grasp_reports_how_far_its_fingers_can_roll_the_ball() {
     let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
     assert!(stderr.contains("--reach-axes 20000"), "{stderr}");
 }
+
+/// `--turn`: the Allegro turns the ball 10 deg about the palm's y axis; the plan (version 2)
+/// says so, `check` and `simulate --plan` take it; bad turns are clear errors.
+#[test]
+fn the_grasp_turns_the_ball_and_the_plan_carries_the_turn() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("turn.json");
+    let out = handplan()
+        .args([
+            "grasp",
+            ALLEGRO,
+            "--ball-at-mm",
+            "50,10,45",
+            "--turn",
+            "0,1,0,10",
+            "-o",
+        ])
+        .arg(&plan)
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
+    assert!(stdout.contains("check: clean"), "{stdout}");
+    let value: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    assert_eq!(value["format"], "handplan.chain-plan/2");
+    assert!((value["turn"]["angle_rad"].as_f64().unwrap() - 10f64.to_radians()).abs() < 1e-12);
+    assert!(value["phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|p| p["name"] == "turn"));
+    handplan().arg("check").arg(&plan).assert().success();
+    let out = handplan()
+        .args(["simulate", "--json", "--plan"])
+        .arg(&plan)
+        .assert()
+        .success();
+    let report = json_of(&out.get_output().stdout);
+    assert_eq!(report["held"], true, "{report}");
+    assert!(
+        report["turn_error_deg"].as_f64().unwrap() <= 1.0,
+        "{report}"
+    );
+    for (turn, code, says) in [
+        ("0,1,0", 2, "--turn"),
+        ("0,0,0,10", 1, "turn.axis"),
+        ("0,0,1,60", 1, "cannot roll"),
+    ] {
+        let out = handplan()
+            .args(["grasp", ALLEGRO, "--ball-at-mm", "50,10,45", "--turn", turn])
+            .assert()
+            .code(code);
+        let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+        assert!(stderr.contains(says), "{turn}: {stderr}");
+    }
+}

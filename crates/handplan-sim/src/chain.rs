@@ -1,5 +1,5 @@
-//! A chain plan (`handplan.chain-plan/1`: a hand of any fingers grasping, holding and letting go
-//! of a ball) replayed in rapier on the hand's own model, as `tools/mujoco_chain_hold.py` does
+//! A chain plan (`handplan.chain-plan/2`: a hand of any fingers grasping, holding or turning,
+//! and letting go of a ball) replayed in rapier on the hand's own model, as `tools/mujoco_chain_hold.py` does
 //! it in MuJoCo: is the ball really held?
 //!
 //! The scene is built in the palm frame. Each grasping finger is a chain of multibody links
@@ -82,8 +82,9 @@ impl Default for ChainSimOptions {
 /// What happened to the ball.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ChainHold {
-    /// The ball stayed within 10 mm of its planned place throughout `hold` and ended it within
-    /// 5 mm (the thresholds of `tools/mujoco_chain_hold.py`).
+    /// The ball stayed within 10 mm of its planned place throughout `turn` and `hold` and
+    /// ended `hold` within 5 mm (the thresholds of `tools/mujoco_chain_hold.py`), and a turned
+    /// ball within [`TURN_TOLERANCE_DEG`] of its turned orientation.
     pub held: bool,
     /// Why not, when not.
     pub why: String,
@@ -93,6 +94,9 @@ pub struct ChainHold {
     pub final_offset_mm: f64,
     /// How far the ball turned from its release to the end of `hold` (deg).
     pub turn_deg: f64,
+    /// Where the plan turns the ball: how far (deg) it ended from the turned orientation (more
+    /// than [`TURN_TOLERANCE_DEG`] is not held).
+    pub turn_error_deg: Option<f64>,
     /// The farthest a simulated semi-ball centre was from the plan's at the start of `hold`
     /// (mm): the servos' give under the grip (and, were the model built wrong, much more).
     pub tip_error_mm: f64,
@@ -104,6 +108,9 @@ pub struct ChainHold {
 /// (kg m^2): a model whose link has only a mesh (the Shadow's distal phalanges) gives it none.
 const LINK_MASS_KG: f64 = 0.005;
 const LINK_INERTIA: f64 = 1e-7;
+
+/// A plan that turns the ball must end within this of the turned orientation (deg).
+pub const TURN_TOLERANCE_DEG: f64 = 1.0;
 
 /// The plan's `hold` is held when the ball stays within this of its place (m) ...
 const HOLD_DISTANCE_M: f64 = 0.010;
@@ -183,8 +190,13 @@ pub fn simulate_chain(
             .ok_or_else(|| SimError::InvalidPlan(format!("the plan has no `{name}` phase")))
     };
     let (grasp0, grasp1) = phase("grasp")?;
-    let (hold0, hold1) = phase("hold")?;
+    let (hold0, _) = phase("hold")?;
     let (return0, return1) = phase("return")?;
+    // A plan that turns the ball is watched from the start of its turn.
+    let watch0 = plan
+        .turn
+        .and(phase("turn").ok())
+        .map_or(hold0, |(t0, _)| t0);
     let (Some(first), true) = (plan.samples.first(), plan.samples.len() >= 2) else {
         return Err(SimError::InvalidPlan(
             "the plan has fewer than two samples".into(),
@@ -377,10 +389,11 @@ pub fn simulate_chain(
         }
     };
     let times: Vec<f64> = plan.samples.iter().map(|s| s.t).collect();
-    let end = hold1;
+    let end = return0;
     let steps = (end / options.dt_s).round() as usize;
     let (mut released, mut released_at) = (false, DQuat::IDENTITY);
     let (mut max_offset, mut final_offset, mut turn) = (0.0f64, 0.0f64, 0.0f64);
+    let mut final_rotation = DQuat::IDENTITY;
     let (mut held, mut why) = (true, String::new());
     let mut tip_error: Option<f64> = None;
     let hold_sample = plan.samples.iter().find(|s| s.t >= hold0).unwrap_or(first);
@@ -424,8 +437,8 @@ pub fn simulate_chain(
         }
         world.step();
         let now = t + options.dt_s;
-        if released && now >= hold0 {
-            if tip_error.is_none() {
+        if released && now >= watch0 {
+            if tip_error.is_none() && now >= hold0 {
                 let error = tips
                     .iter()
                     .zip(&hold_sample.tips_m)
@@ -452,6 +465,7 @@ pub fn simulate_chain(
                     .angle_between(released_at)
                     .to_degrees(),
             );
+            final_rotation = b.position().rotation * released_at.inverse();
             if held && offset > HOLD_DISTANCE_M {
                 (held, why) = (
                     false,
@@ -472,9 +486,26 @@ pub fn simulate_chain(
             ),
         );
     }
+    // The turn the plan asks for (palm frame: the simulation's palm is the world's frame).
+    let turn_error_deg = plan.turn.map(|t| {
+        let planned = DQuat::from_axis_angle(DVec3::from_array(t.axis), t.angle_rad);
+        final_rotation.angle_between(planned).to_degrees()
+    });
+    if let Some(error) = turn_error_deg {
+        if held && error > TURN_TOLERANCE_DEG {
+            (held, why) = (
+                false,
+                format!(
+                    "the ball ended {error:.2} deg from the turned orientation the plan asks for \
+                     (tolerance {TURN_TOLERANCE_DEG} deg)"
+                ),
+            );
+        }
+    }
     Ok(ChainHold {
         held,
         why,
+        turn_error_deg,
         max_offset_mm: max_offset * 1e3,
         final_offset_mm: final_offset * 1e3,
         turn_deg: turn,

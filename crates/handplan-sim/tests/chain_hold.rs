@@ -53,6 +53,62 @@ fn rapier_holds_the_allegros_ball_whichever_way_the_palm_faces() {
     assert!(!open.held, "{open:?}");
 }
 
+/// The Allegro turns the held ball 20 deg about [0.086, -0.982, 0.167] (palm frame; the grasp
+/// reaches 22 deg about it), its fingertips rolling: rapier
+/// holds it palm up, down and sideways and it ends within 1 deg of the turned orientation. The
+/// negative control: the same motion said to turn it twice as far is not where it ends.
+#[test]
+fn rapier_turns_the_allegros_ball_as_planned_whichever_way_the_palm_faces() {
+    use handplan::grasp::surface::BallGraspOptions;
+    use handplan::plan::chain::ChainTurn;
+    use handplan::planner::chain::{plan_chain_turn, ChainTiming};
+    let hand = hand("allegro_hand/allegro.toml");
+    let ball = ChainBall {
+        center_m: [0.05, 0.01, 0.045],
+        radius_m: 0.03,
+        mass_kg: 0.1,
+        friction: 1.0,
+    };
+    let turn = ChainTurn {
+        axis: handplan::glam::DVec3::new(0.086, -0.982, 0.167)
+            .normalize()
+            .to_array(),
+        angle_rad: 20f64.to_radians(),
+    };
+    let plan = plan_chain_turn(
+        &hand,
+        ball,
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+        turn,
+        1.0,
+    )
+    .unwrap();
+    assert!(plan.checks.as_ref().unwrap().clean);
+    held_every_way(&hand, &plan);
+    for palm in [PalmFacing::Up, PalmFacing::Down, PalmFacing::Sideways] {
+        let options = ChainSimOptions {
+            palm,
+            ..Default::default()
+        };
+        let report = simulate_chain(&plan, &hand, &options).unwrap();
+        let error = report.turn_error_deg.unwrap();
+        assert!(error <= 1.0, "palm {palm:?}: {report:?}");
+        assert!(report.turn_deg > 19.0, "palm {palm:?}: {report:?}");
+    }
+    let mut claimed = plan.clone();
+    claimed.turn = Some(ChainTurn {
+        angle_rad: 2.0 * turn.angle_rad,
+        ..turn
+    });
+    let report = simulate_chain(&claimed, &hand, &ChainSimOptions::default()).unwrap();
+    assert!(
+        !report.held && report.why.contains("turned orientation"),
+        "{report:?}"
+    );
+    assert!(report.turn_error_deg.unwrap() > 10.0, "{report:?}");
+}
+
 #[test]
 fn rapier_holds_the_shadows_ball_whichever_way_the_palm_faces() {
     let hand = hand("shadow_hand/shadow.toml");

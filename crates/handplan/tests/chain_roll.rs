@@ -150,3 +150,108 @@ fn a_zero_axis_is_refused() {
         finger: String::new(),
     };
 }
+
+/// A plan that turns the ball: `approach`, `grasp`, `turn`, `hold`, `return`, clean, every
+/// semi-ball on the ball throughout the turn, ending where rolling the grasp by the angle does;
+/// the file reads back (version 2) and a version 1 file still reads; a turn past the grasp's
+/// reach is refused naming the turn and what stops it.
+#[test]
+fn a_chain_plan_turns_the_ball_with_its_fingers_rolling() {
+    use handplan::plan::chain::{ChainBall, ChainPlan, ChainTurn, CHAIN_PLAN_FORMAT};
+    use handplan::planner::chain::{plan_chain_turn, ChainTiming};
+    let (hand, ball, _) = held();
+    let chain_ball = ChainBall {
+        center_m: ball.center_m.to_array(),
+        radius_m: ball.radius_m,
+        mass_kg: 0.1,
+        friction: 1.0,
+    };
+    let turn = ChainTurn {
+        axis: [0.0, 1.0, 0.0],
+        angle_rad: 10f64.to_radians(),
+    };
+    let options = BallGraspOptions::default();
+    let plan = plan_chain_turn(
+        &hand,
+        chain_ball,
+        &options,
+        &ChainTiming::default(),
+        turn,
+        1.0,
+    )
+    .unwrap();
+    assert!(plan.checks.as_ref().unwrap().clean);
+    let names: Vec<&str> = plan.phases.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["approach", "grasp", "turn", "hold", "return"]);
+    let (t0, t1) = {
+        let p = plan.phases.iter().find(|p| p.name == "turn").unwrap();
+        (p.start_s, p.end_s)
+    };
+    let during: Vec<_> = plan
+        .samples
+        .iter()
+        .filter(|s| s.t >= t0 && s.t <= t1)
+        .collect();
+    assert!(during.len() > 50);
+    for s in &during {
+        for (f, finger) in hand.fingers.iter().enumerate() {
+            let gap = (hand.tip_in_palm(f, &s.q_rad).unwrap() - ball.center_m).length()
+                - ball.radius_m
+                - finger.tip_radius_m;
+            assert!(gap.abs() < 1e-9, "t = {}: {} {gap:.3e}", s.t, finger.name);
+        }
+    }
+    // The fingers moved, and where rolling the grasp by the whole angle puts them.
+    let first = during[0];
+    let scene = ChainScene::new(&hand, ball.radius_m);
+    let setup = RollSetup {
+        hand: &hand,
+        scene: &scene,
+        ball,
+        clearance_m: CLEARANCE_M,
+    };
+    let rolled = roll_ball(&setup, &first.q_rad, DVec3::Y, turn.angle_rad)
+        .unwrap()
+        .unwrap();
+    let hold = plan.samples.iter().find(|s| s.t >= t1).unwrap();
+    let moved = (0..hand.fingers.len())
+        .map(|f| {
+            (hand.tip_in_palm(f, &hold.q_rad).unwrap() - hand.tip_in_palm(f, &first.q_rad).unwrap())
+                .length()
+        })
+        .fold(0.0, f64::max);
+    assert!(moved > 1e-3, "{moved}");
+    for f in 0..hand.fingers.len() {
+        let a = hand.tip_in_palm(f, &hold.q_rad).unwrap();
+        let b = hand.tip_in_palm(f, &rolled).unwrap();
+        assert!((a - b).length() < 1e-4, "{}: {a} {b}", hand.fingers[f].name);
+    }
+    // Version 2 round trip; a version 1 plan (no turn) still reads.
+    let text = serde_json::to_string(&plan).unwrap();
+    assert!(text.contains(CHAIN_PLAN_FORMAT) && CHAIN_PLAN_FORMAT.ends_with("/2"));
+    assert_eq!(ChainPlan::from_json_str(&text, "turn.json").unwrap(), plan);
+    let mut old = plan.clone();
+    old.turn = None;
+    old.format = "handplan.chain-plan/1".into();
+    let old_text = serde_json::to_string(&old).unwrap();
+    assert!(ChainPlan::from_json_str(&old_text, "old.json").is_ok());
+    // A turn the fingers cannot roll.
+    let far = ChainTurn {
+        axis: [0.0, 0.0, 1.0],
+        angle_rad: 60f64.to_radians(),
+    };
+    let error = plan_chain_turn(
+        &hand,
+        chain_ball,
+        &options,
+        &ChainTiming::default(),
+        far,
+        1.0,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        error.contains("turn") && error.contains("cannot roll"),
+        "{error}"
+    );
+}

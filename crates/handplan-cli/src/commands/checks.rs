@@ -37,7 +37,7 @@ pub fn check(plan_path: &Path, json: bool) -> Result<ExitCode, Failure> {
     })
 }
 
-/// A chain plan (`handplan.chain-plan/1`, from `handplan grasp`) and its hand rebuilt from it;
+/// A chain plan (`handplan.chain-plan/2` (or /1), from `handplan grasp`) and its hand rebuilt from it;
 /// `None` when the file is another kind of plan.
 fn read_chain_plan(
     path: &Path,

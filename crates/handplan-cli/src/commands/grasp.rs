@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use clap::Args;
 use handplan::grasp::surface::BallGraspOptions;
 use handplan::plan::chain::ChainBall;
-use handplan::planner::chain::{plan_chain_grasp, ChainTiming};
+use handplan::planner::chain::{plan_chain_grasp, plan_chain_turn, ChainTiming};
 
 use crate::input::load_chain_hand;
 use crate::output::files::Outputs;
@@ -43,7 +43,7 @@ pub struct GraspArgs {
     /// The Coulomb coefficient of the fingertips on the ball.
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     friction: f64,
-    /// Write the plan (`handplan.chain-plan/1`, JSON).
+    /// Write the plan (`handplan.chain-plan/2`, JSON).
     #[arg(short = 'o', long, value_name = "plan.json")]
     output: Option<PathBuf>,
     /// Write the hand's model as MJCF (for `tools/mujoco_chain_hold.py`).
@@ -57,6 +57,13 @@ pub struct GraspArgs {
     /// code 3 when it is dropped.
     #[arg(long)]
     simulate: bool,
+    /// Turn the ball in the hand once grasped: about the axis `X,Y,Z` (palm frame, through
+    /// its centre) by `DEG` degrees, every fingertip rolling on it; then hold it and let go.
+    #[arg(long, value_name = "X,Y,Z,DEG", allow_hyphen_values = true)]
+    turn: Option<String>,
+    /// How long the turn takes (s).
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    turn_s: f64,
     /// How far the grasp can turn the ball with its fingers rolling, along N axes spread evenly
     /// over the sphere (both senses are points of it): the largest turn about each before a
     /// joint leaves its range, a finger comes near a singular posture, a body touches another
@@ -194,6 +201,16 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
             json,
         ));
     }
+    let turn = match &args.turn {
+        Some(text) => {
+            let [x, y, z, deg] = parse_numbers::<4>("--turn", text, json)?;
+            Some(handplan::plan::chain::ChainTurn {
+                axis: [x, y, z],
+                angle_rad: deg.to_radians(),
+            })
+        }
+        None => None,
+    };
     let (hand, inputs) = load_chain_hand(&args.hand, json)?;
     let ball_at = |center_m: [f64; 3]| ChainBall {
         center_m,
@@ -201,13 +218,21 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
         mass_kg: args.mass_kg,
         friction: args.friction,
     };
-    let plan_at = |center_m: [f64; 3]| {
-        plan_chain_grasp(
+    let plan_at = |center_m: [f64; 3]| match turn {
+        Some(turn) => plan_chain_turn(
             &hand,
             ball_at(center_m),
             &BallGraspOptions::default(),
             &ChainTiming::default(),
-        )
+            turn,
+            args.turn_s,
+        ),
+        None => plan_chain_grasp(
+            &hand,
+            ball_at(center_m),
+            &BallGraspOptions::default(),
+            &ChainTiming::default(),
+        ),
     };
     let plan = match at {
         Some([x, y, z]) => {
@@ -278,12 +303,15 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
             } else {
                 format!("dropped: {}", r.why)
             };
+            let turned = match r.turn_error_deg {
+                Some(error) => format!("ended {error:.2} deg from the turn asked for"),
+                None => format!("turned {:.2} deg", r.turn_deg),
+            };
             println!(
                 "physics (rapier), palm {}: {verdict}; the ball {:.2} mm off its place at \
-                 most, turned {:.2} deg; {:.2} s wall per simulated second",
+                 most, {turned}; {:.2} s wall per simulated second",
                 palm.name(),
                 r.max_offset_mm,
-                r.turn_deg,
                 r.real_time_factor
             );
         }

@@ -377,7 +377,7 @@ pub fn plan_cases(dir: &Path) -> Vec<Case> {
     cases
 }
 
-/// Hostile chain plans (`handplan.chain-plan/1`, from `handplan grasp`): `check` and
+/// Hostile chain plans (`handplan.chain-plan/2`, from `handplan grasp`): `check` and
 /// `simulate --plan` refuse them naming the field, before they index or simulate anything.
 pub fn chain_plan_cases(dir: &Path) -> Vec<Case> {
     let d = folder(dir, "chain-plans");
@@ -435,6 +435,16 @@ pub fn chain_plan_cases(dir: &Path) -> Vec<Case> {
             "a negative ball",
             edit(&|p| p["ball"]["radius_m"] = json!(-0.03)),
             "ball.radius_m",
+        ),
+        (
+            "a turn about a zero axis",
+            edit(&|p| p["turn"] = json!({"axis": [0.0, 0.0, 0.0], "angle_rad": 0.1})),
+            "turn",
+        ),
+        (
+            "a turn without its phase",
+            edit(&|p| p["turn"] = json!({"axis": [0.0, 0.0, 1.0], "angle_rad": 0.1})),
+            "turn",
         ),
         (
             "a zero palm normal",

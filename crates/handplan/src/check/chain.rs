@@ -659,6 +659,7 @@ mod tests {
                 notes: Vec::new(),
             },
             checks: None,
+            turn: None,
         }
     }
 

@@ -1,16 +1,30 @@
 //! The plan of a hand of chain fingers ([`crate::tree::chain_hand::ChainHand`]: any joints,
-//! any layout) grasping a ball, holding it and letting it go, as plain data: its file is the JSON
-//! of [`ChainPlan`] (`handplan.chain-plan/1`). Every sample carries the model's whole joint
-//! vector, by the model's joint names, so that any tool that reads the model (MuJoCo, Pinocchio)
-//! can replay it.
+//! any layout) grasping a ball, holding (or turning) it and letting it go, as plain data: its
+//! file is the JSON of [`ChainPlan`] (`handplan.chain-plan/2`; version 1, without the turn, still
+//! read). Every sample carries the model's whole joint vector, by the model's joint names, so
+//! that any tool that reads the model (MuJoCo, Pinocchio) can replay it.
 
 use serde::{Deserialize, Serialize};
 
 use super::{CheckReport, Phase};
 use crate::error::{Error, Result};
 
-/// The `format` value of a chain plan file.
-pub const CHAIN_PLAN_FORMAT: &str = "handplan.chain-plan/1";
+/// The `format` value of a chain plan file: version 2 adds the ball's turn ([`ChainPlan::turn`]).
+pub const CHAIN_PLAN_FORMAT: &str = "handplan.chain-plan/2";
+
+/// The format of the chain plans before the turn, still read.
+pub const CHAIN_PLAN_FORMAT_V1: &str = "handplan.chain-plan/1";
+
+/// The ball turned in the hand, its fingers rolling ([`crate::planner::chain_roll`]): about an
+/// axis through its centre, by an angle, over the `turn` phase (a quintic time law).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainTurn {
+    /// The axis (palm frame, unit).
+    pub axis: [f64; 3],
+    /// The angle (rad; positive about the axis by the right hand).
+    pub angle_rad: f64,
+}
 
 /// The smallest share of the grip ([`ChainGraspReport::grip_shares`]) a finger takes: every
 /// finger presses (a finger with none would hold by its servo's give alone).
@@ -120,6 +134,10 @@ pub struct ChainPlan {
     /// The interference check along the whole motion, when it was run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub checks: Option<CheckReport>,
+    /// The ball's turn in the `turn` phase, when the plan turns it (version 2); held still
+    /// otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<ChainTurn>,
 }
 
 impl ChainPlan {
@@ -245,14 +263,35 @@ impl ChainPlan {
                 format!("{e}; write the file with `handplan grasp`"),
             )
         })?;
-        if plan.format != CHAIN_PLAN_FORMAT {
+        if plan.format != CHAIN_PLAN_FORMAT && plan.format != CHAIN_PLAN_FORMAT_V1 {
             return Err(invalid(
                 "format".into(),
                 format!(
-                    "is `{}`; this reader takes `{CHAIN_PLAN_FORMAT}`",
+                    "is `{}`; this reader takes `{CHAIN_PLAN_FORMAT}` and \
+                     `{CHAIN_PLAN_FORMAT_V1}`",
                     plan.format
                 ),
             ));
+        }
+        if let Some(turn) = plan.turn {
+            let axis = glam::DVec3::from_array(turn.axis);
+            let unit = axis.is_finite() && (axis.length() - 1.0).abs() < 1e-6;
+            if !(unit && turn.angle_rad.is_finite()) {
+                return Err(invalid(
+                    "turn".into(),
+                    "needs a unit axis and a finite angle; write the plan again with `handplan \
+                     grasp`"
+                        .into(),
+                ));
+            }
+            if !plan.phases.iter().any(|p| p.name == "turn") {
+                return Err(invalid(
+                    "phases".into(),
+                    "have no `turn` phase for the plan's turn; write the plan again with \
+                     `handplan grasp`"
+                        .into(),
+                ));
+            }
         }
         plan.validate_header(&invalid)?;
         let mut previous = f64::NEG_INFINITY;

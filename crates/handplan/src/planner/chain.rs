@@ -8,10 +8,14 @@
 use glam::DVec3;
 
 use crate::check::chain::check_chain_plan;
+use crate::check::chain::ChainScene;
 use crate::error::{Error, Result};
 use crate::grasp::surface::{ball_grasp, pregrasp_posture, BallGrasp, BallGraspOptions};
-use crate::plan::chain::{ChainBall, ChainPlan, ChainPlanFinger, ChainSample, CHAIN_PLAN_FORMAT};
+use crate::plan::chain::{
+    ChainBall, ChainPlan, ChainPlanFinger, ChainSample, ChainTurn, CHAIN_PLAN_FORMAT,
+};
 use crate::plan::{CheckOptions, Phase, PhaseKind, RELEASE_SHARE};
+use crate::planner::chain_roll::{roll_ball, HeldBall, RollSetup};
 use crate::trajectory::{quintic, sample_times};
 use crate::tree::chain_hand::ChainHand;
 use crate::tree::ik::TreeIkOptions;
@@ -65,6 +69,68 @@ pub fn plan_chain_grasp(
     options: &BallGraspOptions,
     timing: &ChainTiming,
 ) -> Result<ChainPlan> {
+    plan_chain(hand, ball, options, timing, None)
+}
+
+/// [`plan_chain_grasp`] with the ball turned in the hand once it is grasped: about `turn.axis`
+/// (palm frame, through its centre) by `turn.angle_rad` over `turn_s` seconds, every fingertip
+/// rolling on it ([`crate::planner::chain_roll`]), then held still and let go from where the
+/// turn left the fingers. The phases: `approach`, `grasp`, `turn`, `hold`, `return`.
+///
+/// Errors: those of [`plan_chain_grasp`]; a turn that is not a finite non-zero axis and a
+/// finite angle, or a `turn_s` that is not positive ([`Error::InvalidTask`]);
+/// [`Error::Infeasible`] (phase `turn`) naming what stops the fingers and where, when they
+/// cannot roll the ball that far (`handplan grasp --reach-axes` tells how far they can).
+pub fn plan_chain_turn(
+    hand: &ChainHand,
+    ball: ChainBall,
+    options: &BallGraspOptions,
+    timing: &ChainTiming,
+    turn: ChainTurn,
+    turn_s: f64,
+) -> Result<ChainPlan> {
+    let axis = DVec3::from_array(turn.axis);
+    let invalid = |field: &str, reason: String| Error::InvalidTask {
+        source_name: "chain turn".into(),
+        line: None,
+        field: field.into(),
+        reason,
+    };
+    let Some(axis) = axis.try_normalize().filter(|a| a.is_finite()) else {
+        return Err(invalid(
+            "turn.axis",
+            format!("is {axis}; give a finite non-zero vector"),
+        ));
+    };
+    if !turn.angle_rad.is_finite() {
+        return Err(invalid(
+            "turn.angle_rad",
+            format!(
+                "is {}; give a finite angle",
+                crate::error::num(turn.angle_rad)
+            ),
+        ));
+    }
+    if !(turn_s.is_finite() && turn_s > 0.0) {
+        return Err(invalid(
+            "turn_s",
+            format!("is {}; give a positive duration", crate::error::num(turn_s)),
+        ));
+    }
+    let turn = ChainTurn {
+        axis: axis.to_array(),
+        angle_rad: turn.angle_rad,
+    };
+    plan_chain(hand, ball, options, timing, Some((turn, turn_s)))
+}
+
+fn plan_chain(
+    hand: &ChainHand,
+    ball: ChainBall,
+    options: &BallGraspOptions,
+    timing: &ChainTiming,
+    turn: Option<(ChainTurn, f64)>,
+) -> Result<ChainPlan> {
     validate_timing(timing)?;
     let center = DVec3::from_array(ball.center_m);
     let options = BallGraspOptions {
@@ -78,7 +144,7 @@ pub fn plan_chain_grasp(
     for factor in CLEARANCE_TRIES {
         let clearance = timing.pregrasp_clearance_m * factor;
         // A farther pre-grasp than the synthesis proved may be out of reach: try the next.
-        let mut plan = match motion(hand, &ball, &grasp, timing, clearance) {
+        let mut plan = match motion(hand, &ball, &grasp, timing, clearance, turn) {
             Ok(plan) => plan,
             Err(e) => {
                 first_error.get_or_insert(e);
@@ -142,6 +208,7 @@ fn motion(
     grasp: &BallGrasp,
     timing: &ChainTiming,
     clearance_m: f64,
+    turn: Option<(ChainTurn, f64)>,
 ) -> Result<ChainPlan> {
     let center = DVec3::from_array(ball.center_m);
     let ik = TreeIkOptions {
@@ -149,15 +216,15 @@ fn motion(
         ..TreeIkOptions::default()
     };
     let fingers = hand.fingers.len();
-    let contact_tip = |f: usize| {
-        center + (ball.radius_m + hand.fingers[f].tip_radius_m) * grasp.contacts[f].normal
-    };
-    let pre_tip = |f: usize| contact_tip(f) + clearance_m * grasp.contacts[f].normal;
     let normals: Vec<DVec3> = grasp.contacts.iter().map(|c| c.normal).collect();
+    let contact_at =
+        |f: usize, n: DVec3| center + (ball.radius_m + hand.fingers[f].tip_radius_m) * n;
+    let contact_tip = |f: usize| contact_at(f, normals[f]);
     let pre = pregrasp_posture(hand, &grasp.q, &normals, center, ball.radius_m, clearance_m)
         .map_err(|e| infeasible("approach", "all", 0.0, e))?;
     let t_grasp = timing.approach_s;
-    let t_hold = t_grasp + timing.grasp_s;
+    let t_turn = t_grasp + timing.grasp_s;
+    let t_hold = t_turn + turn.map_or(0.0, |(_, s)| s);
     let t_return = t_hold + timing.hold_s;
     let t_end = t_return + timing.return_s;
     let t_release = t_return + RELEASE_SHARE * timing.return_s;
@@ -179,8 +246,13 @@ fn motion(
     for t in sample_times(0.0, t_grasp, timing.rate_hz, false) {
         push(t, blend(&hand.rest_q, &pre, quintic(t / timing.approach_s)))?;
     }
-    // Along the lines: pre-grasp -> contact, tracked.
-    let line = |from: &[f64], start: f64, duration: f64, inward: bool, times: Vec<f64>| {
+    // Along the lines: pre-grasp -> contact (or back), tracked, the contacts' normals given.
+    let line = |from: &[f64],
+                normals: &[DVec3],
+                start: f64,
+                duration: f64,
+                inward: bool,
+                times: Vec<f64>| {
         let mut q = from.to_vec();
         let mut out = Vec::with_capacity(times.len());
         for t in times {
@@ -188,8 +260,8 @@ fn motion(
             let s = if inward { s } else { 1.0 - s };
             let previous = q.clone();
             let phase = if inward { "grasp" } else { "return" };
-            for f in 0..fingers {
-                let target = pre_tip(f) + (contact_tip(f) - pre_tip(f)) * s;
+            for (f, &normal) in normals.iter().enumerate() {
+                let target = contact_at(f, normal) + clearance_m * normal * (1.0 - s);
                 q = hand
                     .solve_tip(f, target, &q, &ik)
                     .map_err(|e| infeasible(phase, &hand.fingers[f].name, t, e))?;
@@ -217,10 +289,11 @@ fn motion(
     };
     let closing = line(
         &pre,
+        &normals,
         t_grasp,
         timing.grasp_s,
         true,
-        sample_times(t_grasp, t_hold, timing.rate_hz, false),
+        sample_times(t_grasp, t_turn, timing.rate_hz, false),
     )?;
     // The line's samples stop short of its end: the grasped posture is solved at the contacts,
     // from the last of them.
@@ -230,16 +303,66 @@ fn motion(
     for f in 0..fingers {
         grasped = hand
             .solve_tip(f, contact_tip(f), &grasped, &ik)
-            .map_err(|e| infeasible("grasp", &hand.fingers[f].name, t_hold, e))?;
+            .map_err(|e| infeasible("grasp", &hand.fingers[f].name, t_turn, e))?;
     }
     for (t, q) in closing {
         push(t, q)?;
     }
+    // The turn: the ball rolled by the time law's share of the angle from sample to sample.
+    if let Some((turn, turn_s)) = turn {
+        let scene = ChainScene::new(hand, ball.radius_m);
+        let setup = RollSetup {
+            hand,
+            scene: &scene,
+            ball: HeldBall {
+                center_m: center,
+                radius_m: ball.radius_m,
+            },
+            clearance_m: 0.0,
+        };
+        let axis = DVec3::from_array(turn.axis);
+        let mut turned = 0.0;
+        // The last time is the end of the turn, not sampled here (the hold's first sample).
+        let mut times = sample_times(t_turn, t_hold, timing.rate_hz, false);
+        times.push(t_hold);
+        for t in times {
+            let angle = turn.angle_rad * quintic((t - t_turn) / turn_s);
+            match roll_ball(&setup, &grasped, axis, angle - turned)? {
+                Ok(q) => grasped = q,
+                Err((stop, _)) => {
+                    return Err(Error::Infeasible {
+                        phase: "turn".into(),
+                        finger: "all".into(),
+                        time_s: t,
+                        reason: format!(
+                            "the fingers cannot roll the ball past {:.2} deg of the {:.2} deg \
+                             turn: {stop}; turn it less, or about another axis (`handplan \
+                             grasp --reach-axes` tells how far this grasp turns it)",
+                            turned.to_degrees(),
+                            turn.angle_rad.to_degrees()
+                        ),
+                    })
+                }
+            }
+            turned = angle;
+            if t < t_hold {
+                push(t, grasped.clone())?;
+            }
+        }
+    }
     for t in sample_times(t_hold, t_return, timing.rate_hz, false) {
         push(t, grasped.clone())?;
     }
+    // Back along the normals where the fingers are now.
+    let release_normals = (0..fingers)
+        .map(|f| {
+            let tip = hand.tip_in_palm(f, &grasped)?;
+            Ok((tip - center).normalize_or_zero())
+        })
+        .collect::<Result<Vec<DVec3>>>()?;
     let opening = line(
         &grasped,
+        &release_normals,
         t_return,
         t_release - t_return,
         false,
@@ -265,7 +388,15 @@ fn motion(
             finger: None,
             note: note.into(),
         };
-    let phases = vec![
+    let turn_note = turn.map(|(turn, _)| {
+        let [x, y, z] = turn.axis;
+        format!(
+            "the ball turned {:.1} deg about [{x:.3}, {y:.3}, {z:.3}] (palm frame), every \
+             fingertip rolling on it",
+            turn.angle_rad.to_degrees()
+        )
+    });
+    let mut phases = vec![
         phase(
             "approach",
             PhaseKind::Approach,
@@ -278,10 +409,22 @@ fn motion(
             "grasp",
             PhaseKind::Grasp,
             t_grasp,
-            t_hold,
+            t_turn,
             false,
             "each semi-ball along the straight line to its contact",
         ),
+    ];
+    if let Some(note) = &turn_note {
+        phases.push(phase(
+            "turn",
+            PhaseKind::Operate,
+            t_turn,
+            t_hold,
+            true,
+            note,
+        ));
+    }
+    phases.extend([
         phase(
             "hold",
             PhaseKind::Operate,
@@ -298,7 +441,7 @@ fn motion(
             false,
             "back along the lines, then to rest in joint space",
         ),
-    ];
+    ]);
     let tree = &hand.tree;
     Ok(ChainPlan {
         format: CHAIN_PLAN_FORMAT.into(),
@@ -330,6 +473,7 @@ fn motion(
         samples,
         grasp: grasp.report.clone(),
         checks: None,
+        turn: turn.map(|(turn, _)| turn),
     })
 }
 
