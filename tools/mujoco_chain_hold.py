@@ -158,6 +158,10 @@ def main():
     grasp0, grasp1 = phases["grasp"]
     hold0, hold1 = phases["hold"]
     ret0, ret1 = phases["return"]
+    # A plan that turns the ball (version 2) is watched from the start of its turn, and must end
+    # within 1 deg of the turned orientation, as handplan-sim's rapier replay asks.
+    planned_turn = plan.get("turn")
+    watch0 = phases["turn"][0] if planned_turn and "turn" in phases else hold0
     shares = plan["grasp"].get("grip_shares") or [1.0] * len(plan["fingers"])
     sites = [model.site(f"tip_{f['name']}").id for f in plan["fingers"]]
     ball_q = model.jnt_qposadr[model.joint("ball_free").id]
@@ -183,7 +187,7 @@ def main():
     max_offset, final_offset, turn = 0.0, None, 0.0
     offset_at_end = np.zeros(3)
     held, why = True, ""
-    quat_at_release = None
+    quat_at_release = quat_at_end = None
     t = 0.0
     steps = int(round(times[-1] / model.opt.timestep))
     for _ in range(steps):
@@ -221,12 +225,13 @@ def main():
             offset = np.linalg.norm(data.qpos[ball_q : ball_q + 3] - center_now)
             if quat_at_release is None:
                 quat_at_release = data.qpos[ball_q + 3 : ball_q + 7].copy()
-            if data.time >= hold0:
+            if data.time >= watch0:
                 max_offset = max(max_offset, offset)
                 if offset > 0.010 and held:
                     held, why = False, f"the ball left its place by {offset * 1e3:.1f} mm at t = {data.time:.3f} s"
             final_offset = offset
             offset_at_end = palm_r.T @ (data.qpos[ball_q : ball_q + 3] - center_now)
+            quat_at_end = data.qpos[ball_q + 3 : ball_q + 7].copy()
             q = data.qpos[ball_q + 3 : ball_q + 7]
             dot = abs(float(np.dot(q, quat_at_release)))
             turn = max(turn, math.degrees(2 * math.acos(min(1.0, dot))))
@@ -234,6 +239,18 @@ def main():
         held, why = False, "the plan has no hold"
     if held and final_offset > 0.005:
         held, why = False, f"the ball ended the hold {final_offset * 1e3:.1f} mm off its place"
+    turn_error = None
+    if planned_turn and quat_at_release is not None:
+        axis = world_from_palm_r @ np.array(planned_turn["axis"], dtype=float)
+        half = 0.5 * planned_turn["angle_rad"]
+        wanted = np.concatenate([[math.cos(half)], math.sin(half) * axis])
+        inverse, moved = np.zeros(4), np.zeros(4)
+        mujoco.mju_negQuat(inverse, quat_at_release)
+        mujoco.mju_mulQuat(moved, quat_at_end, inverse)
+        dot = abs(float(np.dot(moved / np.linalg.norm(moved), wanted)))
+        turn_error = math.degrees(2 * math.acos(min(1.0, dot)))
+        if held and turn_error > 1.0:
+            held, why = False, f"the ball ended {turn_error:.2f} deg from the turned orientation the plan asks for (tolerance 1 deg)"
     print(
         json.dumps(
             {
@@ -243,6 +260,7 @@ def main():
                 "max_offset_mm": max_offset * 1e3,
                 "final_offset_mm": (final_offset or 0.0) * 1e3,
                 "turn_deg": turn,
+                "turn_error_deg": turn_error,
                 "final_offset_palm_mm": (offset_at_end * 1e3).tolist(),
                 "gravity_palm": (world_from_palm_r.T @ g).tolist(),
                 "grip_force_n": args.grip_force,

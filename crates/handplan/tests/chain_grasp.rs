@@ -239,6 +239,49 @@ fn the_allegro_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
     assert_eq!(report["held"], false, "{report}");
 }
 
+/// MuJoCo turns the ball as the chain plan does: the Allegro's 10 deg about the palm's y axis,
+/// fingertips rolling, held palm up, down and sideways and ending within 1 deg of the turned
+/// orientation (rapier's test: `handplan-sim`'s chain_hold). The negative control: the same
+/// motion said to turn the other way is not held.
+#[test]
+#[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
+fn mujoco_turns_the_allegros_ball_as_planned() {
+    use handplan::plan::chain::ChainTurn;
+    use handplan::planner::chain::plan_chain_turn;
+    let hand = allegro();
+    let turn = ChainTurn {
+        axis: [0.0, 1.0, 0.0],
+        angle_rad: 10f64.to_radians(),
+    };
+    let plan = plan_chain_turn(
+        &hand,
+        ball(),
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+        turn,
+        1.0,
+    )
+    .unwrap();
+    assert!(plan.checks.as_ref().unwrap().clean);
+    held_in_mujoco_every_way(&hand, &plan);
+    for palm in ["up", "down", "sideways"] {
+        let report = mujoco_hold(&hand, &plan, &format!("turn-{palm}"), &["--palm", palm]);
+        let error = report["turn_error_deg"].as_f64().unwrap();
+        let turned = report["turn_deg"].as_f64().unwrap();
+        assert!(
+            error <= 1.0 && (turned - 10.0).abs() < 1.0,
+            "palm {palm}: {report}"
+        );
+    }
+    let mut claimed = plan.clone();
+    claimed.turn = Some(ChainTurn {
+        angle_rad: -turn.angle_rad,
+        ..turn
+    });
+    let report = mujoco_hold(&hand, &claimed, "turn-claimed", &["--palm", "up"]);
+    assert_eq!(report["held"], false, "{report}");
+}
+
 fn shadow() -> ChainHand {
     chain_hand("shadow_hand/shadow.toml")
 }
