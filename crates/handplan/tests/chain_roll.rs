@@ -235,6 +235,30 @@ fn a_chain_plan_turns_the_ball_with_its_fingers_rolling() {
     old.format = "handplan.chain-plan/1".into();
     let old_text = serde_json::to_string(&old).unwrap();
     assert!(ChainPlan::from_json_str(&old_text, "old.json").is_ok());
+    // 15 deg about y: along the normals where the turn leaves them the middle finger's links
+    // would sweep through the ball; back through the pre-grasp posture they do not.
+    let further = ChainTurn {
+        angle_rad: 15f64.to_radians(),
+        ..turn
+    };
+    let plan = plan_chain_turn(
+        &hand,
+        chain_ball,
+        &options,
+        &ChainTiming::default(),
+        further,
+        1.0,
+    )
+    .unwrap();
+    assert!(plan.checks.as_ref().unwrap().clean, "{:?}", plan.checks);
+    assert!(
+        plan.grasp
+            .notes
+            .iter()
+            .any(|n| n.contains("back through the pre-grasp")),
+        "{:?}",
+        plan.grasp.notes
+    );
     // A turn the fingers cannot roll.
     let far = ChainTurn {
         axis: [0.0, 0.0, 1.0],

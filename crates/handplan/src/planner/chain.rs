@@ -75,7 +75,9 @@ pub fn plan_chain_grasp(
 /// [`plan_chain_grasp`] with the ball turned in the hand once it is grasped: about `turn.axis`
 /// (palm frame, through its centre) by `turn.angle_rad` over `turn_s` seconds, every fingertip
 /// rolling on it ([`crate::planner::chain_roll`]), then held still and let go from where the
-/// turn left the fingers. The phases: `approach`, `grasp`, `turn`, `hold`, `return`.
+/// turn left the fingers: along the normals there, or, where that motion interferes, back
+/// through the pre-grasp posture (the plan's notes say which). The phases: `approach`, `grasp`,
+/// `turn`, `hold`, `return`.
 ///
 /// Errors: those of [`plan_chain_grasp`]; a turn that is not a finite non-zero axis and a
 /// finite angle, or a `turn_s` that is not positive ([`Error::InvalidTask`]);
@@ -141,10 +143,20 @@ fn plan_chain(
     };
     let grasp = ball_grasp(hand, center, ball.radius_m, &options)?;
     let (mut last, mut first_error) = (None, None);
-    for factor in CLEARANCE_TRIES {
+    // After a turn the fingers leave the ball where it took them: along the normals there, or
+    // else back through the pre-grasp posture the approach came by.
+    let releases: &[bool] = if turn.is_some() {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    let tries = releases
+        .iter()
+        .flat_map(|&via| CLEARANCE_TRIES.iter().map(move |&f| (via, f)));
+    for (via_pregrasp, factor) in tries {
         let clearance = timing.pregrasp_clearance_m * factor;
         // A farther pre-grasp than the synthesis proved may be out of reach: try the next.
-        let mut plan = match motion(hand, &ball, &grasp, timing, clearance, turn) {
+        let mut plan = match motion(hand, &ball, &grasp, timing, clearance, turn, via_pregrasp) {
             Ok(plan) => plan,
             Err(e) => {
                 first_error.get_or_insert(e);
@@ -155,6 +167,13 @@ fn plan_chain(
         let clean = report.clean;
         plan.checks = Some(report);
         if clean {
+            if via_pregrasp {
+                plan.grasp.notes.push(
+                    "released back through the pre-grasp posture: along the normals where the \
+                     turn left the fingers, their links met the ball"
+                        .into(),
+                );
+            }
             if factor != 1.0 {
                 plan.grasp.notes.push(format!(
                     "re-planned: the pre-grasp stands {:.1} mm off the ball (at {:.1} mm the \
@@ -209,6 +228,7 @@ fn motion(
     timing: &ChainTiming,
     clearance_m: f64,
     turn: Option<(ChainTurn, f64)>,
+    release_via_pregrasp: bool,
 ) -> Result<ChainPlan> {
     let center = DVec3::from_array(ball.center_m);
     let ik = TreeIkOptions {
@@ -360,14 +380,24 @@ fn motion(
             Ok((tip - center).normalize_or_zero())
         })
         .collect::<Result<Vec<DVec3>>>()?;
-    let opening = line(
-        &grasped,
-        &release_normals,
-        t_return,
-        t_release - t_return,
-        false,
-        sample_times(t_return, t_release, timing.rate_hz, false),
-    )?;
+    let opening = if release_via_pregrasp {
+        sample_times(t_return, t_release, timing.rate_hz, false)
+            .into_iter()
+            .map(|t| {
+                let s = quintic((t - t_return) / (t_release - t_return));
+                (t, blend(&grasped, &pre, s))
+            })
+            .collect()
+    } else {
+        line(
+            &grasped,
+            &release_normals,
+            t_return,
+            t_release - t_return,
+            false,
+            sample_times(t_return, t_release, timing.rate_hz, false),
+        )?
+    };
     let released = opening
         .last()
         .map_or_else(|| grasped.clone(), |(_, q)| q.clone());
