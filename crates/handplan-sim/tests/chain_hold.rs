@@ -7,7 +7,7 @@ mod chain_hands;
 #[path = "../../handplan/tests/common/real_hands.rs"]
 mod real_hands;
 
-use chain_hands::{chain_hand, left_open, planned_clean};
+use chain_hands::{chain_hand, left_open, planned_clean, turned_clean};
 use handplan::plan::chain::{ChainBall, ChainPlan};
 use handplan::tree::chain_hand::ChainHand;
 use handplan_sim::chain::{simulate_chain, ChainSimOptions, PalmFacing};
@@ -59,9 +59,7 @@ fn rapier_holds_the_allegros_ball_whichever_way_the_palm_faces() {
 /// negative control: the same motion said to turn it twice as far is not where it ends.
 #[test]
 fn rapier_turns_the_allegros_ball_as_planned_whichever_way_the_palm_faces() {
-    use handplan::grasp::surface::BallGraspOptions;
     use handplan::plan::chain::ChainTurn;
-    use handplan::planner::chain::{plan_chain_turn, ChainTiming};
     let hand = hand("allegro_hand/allegro.toml");
     let ball = ChainBall {
         center_m: [0.05, 0.01, 0.045],
@@ -69,22 +67,11 @@ fn rapier_turns_the_allegros_ball_as_planned_whichever_way_the_palm_faces() {
         mass_kg: 0.1,
         friction: 1.0,
     };
-    let turn = ChainTurn {
-        axis: handplan::glam::DVec3::new(0.086, -0.982, 0.167)
-            .normalize()
-            .to_array(),
-        angle_rad: 20f64.to_radians(),
-    };
-    let plan = plan_chain_turn(
-        &hand,
-        ball,
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-        turn,
-        1.0,
-    )
-    .unwrap();
-    assert!(plan.checks.as_ref().unwrap().clean);
+    let axis = handplan::glam::DVec3::new(0.086, -0.982, 0.167)
+        .normalize()
+        .to_array();
+    let plan = turned_clean(&hand, ball, axis, 20.0);
+    let turn = plan.turn.unwrap();
     held_every_way(&hand, &plan);
     for palm in [PalmFacing::Up, PalmFacing::Down, PalmFacing::Sideways] {
         let options = ChainSimOptions {

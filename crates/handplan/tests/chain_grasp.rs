@@ -9,7 +9,7 @@ mod common {
     pub mod real_hands;
 }
 
-use common::chain_hands::{chain_hand, left_open, planned_clean};
+use common::chain_hands::{chain_hand, left_open, planned_clean, turned_clean};
 use handplan::check::chain::check_chain_plan;
 use handplan::glam::DVec3;
 use handplan::grasp::surface::{ball_grasp, BallGraspOptions};
@@ -247,22 +247,9 @@ fn the_allegro_holds_the_ball_in_mujoco_whichever_way_the_palm_faces() {
 #[ignore = "needs MuJoCo (pip install mujoco; HANDPLAN_PYTHON names the interpreter); run by scripts/test-all"]
 fn mujoco_turns_the_allegros_ball_as_planned() {
     use handplan::plan::chain::ChainTurn;
-    use handplan::planner::chain::plan_chain_turn;
     let hand = allegro();
-    let turn = ChainTurn {
-        axis: [0.0, 1.0, 0.0],
-        angle_rad: 10f64.to_radians(),
-    };
-    let plan = plan_chain_turn(
-        &hand,
-        ball(),
-        &BallGraspOptions::default(),
-        &ChainTiming::default(),
-        turn,
-        1.0,
-    )
-    .unwrap();
-    assert!(plan.checks.as_ref().unwrap().clean);
+    let plan = turned_clean(&hand, ball(), [0.0, 1.0, 0.0], 10.0);
+    let turn = plan.turn.unwrap();
     held_in_mujoco_every_way(&hand, &plan);
     for palm in ["up", "down", "sideways"] {
         let report = mujoco_hold(&hand, &plan, &format!("turn-{palm}"), &["--palm", palm]);

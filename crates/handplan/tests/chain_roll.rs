@@ -33,18 +33,23 @@ fn held() -> (ChainHand, HeldBall, Vec<f64>) {
     (hand, ball, grasp.q)
 }
 
+/// The rolling of `ball` held by `hand`, stopping where bodies touch.
+fn roller<'a>(hand: &'a ChainHand, scene: &'a ChainScene<'a>, ball: HeldBall) -> RollSetup<'a> {
+    RollSetup {
+        hand,
+        scene,
+        ball,
+        clearance_m: CLEARANCE_M,
+    }
+}
+
 /// No slip: over a small turn each finger's material point at the contact moves with the ball's
 /// (to second order in the turn), and every semi-ball stays on its sphere about the ball.
 #[test]
 fn the_semi_balls_roll_without_slipping() {
     let (hand, ball, q) = held();
     let scene = ChainScene::new(&hand, ball.radius_m);
-    let setup = RollSetup {
-        hand: &hand,
-        scene: &scene,
-        ball,
-        clearance_m: CLEARANCE_M,
-    };
+    let setup = roller(&hand, &scene, ball);
     let axis = DVec3::new(0.3, -0.5, 0.8).normalize();
     let poses = hand.body_poses_in_palm(&q).unwrap();
     let mut slips = Vec::new();
@@ -95,12 +100,7 @@ fn the_semi_balls_roll_without_slipping() {
 fn the_reach_is_the_largest_turn_that_rolls() {
     let (hand, ball, q) = held();
     let scene = ChainScene::new(&hand, ball.radius_m);
-    let setup = RollSetup {
-        hand: &hand,
-        scene: &scene,
-        ball,
-        clearance_m: CLEARANCE_M,
-    };
+    let setup = roller(&hand, &scene, ball);
     let resolution = 0.05f64.to_radians();
     let mut stopped = 0;
     for axis in [
@@ -138,12 +138,7 @@ fn the_reach_is_the_largest_turn_that_rolls() {
 fn a_zero_axis_is_refused() {
     let (hand, ball, q) = held();
     let scene = ChainScene::new(&hand, ball.radius_m);
-    let setup = RollSetup {
-        hand: &hand,
-        scene: &scene,
-        ball,
-        clearance_m: CLEARANCE_M,
-    };
+    let setup = roller(&hand, &scene, ball);
     let error = roll_ball(&setup, &q, DVec3::ZERO, 0.1).unwrap_err();
     assert!(error.to_string().contains("axis"), "{error}");
     let _ = ChainRollStop::ContactLost {
@@ -204,12 +199,7 @@ fn a_chain_plan_turns_the_ball_with_its_fingers_rolling() {
     // The fingers moved, and where rolling the grasp by the whole angle puts them.
     let first = during[0];
     let scene = ChainScene::new(&hand, ball.radius_m);
-    let setup = RollSetup {
-        hand: &hand,
-        scene: &scene,
-        ball,
-        clearance_m: CLEARANCE_M,
-    };
+    let setup = roller(&hand, &scene, ball);
     let rolled = roll_ball(&setup, &first.q_rad, DVec3::Y, turn.angle_rad)
         .unwrap()
         .unwrap();

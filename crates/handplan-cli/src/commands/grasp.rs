@@ -89,7 +89,7 @@ struct AxisReach {
     stop: Option<handplan::planner::chain_roll::ChainRollStop>,
 }
 
-/// The reach of the plan's hold posture along `axes` even axes, on both cores.
+/// The reach of the plan's grasp posture along `axes` even axes, on both cores.
 fn reach(
     hand: &handplan::tree::chain_hand::ChainHand,
     plan: &handplan::plan::chain::ChainPlan,
@@ -98,8 +98,12 @@ fn reach(
 ) -> Result<Vec<AxisReach>, Failure> {
     use handplan::planner::chain_roll::{chain_reach, HeldBall, RollSetup};
     use rayon::prelude::*;
-    let hold = plan.phases.iter().find(|p| p.name == "hold");
-    let q = hold
+    // From the grasp as it closes on the ball: the start of the turn, or of the hold.
+    let grasped = plan
+        .phases
+        .iter()
+        .find(|p| p.name == "turn" || p.name == "hold");
+    let q = grasped
         .and_then(|h| plan.samples.iter().find(|s| s.t >= h.start_s))
         .map(|s| s.q_rad.clone())
         .ok_or_else(|| Failure::new("infeasible", "the plan has no hold to turn from", json))?;

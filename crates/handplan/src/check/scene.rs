@@ -124,6 +124,11 @@ pub(super) fn signed_distance(a: &Geometry, b: &Geometry, prediction: f64) -> Op
             return None;
         }
     }
+    parry_distance(a, b, prediction)
+}
+
+/// parry's signed distance of two bodies (GJK/EPA), `None` beyond `prediction`.
+fn parry_distance(a: &Geometry, b: &Geometry, prediction: f64) -> Option<f64> {
     a.with_shape(|pa, sa| {
         b.with_shape(|pb, sb| {
             // Capsules, balls and boxes are all supported by parry's dispatcher.
@@ -467,18 +472,6 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// parry's answer alone, without the bounding balls.
-    fn gjk(a: &Geometry, b: &Geometry, prediction: f64) -> Option<f64> {
-        a.with_shape(|pa, sa| {
-            b.with_shape(|pb, sb| {
-                query::contact(pa, sa, pb, sb, prediction)
-                    .ok()
-                    .flatten()
-                    .map(|c| c.dist)
-            })
-        })
-    }
-
     proptest! {
         /// The bounding balls only leave out pairs parry finds beyond the prediction: a hull
         /// (a slab of a box, off its frame's origin) against a ball, a capsule and another hull
@@ -511,7 +504,10 @@ mod tests {
             ];
             let prediction = 0.01;
             for b in &others {
-                let (culled, exact) = (signed_distance(&a, b, prediction), gjk(&a, b, prediction));
+                let (culled, exact) = (
+                    signed_distance(&a, b, prediction),
+                    parry_distance(&a, b, prediction),
+                );
                 prop_assert_eq!(culled, exact);
             }
         }

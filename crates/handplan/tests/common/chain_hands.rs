@@ -61,3 +61,24 @@ pub fn planned_clean(hand: &ChainHand, ball: ChainBall) -> ChainPlan {
     assert!(checks.clean, "{:?}", checks.interference);
     plan
 }
+
+/// The plan of `ball` by `hand` turned `deg` about `axis` (palm frame) over 1 s, the
+/// fingertips rolling, with the default options, asserted clean.
+pub fn turned_clean(hand: &ChainHand, ball: ChainBall, axis: [f64; 3], deg: f64) -> ChainPlan {
+    let turn = handplan::plan::chain::ChainTurn {
+        axis,
+        angle_rad: deg.to_radians(),
+    };
+    let plan = handplan::planner::chain::plan_chain_turn(
+        hand,
+        ball,
+        &BallGraspOptions::default(),
+        &ChainTiming::default(),
+        turn,
+        1.0,
+    )
+    .unwrap();
+    let checks = plan.checks.as_ref().unwrap();
+    assert!(checks.clean, "{:?}", checks.interference);
+    plan
+}
