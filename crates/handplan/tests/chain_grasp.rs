@@ -250,9 +250,14 @@ fn mujoco_turns_the_allegros_ball_as_planned() {
     let hand = allegro();
     let plan = turned_clean(&hand, ball(), [0.0, 1.0, 0.0], 10.0);
     let turn = plan.turn.unwrap();
-    held_in_mujoco_every_way(&hand, &plan);
+    // Its own temporary folders (tags): the tests run side by side.
     for palm in ["up", "down", "sideways"] {
         let report = mujoco_hold(&hand, &plan, &format!("turn-{palm}"), &["--palm", palm]);
+        assert_eq!(report["held"], true, "palm {palm}: {report}");
+        assert!(
+            report["max_offset_mm"].as_f64().unwrap() < 1.0,
+            "palm {palm}: {report}"
+        );
         let error = report["turn_error_deg"].as_f64().unwrap();
         let turned = report["turn_deg"].as_f64().unwrap();
         assert!(

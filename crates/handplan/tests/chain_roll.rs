@@ -133,14 +133,24 @@ fn the_reach_is_the_largest_turn_that_rolls() {
     assert!(stopped > 0);
 }
 
-/// A bad axis is an error, not a panic.
+/// A bad axis or angle is an error, not a panic (nor a loop without end).
 #[test]
-fn a_zero_axis_is_refused() {
+fn bad_axes_and_angles_are_refused() {
     let (hand, ball, q) = held();
     let scene = ChainScene::new(&hand, ball.radius_m);
     let setup = roller(&hand, &scene, ball);
     let error = roll_ball(&setup, &q, DVec3::ZERO, 0.1).unwrap_err();
     assert!(error.to_string().contains("axis"), "{error}");
+    let error = roll_ball(&setup, &q, DVec3::Z, f64::NAN).unwrap_err();
+    assert!(error.to_string().contains("angle_rad"), "{error}");
+    // A resolution of zero would bisect for ever.
+    for (max, resolution, field) in [
+        (1.0, 0.0, "resolution_rad"),
+        (f64::INFINITY, 1e-3, "max_rad"),
+    ] {
+        let error = chain_reach(&setup, &q, DVec3::Z, max, resolution).unwrap_err();
+        assert!(error.to_string().contains(field), "{error}");
+    }
     let _ = ChainRollStop::ContactLost {
         finger: String::new(),
     };

@@ -135,6 +135,7 @@ pub type Rolled = std::result::Result<Vec<f64>, (ChainRollStop, Vec<f64>)>;
 ///
 /// Errors: an axis that is not a finite non-zero vector, a posture of the wrong length.
 pub fn roll_ball(setup: &RollSetup, q: &[f64], axis: DVec3, angle_rad: f64) -> Result<Rolled> {
+    finite_angle("angle_rad", angle_rad, false)?;
     let axis = unit_axis(axis)? * angle_rad.signum();
     let (whole, part) = steps_of(angle_rad.abs());
     let mut q = q.to_vec();
@@ -168,6 +169,8 @@ pub fn chain_reach(
     resolution_rad: f64,
 ) -> Result<(f64, Option<ChainRollStop>)> {
     let axis = unit_axis(axis)?;
+    finite_angle("max_rad", max_rad, false)?;
+    finite_angle("resolution_rad", resolution_rad, true)?;
     let mut whole = 0;
     let mut q = q.to_vec();
     // Whole steps while they succeed.
@@ -195,6 +198,23 @@ pub fn chain_reach(
         }
     }
     Ok((reached + good, Some(stop)))
+}
+
+/// A finite angle (and a positive one where `positive`), else an error naming `field`.
+fn finite_angle(field: &str, angle_rad: f64, positive: bool) -> Result<()> {
+    if angle_rad.is_finite() && (!positive || angle_rad > 0.0) {
+        return Ok(());
+    }
+    Err(crate::error::Error::InvalidTask {
+        source_name: "chain roll".into(),
+        line: None,
+        field: field.into(),
+        reason: format!(
+            "is {}; give a finite{} angle (rad)",
+            crate::error::num(angle_rad),
+            if positive { ", positive" } else { "" }
+        ),
+    })
 }
 
 fn unit_axis(axis: DVec3) -> Result<DVec3> {
