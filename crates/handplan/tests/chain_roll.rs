@@ -279,3 +279,90 @@ fn a_chain_plan_turns_the_ball_with_its_fingers_rolling() {
         "{error}"
     );
 }
+
+/// A turn takes the grasp that turns the ball farthest about its axis: at this place the
+/// least-pushing grasp (the one a grasp without a turn takes) stops short of 10 deg about this
+/// axis; the grasps are ranked by their reach, the plan takes one that reaches and says why.
+#[test]
+fn a_turn_takes_a_grasp_that_turns_the_ball_that_far() {
+    use handplan::grasp::surface::ball_grasps;
+    use handplan::plan::chain::{ChainBall, ChainTurn};
+    use handplan::planner::chain::{plan_chain_turn, ChainTiming};
+    use handplan::planner::chain_choice::{rank_for_turn, REACH_RESOLUTION_RAD, TURN_MARGIN_RAD};
+
+    let hand = chain_hand("allegro_hand/allegro.toml");
+    let ball = HeldBall {
+        center_m: DVec3::new(0.0815, 0.0236, 0.0338),
+        radius_m: 0.03,
+    };
+    let axis = DVec3::new(0.309, 0.206, 0.928).normalize();
+    let angle = 10f64.to_radians();
+    let options = BallGraspOptions::default();
+    let grasps = ball_grasps(&hand, ball.center_m, ball.radius_m, &options).unwrap();
+    let ranked = rank_for_turn(&hand, ball, grasps.clone(), axis, angle).unwrap();
+    assert_eq!(ranked.len(), grasps.len());
+    for pair in ranked.windows(2) {
+        assert!(pair[0].reach_rad >= pair[1].reach_rad);
+        if pair[0].reach_rad == pair[1].reach_rad {
+            assert!(pair[0].pushing_rank < pair[1].pushing_rank);
+        }
+    }
+    // Each reach is what rolling that grasp gives, never past the measure's end.
+    let scene = ChainScene::new(&hand, ball.radius_m);
+    let setup = roller(&hand, &scene, ball);
+    for choice in ranked.iter().take(4) {
+        assert_eq!(choice.grasp, grasps[choice.pushing_rank]);
+        let (alone, _) = chain_reach(
+            &setup,
+            &choice.grasp.q,
+            axis,
+            angle + TURN_MARGIN_RAD,
+            REACH_RESOLUTION_RAD,
+        )
+        .unwrap();
+        assert_eq!(alone, choice.reach_rad);
+    }
+    // The control: the least-pushing grasp cannot make the turn.
+    let least_pushing = ranked.iter().find(|c| c.pushing_rank == 0).unwrap();
+    assert!(
+        least_pushing.reach_rad < angle,
+        "{:.2} deg",
+        least_pushing.reach_rad.to_degrees()
+    );
+    assert!(ranked[0].reach_rad >= angle);
+    let plan = plan_chain_turn(
+        &hand,
+        ChainBall {
+            center_m: ball.center_m.to_array(),
+            radius_m: ball.radius_m,
+            mass_kg: options.mass_kg,
+            friction: options.friction,
+        },
+        &options,
+        &ChainTiming::default(),
+        ChainTurn {
+            axis: axis.to_array(),
+            angle_rad: angle,
+        },
+        1.0,
+    )
+    .unwrap();
+    assert!(plan.checks.as_ref().unwrap().clean);
+    let normals: Vec<[f64; 3]> = plan.fingers.iter().map(|f| f.contact_normal).collect();
+    let taken = ranked
+        .iter()
+        .find(|c| {
+            c.grasp
+                .contacts
+                .iter()
+                .zip(&normals)
+                .all(|(c, n)| c.normal.to_array() == *n)
+        })
+        .expect("the plan's grasp is one of the ranked");
+    assert!(taken.reach_rad >= angle && taken.pushing_rank != 0);
+    assert!(
+        plan.grasp.notes[0].starts_with("chosen for the turn"),
+        "{:?}",
+        plan.grasp.notes
+    );
+}

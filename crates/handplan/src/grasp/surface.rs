@@ -190,6 +190,19 @@ pub fn ball_grasp(
     radius_m: f64,
     options: &BallGraspOptions,
 ) -> Result<BallGrasp> {
+    ball_grasps(hand, center, radius_m, options).map(|mut grasps| grasps.swap_remove(0))
+}
+
+/// Every grasp [`ball_grasp`] proves (clear, with a clear approach, force closure), the
+/// least-pushing first (the one [`ball_grasp`] returns): the candidates an operation chooses
+/// among ([`crate::planner::chain::plan_chain_turn`] takes the one that turns the ball farthest).
+/// Never empty; the errors are [`ball_grasp`]'s.
+pub fn ball_grasps(
+    hand: &ChainHand,
+    center: DVec3,
+    radius_m: f64,
+    options: &BallGraspOptions,
+) -> Result<Vec<BallGrasp>> {
     let invalid = |field: &str, reason: String| Error::InvalidTask {
         source_name: "ball grasp".into(),
         line: None,
@@ -375,21 +388,33 @@ pub fn ball_grasp(
             },
         ));
     }
-    // Of the clear, force-closure choices, the one whose grip pushes the ball least.
+    // Of the clear, force-closure choices, the one whose grip pushes the ball least first.
     let tried = passed.len();
-    if let Some((_, mut best)) = passed.into_iter().min_by(|a, b| a.0.total_cmp(&b.0)) {
-        best.report.notes.push(format!(
-            "the least-pushing of {tried} clear, force-closure choices; {} others were refused: \
-             {} put two fingers within {:.1} mm (or a link near the ball, or a pad into it), {} \
-             had no clear joint-space approach, {} were not force closure",
-            refused.0 + refused.1 + refused.2,
-            refused.0,
-            options.clearance_m * 1e3,
-            refused.2,
-            refused.1
-        ));
-        best.report.notes.extend(scene.notes.iter().cloned());
-        return Ok(best);
+    passed.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let grasps: Vec<BallGrasp> = passed
+        .into_iter()
+        .enumerate()
+        .map(|(rank, (_, mut grasp))| {
+            let which = match rank {
+                0 => "the least-pushing".to_string(),
+                k => format!("number {} by least pushing", k + 1),
+            };
+            grasp.report.notes.push(format!(
+                "{which} of {tried} clear, force-closure choices; {} others were refused: {} \
+                 put two fingers within {:.1} mm (or a link near the ball, or a pad into it), \
+                 {} had no clear joint-space approach, {} were not force closure",
+                refused.0 + refused.1 + refused.2,
+                refused.0,
+                options.clearance_m * 1e3,
+                refused.2,
+                refused.1
+            ));
+            grasp.report.notes.extend(scene.notes.iter().cloned());
+            grasp
+        })
+        .collect();
+    if !grasps.is_empty() {
+        return Ok(grasps);
     }
     Err(Error::Infeasible {
         phase: "grasp_synthesis".into(),

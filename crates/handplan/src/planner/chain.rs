@@ -10,11 +10,14 @@ use glam::DVec3;
 use crate::check::chain::check_chain_plan;
 use crate::check::chain::ChainScene;
 use crate::error::{Error, Result};
-use crate::grasp::surface::{ball_grasp, pregrasp_posture, BallGrasp, BallGraspOptions};
+use crate::grasp::surface::{
+    ball_grasp, ball_grasps, pregrasp_posture, BallGrasp, BallGraspOptions,
+};
 use crate::plan::chain::{
     ChainBall, ChainPlan, ChainPlanFinger, ChainSample, ChainTurn, CHAIN_PLAN_FORMAT,
 };
 use crate::plan::{CheckOptions, Phase, PhaseKind, RELEASE_SHARE};
+use crate::planner::chain_choice::{rank_for_turn, reach_words};
 use crate::planner::chain_roll::{roll_ball, HeldBall, RollSetup};
 use crate::trajectory::{quintic, sample_times};
 use crate::tree::chain_hand::ChainHand;
@@ -79,6 +82,11 @@ pub fn plan_chain_grasp(
 /// through the pre-grasp posture (the plan's notes say which). The phases: `approach`, `grasp`,
 /// `turn`, `hold`, `return`.
 ///
+/// The grasp is chosen for the turn: of the grasps the synthesis proves
+/// ([`ball_grasps`]), those whose fingers roll the ball as far about the axis
+/// ([`rank_for_turn`]), the farthest-turning first, until one's motion is clean; the plan's
+/// first note says how far it and the least-pushing grasp turn the ball.
+///
 /// Errors: those of [`plan_chain_grasp`]; a turn that is not a finite non-zero axis and a
 /// finite angle, or a `turn_s` that is not positive ([`Error::InvalidTask`]);
 /// [`Error::Infeasible`] (phase `turn`) naming what stops the fingers and where, when they
@@ -141,7 +149,117 @@ fn plan_chain(
         pregrasp_clearance_m: timing.pregrasp_clearance_m,
         ..*options
     };
-    let grasp = ball_grasp(hand, center, ball.radius_m, &options)?;
+    let grasps = match turn {
+        None => vec![(ball_grasp(hand, center, ball.radius_m, &options)?, None)],
+        Some((turn, _)) => grasps_for_turn(hand, &ball, &options, turn)?,
+    };
+    let (mut last, mut first_error) = (None, None);
+    for (tried, (grasp, why)) in grasps.iter().enumerate() {
+        match plan_grasp(hand, &ball, grasp, timing, turn) {
+            Ok(mut plan) => {
+                if let Some(why) = why {
+                    let earlier = if tried > 0 {
+                        format!(
+                            " ({tried} that turn it farther were tried first: their motion \
+                             was not clean)"
+                        )
+                    } else {
+                        String::new()
+                    };
+                    plan.grasp.notes.insert(0, format!("{why}{earlier}"));
+                }
+                if plan.checks.as_ref().is_some_and(|c| c.clean) {
+                    return Ok(plan);
+                }
+                last.get_or_insert(plan);
+            }
+            Err(mut e) => {
+                // Where no grasp reaches, the farthest-turning one was tried: say so.
+                if let (Error::Infeasible { phase, reason, .. }, Some(why)) = (&mut e, why) {
+                    if phase == "turn" {
+                        reason.push_str(&format!("; the grasp was {why}"));
+                    }
+                }
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    match (last, first_error) {
+        (Some(plan), _) => Ok(plan),
+        (None, Some(e)) => Err(e),
+        (None, None) => Err(Error::Infeasible {
+            phase: "grasp_synthesis".into(),
+            finger: "all".into(),
+            time_s: 0.0,
+            reason: "no grasp was tried".into(),
+        }),
+    }
+}
+
+/// How many of the grasps that reach a turn are planned, the farthest-turning first, until one's
+/// motion is clean.
+const TURN_GRASP_TRIES: usize = 3;
+
+/// The grasps to try for `turn`, the farthest-turning first ([`rank_for_turn`]), each with the
+/// note that says why it was chosen: those that turn the ball as far as asked (at most
+/// [`TURN_GRASP_TRIES`]), else the one that turns it farthest, whose plan then says where it stops.
+fn grasps_for_turn(
+    hand: &ChainHand,
+    ball: &ChainBall,
+    options: &BallGraspOptions,
+    turn: ChainTurn,
+) -> Result<Vec<(BallGrasp, Option<String>)>> {
+    let center = DVec3::from_array(ball.center_m);
+    let grasps = ball_grasps(hand, center, ball.radius_m, options)?;
+    let proven = grasps.len();
+    let angle = turn.angle_rad.abs();
+    let axis = DVec3::from_array(turn.axis) * if turn.angle_rad < 0.0 { -1.0 } else { 1.0 };
+    let held = HeldBall {
+        center_m: center,
+        radius_m: ball.radius_m,
+    };
+    let ranked = rank_for_turn(hand, held, grasps, axis, angle)?;
+    let least_pushing = ranked
+        .iter()
+        .find(|c| c.pushing_rank == 0)
+        .map(reach_words)
+        .unwrap_or_default();
+    let reaching = ranked
+        .iter()
+        .filter(|c| c.reach_rad + 1e-12 >= angle)
+        .count();
+    let [x, y, z] = turn.axis;
+    let keep = reaching.clamp(1, TURN_GRASP_TRIES);
+    Ok(ranked
+        .into_iter()
+        .take(keep)
+        .map(|choice| {
+            let this = if choice.pushing_rank == 0 {
+                "it is also the least-pushing grasp".to_string()
+            } else {
+                format!("the least-pushing grasp turns it {least_pushing}")
+            };
+            let why = format!(
+                "chosen for the turn: of {proven} proven grasps, {reaching} turn the ball \
+                 {:.1} deg about [{x:.3}, {y:.3}, {z:.3}]; this one turns it {} ({this})",
+                turn.angle_rad.to_degrees(),
+                reach_words(&choice)
+            );
+            (choice.grasp, Some(why))
+        })
+        .collect())
+}
+
+/// The motion of one grasp, re-planned with other pre-grasp clearances (and, after a turn, a
+/// release back through the pre-grasp posture) until it is clean; the last plan tried, checked,
+/// where none is.
+fn plan_grasp(
+    hand: &ChainHand,
+    ball: &ChainBall,
+    grasp: &BallGrasp,
+    timing: &ChainTiming,
+    turn: Option<(ChainTurn, f64)>,
+) -> Result<ChainPlan> {
     let (mut last, mut first_error) = (None, None);
     // After a turn the fingers leave the ball where it took them: along the normals there, or
     // else back through the pre-grasp posture the approach came by.
@@ -156,7 +274,7 @@ fn plan_chain(
     for (via_pregrasp, factor) in tries {
         let clearance = timing.pregrasp_clearance_m * factor;
         // A farther pre-grasp than the synthesis proved may be out of reach: try the next.
-        let mut plan = match motion(hand, &ball, &grasp, timing, clearance, turn, via_pregrasp) {
+        let mut plan = match motion(hand, ball, grasp, timing, clearance, turn, via_pregrasp) {
             Ok(plan) => plan,
             Err(e) => {
                 first_error.get_or_insert(e);

@@ -844,6 +844,7 @@ fn unsettled_along(plan: &Plan, hand: &Hand, setup: &HoldSetup) -> Vec<Unsettled
 
 pub mod arm;
 pub mod chain;
+pub mod chain_choice;
 pub mod chain_roll;
 mod clearway;
 mod gait;
