@@ -211,17 +211,22 @@ fn load_sidecar_model(
 }
 
 /// A hand of chain fingers (any joints) from an MJCF hand file (`handplan.mjcf-hand/1`) and the
-/// model it names, with the files read.
+/// model it names, or from a URDF or MJCF model alone, its fingers found on it
+/// ([`handplan::tree::found_hand`]); with the files read.
 pub fn load_chain_hand(
     path: &Path,
     json: bool,
 ) -> Result<(handplan::tree::chain_hand::ChainHand, Vec<PathBuf>), Failure> {
     let text = read_text(path, "hand file", json)?;
     if !handplan::tree::sidecar::is_mjcf_hand(&text) {
+        if is_urdf(path, &text) || is_mjcf(&text) {
+            return load_bare_chain_hand(path, json);
+        }
         return Err(Failure::new(
             "invalid_hand",
             format!(
-                "{}: is not an MJCF hand file; `handplan grasp` takes a TOML with format = \
+                "{}: is neither a URDF or MJCF model nor an MJCF hand file; `handplan grasp` \
+                 takes a model whose fingertips are colliding spheres, or a TOML with format = \
                  \"{}\" naming the hand's MJCF or URDF model, its palm body and its fingertips \
                  (see examples/hands/allegro_hand/allegro.toml)",
                 path.display(),
@@ -243,6 +248,36 @@ pub fn load_chain_hand(
         eprintln!("note: {}: {note}", path.display());
     }
     Ok((hand, vec![path.to_path_buf(), model_path]))
+}
+
+/// Whether `text` is MJCF: XML whose root is `<mujoco>`.
+fn is_mjcf(text: &str) -> bool {
+    let start = text.trim_start();
+    start.starts_with("<mujoco") || (start.starts_with("<?xml") && start.contains("<mujoco"))
+}
+
+/// A chain hand from a URDF or MJCF model alone: its fingertips the end bodies with a colliding
+/// sphere, its palm the deepest body they all hang from, its name the file's stem.
+fn load_bare_chain_hand(
+    path: &Path,
+    json: bool,
+) -> Result<(handplan::tree::chain_hand::ChainHand, Vec<PathBuf>), Failure> {
+    let tree = load_model_tree(path, json)?;
+    let source = path.display().to_string();
+    let found = handplan::tree::found_hand::find_fingers(&tree, &source)
+        .map_err(|e| Failure::from_error(&e, json))?;
+    let name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("hand")
+        .to_string();
+    let hand =
+        handplan::tree::chain_hand::ChainHand::new(tree, &name, &found.palm_body, &found.fingers)
+            .map_err(|e| Failure::from_error(&e, json))?;
+    for note in found.notes.iter().chain(&hand.notes) {
+        eprintln!("note: {source}: {note}");
+    }
+    Ok((hand, vec![path.to_path_buf()]))
 }
 
 /// A task file read, with its hand and the files they came from (the task file, and the hand

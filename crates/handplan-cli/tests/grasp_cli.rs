@@ -154,6 +154,58 @@ fn bad_grasp_input_is_refused_naming_it_and_writes_nothing() {
     }
 }
 
+/// A URDF alone is a hand: its fingertips are the end links' collision spheres, its palm the
+/// link they all hang from, and the plan is the one its hand file gives (names aside). A model
+/// whose tips are meshes (the Shadow's) is refused, naming its end bodies and the hand file it
+/// needs.
+#[test]
+fn a_urdf_alone_finds_its_fingers_and_plans_as_its_hand_file_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/allegro_hand/urdf/allegro_right_hand.urdf"
+    );
+    let plans: Vec<handplan::plan::chain::ChainPlan> = [ALLEGRO, urdf]
+        .iter()
+        .enumerate()
+        .map(|(k, hand)| {
+            let plan = dir.path().join(format!("plan{k}.json"));
+            let out = handplan()
+                .args(["grasp", hand, "--ball-at-mm", "50,10,45", "-o"])
+                .arg(&plan)
+                .assert()
+                .success();
+            let stderr = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+            assert_eq!(
+                k == 1,
+                stderr.contains("the palm is `palm_link`") && stderr.contains("`link_15.0_tip`"),
+                "{stderr}"
+            );
+            let text = std::fs::read_to_string(&plan).unwrap();
+            handplan::plan::chain::ChainPlan::from_json_str(&text, "plan.json").unwrap()
+        })
+        .collect();
+    assert!(plans[1].checks.as_ref().unwrap().clean);
+    assert_eq!(plans[1].fingers[0].name, "link_3.0");
+    assert_eq!(plans[0].samples, plans[1].samples);
+    assert_eq!(plans[0].palm_body, plans[1].palm_body);
+    let shadow = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/shadow_hand/right_hand.xml"
+    );
+    let out = handplan()
+        .args(["grasp", shadow, "--ball-at-mm", "10,-50,100"])
+        .assert()
+        .code(1);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(
+        stderr.contains("right_hand.xml")
+            && stderr.contains("`rh_ffdistal`: not a fingertip")
+            && stderr.contains("handplan.mjcf-hand/1"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn the_picture_is_svg_unless_named_png() {
     let dir = tempfile::tempdir().unwrap();

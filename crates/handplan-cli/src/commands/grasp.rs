@@ -1,5 +1,5 @@
-//! `handplan grasp`: a ball grasped, held and let go by a hand of any fingers (an MJCF hand
-//! file over an MJCF or URDF model), the contacts found over the ball's surface, the motion
+//! `handplan grasp`: a ball grasped, held and let go by a hand of any fingers (a URDF or MJCF
+//! model, or an MJCF hand file over one), the contacts found over the ball's surface, the motion
 //! checked on the model's own collision shapes.
 
 use std::path::PathBuf;
@@ -17,8 +17,10 @@ use crate::output::{parse_numbers, Failure};
 /// Arguments of `handplan grasp`.
 #[derive(Debug, Args)]
 pub struct GraspArgs {
-    /// The MJCF hand file (`format = "handplan.mjcf-hand/1"`, naming an MJCF or URDF model):
-    /// its fingers may be any chains of hinges.
+    /// The hand: a URDF or MJCF model whose fingertips are colliding spheres on the chains' end
+    /// bodies (found by themselves), or an MJCF hand file (`format = "handplan.mjcf-hand/1"`,
+    /// naming an MJCF or URDF model, its palm body and its fingertips). Its fingers may be any
+    /// chains of hinges.
     hand: PathBuf,
     /// The ball's centre in the palm body's frame (mm), `X,Y,Z`; without it the ball is placed
     /// where the fingertips' workspaces overlap best, trying the best places in turn.

@@ -8,6 +8,7 @@
 
 pub mod chain_hand;
 mod finger_shapes;
+pub mod found_hand;
 pub mod ik;
 pub mod mesh;
 pub mod mjcf;
