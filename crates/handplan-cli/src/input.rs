@@ -280,6 +280,53 @@ fn load_bare_chain_hand(
     Ok((hand, vec![path.to_path_buf()]))
 }
 
+/// A chain plan (`handplan.chain-plan/2` (or /1), from `handplan grasp`) and its hand rebuilt from it;
+/// `None` when the file is another kind of plan.
+pub fn read_chain_hand_plan(
+    path: &Path,
+    json: bool,
+) -> Result<
+    Option<(
+        handplan::plan::chain::ChainPlan,
+        handplan::tree::chain_hand::ChainHand,
+    )>,
+    Failure,
+> {
+    let Some(plan) = read_chain_plan(path, json)? else {
+        return Ok(None);
+    };
+    Ok(Some(
+        plan.with_hand()
+            .map_err(|e| Failure::from_error(&e, json))?,
+    ))
+}
+
+/// A chain plan (`handplan.chain-plan/2` or /1, from `handplan grasp`) read and validated;
+/// `None` when the file is another kind of plan.
+pub fn read_chain_plan(
+    path: &Path,
+    json: bool,
+) -> Result<Option<handplan::plan::chain::ChainPlan>, Failure> {
+    let text = read_text(path, "plan file", json)?;
+    if !is_chain_plan(&text) {
+        return Ok(None);
+    }
+    handplan::plan::chain::ChainPlan::from_json_str(&text, &path.display().to_string())
+        .map(Some)
+        .map_err(|e| Failure::from_error(&e, json))
+}
+
+/// Whether a plan file's `format` is a chain plan's.
+fn is_chain_plan(text: &str) -> bool {
+    serde_json::from_str::<serde_json::Value>(text)
+        .ok()
+        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_string))
+        .is_some_and(|f| {
+            f == handplan::plan::chain::CHAIN_PLAN_FORMAT
+                || f == handplan::plan::chain::CHAIN_PLAN_FORMAT_V1
+        })
+}
+
 /// A task file read, with its hand and the files they came from (the task file, and the hand
 /// file when it names one), which the command must not overwrite.
 pub struct LoadedTask {

@@ -334,6 +334,36 @@ fn the_grasp_turns_the_ball_and_the_plan_carries_the_turn() {
         report["turn_error_deg"].as_f64().unwrap() <= 1.0,
         "{report}"
     );
+    // `plot` draws it: each finger's chain of joints against time with the phases, and the
+    // semi-balls' paths with the contacts.
+    let svg = dir.path().join("turn.svg");
+    handplan()
+        .arg("plot")
+        .arg(&plan)
+        .arg("-o")
+        .arg(&svg)
+        .assert()
+        .success();
+    let joints = std::fs::read_to_string(&svg).unwrap();
+    for name in ["index", "thumb", "turn", "hold", "θ4"] {
+        assert!(joints.contains(name), "{name}");
+    }
+    let tips = std::fs::read_to_string(dir.path().join("turn-tips.svg")).unwrap();
+    assert!(tips.contains("contact target") && tips.contains("pre-grasp target"));
+    // A version 1 file (no turn) is a chain plan too: `check` and `plot` read it.
+    let mut old = value.clone();
+    old["format"] = "handplan.chain-plan/1".into();
+    old.as_object_mut().unwrap().remove("turn");
+    let old_plan = dir.path().join("old.json");
+    std::fs::write(&old_plan, old.to_string()).unwrap();
+    handplan().arg("check").arg(&old_plan).assert().success();
+    handplan()
+        .arg("plot")
+        .arg(&old_plan)
+        .arg("-o")
+        .arg(dir.path().join("old.svg"))
+        .assert()
+        .success();
     for (turn, code, says) in [
         ("0,1,0", 2, "--turn"),
         ("0,0,0,10", 1, "turn.axis"),

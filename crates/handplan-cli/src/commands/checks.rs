@@ -16,7 +16,7 @@ use crate::output::{Failure, Outputs, FAILED_CHECK};
 
 /// `handplan check`.
 pub fn check(plan_path: &Path, json: bool) -> Result<ExitCode, Failure> {
-    let report = match read_chain_plan(plan_path, json)? {
+    let report = match crate::input::read_chain_hand_plan(plan_path, json)? {
         Some((plan, hand)) => {
             handplan::check::chain::check_chain_plan(&plan, &hand, &CheckOptions::default())
         }
@@ -35,32 +35,6 @@ pub fn check(plan_path: &Path, json: bool) -> Result<ExitCode, Failure> {
     } else {
         ExitCode::from(FAILED_CHECK)
     })
-}
-
-/// A chain plan (`handplan.chain-plan/2` (or /1), from `handplan grasp`) and its hand rebuilt from it;
-/// `None` when the file is another kind of plan.
-fn read_chain_plan(
-    path: &Path,
-    json: bool,
-) -> Result<
-    Option<(
-        handplan::plan::chain::ChainPlan,
-        handplan::tree::chain_hand::ChainHand,
-    )>,
-    Failure,
-> {
-    let text = crate::input::read_text(path, "plan file", json)?;
-    let is_chain = serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_string))
-        .is_some_and(|f| f == handplan::plan::chain::CHAIN_PLAN_FORMAT);
-    if !is_chain {
-        return Ok(None);
-    }
-    let fail = |e: handplan::Error| Failure::from_error(&e, json);
-    let plan = handplan::plan::chain::ChainPlan::from_json_str(&text, &path.display().to_string())
-        .map_err(fail)?;
-    Ok(Some(plan.with_hand().map_err(fail)?))
 }
 
 /// `simulate --plan` of a chain plan: rapier on the plan's own model, the palm as `--palm`
@@ -265,7 +239,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<ExitCode, Failure> {
         ));
     }
     if let Some(path) = &args.plan {
-        if let Some((plan, hand)) = read_chain_plan(path, json)? {
+        if let Some((plan, hand)) = crate::input::read_chain_hand_plan(path, json)? {
             return simulate_chain_plan(args, &plan, &hand);
         }
     }

@@ -1,4 +1,5 @@
-//! `plot`: static figures (SVG or PNG) of a plan file.
+//! `plot`: static figures (SVG or PNG) of a plan file (`handplan plan`'s, or a chain hand's from
+//! `handplan grasp`).
 //!
 //! Three figures, all in SI units and the palm frame:
 //! - `<out>`: joint angles against time, one panel per finger, the phases shaded and named;
@@ -68,8 +69,13 @@ pub fn plot_plan(plan: &Value, out: &Path) -> Result<Vec<PathBuf>, String> {
 
 /// The figures of [`plot_plan`], rendered but not written: `(path, bytes)` of each.
 pub fn render_plan(plan: &Value, out: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>, String> {
+    Format::of(out)?;
+    render_parsed(&Plan::parse(plan)?, out)
+}
+
+/// The figures of a plan read.
+fn render_parsed(plan: &Plan, out: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>, String> {
     let format = Format::of(out)?;
-    let plan = Plan::parse(plan)?;
     register_font()?;
 
     let mut figures = vec![(out.to_path_buf(), Figure::Joints)];
@@ -79,7 +85,7 @@ pub fn render_plan(plan: &Value, out: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>, 
     }
     let mut rendered = Vec::with_capacity(figures.len());
     for (path, figure) in figures {
-        let bytes = render(format, figure, &plan)
+        let bytes = render(format, figure, plan)
             .map_err(|e| format!("cannot draw `{}`: {e}", path.display()))?;
         rendered.push((path, bytes));
     }
@@ -161,14 +167,23 @@ fn render(format: Format, figure: Figure, plan: &Plan) -> Result<Vec<u8>, Box<dy
 
 /// `handplan plot`.
 pub fn run(plan_path: &Path, output: &Path, json: bool) -> crate::output::CommandResult {
-    let (plan, _) = crate::input::read_typed_plan(plan_path, json)?;
-    let value = serde_json::to_value(&plan).map_err(|e| {
-        crate::output::Failure::new("io", format!("cannot encode the plan: {e}"), json)
-    })?;
+    let invalid = |reason| crate::output::Failure::new("invalid_plan", reason, json);
+    let figures = match crate::input::read_chain_plan(plan_path, json)? {
+        Some(chain) => {
+            Format::of(output).map_err(invalid)?;
+            render_parsed(&Plan::from_chain(&chain).map_err(invalid)?, output)
+        }
+        None => {
+            let (plan, _) = crate::input::read_typed_plan(plan_path, json)?;
+            let value = serde_json::to_value(&plan).map_err(|e| {
+                crate::output::Failure::new("io", format!("cannot encode the plan: {e}"), json)
+            })?;
+            render_plan(&value, output)
+        }
+    }
+    .map_err(invalid)?;
     let mut outputs = crate::output::Outputs::new(json);
     outputs.input(plan_path);
-    let figures = render_plan(&value, output)
-        .map_err(|reason| crate::output::Failure::new("invalid_plan", reason, json))?;
     for (path, bytes) in figures {
         outputs.stage_bytes(&path, &bytes)?;
     }

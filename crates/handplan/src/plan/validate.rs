@@ -69,13 +69,16 @@ impl Plan {
         match head.format {
             Some(serde_json::Value::String(f))
                 if f == PLAN_FORMAT || f == PLAN_FORMAT_V1 || f == PLAN_FORMAT_ARM => {}
-            Some(serde_json::Value::String(f)) if f == super::chain::CHAIN_PLAN_FORMAT => {
+            Some(serde_json::Value::String(f))
+                if f == super::chain::CHAIN_PLAN_FORMAT
+                    || f == super::chain::CHAIN_PLAN_FORMAT_V1 =>
+            {
                 return Err(invalid(
                     "format".into(),
                     format!(
-                        "is `{f}`, a chain hand's grasp (`handplan grasp`): `check` and \
-                         `simulate --plan` read it, `view` and `plot` not yet (`handplan grasp \
-                         --picture` draws it)"
+                        "is `{f}`, a chain hand's grasp (`handplan grasp`): `check`, `plot` and \
+                         `simulate --plan` read it, `view` not yet (`handplan grasp --picture` \
+                         draws its hold)"
                     ),
                 ))
             }

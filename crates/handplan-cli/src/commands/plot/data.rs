@@ -358,3 +358,108 @@ pub(super) fn widen((lo, hi): (f64, f64), half: f64) -> (f64, f64) {
         (lo, hi)
     }
 }
+
+impl Plan {
+    /// A chain plan (`handplan grasp`) as the figures draw it: each finger's chain of the
+    /// model's joints (root first, followers too), its semi-ball centre's path, the semi-ball
+    /// centres at the contacts as the contact targets and where they are when the `grasp` phase
+    /// starts as the pre-grasp targets.
+    pub(super) fn from_chain(plan: &handplan::plan::chain::ChainPlan) -> Result<Plan, String> {
+        const CHAIN_FIX: &str = "give a plan file written by `handplan grasp`";
+        let fingers: Vec<String> = plan.fingers.iter().map(|f| f.name.clone()).collect();
+        let n = fingers.len();
+        let columns = plan
+            .fingers
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                f.joints
+                    .iter()
+                    .map(|name| {
+                        plan.joint_names
+                            .iter()
+                            .position(|j| j == name)
+                            .ok_or_else(|| {
+                                format!(
+                                    "plan file: field `fingers[{k}].joints` names `{name}`, which \
+                                 `joint_names` does not have; {CHAIN_FIX}"
+                                )
+                            })
+                    })
+                    .collect::<Result<Vec<usize>, String>>()
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        if plan.samples.is_empty() {
+            return Err(format!(
+                "plan file: field `samples` is empty: there is no motion to plot; {CHAIN_FIX}"
+            ));
+        }
+        let mut t = Vec::with_capacity(plan.samples.len());
+        let mut joints: Vec<Vec<Vec<f64>>> = columns
+            .iter()
+            .map(|c| vec![Vec::with_capacity(plan.samples.len()); c.len()])
+            .collect();
+        let mut tips: Vec<[Vec<f64>; 3]> = (0..n).map(|_| Default::default()).collect();
+        for (i, s) in plan.samples.iter().enumerate() {
+            t.push(s.t);
+            for (k, finger_columns) in columns.iter().enumerate() {
+                for (j, &c) in finger_columns.iter().enumerate() {
+                    let value = s.q_rad.get(c).ok_or_else(|| {
+                        format!(
+                            "plan file: field `samples[{i}].q_rad` has {} values, `joint_names` \
+                             {}; {CHAIN_FIX}",
+                            s.q_rad.len(),
+                            plan.joint_names.len()
+                        )
+                    })?;
+                    joints[k][j].push(*value);
+                }
+                let tip = s.tips_m.get(k).ok_or_else(|| {
+                    format!(
+                        "plan file: field `samples[{i}].tips_m` has {} points for {n} fingers; \
+                         {CHAIN_FIX}",
+                        s.tips_m.len()
+                    )
+                })?;
+                for (axis, c) in tip.iter().enumerate() {
+                    tips[k][axis].push(*c);
+                }
+            }
+        }
+        let center = plan.ball.center_m;
+        let contacts = plan
+            .fingers
+            .iter()
+            .map(|f| {
+                let reach = plan.ball.radius_m + f.tip_radius_m;
+                std::array::from_fn(|a| center[a] + reach * f.contact_normal[a])
+            })
+            .collect();
+        let pregrasp = plan
+            .phases
+            .iter()
+            .find(|p| p.name == "grasp")
+            .and_then(|grasp| plan.samples.iter().rfind(|s| s.t <= grasp.start_s))
+            .map(|s| s.tips_m.clone());
+        Ok(Plan {
+            hand: plan.hand.clone(),
+            fingers,
+            phases: plan
+                .phases
+                .iter()
+                .map(|p| Phase {
+                    name: p.name.clone(),
+                    start: p.start_s,
+                    end: p.end_s,
+                })
+                .collect(),
+            t,
+            joints,
+            tips,
+            contacts: Some(contacts),
+            pregrasp: pregrasp.filter(|p| p.len() == n),
+            forces: Vec::new(),
+            arm: None,
+        })
+    }
+}
