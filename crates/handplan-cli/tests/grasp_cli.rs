@@ -268,6 +268,8 @@ fn the_grasp_reports_how_far_its_fingers_can_roll_the_ball() {
             "{axis}"
         );
     }
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("reach.svg");
     let out = handplan()
         .args([
             "grasp",
@@ -276,7 +278,9 @@ fn the_grasp_reports_how_far_its_fingers_can_roll_the_ball() {
             "50,10,45",
             "--reach-axes",
             "6",
+            "--reach-map",
         ])
+        .arg(&map)
         .assert()
         .success();
     let text = String::from_utf8_lossy(&out.get_output().stdout).into_owned();
@@ -284,12 +288,25 @@ fn the_grasp_reports_how_far_its_fingers_can_roll_the_ball() {
         text.contains("reach (fingers rolling, 6 axes)") && text.contains("the weakest axis"),
         "{text}"
     );
+    // The map: one point per axis, under its caption.
+    let svg = std::fs::read_to_string(&map).unwrap();
+    assert!(svg.contains("Largest turn of the held ball"));
+    assert_eq!(svg.matches("<circle").count(), 6, "{svg}");
     let out = handplan()
         .args(["grasp", ALLEGRO, "--reach-axes", "20000"])
         .assert()
         .code(2);
     let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
     assert!(stderr.contains("--reach-axes 20000"), "{stderr}");
+    let lonely = dir.path().join("lonely.svg");
+    let out = handplan()
+        .args(["grasp", ALLEGRO, "--reach-map"])
+        .arg(&lonely)
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("--reach-axes"), "{stderr}");
+    assert!(!lonely.exists());
 }
 
 /// `--turn`: the Allegro turns the ball 10 deg about the palm's y axis; the plan (version 2)

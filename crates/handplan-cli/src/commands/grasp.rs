@@ -72,6 +72,10 @@ pub struct GraspArgs {
     /// or the ball, or a semi-ball cannot stay on the ball (to 0.05 deg, up to 180 deg).
     #[arg(long, value_name = "N", default_value_t = 0)]
     reach_axes: usize,
+    /// Draw the reach of `--reach-axes` as a map over the sphere of axes (SVG): each axis at its
+    /// azimuth and elevation in the palm frame, coloured by the largest turn about it.
+    #[arg(long, value_name = "reach.svg")]
+    reach_map: Option<PathBuf>,
     /// Machine-readable summary on stdout.
     #[arg(long)]
     json: bool,
@@ -120,19 +124,28 @@ fn reach(
         ball,
         clearance_m: 0.0,
     };
-    handplan::grasp::reach::fibonacci_sphere(axes)
+    // On a terminal: a bar (the default 200 axes take a fraction of a second, 10,000 seconds).
+    let progress = if json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        crate::commands::reach::progress_bar(axes as u64)
+    };
+    let reached = handplan::grasp::reach::fibonacci_sphere(axes)
         .par_iter()
         .map(|&axis| {
             let (angle, stop) =
                 chain_reach(&setup, &q, axis, std::f64::consts::PI, 0.05f64.to_radians())
                     .map_err(|e| Failure::from_error(&e, json))?;
+            progress.inc(1);
             Ok(AxisReach {
                 axis: axis.to_array(),
                 angle_deg: angle.to_degrees(),
                 stop,
             })
         })
-        .collect()
+        .collect();
+    progress.finish_and_clear();
+    reached
 }
 
 /// The reach's summary: min / median / max and what stopped the axes.
@@ -196,6 +209,13 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
                 json,
             ));
         }
+    }
+    if args.reach_map.is_some() && args.reach_axes == 0 {
+        return Err(Failure::new(
+            "usage",
+            "--reach-map draws the reach of --reach-axes: give --reach-axes N (200, say)",
+            json,
+        ));
     }
     if args.reach_axes > MAX_REACH_AXES {
         return Err(Failure::new(
@@ -268,6 +288,38 @@ pub fn run(args: &GraspArgs) -> Result<ExitCode, Failure> {
     }
     if let Some(path) = &args.mjcf {
         outputs.stage_bytes(path, hand.tree.to_mjcf(&hand.name).as_bytes())?;
+    }
+    if let Some(path) = &args.reach_map {
+        // The map's pole is the palm's normal, its azimuth 0 the palm frame's x (y where x is
+        // the normal) projected on the palm plane.
+        use handplan::glam::DVec3;
+        let normal = DVec3::from_array(plan.palm_normal).normalize_or(DVec3::Z);
+        let across = [DVec3::X, DVec3::Y]
+            .into_iter()
+            .map(|a| a - normal * normal.dot(a))
+            .find(|a| a.length() > 0.1)
+            .unwrap_or(DVec3::X)
+            .normalize();
+        let third = normal.cross(across);
+        let points: Vec<([f64; 3], f64)> = reached
+            .iter()
+            .map(|r| {
+                let a = DVec3::from_array(r.axis);
+                ([a.dot(across), a.dot(third), a.dot(normal)], r.angle_deg)
+            })
+            .collect();
+        let caption = format!(
+            "Largest turn of the held ball about each axis (deg), {}, {:.0} mm ball; azimuth 0 \
+             along [{:.2}, {:.2}, {:.2}]",
+            plan.hand,
+            plan.ball.radius_m * 2e3,
+            across.x,
+            across.y,
+            across.z
+        );
+        let svg = crate::commands::reach::axis_map(&points, &caption)
+            .map_err(|e| Failure::new("io", format!("cannot draw the reach map: {e}"), json))?;
+        outputs.stage_bytes(path, svg.as_bytes())?;
     }
     let written = outputs.commit()?;
     let clean = plan.checks.as_ref().is_some_and(|c| c.clean);

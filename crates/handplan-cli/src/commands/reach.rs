@@ -191,7 +191,7 @@ pub fn run(args: &ReachArgs) -> CommandResult {
 }
 
 /// A progress bar on a terminal (nothing elsewhere), for work that takes a while.
-fn progress_bar(total: u64) -> indicatif::ProgressBar {
+pub(crate) fn progress_bar(total: u64) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::with_draw_target(
         Some(total),
         indicatif::ProgressDrawTarget::stderr(),
@@ -279,11 +279,30 @@ fn scale(x: f64) -> RGBColor {
 /// The reach map: every axis as a point at its azimuth and elevation (palm frame), coloured by
 /// the largest rotation about it; the colour scale beside.
 fn reach_map(rotation: &[AxisReach], plan: &Plan) -> Result<String, Box<dyn std::error::Error>> {
-    let (lo, hi) = rotation
+    let points: Vec<([f64; 3], f64)> = rotation.iter().map(|r| (r.axis, r.max_angle_deg)).collect();
+    axis_map(
+        &points,
+        &format!(
+            "Largest rotation of the held ball about each axis (deg), {} grasp, ball {:.0} mm",
+            plan.grasp.name,
+            1e3 * plan.object.size_m()
+        ),
+    )
+}
+
+/// A map of the sphere of axes (SVG): each `(axis, angle_deg)` a point at the axis' azimuth
+/// about the palm normal and elevation from the palm plane, coloured by the angle, the colour
+/// scale beside; `caption` above.
+pub(crate) fn axis_map(
+    points: &[([f64; 3], f64)],
+    caption: &str,
+) -> Result<String, Box<dyn std::error::Error>> {
+    let (lo, hi) = points
         .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), r| {
-            (lo.min(r.max_angle_deg), hi.max(r.max_angle_deg))
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &(_, angle)| {
+            (lo.min(angle), hi.max(angle))
         });
+    let lo = if lo.is_finite() { lo } else { 0.0 };
     let span = (hi - lo).max(1e-9);
     crate::commands::plot::register_font()?;
     let mut svg = String::new();
@@ -292,14 +311,7 @@ fn reach_map(rotation: &[AxisReach], plan: &Plan) -> Result<String, Box<dyn std:
         root.fill(&WHITE)?;
         let (map, bar) = root.split_horizontally(1050);
         let mut chart = ChartBuilder::on(&map)
-            .caption(
-                format!(
-                    "Largest rotation of the held ball about each axis (deg), {} grasp, ball {:.0} mm",
-                    plan.grasp.name,
-                    1e3 * plan.object.size_m()
-                ),
-                ("sans-serif", 22),
-            )
+            .caption(caption, ("sans-serif", 22))
             .margin(16)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -309,11 +321,11 @@ fn reach_map(rotation: &[AxisReach], plan: &Plan) -> Result<String, Box<dyn std:
             .x_desc("axis azimuth about the palm normal (deg)")
             .y_desc("axis elevation from the palm plane (deg)")
             .draw()?;
-        chart.draw_series(rotation.iter().map(|r| {
-            let a = DVec3::from_array(r.axis);
+        chart.draw_series(points.iter().map(|&(axis, angle)| {
+            let a = DVec3::from_array(axis);
             let azimuth = a.y.atan2(a.x).to_degrees();
             let elevation = a.z.clamp(-1.0, 1.0).asin().to_degrees();
-            let colour = scale((r.max_angle_deg - lo) / span);
+            let colour = scale((angle - lo) / span);
             Circle::new((azimuth, elevation), 7, colour.filled())
         }))?;
         let mut legend = ChartBuilder::on(&bar)
