@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Assemble the viewer page exactly as the Rust side does: read
 viewer/template.html and replace the literal placeholders with viewer.css,
-viewer.js and the plan JSON, the JSON with every "<" escaped as "\\u003c" (the
+viewer.js (followed by viewer-chain.js) and the plan JSON, the JSON with every "<" escaped as "\\u003c" (the
 same character inside a JSON string, the only place JSON has one), so neither
 "</script>" nor "<!--" can end or bend its script element.
 
@@ -31,13 +31,15 @@ def main():
     args = sys.argv[1:]
     if len(args) != 2:
         sys.exit(__doc__)
-    template, css, js = read("template.html"), read("viewer.css"), read("viewer.js")
+    template, css = read("template.html"), read("viewer.css")
+    # The chain plans' viewer follows the first in the same script element, as in view.rs.
+    js = read("viewer.js") + "\n" + read("viewer-chain.js")
     for p in PLACEHOLDERS:
         if template.count(p) != 1:
             sys.exit(f"template.html must contain {p} exactly once")
         # A placeholder inside the inlined files would be replaced too (order
         # dependent), so they must never contain one.
-        for name, text in (("viewer.css", css), ("viewer.js", js)):
+        for name, text in (("viewer.css", css), ("viewer.js and viewer-chain.js", js)):
             if p in text:
                 sys.exit(f"{name} must not contain the placeholder {p}")
     if "</style" in css.lower():
@@ -46,7 +48,7 @@ def main():
     # browser ends it, as "</script" does at once.
     for bad in ("</script", "<!--", "<script"):
         if bad in js.lower():
-            sys.exit(f"viewer.js must not contain {bad}")
+            sys.exit(f"viewer.js and viewer-chain.js must not contain {bad}")
 
     page = template.replace("/*HANDPLAN_CSS*/", css).replace("/*HANDPLAN_JS*/", js)
     if args[0] != "--no-plan":

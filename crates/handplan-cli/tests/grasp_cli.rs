@@ -365,6 +365,17 @@ fn the_grasp_turns_the_ball_and_the_plan_carries_the_turn() {
     for name in ["index", "thumb", "turn", "hold", "θ4"] {
         assert!(joints.contains(name), "{name}");
     }
+    // `view` makes its page: the chain viewer's data, a pose per body per sample.
+    let html = dir.path().join("turn.html");
+    handplan()
+        .arg("view")
+        .arg(&plan)
+        .arg("-o")
+        .arg(&html)
+        .assert()
+        .success();
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("handplan.chain-view/1") && page.contains("startChainViewer"));
     let tips = std::fs::read_to_string(dir.path().join("turn-tips.svg")).unwrap();
     assert!(tips.contains("contact target") && tips.contains("pre-grasp target"));
     // A version 1 file (no turn) is a chain plan too: `check` and `plot` read it.

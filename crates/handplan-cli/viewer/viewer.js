@@ -1287,6 +1287,11 @@ function startViewer() {
     fail(`The embedded plan JSON is malformed: ${err.message}`);
     return;
   }
+  // A chain hand's plan (handplan grasp): its own viewer (viewer-chain.js, in the same page).
+  if (plan && plan.format === "handplan.chain-view/1" && typeof startChainViewer === "function") {
+    startChainViewer(plan);
+    return;
+  }
   const { errors, warnings } = validatePlan(plan);
   if (errors.length > 0) {
     fail(`The embedded plan cannot be shown:\n  \u2022 ${errors.slice(0, 8).join("\n  \u2022 ")}`);

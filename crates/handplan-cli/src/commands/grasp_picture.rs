@@ -53,10 +53,8 @@ pub fn picture(plan: &ChainPlan, hand: &ChainHand, path: &Path) -> Result<Vec<u8
     let mut shapes = Vec::new();
     for geom in hand.tree.geoms.iter().filter(|g| g.collides) {
         // A shape's outline points (a hull's are its vertices), drawn as their 2D hull.
-        let local = match (&geom.shape, geom.shape.primitive()) {
-            (_, Some(shape)) => outline(&shape),
-            (handplan::tree::GeomShape::Hull { points_m, .. }, None) => points_m.to_vec(),
-            _ => continue,
+        let Some(local) = geom_points(&geom.shape) else {
+            continue;
         };
         let pose = poses[geom.body] * geom.body_from_geom;
         let colour = hand.owner[geom.body].map_or(PALM, |f| FINGER_COLOURS[f % 6]);
@@ -217,6 +215,16 @@ where
 
 /// Points of a shape's outline in its own frame (capsules and cylinders along `z`): enough that
 /// the hull of their projection is its silhouette to a pixel.
+/// A geom's outline points in its own frame (a hull's vertices): their convex hull, projected,
+/// is its silhouette. `None` for the shapes not drawn (ellipsoids, meshes not read).
+pub(crate) fn geom_points(shape: &handplan::tree::GeomShape) -> Option<Vec<DVec3>> {
+    match (shape, shape.primitive()) {
+        (_, Some(primitive)) => Some(outline(&primitive)),
+        (handplan::tree::GeomShape::Hull { points_m, .. }, None) => Some(points_m.to_vec()),
+        _ => None,
+    }
+}
+
 fn outline(shape: &ShapeModel) -> Vec<DVec3> {
     let ring = |r: f64, z: f64| {
         (0..24).map(move |k| {

@@ -10,3 +10,4 @@ pub mod plot;
 pub mod reach;
 pub mod report;
 pub mod view;
+pub mod view_chain;

@@ -1,4 +1,5 @@
-//! `view`: one self-contained HTML page that plays a plan (no network, no server).
+//! `view`: one self-contained HTML page that plays a plan (no network, no server): a paper
+//! hand's (`handplan plan`) or a chain hand's (`handplan grasp`, [`super::view_chain`]).
 
 use std::path::Path;
 
@@ -7,6 +8,8 @@ use crate::output::{CommandResult, Failure, Outputs};
 const TEMPLATE: &str = include_str!("../../viewer/template.html");
 const CSS: &str = include_str!("../../viewer/viewer.css");
 const JS: &str = include_str!("../../viewer/viewer.js");
+/// The viewer of chain plans (`handplan grasp`'s), which uses the first's helpers.
+const CHAIN_JS: &str = include_str!("../../viewer/viewer-chain.js");
 
 /// The viewer page for a plan.
 pub fn page(plan: &serde_json::Value) -> String {
@@ -16,15 +19,21 @@ pub fn page(plan: &serde_json::Value) -> String {
     let data = plan.to_string().replace('<', "\\u003c");
     TEMPLATE
         .replacen("/*HANDPLAN_CSS*/", CSS, 1)
-        .replacen("/*HANDPLAN_JS*/", JS, 1)
+        .replacen("/*HANDPLAN_JS*/", &format!("{JS}\n{CHAIN_JS}"), 1)
         .replacen("/*HANDPLAN_PLAN_JSON*/", &data, 1)
 }
 
 /// `handplan view`.
 pub fn run(plan_path: &Path, output: &Path, json: bool) -> CommandResult {
-    let (plan, _) = crate::input::read_typed_plan(plan_path, json)?;
-    let value = serde_json::to_value(&plan)
-        .map_err(|e| Failure::new("io", format!("cannot encode the plan: {e}"), json))?;
+    let value = match crate::input::read_chain_hand_plan(plan_path, json)? {
+        Some((plan, hand)) => super::view_chain::chain_view(&plan, &hand)
+            .map_err(|e| Failure::new("invalid_plan", e, json))?,
+        None => {
+            let (plan, _) = crate::input::read_typed_plan(plan_path, json)?;
+            serde_json::to_value(&plan)
+                .map_err(|e| Failure::new("io", format!("cannot encode the plan: {e}"), json))?
+        }
+    };
     let mut outputs = Outputs::new(json);
     outputs.input(plan_path);
     outputs.stage_bytes(output, page(&value).as_bytes())?;

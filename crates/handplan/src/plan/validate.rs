@@ -76,9 +76,9 @@ impl Plan {
                 return Err(invalid(
                     "format".into(),
                     format!(
-                        "is `{f}`, a chain hand's grasp (`handplan grasp`): `check`, `plot` and \
-                         `simulate --plan` read it, `view` not yet (`handplan grasp --picture` \
-                         draws its hold)"
+                        "is `{f}`, a chain hand's grasp (`handplan grasp`): `check`, `view`, \
+                         `plot` and `simulate --plan` read it; this reader takes `handplan plan`'s \
+                         plans"
                     ),
                 ))
             }
