@@ -11,10 +11,8 @@ import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import { pathToFileURL } from "node:url";
+import { ARGS, CHROMIUM, assert, check, tally } from "./harness.mjs";
 
-const CHROMIUM = "/usr/bin/chromium";
-const ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-  "--disable-component-update", "--no-first-run", "--disable-sync", "--disable-quic"];
 
 const argv = process.argv.slice(2);
 const opts = { page: null, turn: false, screenshot: null, at: null };
@@ -27,19 +25,6 @@ for (let i = 0; i < argv.length; i++) {
 }
 if (!opts.page) throw new Error("usage: node e2e-chain.mjs PAGE.html [--turn] [--screenshot FILE [--at SECONDS]]");
 
-let passed = 0;
-let failed = 0;
-async function check(name, fn) {
-  try {
-    const note = await fn();
-    passed++;
-    console.log(`ok   ${name}${note ? ` (${note})` : ""}`);
-  } catch (err) {
-    failed++;
-    console.log(`FAIL ${name}: ${err && err.message ? err.message : err}`);
-  }
-}
-function assert(cond, msg) { if (!cond) throw new Error(msg); }
 
 /** Scene pixels that differ from the background, and a snapshot kept in the page. */
 async function snapshot(page) {
@@ -190,5 +175,5 @@ try {
   await context.close();
   fs.rmSync(userDataDir, { recursive: true, force: true });
 }
-console.log(`viewer-e2e-chain: ${passed} passed, ${failed} failed`);
-process.exit(failed ? 1 : 0);
+console.log(`viewer-e2e-chain: ${tally.passed} passed, ${tally.failed} failed`);
+process.exit(tally.failed ? 1 : 0);

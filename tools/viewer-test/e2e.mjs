@@ -16,12 +16,8 @@ import os from "node:os";
 import path from "node:path";
 import { execFileSync } from "node:child_process";
 import { fileURLToPath, pathToFileURL } from "node:url";
+import { ARGS, CHROMIUM, assert, check, tally } from "./harness.mjs";
 
-const CHROMIUM = "/usr/bin/chromium";
-const ARGS = [
-  "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-  "--disable-component-update", "--no-first-run", "--disable-sync", "--disable-quic",
-];
 
 function parseArgs(argv) {
   const out = { page: null, big: false, gait: false, arm: false, screenshot: null, at: null };
@@ -38,20 +34,6 @@ function parseArgs(argv) {
   if (!out.page) throw new Error("usage: node e2e.mjs PAGE.html [--big] [--gait] [--arm] [--screenshot FILE [--at SECONDS]]");
   return out;
 }
-
-let passed = 0;
-let failed = 0;
-async function check(name, fn) {
-  try {
-    const note = await fn();
-    passed++;
-    console.log(`ok   ${name}${note ? ` (${note})` : ""}`);
-  } catch (err) {
-    failed++;
-    console.log(`FAIL ${name}: ${err && err.message ? err.message : err}`);
-  }
-}
-function assert(cond, msg) { if (!cond) throw new Error(msg); }
 
 /** Open a page and record console errors and uncaught page errors. */
 async function openPage(context, file) {
@@ -546,10 +528,10 @@ async function main() {
 
 main()
   .catch((err) => {
-    failed++;
+    tally.failed++;
     console.log(`FAIL e2e run: ${err && err.stack ? err.stack : err}`);
   })
   .finally(() => {
-    console.log(`viewer-e2e: ${passed} passed, ${failed} failed`);
-    process.exitCode = failed === 0 ? 0 : 1;
+    console.log(`viewer-e2e: ${tally.passed} passed, ${tally.failed} failed`);
+    process.exitCode = tally.failed === 0 ? 0 : 1;
   });

@@ -241,22 +241,9 @@ function startChainViewer(view) {
   let cam = null;
   let view3 = "default";
   let time = model.t0;
-  let playing = false;
-  let lastTick = 0;
   let lastFrameMs = 0;
   let shownPhase = -2;
   let lastItems = [];
-
-  function sizeCanvas(canvas, ctx) {
-    const rect = canvas.getBoundingClientRect();
-    const dpr = window.devicePixelRatio || 1;
-    const w = Math.max(1, Math.round(rect.width));
-    const h = Math.max(1, Math.round(rect.height));
-    canvas.width = Math.round(w * dpr);
-    canvas.height = Math.round(h * dpr);
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    return { w, h };
-  }
 
   function drawScene(i) {
     const W = cam.width;
@@ -372,7 +359,7 @@ function startChainViewer(view) {
       phaseKindEl.textContent = p ? `${p.name} \u00b7 ${fmtTime(p.start_s)} \u2013 ${fmtTime(p.end_s)}` : "";
       phaseNoteEl.textContent = p && p.note ? p.note : "";
     }
-    if (document.activeElement !== slider || playing) slider.value = String(time);
+    if (document.activeElement !== slider || player.isPlaying()) slider.value = String(time);
     lastFrameMs = performance.now() - start;
   }
 
@@ -383,24 +370,10 @@ function startChainViewer(view) {
     return lastFrameMs;
   }
 
-  function setPlaying(on) {
-    playing = on;
-    playBtn.textContent = on ? "Pause" : "Play";
-    playBtn.setAttribute("aria-pressed", String(on));
-    if (on) {
-      if (time >= model.t1) time = model.t0;
-      lastTick = performance.now();
-      requestAnimationFrame(tick);
-    }
-  }
-  function tick(now) {
-    if (!playing) return;
-    const dt = Math.max(0, (now - lastTick) / 1000);
-    lastTick = now;
-    time = Math.min(model.t1, time + Math.min(dt, 0.1) * Number(speedSel.value || 1));
-    drawNow();
-    if (time >= model.t1) setPlaying(false); else requestAnimationFrame(tick);
-  }
+  const player = makePlayback(playBtn, speedSel, {
+    t0: model.t0, t1: model.t1, get: () => time, set: (t) => { time = t; },
+  }, drawNow);
+  const setPlaying = player.setPlaying;
 
   function resize() {
     const s = sizeCanvas(scene, sctx);
@@ -414,37 +387,11 @@ function startChainViewer(view) {
     drawNow();
   }
 
-  playBtn.addEventListener("click", () => setPlaying(!playing));
   slider.addEventListener("input", () => { setPlaying(false); seek(parseFloat(slider.value)); });
   for (const name of ["reset", "front", "side", "top"]) {
     $(`view-${name}`).addEventListener("click", () => setView(name === "reset" ? "default" : name));
   }
-  let drag = null;
-  scene.addEventListener("pointerdown", (ev) => {
-    drag = { x: ev.clientX, y: ev.clientY, pan: ev.button === 2 || ev.shiftKey || ev.button === 1 };
-    scene.setPointerCapture(ev.pointerId);
-    ev.preventDefault();
-  });
-  scene.addEventListener("pointermove", (ev) => {
-    if (!drag) return;
-    const dx = ev.clientX - drag.x;
-    const dy = ev.clientY - drag.y;
-    drag.x = ev.clientX;
-    drag.y = ev.clientY;
-    cam = drag.pan ? pan(cam, dx, dy) : orbit(cam, dx, dy);
-    requestAnimationFrame(drawNow);
-  });
-  const endDrag = () => { drag = null; };
-  scene.addEventListener("pointerup", endDrag);
-  scene.addEventListener("pointercancel", endDrag);
-  scene.addEventListener("contextmenu", (ev) => ev.preventDefault());
-  scene.addEventListener("wheel", (ev) => {
-    ev.preventDefault();
-    const rect = scene.getBoundingClientRect();
-    const unit = ev.deltaMode === 1 ? 16 : ev.deltaMode === 2 ? 400 : 1;
-    cam = zoom(cam, Math.exp(-ev.deltaY * unit * 0.0015), ev.clientX - rect.left, ev.clientY - rect.top);
-    requestAnimationFrame(drawNow);
-  }, { passive: false });
+  attachCameraControls(scene, () => cam, (c) => { cam = c; requestAnimationFrame(drawNow); });
   chart.addEventListener("pointerdown", (ev) => {
     if (!chartGeom) return;
     const rect = chart.getBoundingClientRect();
@@ -455,7 +402,7 @@ function startChainViewer(view) {
   document.addEventListener("keydown", (ev) => {
     const tag = ev.target && ev.target.tagName;
     if (tag === "SELECT" || tag === "BUTTON" || (tag === "INPUT" && ev.target !== slider)) return;
-    if (ev.key === " ") { ev.preventDefault(); setPlaying(!playing); }
+    if (ev.key === " ") { ev.preventDefault(); setPlaying(!player.isPlaying()); }
   });
   if (typeof ResizeObserver !== "undefined") new ResizeObserver(() => resize()).observe(scene.parentElement);
   window.addEventListener("resize", resize);

@@ -1258,6 +1258,85 @@ function shade(hex, f) {
   return `rgb(${ch[0]},${ch[1]},${ch[2]})`;
 }
 
+/** Sizes a canvas's pixels to its box at the device's pixel ratio; returns its CSS size. */
+function sizeCanvas(canvas, ctx) {
+  const rect = canvas.getBoundingClientRect();
+  const dpr = window.devicePixelRatio || 1;
+  const w = Math.max(1, Math.round(rect.width));
+  const h = Math.max(1, Math.round(rect.height));
+  if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
+    canvas.width = Math.round(w * dpr);
+    canvas.height = Math.round(h * dpr);
+  }
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  return { w, h };
+}
+
+/**
+ * Play and pause (`playBtn`, at `speedSel`'s speed) from `clock.t0` to `clock.t1`: `clock.get()`
+ * and `clock.set(t)` read and set the time, `draw()` draws it. Shared by both viewers.
+ */
+function makePlayback(playBtn, speedSel, clock, draw) {
+  let playing = false;
+  let lastTick = 0;
+  function setPlaying(on) {
+    playing = on;
+    playBtn.textContent = on ? "Pause" : "Play";
+    playBtn.setAttribute("aria-pressed", String(on));
+    if (on) {
+      if (clock.get() >= clock.t1) clock.set(clock.t0); // play at the end restarts
+      lastTick = performance.now();
+      requestAnimationFrame(tick);
+    }
+  }
+  function tick(now) {
+    if (!playing) return;
+    const dt = Math.max(0, (now - lastTick) / 1000);
+    lastTick = now;
+    // Cap a step so a hidden tab coming back does not jump to the end.
+    clock.set(Math.min(clock.t1, clock.get() + Math.min(dt, 0.1) * Number(speedSel.value || 1)));
+    draw();
+    if (clock.get() >= clock.t1) setPlaying(false);
+    else requestAnimationFrame(tick);
+  }
+  playBtn.addEventListener("click", () => setPlaying(!playing));
+  return { setPlaying, isPlaying: () => playing };
+}
+
+/**
+ * Orbit (drag), pan (shift, right or middle drag) and zoom (wheel, towards the pointer) of the
+ * camera of `canvas`: `camera()` reads it, `setCamera(c)` sets it and asks for a redraw.
+ */
+function attachCameraControls(canvas, camera, setCamera) {
+  let drag = null;
+  canvas.addEventListener("pointerdown", (ev) => {
+    drag = { x: ev.clientX, y: ev.clientY, pan: ev.button === 2 || ev.shiftKey || ev.button === 1 };
+    canvas.setPointerCapture(ev.pointerId);
+    ev.preventDefault();
+  });
+  canvas.addEventListener("pointermove", (ev) => {
+    if (!drag) return;
+    const dx = ev.clientX - drag.x;
+    const dy = ev.clientY - drag.y;
+    drag.x = ev.clientX;
+    drag.y = ev.clientY;
+    setCamera(drag.pan ? pan(camera(), dx, dy) : orbit(camera(), dx, dy));
+  });
+  const endDrag = () => { drag = null; };
+  canvas.addEventListener("pointerup", endDrag);
+  canvas.addEventListener("pointercancel", endDrag);
+  canvas.addEventListener("contextmenu", (ev) => ev.preventDefault());
+  canvas.addEventListener("wheel", (ev) => {
+    ev.preventDefault();
+    const rect = canvas.getBoundingClientRect();
+    // deltaY is in pixels or lines depending on the device; the exponent keeps
+    // zoom multiplicative and symmetric for in/out.
+    const unit = ev.deltaMode === 1 ? 16 : ev.deltaMode === 2 ? 400 : 1;
+    const factor = Math.exp(-ev.deltaY * unit * 0.0015);
+    setCamera(zoom(camera(), factor, ev.clientX - rect.left, ev.clientY - rect.top));
+  }, { passive: false });
+}
+
 function startViewer() {
   const $ = (id) => document.getElementById(id);
   const messageEl = $("message");
@@ -1336,8 +1415,6 @@ function startViewer() {
   let cam = null; // set by resize()
   let view = "default";
   let time = model.t0;
-  let playing = false;
-  let lastTick = 0;
   let lastFrameMs = 0;
   let redrawPending = false;
   let chartLayer = null; // offscreen canvas with the static chart
@@ -1513,19 +1590,6 @@ function startViewer() {
   }
 
   // --- Sizing -----------------------------------------------------------------
-  function sizeCanvas(canvas, ctx) {
-    const rect = canvas.getBoundingClientRect();
-    const dpr = window.devicePixelRatio || 1;
-    const w = Math.max(1, Math.round(rect.width));
-    const h = Math.max(1, Math.round(rect.height));
-    if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
-      canvas.width = Math.round(w * dpr);
-      canvas.height = Math.round(h * dpr);
-    }
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    return { w, h };
-  }
-
   function resize() {
     const s = sizeCanvas(sceneCanvas, sceneCtx);
     if (!cam) {
@@ -2291,7 +2355,7 @@ function startViewer() {
       phaseLabel.dataset.kind = phase ? phase.kind : "";
       showPhase(pi);
     }
-    if (document.activeElement !== slider || playing) slider.value = String(time);
+    if (document.activeElement !== slider || player.isPlaying()) slider.value = String(time);
     const active = new Set(activeEvents(model, time));
     model.events.forEach((e, i) => eventEls[i] && eventEls[i].classList.toggle("active", active.has(e)));
     lastFrameMs = performance.now() - start;
@@ -2312,29 +2376,10 @@ function startViewer() {
   }
 
   // --- Playback -------------------------------------------------------------------
-  function setPlaying(on) {
-    playing = on;
-    playBtn.textContent = on ? "Pause" : "Play";
-    playBtn.setAttribute("aria-pressed", String(on));
-    if (on) {
-      if (time >= model.t1) time = model.t0; // play at the end restarts
-      lastTick = performance.now();
-      requestAnimationFrame(tick);
-    }
-  }
-
-  function tick(now) {
-    if (!playing) return;
-    const dt = Math.max(0, (now - lastTick) / 1000);
-    lastTick = now;
-    // Cap a step so a hidden tab coming back does not jump to the end.
-    time = Math.min(model.t1, time + Math.min(dt, 0.1) * Number(speedSel.value || 1));
-    drawNow();
-    if (time >= model.t1) setPlaying(false);
-    else requestAnimationFrame(tick);
-  }
-
-  playBtn.addEventListener("click", () => setPlaying(!playing));
+  const player = makePlayback(playBtn, speedSel, {
+    t0: model.t0, t1: model.t1, get: () => time, set: (t) => { time = t; },
+  }, drawNow);
+  const setPlaying = player.setPlaying;
   slider.addEventListener("input", () => { setPlaying(false); seek(parseFloat(slider.value)); });
 
   // --- Camera interaction ------------------------------------------------------------
@@ -2360,35 +2405,7 @@ function startViewer() {
   $("view-side").addEventListener("click", () => setView("side"));
   $("view-top").addEventListener("click", () => setView("top"));
 
-  let drag = null;
-  sceneCanvas.addEventListener("pointerdown", (ev) => {
-    drag = { x: ev.clientX, y: ev.clientY, pan: ev.button === 2 || ev.shiftKey || ev.button === 1 };
-    sceneCanvas.setPointerCapture(ev.pointerId);
-    ev.preventDefault();
-  });
-  sceneCanvas.addEventListener("pointermove", (ev) => {
-    if (!drag) return;
-    const dx = ev.clientX - drag.x;
-    const dy = ev.clientY - drag.y;
-    drag.x = ev.clientX;
-    drag.y = ev.clientY;
-    cam = drag.pan ? pan(cam, dx, dy) : orbit(cam, dx, dy);
-    requestRedraw();
-  });
-  const endDrag = () => { drag = null; };
-  sceneCanvas.addEventListener("pointerup", endDrag);
-  sceneCanvas.addEventListener("pointercancel", endDrag);
-  sceneCanvas.addEventListener("contextmenu", (ev) => ev.preventDefault());
-  sceneCanvas.addEventListener("wheel", (ev) => {
-    ev.preventDefault();
-    const rect = sceneCanvas.getBoundingClientRect();
-    // deltaY is in pixels or lines depending on the device; the exponent keeps
-    // zoom multiplicative and symmetric for in/out.
-    const unit = ev.deltaMode === 1 ? 16 : ev.deltaMode === 2 ? 400 : 1;
-    const factor = Math.exp(-ev.deltaY * unit * 0.0015);
-    cam = zoom(cam, factor, ev.clientX - rect.left, ev.clientY - rect.top);
-    requestRedraw();
-  }, { passive: false });
+  attachCameraControls(sceneCanvas, () => cam, (c) => { cam = c; requestRedraw(); });
 
   // --- Chart interaction: click or drag to seek -------------------------------------------
   let chartDrag = false;
@@ -2414,7 +2431,7 @@ function startViewer() {
     if (tag === "SELECT" || tag === "BUTTON" || (tag === "INPUT" && ev.target !== slider)) return;
     if (ev.key === " ") {
       ev.preventDefault();
-      setPlaying(!playing);
+      setPlaying(!player.isPlaying());
     } else if ((ev.key === "ArrowLeft" || ev.key === "ArrowRight") && ev.target !== slider) {
       const dt = model.rateHz ? 1 / model.rateHz : (model.t1 - model.t0) / Math.max(1, model.n - 1);
       setPlaying(false);

@@ -184,14 +184,25 @@ fn plan_chain(
             }
         }
     }
+    last_or_first_error(last, first_error, "grasp_synthesis", "no grasp was tried")
+}
+
+/// The last plan tried (checked and not clean) for the caller to report, else the first error,
+/// else an error in `phase` saying `nothing`.
+fn last_or_first_error(
+    last: Option<ChainPlan>,
+    first_error: Option<Error>,
+    phase: &str,
+    nothing: &str,
+) -> Result<ChainPlan> {
     match (last, first_error) {
         (Some(plan), _) => Ok(plan),
         (None, Some(e)) => Err(e),
         (None, None) => Err(Error::Infeasible {
-            phase: "grasp_synthesis".into(),
+            phase: phase.into(),
             finger: "all".into(),
             time_s: 0.0,
-            reason: "no grasp was tried".into(),
+            reason: nothing.into(),
         }),
     }
 }
@@ -304,16 +315,12 @@ fn plan_grasp(
         }
         last = Some(plan);
     }
-    match (last, first_error) {
-        (Some(plan), _) => Ok(plan),
-        (None, Some(e)) => Err(e),
-        (None, None) => Err(Error::Infeasible {
-            phase: "approach".into(),
-            finger: "all".into(),
-            time_s: 0.0,
-            reason: "no pre-grasp clearance was tried".into(),
-        }),
-    }
+    last_or_first_error(
+        last,
+        first_error,
+        "approach",
+        "no pre-grasp clearance was tried",
+    )
 }
 
 fn validate_timing(timing: &ChainTiming) -> Result<()> {
