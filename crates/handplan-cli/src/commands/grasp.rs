@@ -73,7 +73,8 @@ pub struct GraspArgs {
     #[arg(long, value_name = "N", default_value_t = 0)]
     reach_axes: usize,
     /// Draw the reach of `--reach-axes` as a map over the sphere of axes (SVG): each axis at its
-    /// azimuth and elevation in the palm frame, coloured by the largest turn about it.
+    /// azimuth about the palm normal and elevation from the palm plane, coloured by the largest
+    /// turn about it.
     #[arg(long, value_name = "reach.svg")]
     reach_map: Option<PathBuf>,
     /// Machine-readable summary on stdout.

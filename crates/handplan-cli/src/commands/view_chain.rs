@@ -121,7 +121,7 @@ pub fn chain_view(plan: &ChainPlan, hand: &ChainHand) -> Result<Value, String> {
 mod tests {
     use super::*;
 
-    /// A two-finger chain hand and a plan of it, by the library's own planner.
+    /// The Allegro read from Wonik's URDF alone and a grasp of it, by the library's planner.
     fn planned() -> (ChainPlan, ChainHand) {
         let file = concat!(
             env!("CARGO_MANIFEST_DIR"),

@@ -85,7 +85,7 @@ pub fn plan_chain_grasp(
 /// The grasp is chosen for the turn: of the grasps the synthesis proves
 /// ([`ball_grasps`]), those whose fingers roll the ball as far about the axis
 /// ([`rank_for_turn`]), the farthest-turning first, until one's motion is clean; the plan's
-/// first note says how far it and the least-pushing grasp turn the ball.
+/// notes say how far it and the least-pushing grasp turn the ball.
 ///
 /// Errors: those of [`plan_chain_grasp`]; a turn that is not a finite non-zero axis and a
 /// finite angle, or a `turn_s` that is not positive ([`Error::InvalidTask`]);
@@ -160,8 +160,8 @@ fn plan_chain(
                 if let Some(why) = why {
                     let earlier = if tried > 0 {
                         format!(
-                            " ({tried} that turn it farther were tried first: their motion \
-                             was not clean)"
+                            " ({tried} that turn it farther were tried first and did not \
+                             plan clean)"
                         )
                     } else {
                         String::new()
