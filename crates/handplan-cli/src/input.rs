@@ -109,8 +109,12 @@ fn is_urdf(path: &Path, text: &str) -> bool {
 }
 
 /// A kinematic model read whole, every body, joint and coupling of it: a URDF (as for
-/// [`is_urdf`]) or else an MJCF model.
-pub fn load_model_tree(path: &Path, json: bool) -> Result<handplan::tree::KinematicTree, Failure> {
+/// [`is_urdf`]) or else an MJCF model; with the files read (the model and its collision meshes),
+/// which a command must not overwrite.
+pub fn load_model_tree(
+    path: &Path,
+    json: bool,
+) -> Result<(handplan::tree::KinematicTree, Vec<PathBuf>), Failure> {
     let text = read_text(path, "model file", json)?;
     let name = path.display().to_string();
     let mut tree = if is_urdf(path, &text) {
@@ -120,16 +124,18 @@ pub fn load_model_tree(path: &Path, json: bool) -> Result<handplan::tree::Kinema
     }
     .map_err(|e| Failure::from_error(&e, json))?;
     let model_dir = path.parent().unwrap_or(Path::new("."));
-    handplan::tree::mesh::resolve_meshes(&mut tree, model_dir, &name)
+    let meshes = handplan::tree::mesh::resolve_meshes(&mut tree, model_dir, &name)
         .map_err(|e| Failure::from_error(&e, json))?;
-    Ok(tree)
+    let mut files = vec![path.to_path_buf()];
+    files.extend(meshes);
+    Ok((tree, files))
 }
 
 /// An MJCF hand file (`handplan.mjcf-hand/1`) and the MJCF or URDF model it names (relative to it):
 /// the paper's fingers found on the model's tree.
 fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<PathBuf>), Failure> {
     let fail = |e: handplan::Error| Failure::from_error(&e, json);
-    let (spec, tree, model_path) = load_sidecar_model(path, text, json)?;
+    let (spec, tree, model_files) = load_sidecar_model(path, text, json)?;
     // The palm: the file's [palm], else the model's palm box.
     let palm = match (&spec.palm, tree.body(&spec.palm_body)) {
         (Some(palm), _) => palm.clone(),
@@ -177,10 +183,13 @@ fn load_mjcf_hand(path: &Path, text: &str, json: bool) -> Result<(Hand, Vec<Path
             );
         }
     }
-    Ok((hand, vec![path.to_path_buf(), model_path]))
+    let mut files = vec![path.to_path_buf()];
+    files.extend(model_files);
+    Ok((hand, files))
 }
 
-/// An MJCF hand file's spec and the model it names (relative to it), with the model's path.
+/// An MJCF hand file's spec and the model it names (relative to it), with the files read for it
+/// (the model, then its collision meshes).
 fn load_sidecar_model(
     path: &Path,
     text: &str,
@@ -189,7 +198,7 @@ fn load_sidecar_model(
     (
         handplan::tree::sidecar::MjcfHandFile,
         handplan::tree::KinematicTree,
-        PathBuf,
+        Vec<PathBuf>,
     ),
     Failure,
 > {
@@ -206,8 +215,10 @@ fn load_sidecar_model(
         handplan::tree::mjcf::from_mjcf_str(&xml, &name).map_err(fail)?
     };
     let model_dir = model_path.parent().unwrap_or(Path::new("."));
-    handplan::tree::mesh::resolve_meshes(&mut tree, model_dir, &name).map_err(fail)?;
-    Ok((spec, tree, model_path))
+    let meshes = handplan::tree::mesh::resolve_meshes(&mut tree, model_dir, &name).map_err(fail)?;
+    let mut files = vec![model_path];
+    files.extend(meshes);
+    Ok((spec, tree, files))
 }
 
 /// A hand of chain fingers (any joints) from an MJCF hand file (`handplan.mjcf-hand/1`) and the
@@ -235,7 +246,7 @@ pub fn load_chain_hand(
             json,
         ));
     }
-    let (spec, tree, model_path) = load_sidecar_model(path, &text, json)?;
+    let (spec, tree, model_files) = load_sidecar_model(path, &text, json)?;
     let mut hand = handplan::tree::chain_hand::ChainHand::new(
         tree,
         &spec.name,
@@ -247,7 +258,9 @@ pub fn load_chain_hand(
     for note in &hand.notes {
         eprintln!("note: {}: {note}", path.display());
     }
-    Ok((hand, vec![path.to_path_buf(), model_path]))
+    let mut files = vec![path.to_path_buf()];
+    files.extend(model_files);
+    Ok((hand, files))
 }
 
 /// Whether `text` is MJCF: XML whose root is `<mujoco>`.
@@ -262,7 +275,7 @@ fn load_bare_chain_hand(
     path: &Path,
     json: bool,
 ) -> Result<(handplan::tree::chain_hand::ChainHand, Vec<PathBuf>), Failure> {
-    let tree = load_model_tree(path, json)?;
+    let (tree, files) = load_model_tree(path, json)?;
     let source = path.display().to_string();
     let found = handplan::tree::found_hand::find_fingers(&tree, &source)
         .map_err(|e| Failure::from_error(&e, json))?;
@@ -277,7 +290,7 @@ fn load_bare_chain_hand(
     for note in found.notes.iter().chain(&hand.notes) {
         eprintln!("note: {source}: {note}");
     }
-    Ok((hand, vec![path.to_path_buf()]))
+    Ok((hand, files))
 }
 
 /// A chain plan (`handplan.chain-plan/2` (or /1), from `handplan grasp`) and its hand rebuilt from it;

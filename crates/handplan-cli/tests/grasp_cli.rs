@@ -154,6 +154,49 @@ fn bad_grasp_input_is_refused_naming_it_and_writes_nothing() {
     }
 }
 
+/// A collision mesh the hand was read with is an input like the hand file: no output may
+/// overwrite it (here a picture named as the Shadow's distal mesh), and it is left as it was.
+#[test]
+fn an_output_never_overwrites_a_mesh_the_hand_was_read_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let shadow = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/hands/shadow_hand"
+    ));
+    let copy = dir.path().join("shadow");
+    std::fs::create_dir_all(copy.join("assets")).unwrap();
+    for file in ["shadow.toml", "right_hand.xml"] {
+        std::fs::copy(shadow.join(file), copy.join(file)).unwrap();
+    }
+    for file in [
+        "forearm_collision.obj",
+        "th_distal_pst.obj",
+        "f_distal_pst.obj",
+    ] {
+        std::fs::copy(
+            shadow.join("assets").join(file),
+            copy.join("assets").join(file),
+        )
+        .unwrap();
+    }
+    let mesh = copy.join("assets/f_distal_pst.obj");
+    let before = std::fs::read(&mesh).unwrap();
+    let out = handplan()
+        .args([
+            "grasp",
+            copy.join("shadow.toml").to_str().unwrap(),
+            "--ball-at-mm",
+            "10,-50,100",
+            "--picture",
+        ])
+        .arg(&mesh)
+        .assert()
+        .code(2);
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(stderr.contains("is the input"), "{stderr}");
+    assert_eq!(std::fs::read(&mesh).unwrap(), before);
+}
+
 /// A URDF alone is a hand: its fingertips are the end links' collision spheres, its palm the
 /// link they all hang from, and the plan is the one its hand file gives (names aside). A model
 /// whose tips are meshes (the Shadow's) is refused, naming its end bodies and the hand file it

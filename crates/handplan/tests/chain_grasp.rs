@@ -175,9 +175,12 @@ fn a_ball_out_of_reach_names_the_finger_and_why() {
 /// The MuJoCo replay of a chain plan on the hand's own model (`tools/mujoco_chain_hold.py`):
 /// its JSON report.
 fn mujoco_hold(hand: &ChainHand, plan: &ChainPlan, tag: &str, extra: &[&str]) -> serde_json::Value {
-    let dir = std::env::temp_dir().join(format!("handplan-chain-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (model, plan_file) = (dir.join("model.xml"), dir.join("plan.json"));
+    // A folder of its own (tests run side by side), removed when it goes out of scope.
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("handplan-chain-{tag}-"))
+        .tempdir()
+        .unwrap();
+    let (model, plan_file) = (dir.path().join("model.xml"), dir.path().join("plan.json"));
     std::fs::write(&model, hand.tree.to_mjcf(&hand.name)).unwrap();
     std::fs::write(&plan_file, serde_json::to_string(plan).unwrap()).unwrap();
     let script = concat!(
@@ -197,7 +200,6 @@ fn mujoco_hold(hand: &ChainHand, plan: &ChainPlan, tag: &str, extra: &[&str]) ->
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    std::fs::remove_dir_all(&dir).ok();
     serde_json::from_slice(&out.stdout).unwrap()
 }
 

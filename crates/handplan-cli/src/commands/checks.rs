@@ -366,8 +366,10 @@ pub fn export_model(
     json: bool,
 ) -> Result<ExitCode, Failure> {
     let mut outputs = Outputs::new(json);
-    let tree = crate::input::load_model_tree(model, json)?;
-    outputs.input(model);
+    let (tree, inputs) = crate::input::load_model_tree(model, json)?;
+    for input in &inputs {
+        outputs.input(input);
+    }
     let name = model
         .file_stem()
         .and_then(|s| s.to_str())

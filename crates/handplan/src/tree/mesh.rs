@@ -297,10 +297,16 @@ pub fn mesh_path(model_dir: &Path, name: &str) -> PathBuf {
 
 /// Reads every colliding mesh geom of `tree` (a model read from a file in `model_dir`, named
 /// `source_name` in errors) and puts its convex hull in its place, each file read once and each
-/// hull (a file at a scale) computed once.
+/// hull (a file at a scale) computed once. Returns the files read (inputs a command must not
+/// overwrite), in the order first read.
 /// Errors: a file that is missing, too large, malformed, or flat, naming the geom's body and
 /// the file.
-pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &str) -> Result<()> {
+pub fn resolve_meshes(
+    tree: &mut KinematicTree,
+    model_dir: &Path,
+    source_name: &str,
+) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
     let mut read: HashMap<PathBuf, Arc<[DVec3]>> = HashMap::new();
     let mut hulls: HashMap<(PathBuf, [u64; 3]), Arc<[DVec3]>> = HashMap::new();
     for k in 0..tree.geoms.len() {
@@ -357,6 +363,7 @@ pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &
                     })?;
                 let points: Arc<[DVec3]> = points.into();
                 read.insert(path.clone(), points.clone());
+                files.push(path.clone());
                 points
             }
         };
@@ -377,7 +384,7 @@ pub fn resolve_meshes(tree: &mut KinematicTree, model_dir: &Path, source_name: &
             points_m: hull,
         };
     }
-    Ok(())
+    Ok(files)
 }
 
 #[cfg(test)]
